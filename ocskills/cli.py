@@ -11,6 +11,9 @@ Subcommands::
 ``--plugin MODULE_OR_FILE`` (repeatable, on ``list``, ``reproduce`` and ``demo``) imports a
 module or ``.py`` file that registers more experiments before the command runs.
 
+``reproduce --set KEY=VALUE`` (repeatable) replaces one entry of the budget's configuration
+(the keys ``ocskills list`` prints); VALUE is JSON, or a plain string if it is not valid JSON.
+
 Exit codes: 0 success; 2 for a user error (unknown name, bad option value, unwritable
 ``--out``, a folder holding another configuration), reported as one ``error: ...`` line on
 stderr; 1 for any other failure (a failing trial, a solver error).
@@ -67,8 +70,10 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ocskills.experiments.overrides import parse_assignments
     from ocskills.experiments.runner import run_experiment
 
+    overrides = parse_assignments(args.set or [])
     _load_plugins(args)
     result = run_experiment(
         args.name,
@@ -79,6 +84,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         workers=args.workers,
         out_dir=args.out,
         progress=None if not args.no_progress else False,
+        overrides=overrides,
     )
     _print_result(result)
     return 0
@@ -86,13 +92,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _print_result(result: RunResult) -> None:
     """Print the run's header line, the summary table and the written files."""
+    from ocskills.experiments.overrides import format_assignments
     from ocskills.experiments.summary import format_summary
 
     cfg = result.config
     resumed = f", {result.n_resumed} resumed" if result.n_resumed else ""
+    changed = f", set {' '.join(format_assignments(cfg.overrides))}" if cfg.overrides else ""
     print(
-        f"{cfg.experiment}: budget {cfg.budget}, seed {cfg.seed}, {cfg.n_trials} trials"
-        f"{resumed}, {result.wall_time_s:.1f} s"
+        f"{cfg.experiment}: budget {cfg.budget}{changed}, seed {cfg.seed}, {cfg.n_trials} "
+        f"trials{resumed}, {result.wall_time_s:.1f} s"
     )
     print(format_summary(result.metrics, result.reference))
     if result.experiment.thesis_location and result.reference:
@@ -141,10 +149,32 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", parents=[plugin], help="list the experiments and their budgets")
     p.set_defaults(func=_cmd_list)
 
-    p = sub.add_parser("reproduce", parents=[plugin], help="run or resume an experiment")
+    p = sub.add_parser(
+        "reproduce",
+        parents=[plugin],
+        help="run or resume an experiment",
+        description="Run an experiment with the configuration of a budget, or resume it\n"
+        "in the same --out folder.",
+        epilog="examples:\n"
+        "  ocskills reproduce demo --budget smoke --set 'forces=[5,25]' --set duration=2\n"
+        "  ocskills reproduce ch8-balance4 --set push_model=shoulder --set trials=1\n"
+        "A folder holding a run of another configuration (budget, trials, seed or --set\n"
+        "values) is refused: choose another --out.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("name", help="experiment name (see `ocskills list`)")
     p.add_argument("--budget", default="default", help="smoke, default (default) or paper")
     p.add_argument("--trials", type=int, default=None, help="number of trials (>= 1)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="replace one entry of the budget's configuration (keys: see `ocskills list`); "
+        "repeatable. VALUE is JSON (10, 0.01, true, [10,15], {\"a\": 1}) or else a plain "
+        "string (push_model=shoulder), and must have the type of the budget's value (an "
+        "integer may replace a number, anything may replace null). --set trials=N is "
+        "--trials N; both with different values is an error",
+    )
     p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
     p.add_argument("--executor", default="process", help="serial, process (default) or ray")
     p.add_argument("--workers", type=int, default=None, help="parallel workers (default <= 2)")

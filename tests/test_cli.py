@@ -79,6 +79,15 @@ def test_reproduce_default_executor_is_process(tmp_path: Path, capsys: Any) -> N
         (["toy-mean", "--seed", "-1"], "seed must be"),
         (["toy-mean", "--executor", "gpu"], "unknown executor 'gpu'"),
         (["toy-mean", "--out", "/proc/forbidden"], "/proc/forbidden"),
+        (["toy-mean", "--set", "nope=1"],
+         "unknown config key 'nope'; valid config key names: samples, trials; experiment "
+         "'toy-mean', budget 'default' has these keys"),
+        (["toy-mean", "--set", "samples=many"],
+         "config key 'samples' expects an integer like the budget's 400, got 'many' (str)"),
+        (["toy-mean", "--set", "samples=[1]"], "expects an integer"),
+        (["toy-mean", "--set", "samples"], "--set expects KEY=VALUE"),
+        (["toy-mean", "--set", "=5"], "--set expects KEY=VALUE"),
+        (["toy-mean", "--trials", "2", "--set", "trials=3"], "trials is given twice"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(
@@ -108,6 +117,33 @@ def test_config_mismatch_exits_2(tmp_path: Path, capsys: Any) -> None:
     assert _reproduce(capsys, *base)[0] == 0
     code, _, err = _reproduce(capsys, *base, "--seed", "7")
     assert code == 2 and "another run configuration" in err and "--out" in err
+
+
+def test_set_overrides_a_budget_entry(tmp_path: Path, capsys: Any) -> None:
+    base = ["toy-mean", "--budget", "smoke", "--executor", "serial", "--out", str(tmp_path)]
+    code, out, err = _reproduce(capsys, *base, "--set", "samples=300", "--set", "trials=2")
+    assert code == 0, err
+    assert out.startswith("toy-mean: budget smoke, set samples=300 trials=2, seed 0, 2 trials")
+    data = json.loads((tmp_path / "toy-mean" / "results.json").read_text())
+    assert data["overrides"] == {"samples": 300, "trials": 2}
+    assert data["config"]["sizes"]["samples"] == 300 and data["n_trials"] == 2
+    # the same numbers as the Python API with the same overrides (exact: same seeds)
+    from ocskills.experiments import run_experiment
+
+    api = run_experiment("toy-mean", budget="smoke", trials=2, executor="serial",
+                         out_dir=tmp_path / "api", overrides={"samples": 300})
+    assert data["metrics"] == api.metrics
+    # another value in the same folder is refused, naming the difference and --out
+    code, _, err = _reproduce(capsys, *base, "--set", "samples=250", "--set", "trials=2")
+    assert code == 2 and "samples 300 here, 250 in this run" in err and "--out" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_reproduce_help_documents_set(capsys: Any) -> None:
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "--set KEY=VALUE" in out and "VALUE is JSON" in out and "plain string" in out
 
 
 def test_entry_point_in_a_subprocess(tmp_path: Path) -> None:

@@ -109,10 +109,11 @@ def generalisation_figure(records: Sequence[Mapping[str, Any]], out_dir: Path) -
 def push_sweep_figure(records: Sequence[Mapping[str, Any]], out_dir: Path) -> Path:
     """Diagnosis: PMP-CMA's final success rate and cost vs the push ``F`` (trial 0)."""
     every = list(records[0].get("push_sweep", []))
-    rows = [r for r in every if not r.get("shoulder_impulse")]
-    extra = [r for r in every if r.get("shoulder_impulse")]
+    own = str(records[0].get("push_model", "table"))
+    rows = [r for r in every if r["push_model"] == own]
+    extra = [r for r in every if r["push_model"] != own]
     main = records[0]["metrics"]
-    pushes = [float(r["push"]) for r in rows] + [25.0]
+    pushes = [float(r["push"]) for r in rows] + [float(records[0].get("push", 25.0))]
     success = [float(r["success_rate"]) for r in rows] + [float(main["pmp_success_rate"])]
     cost = [float(r["cost"]) for r in rows] + [float(main["pmp_cost"])]
     fig = new_figure(figsize=(9, 3.8), layout="constrained")
@@ -123,13 +124,14 @@ def push_sweep_figure(records: Sequence[Mapping[str, Any]], out_dir: Path) -> Pa
     ax1.set_ylim(-0.05, 1.05)
     ax2.semilogy(pushes, cost, "o-")
     for r in extra:
-        ax1.plot([r["push"]], [r["success_rate"]], "s", color="C3", label="shoulder impulse")
-        ax2.plot([r["push"]], [r["cost"]], "s", color="C3", label="shoulder impulse")
+        label = f"{r['push_model']} push"
+        ax1.plot([r["push"]], [r["success_rate"]], "s", color="C3", label=label)
+        ax2.plot([r["push"]], [r["cost"]], "s", color="C3", label=label)
     if extra:
         ax1.legend(fontsize=7)
     ax2.set_xlabel("push F [N s]")
     ax2.set_ylabel("final PMP cost eq. (8.6)")
-    ax1.set_title("PMP-CMA at smaller pushes (trial 0)", fontsize=9)
+    ax1.set_title(f"PMP-CMA at smaller pushes ({own} push, trial 0)", fontsize=9)
     return save_figure(fig, out_dir / "push_sweep_diagnosis.png")
 
 

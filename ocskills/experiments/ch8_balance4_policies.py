@@ -28,6 +28,7 @@ DMP (Pastor form, Table 8.5; parameters of Table 8.3)
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -35,18 +36,24 @@ import numpy as np
 from ocskills.control.id_qp import ConstrainedInverseDynamicsPolicy
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.tracking import DesiredTrajectory, InverseDynamicsPolicy
-from ocskills.core.exceptions import ConfigError, OcskillsError
+from ocskills.core.exceptions import ConfigError, OcskillsError, UnknownNameError
 from ocskills.core.protocols import Dynamics, Policy
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement import (
     BALANCE_DMP_CONFIG,
+    BALANCE_PMP_BOUNDS,
     DmpParameters,
     DmpPolicy,
     PlanningMovementPrimitive,
     PmpBounds,
 )
 from ocskills.tasks import make_task
-from ocskills.tasks.balance4 import TABLE_8_6_LOWER, TABLE_8_6_UPPER, Balance4Push
+from ocskills.tasks.balance4 import (
+    SCALAR_PUSH_MODELS,
+    TABLE_8_6_LOWER,
+    TABLE_8_6_UPPER,
+    Balance4Push,
+)
 
 N_Q = 4
 N_BASIS = BALANCE_DMP_CONFIG.n_basis
@@ -57,56 +64,34 @@ PLAN_ERRORS = (OcskillsError, np.linalg.LinAlgError, FloatingPointError)
 
 
 def balance4_pmp_bounds(duration: float = 5.0, plan_dt: float = 0.02) -> PmpBounds:
-    """Table 8.7 in our joint order (ankle, knee, hip, arm).
+    """Table 8.7 in our joint order (:data:`~ocskills.movement.BALANCE_PMP_BOUNDS`).
 
-    ``d^{[1]} in [0.1, 4.6]`` s (upper bound capped at ``duration - 5 plan_dt`` for short smoke
-    horizons), ``g^{[1]}`` in the joint ranges of Table 8.6, position precisions ``[1e-2, 1e4]``,
-    velocity precisions ``[1e-4, 1e2]``, control costs ``[1e-9, 1e-3]``.
+    The upper bound of ``d^{[1]}`` (4.6 s) is capped at ``duration - 5 plan_dt`` for short
+    smoke horizons.
     """
-    d_hi = min(4.6, duration - 5.0 * plan_dt)
-    if d_hi <= 0.1:
-        raise ConfigError(f"duration {duration} s is too short for a first phase >= 0.1 s")
-    return PmpBounds(
-        duration=(0.1, d_hi),
-        goal_low=tuple(float(v) for v in TABLE_8_6_LOWER),
-        goal_high=tuple(float(v) for v in TABLE_8_6_UPPER),
-        precision_low=(1e-2,) * N_Q + (1e-4,) * N_Q,
-        precision_high=(1e4,) * N_Q + (1e2,) * N_Q,
-        control_cost_low=(1e-9,) * N_Q,
-        control_cost_high=(1e-3,) * N_Q,
-    )
-
-
-class ShoulderImpulseBalance4(Balance4Push):
-    """Diagnosis variant: the push ``F`` as a horizontal impulse at the shoulder of *our* model.
-
-    ``qd_0 = M(0)^-1 J_shoulder(0)^T [F, 0, 0]`` (``J_shoulder`` the translational Jacobian of
-    the trunk's tip frame) instead of Table 8.6's velocities. For ``F = 25 N s`` this gives
-    ``qd_0 = [0.03, -0.15, -1.24, -0.23]`` rad/s (ankle, knee, hip, arm): the hip flexes into
-    its large range, whereas Table 8.6 drives hip and knee towards their 0.1 / -0.05 rad limits.
-    """
-
-    def push_velocity(self, context: FloatArray) -> FloatArray:
-        """Joint velocities (4,) [rad/s] of a shoulder impulse ``F = context[0]`` [N s]."""
-        q = np.zeros(self.n_q)
-        jac = self.model.frame_jacobian("trunk_tip", q)
-        impulse = jac.T @ np.array([float(context[0]), 0.0, 0.0])
-        return np.asarray(np.linalg.solve(self.model.mass_matrix(q), impulse))
+    d_hi = min(BALANCE_PMP_BOUNDS.duration[1], duration - 5.0 * plan_dt)
+    d_lo = BALANCE_PMP_BOUNDS.duration[0]
+    if d_hi <= d_lo:
+        raise ConfigError(f"duration {duration} s is too short for a first phase >= {d_lo} s")
+    return replace(BALANCE_PMP_BOUNDS, duration=(d_lo, d_hi))
 
 
 def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
-                      shoulder_impulse: bool = False) -> Balance4Push:
+                      push_model: str | None = None) -> Balance4Push:
     """The task of ch. 8.3.2 (``F = 25 N s``, ``sigma = 10 Nm``, ``dt = 10 ms``) of a budget.
 
-    ``shoulder_impulse=True`` gives the diagnosis variant :class:`ShoulderImpulseBalance4`.
+    ``push_model`` (default: the config's ``push_model``, else ``"table"``) is Table 8.6
+    (``"table"``) or the same push as an impulse at the shoulder of our model (``"shoulder"``);
+    :mod:`ocskills.tasks.balance4`.
     """
-    options = dict(push=float(config.get("push", 25.0)),
-                   noise_std=float(config.get("noise_std", 10.0)),
-                   duration=float(config.get("duration", 5.0)), dt=float(config.get("dt", 0.01)),
-                   arm_target=float(arm_target))
-    if shoulder_impulse:
-        return ShoulderImpulseBalance4(**options)  # type: ignore[arg-type]
-    task: Balance4Push = make_task("balance4-push", **options)
+    model = str(config.get("push_model", "table")) if push_model is None else push_model
+    if model not in SCALAR_PUSH_MODELS:
+        raise UnknownNameError("push model of ch8-balance4", model, SCALAR_PUSH_MODELS)
+    task: Balance4Push = make_task(
+        "balance4-push", push=float(config.get("push", 25.0)), push_model=model,
+        noise_std=float(config.get("noise_std", 10.0)),
+        duration=float(config.get("duration", 5.0)), dt=float(config.get("dt", 0.01)),
+        arm_target=float(arm_target))
     return task
 
 

@@ -11,8 +11,9 @@ An experiment is a set of independent, seeded *trials* followed by an aggregatio
 * ``make_figures(records, metrics, out_dir) -> paths`` draws PNG files into ``out_dir``
   (matplotlib, Agg backend; see :func:`ocskills.experiments.figures.save_figure`).
 
-``config`` is the budget's sizes (``experiment.budgets[budget]``) plus the keys ``"budget"``
-(the budget name) and ``"trials"`` (the number of trials actually run).
+``config`` is the budget's sizes (``experiment.budgets[budget]``, with the run's overrides,
+``ocskills reproduce --set KEY=VALUE``, applied) plus the keys ``"budget"`` (the budget name)
+and ``"trials"`` (the number of trials actually run).
 """
 
 from __future__ import annotations

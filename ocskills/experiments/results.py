@@ -7,8 +7,9 @@ Layout of ``OUT/NAME/``::
     *.png                    figures, moved in place just before results.json is written
 
 A trial file holds ``{"format", "config_hash", "config", "trial_index", "seed",
-"wall_time_s", "record"}``. A restarted run loads the finished trials whose ``config_hash``
-matches and refuses (``ConfigError``) a folder that holds another configuration.
+"wall_time_s", "record"}`` (``config`` includes the run's ``overrides``). A restarted run
+loads the finished trials whose ``config_hash`` matches and refuses (``ConfigError``) a folder
+that holds another configuration.
 """
 
 from __future__ import annotations
@@ -95,6 +96,31 @@ def check_metrics(metrics: Any, where: str) -> dict[str, float | None]:
     return out
 
 
+def _differences(stored: Any, ours: Mapping[str, Any]) -> list[str]:
+    """What differs between a stored configuration and this run's, entry by entry.
+
+    Budget sizes are compared key by key (``samples 200 here, 300 in this run``); the
+    ``overrides`` record is skipped, its effect shows in the sizes.
+    """
+    if not isinstance(stored, dict):
+        return []
+    diff: list[str] = []
+    for key, value in ours.items():
+        old = stored.get(key)
+        if key == "overrides" or old == value:
+            continue
+        if key == "sizes" and isinstance(old, dict) and isinstance(value, Mapping):
+            for name in [*old, *(k for k in value if k not in old)]:
+                if name in old and name in value and old[name] == value[name]:
+                    continue
+                here = repr(old[name]) if name in old else "unset"
+                now = repr(value[name]) if name in value else "unset"
+                diff.append(f"{name} {here} here, {now} in this run")
+        else:
+            diff.append(f"{key} {old!r} here, {value!r} in this run")
+    return diff or ["different configuration hash"]
+
+
 class ResultsFolder:
     """The folder ``OUT/NAME`` of one experiment run.
 
@@ -153,19 +179,11 @@ class ResultsFolder:
         )
 
     def _mismatch(self, config: RunConfig, stored: Any, what: str) -> ConfigError:
-        ours = config.as_dict()
-        if isinstance(stored, dict):
-            diff = [
-                f"{key} {stored.get(key)!r} here, {ours[key]!r} in this run"
-                for key in ours
-                if stored.get(key) != ours[key]
-            ]
-            found = "; ".join(diff) or "different configuration hash"
-        else:
-            found = "unknown configuration"
+        found = "; ".join(_differences(stored, config.as_dict())) or "unknown configuration"
         return ConfigError(
             f"{what} in {str(self.path)!r} belongs to another run configuration ({found}); "
-            "use another --out or delete the folder"
+            "use another --out (or the same --budget, --trials, --seed and --set) or delete "
+            "the folder"
         )
 
     def load_finished(self, config: RunConfig) -> dict[int, TrialEntry]:

@@ -2,7 +2,8 @@
 
 :func:`run_experiment` is what ``ocskills reproduce`` calls. Its steps, in order:
 
-1. validate everything the user chose (experiment, budget, trials, seed, executor, workers);
+1. validate everything the user chose (experiment, budget, overrides, trials, seed, executor,
+   workers);
 2. create ``OUT/NAME/trials`` and prove it writable - before any computation;
 3. load the finished trials of the same configuration (refusing a different one);
 4. run the other trials through the executor, writing each trial file as soon as it finishes;
@@ -19,6 +20,7 @@ import platform
 import sys
 import tempfile
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -54,7 +56,7 @@ class RunResult:
     experiment : Experiment
         The experiment that ran.
     config : RunConfig
-        Budget, seed and trial count.
+        Budget, overrides, seed and trial count.
     metrics : dict
         Aggregated metrics, name -> number (``None`` for NaN).
     reference : dict
@@ -175,6 +177,7 @@ def run_experiment(
     workers: int | None = None,
     out_dir: str | os.PathLike[str] = "results",
     progress: bool | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run (or resume) an experiment and write ``OUT/NAME/results.json`` and its figures.
 
@@ -197,6 +200,15 @@ def run_experiment(
         Output folder; results go to ``out_dir/NAME``.
     progress : bool, optional
         Show a progress bar on stderr; ``None``: only if stderr is a terminal.
+    overrides : mapping, optional
+        Budget entries to replace, key -> value (``ocskills reproduce --set KEY=VALUE``),
+        e.g. ``{"push_sweep": [10, 15]}``. Each key must be one of the budget's keys and each
+        value must keep the JSON type of the budget's value (an int may replace a float;
+        anything may replace ``None``); see :mod:`ocskills.experiments.overrides`.
+        ``overrides["trials"]`` is the same as ``trials`` (both, disagreeing: an error). The
+        overrides are part of the run configuration: a folder holding a run with other
+        values is refused. They are recorded in ``results.json`` (``"overrides"``) and in
+        every trial file.
 
     Returns
     -------
@@ -205,9 +217,10 @@ def run_experiment(
     Raises
     ------
     UnknownNameError
-        Unknown experiment, budget or executor.
+        Unknown experiment, budget, executor or override key.
     ConfigError
-        Bad trial count, seed or workers, or the folder holds another configuration.
+        Bad trial count, seed, workers or override value, or the folder holds another
+        configuration.
     OutputError
         The output folder cannot be created or written (raised before any trial runs).
     MissingDependencyError
@@ -218,7 +231,7 @@ def run_experiment(
     """
     start = time.perf_counter()
     exp = experiment if isinstance(experiment, Experiment) else get_experiment(experiment)
-    config = RunConfig.create(exp, budget, trials, seed)
+    config = RunConfig.create(exp, budget, trials, seed, overrides)
     runner = make_executor(executor, workers)
     runner.check(exp.run_trial, config.trial_config)
     folder = ResultsFolder(out_dir, exp.name)
@@ -237,6 +250,7 @@ def run_experiment(
         "budget": config.budget,
         "seed": config.seed,
         "n_trials": config.n_trials,
+        "overrides": dict(config.overrides),
         "config": config.as_dict(),
         "config_hash": config.hash,
         "version": ocskills.__version__,

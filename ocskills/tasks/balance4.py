@@ -10,6 +10,13 @@ Push (``push_model``):
   gives the initial velocities of Table 8.6: arm ``-0.4e-2 F``, hip ``+5.1e-2 F``, knee
   ``-7.4e-2 F``, ankle ``+1.2e-2 F`` [rad/s], i.e. in our order
   ``qd_0 = F [1.2e-2, -7.4e-2, 5.1e-2, -0.4e-2]``. Context ``s^0 = [F]``, thesis ``F = 25 N s``.
+- ``"shoulder"``: the same push ``F`` [N s] applied as what the thesis says it is, a horizontal
+  impulse at the shoulder of *our* model (the trunk's tip frame):
+  ``qd_0 = M(0)^-1 J_shoulder(0)^T [F, 0, 0]``, for ``F = 25 N s``
+  ``qd_0 = [0.028, -0.153, -1.236, -0.233]`` rad/s (mostly hip flexion). Table 8.6 was computed
+  on Atkeson and Stephens' model, whose parameters the thesis does not give; on our Winter model
+  its velocities carry 37 N s of momentum instead of 25 and drive the knee and the hip towards
+  their -0.05 / 0.1 rad limits (README, "Movement primitives"). Context ``s^0 = [F]``.
 - ``"physical"`` (ch. 10.5.1): ``s^0 = f`` (4,) are horizontal impulses [N s] on the shank,
   thigh, trunk and arm, each applied at the link's centre of mass ``c_i``, and
   ``qd_0 = M^-1 sum_i J_{c_i}^T [f_i, 0, 0]``. ``c_i`` lies on the segment from the link's joint
@@ -62,7 +69,9 @@ TABLE_8_6_LOWER = np.array([-0.8, -0.05, -2.0, -0.6])
 TABLE_8_6_UPPER = np.array([0.8, 2.5, 0.1, 3.0])
 #: Links that the per-body impulses of the physical push act on (at their centres of mass).
 PUSH_LINKS = ("shank", "thigh", "trunk", "arm")
-PUSH_MODELS = ("table", "physical")
+PUSH_MODELS = ("table", "shoulder", "physical")
+#: Push models whose context is the scalar ``[F]``.
+SCALAR_PUSH_MODELS = ("table", "shoulder")
 
 
 @dataclass(eq=False)
@@ -72,12 +81,12 @@ class Balance4Push(RigidBodyTask):
     Parameters
     ----------
     push : float or tuple of float, optional
-        Fixed context: ``F`` [N s] (``"table"``, default 25) or the impulse vector ``f`` (4,)
-        (``"physical"``, default: sampled).
+        Fixed context: ``F`` [N s] (``"table"``/``"shoulder"``, default 25) or the impulse
+        vector ``f`` (4,) (``"physical"``, default: sampled).
     push_model : str
-        ``"table"`` or ``"physical"``.
+        ``"table"``, ``"shoulder"`` or ``"physical"`` (module docstring).
     push_range : tuple of float, optional
-        ``"table"`` only: draw ``F ~ U(push_range)`` instead of the fixed push.
+        ``"table"``/``"shoulder"`` only: draw ``F ~ U(push_range)`` instead of the fixed push.
     push_norm : float
         ``"physical"``: sampled impulse vectors are normalised to this norm [N s] (25).
     arm_target : float
@@ -116,18 +125,20 @@ class Balance4Push(RigidBodyTask):
             raise ConfigError(
                 f"push_model must be one of {', '.join(PUSH_MODELS)}, got {self.push_model!r}"
             )
-        if self.push_model == "table":
+        if self.push_model in SCALAR_PUSH_MODELS:
             if self.push is None:
                 self.push = 25.0
             if not isinstance(self.push, int | float) or not np.isfinite(self.push):
                 raise ConfigError(
-                    f"push_model='table' needs a scalar push F [N s], got {self.push}"
+                    f"push_model={self.push_model!r} needs a scalar push F [N s], got {self.push}"
                 )
         else:
             if self.push is not None:
                 check_array("push", self.push, (4,))
             if self.push_range is not None:
-                raise ConfigError("push_range applies to push_model='table' only")
+                raise ConfigError(
+                    "push_range applies to push_model='table' or 'shoulder' only, not 'physical'"
+                )
         if self.push_range is not None:
             lo, hi = self.push_range
             if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
@@ -160,8 +171,8 @@ class Balance4Push(RigidBodyTask):
 
     @property
     def context_dim(self) -> int:
-        """1 (``[F]``, table push) or 4 (``f``, physical push)."""
-        return 1 if self.push_model == "table" else 4
+        """1 (``[F]``, table or shoulder push) or 4 (``f``, physical push)."""
+        return 1 if self.push_model in SCALAR_PUSH_MODELS else 4
 
     @property
     def reference_state(self) -> FloatArray:
@@ -177,7 +188,7 @@ class Balance4Push(RigidBodyTask):
 
     def sample_context(self, rng: np.random.Generator) -> FloatArray:
         """``[F]`` (fixed or ``U(push_range)``) or ``f`` (fixed or uniform direction, |f| = 25)."""
-        if self.push_model == "table":
+        if self.push_model in SCALAR_PUSH_MODELS:
             if self.push_range is not None:
                 return np.array([rng.uniform(*self.push_range)])
             return np.array([float(self.push)])  # type: ignore[arg-type]
@@ -192,8 +203,12 @@ class Balance4Push(RigidBodyTask):
             return TABLE_8_6_VELOCITY * float(context[0])
         q = np.zeros(self.n_q)
         impulse = np.zeros(self.n_q)
-        for name, f in zip(PUSH_LINKS, context, strict=True):
-            impulse += self.com_jacobian_of_link(name, q).T @ np.array([float(f), 0.0, 0.0])
+        if self.push_model == "shoulder":
+            jac = self.model.frame_jacobian("trunk_tip", q)
+            impulse += jac.T @ np.array([float(context[0]), 0.0, 0.0])
+        else:
+            for name, f in zip(PUSH_LINKS, context, strict=True):
+                impulse += self.com_jacobian_of_link(name, q).T @ np.array([float(f), 0.0, 0.0])
         return np.asarray(np.linalg.solve(self.model.mass_matrix(q), impulse))
 
     def com_jacobian_of_link(self, link: str, q: FloatArray) -> FloatArray:

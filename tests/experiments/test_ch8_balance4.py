@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ocskills.control.tracking import InverseDynamicsPolicy
-from ocskills.core.exceptions import BoundsError
+from ocskills.core.exceptions import BoundsError, UnknownNameError
 from ocskills.experiments import read_results, run_experiment
 from ocskills.experiments.ch8_balance4_learning import dmp_initial_mean, pi2_basis
 from ocskills.experiments.ch8_balance4_policies import (
@@ -49,6 +49,16 @@ def test_ch8_balance4_smoke(tmp_path: Path) -> None:
         assert (tmp_path / "ch8-balance4" / name).is_file(), name
     # the thesis' numbers are references only, never our metrics
     assert saved["metrics"]["best_pmp_cost"] != 307.0
+    # the sweep: the smaller push with Table 8.6, the full push with the shoulder impulse
+    assert "sweep_pmp_cost_F10" in saved["metrics"]
+    assert "sweep_pmp_cost_shoulder_push_F25" in saved["metrics"]
+
+
+def test_push_model_is_checked() -> None:
+    with pytest.raises(UnknownNameError, match="shoulder"):
+        make_balance_task({"push_model": "hip"})
+    with pytest.raises(UnknownNameError, match="table"):
+        make_balance_task({}, push_model="physical")  # a vector context: not this experiment
 
 
 def test_pmp_bounds_follow_our_joint_order() -> None:
@@ -98,8 +108,9 @@ def test_pi2_basis_shapes_and_values() -> None:
     assert np.all(g[:, :10].sum(axis=1) <= 1.0 + 1e-12)
 
 
-def test_shoulder_impulse_variant_is_an_impulse_at_the_shoulder() -> None:
-    task = make_balance_task({}, shoulder_impulse=True)
+def test_shoulder_push_is_an_impulse_at_the_shoulder() -> None:
+    task = make_balance_task({"push_model": "shoulder"})
+    assert make_balance_task({}, push_model="shoulder").push_model == "shoulder"
     x0 = task.initial_state(np.random.default_rng(0))
     q = np.zeros(4)
     # impulse-momentum: M(0) qd_0 = J_shoulder^T [F, 0, 0] (1e-9 relative)

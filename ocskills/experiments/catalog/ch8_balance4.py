@@ -1,9 +1,10 @@
 r"""``ch8-balance4``: PMP vs DMP on the 4-link push balancing (thesis ch. 8.3.2, Figs. 8.6-8.11).
 
 The robot (``balancer4``, Winter anthropometrics; ``models/README.md``) is pushed with
-``F = 25 N s`` (initial velocities of Table 8.6), has the torque limits 70/500/500/250 Nm, the
-joint ranges of Table 8.6 as fall conditions, control noise ``sigma = 10 Nm`` and the extrinsic
-cost eq. (8.6) (:mod:`ocskills.tasks.balance4`). One trial = one seed of every learner:
+``F = 25 N s`` (``push_model="table"``: the initial velocities of Table 8.6; ``"shoulder"``: the
+same push as an impulse at the shoulder of our model, :mod:`ocskills.tasks.balance4`), has the
+torque limits 70/500/500/250 Nm, the joint ranges of Table 8.6 as fall conditions, control
+noise ``sigma = 10 Nm`` and the extrinsic cost eq. (8.6). One trial = one seed of every learner:
 
 - PMP-CMA: ``N = 2`` via-points (the second the upright target), 29 parameters within
   Table 8.7, CMA-ES in the unit cube with exploration 0.1, AICO planning at ``plan_dt``
@@ -137,29 +138,32 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         "generalisation": {"pmp": pmp_gen, "dmp": dmp_gen},
         "model_samples": lrn_rec.get("model_samples", 0),
         "push_sweep": sweep,
+        "push_model": task.push_model,
+        "push": float(cfg.get("push", 25.0)),
     }
 
 
 def push_sweep(cfg: Mapping[str, Any], seed: int) -> list[dict[str, Any]]:
     """Diagnosis: PMP-CMA with the same budget at the smaller pushes ``cfg["push_sweep"]``.
 
-    With ``shoulder_impulse_diagnosis`` also at the full push applied as a physical impulse at
-    the shoulder of our model (:class:`ShoulderImpulseBalance4`) instead of Table 8.6.
-
-    Each final policy is evaluated in ``sweep_eval_rollouts`` noisy roll-outs at its push.
+    The sweep uses the run's ``push_model``; the push models in ``compare_push_models`` are also
+    run at the full push (default: the other scalar model, so a Table 8.6 run also learns with
+    the shoulder impulse of our model and vice versa). Each final policy is evaluated in
+    ``sweep_eval_rollouts`` noisy roll-outs at its push.
     """
+    own = str(cfg.get("push_model", "table"))
+    runs = [(float(p), own) for p in cfg.get("push_sweep", [])]
+    runs += [(float(cfg.get("push", 25.0)), str(m)) for m in cfg.get("compare_push_models", [])
+             if m != own]
     out = []
-    runs = [(float(p), False) for p in cfg.get("push_sweep", [])]
-    if cfg.get("shoulder_impulse_diagnosis", False):
-        runs.append((float(cfg.get("push", 25.0)), True))
-    for k, (push, shoulder) in enumerate(runs):
-        task = make_balance_task({**cfg, "push": push}, shoulder_impulse=shoulder)
+    for k, (push, model) in enumerate(runs):
+        task = make_balance_task({**cfg, "push": push}, push_model=model)
         s_learn, s_eval = spawn_seeds(seed + 1000 + k, 2)
         rec, pmp = learn_pmp(task, cfg, s_learn)
         ev = evaluate_policy(task, pmp.policy(np.asarray(rec["theta"]))[0],
                              int(cfg["sweep_eval_rollouts"]), s_eval)
         summary = _summary(ev)
-        out.append({"push": push, "shoulder_impulse": shoulder, "cost": summary["cost_mean"],
+        out.append({"push": push, "push_model": model, "cost": summary["cost_mean"],
                     "success_rate": summary["success_rate"], "curve": rec["curve"],
                     "plan_failure_rate": rec["plan_failures"] / max(1, rec["plans"])})
     return out
@@ -174,10 +178,11 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     best_p, best_d = int(np.argmin(pmp)), int(np.argmin(dmp))
     bp, bd = records[best_p]["metrics"], records[best_d]["metrics"]
     sweep = {}
+    own = str(config.get("push_model", "table"))
     for row in records[0].get("push_sweep", []):
         tag = f"F{row['push']:g}".replace(".", "_")
-        if row.get("shoulder_impulse"):
-            tag = "shoulder_impulse_" + tag
+        if row["push_model"] != own:
+            tag = f"{row['push_model']}_push_{tag}"
         sweep[f"sweep_pmp_cost_{tag}"] = float(row["cost"])
         sweep[f"sweep_pmp_success_rate_{tag}"] = float(row["success_rate"])
     return {
@@ -217,7 +222,7 @@ def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
 _COMMON = {"push": 25.0, "noise_std": 10.0, "dt": 0.01, "plan_dt": 0.02,
            "aico_joint_limits": True, "dmp_tracker": "id", "pi2_popsize": 10,
            "model_seed_rollouts": 20, "push_sweep": [], "sweep_eval_rollouts": 20,
-           "shoulder_impulse_diagnosis": True}
+           "push_model": "table", "compare_push_models": ["table", "shoulder"]}
 
 register(
     Experiment(
