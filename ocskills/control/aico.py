@@ -24,23 +24,19 @@ appendix of ch. 8 (eqs. (8.7)-(8.26), Algorithm 2). One iteration ("sweep"):
 Iterations stop when the relative change of the intrinsic cost ``L`` (the trajectory cost plus
 the active limit penalties, ch. 8.2.5) falls below ``tol``.
 
-Divergence guard (not in the thesis; ``guard="off"`` by default, i.e. Algorithm 2 as printed).
-Small control costs let a sweep demand very large torques (the torque-limit terms of eq.
-(8.17) only become active at the *next* linearisation), the simulated mode leaves the region
-where the linearisation holds, and the following linearisations produce exploding messages
-or states (``SolverError`` / ``DivergenceError``). ``guard="on_failure"`` runs Algorithm 2
-unchanged and, only if it fails, restarts from the initial trajectory as a Levenberg-Marquardt
-iteration: the proximal term ``lambda |u_t - u_hat_t|^2`` (:func:`proximal_prior`) is added to
-the control prior, a sweep is accepted if it succeeds and (after the first accepted sweep)
-does not increase ``L``; ``lambda`` starts at ``proximal_weight``, is multiplied by
-:data:`PROXIMAL_FACTOR` after a rejected sweep and divided by it after an accepted one (set to
-0 below :data:`MIN_PROXIMAL_RATIO` ``* proximal_weight``); convergence needs ``lambda <=
-proximal_weight``. The proximal term vanishes at a fixed point, so a converged guarded plan is
-a fixed point of Algorithm 2 (on LQ problems the Riccati optimum). ``guard="always"`` uses the
-Levenberg-Marquardt iteration from the start. Plans that succeed without the guard are
-identical with ``guard="on_failure"``. The message functions and the
-documented corrections of the printed equations are in
-:mod:`ocskills.control.gaussian_messages`.
+Divergence guard (not in the thesis; ``guard="off"`` by default, i.e. Algorithm 2 as printed):
+``guard="on_failure"`` runs Algorithm 2 unchanged and, only if it fails (``SolverError`` /
+``DivergenceError``), restarts from the initial trajectory as the Levenberg-Marquardt iteration
+of :mod:`ocskills.control.aico_guard` (the proximal control term of :func:`proximal_prior`);
+``guard="always"`` uses that iteration from the start. Plans that succeed without the guard
+are identical with ``guard="on_failure"``.
+
+Modules: the local model and the message sweep of one linearisation (steps 2-4) are in
+:mod:`ocskills.control.aico_sweep`, the rollout of the new mode (step 5) in
+:mod:`ocskills.control.aico_rollout`, the guard in :mod:`ocskills.control.aico_guard`; the
+message functions and the documented corrections of the printed equations are in
+:mod:`ocskills.control.gaussian_messages`. This module holds the driver :func:`aico` and
+re-exports the names that used to live here.
 
 Reading of Algorithm 2 where the listing is ambiguous:
 
@@ -74,309 +70,54 @@ V_bar is singular" where the Riccati form reports the divergence itself); with
 
 from __future__ import annotations
 
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ocskills.control import gaussian_messages as gm
-from ocskills.control import riccati_messages as rm
-from ocskills.control.compiled_dynamics import compiled_dynamics
+# The driver looks these helpers up in this module's namespace at call time (the planner
+# benchmark wraps linearize_trajectory, local_model, message_sweep and _simulate here).
+from ocskills.control.aico_guard import (
+    MAX_PROXIMAL_WEIGHT,
+    MIN_PROXIMAL_RATIO,
+    PROXIMAL_FACTOR,
+    Iterate,
+    proximal_iterations,
+    proximal_prior,
+    settled,
+)
+from ocskills.control.aico_rollout import BLOWUP
+from ocskills.control.aico_rollout import simulate_mode as _simulate
+from ocskills.control.aico_sweep import (
+    Limits,
+    Sweep,
+    limit_terms,
+    local_model,
+    message_sweep,
+    process_noise_covariance,
+)
 from ocskills.control.linearize import linearize_trajectory
 from ocskills.control.plan import Plan
 from ocskills.control.quadratic import TrajectoryCost
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError, SolverError
 from ocskills.core.protocols import Dynamics
-from ocskills.core.shapes import check_array, check_bounds
+from ocskills.core.shapes import check_array
+
+__all__ = [
+    "BLOWUP",
+    "MAX_PROXIMAL_WEIGHT",
+    "MIN_PROXIMAL_RATIO",
+    "PROXIMAL_FACTOR",
+    "Limits",
+    "Sweep",
+    "aico",
+    "local_model",
+    "message_sweep",
+    "proximal_prior",
+    "straight_path",
+]
 
 FloatArray = NDArray[np.float64]
-
-#: States beyond this magnitude count as a diverged iteration.
-BLOWUP = 1e10
-#: Factor by which the divergence guard raises (rejected sweep) or lowers (accepted) ``lambda``.
-PROXIMAL_FACTOR = 10.0
-#: The guard gives up when ``lambda`` would exceed this [cost / unit(u)^2].
-MAX_PROXIMAL_WEIGHT = 1e12
-#: ``lambda`` falls to 0 (the plain sweep) below this fraction of ``proximal_weight``.
-MIN_PROXIMAL_RATIO = 1e-4
-
-
-def proximal_prior(
-    H_hat: FloatArray, h: FloatArray, U: FloatArray, lam: float
-) -> tuple[FloatArray, FloatArray]:
-    r"""Add the proximal term ``lam |u_t - u_hat_t|^2`` to the control prior (eq. (8.17)).
-
-    ``lam (u - u_hat)^T (u - u_hat) = lam u^T u - 2 lam u_hat^T u + const`` in the cost
-    convention ``u^T H_hat u - 2 h^T u``, i.e. ``H_hat_t + lam I`` and ``h_t + lam u_hat_t``.
-    Its gradient vanishes at ``u = u_hat``, so a fixed point of the regularised iteration
-    (``U`` reproduced by the sweep) is one of the plain iteration; only the step length
-    changes (the Levenberg-Marquardt damping of the controls).
-
-    Parameters
-    ----------
-    H_hat, h : ndarray, shape (T, n_u, n_u), (T, n_u)
-    U : ndarray, shape (T, n_u)
-        Controls ``u_hat_t`` of the current linearisation.
-    lam : float
-        ``lambda`` [cost / unit(u)^2].
-    """
-    n_u = U.shape[-1]
-    return H_hat + lam * np.eye(n_u), h + lam * U
-
-
-class Sweep(NamedTuple):
-    """One AICO message-passing sweep at a fixed linearisation (steps 2-4 of Algorithm 2).
-
-    Attributes
-    ----------
-    o : ndarray, shape (T, n_u)
-    O : ndarray, shape (T, n_u, n_x)
-        Controller of eqs. (8.25), (8.26).
-    M : ndarray, shape (T, n_u, n_u)
-        Precision of ``P(u_t | x_t)``.
-    s, S : ndarray, shape (T + 1, n_x), (T + 1, n_x, n_x) or None
-        Forward messages (None when beliefs are not computed).
-    v, V : ndarray, shape (T + 1, n_x), (T + 1, n_x, n_x)
-        Backward messages (``v_T = 0``, ``V_T = 0``).
-    r, R : ndarray, shape (T + 1, n_x), (T + 1, n_x, n_x)
-        Task messages including the joint-limit terms.
-    h, H_hat : ndarray, shape (T, n_u), (T, n_u, n_u)
-        Control priors including the torque-limit terms.
-    belief_mean, belief_cov : ndarray or None
-        ``b_t`` of eq. (8.8) in moment form. With ``S_0 = 1e10 I`` the forward messages have
-        condition numbers near 1e10, so beliefs are accurate to about 1e-6 relative.
-    """
-
-    o: FloatArray
-    O: FloatArray  # noqa: E741 - the thesis' symbol
-    M: FloatArray
-    s: FloatArray | None
-    S: FloatArray | None
-    v: FloatArray
-    V: FloatArray
-    r: FloatArray
-    R: FloatArray
-    h: FloatArray
-    H_hat: FloatArray
-    belief_mean: FloatArray | None
-    belief_cov: FloatArray | None
-
-
-def message_sweep(
-    A: FloatArray,
-    a: FloatArray,
-    B: FloatArray,
-    R: FloatArray,
-    r: FloatArray,
-    H_hat: FloatArray,
-    h: FloatArray,
-    Q: FloatArray,
-    x0: FloatArray,
-    prior_precision: float = 1e10,
-    compute_beliefs: bool = True,
-) -> Sweep:
-    r"""Forward messages, backward messages and controller of one linearisation.
-
-    Parameters
-    ----------
-    A : ndarray, shape (T, n_x, n_x)
-    a : ndarray, shape (T, n_x)
-    B : ndarray, shape (T, n_x, n_u)
-        Linearised dynamics ``x_{t+1} = A_t x_t + a_t + B_t u_t`` (eq. (8.12)).
-    R, r : ndarray, shape (T + 1, n_x, n_x), (T + 1, n_x)
-        Task messages (eq. (8.13)).
-    H_hat, h : ndarray, shape (T, n_u, n_u), (T, n_u)
-        Control priors (eq. (8.17)); ``H_hat_t`` positive definite.
-    Q : ndarray, shape (T, n_x, n_x)
-        Process noise.
-    x0 : ndarray, shape (n_x,)
-        Initial state; ``alpha_0 = N[x | S_0 x_0, S_0]`` with ``S_0 = prior_precision I``.
-    prior_precision : float
-        ``S_0`` of Algorithm 2 (1e10).
-    compute_beliefs : bool
-        Compute forward messages and beliefs (they need invertible ``A_t``; the controller
-        does not use them).
-
-    Returns
-    -------
-    Sweep
-    """
-    T, n_x = a.shape
-    v, V, ctrl = rm.backward_pass(r, R, A, a, B, H_hat, h, Q)
-    s = S = mean = cov = None
-    if compute_beliefs:
-        A_inv = gm.invert_transition(A)
-        S0 = prior_precision * np.eye(n_x)
-        s, S = rm.forward_pass(S0 @ x0, S0, r, R, A_inv, a, B, H_hat, h, Q)
-        mean, cov = gm.belief(s, S, v, V, r, R)
-    return Sweep(ctrl.o, ctrl.O, ctrl.M, s, S, v, V, r, R, h, H_hat, mean, cov)
-
-
-class _Iterate(NamedTuple):
-    """An iterate of Algorithm 2: the mode, the blended controller, its cost and sweep."""
-
-    X: FloatArray
-    U: FloatArray
-    o: FloatArray
-    O: FloatArray  # noqa: E741 - the thesis' symbol
-    L: float
-    sweep: Sweep | None
-    Q: FloatArray
-
-
-def _process_noise(value: Any, T: int, n_x: int) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n_x)
-    elif arr.ndim == 1:
-        arr = np.diag(check_array("process_noise", arr, (n_x,)))
-    if arr.ndim == 2:
-        arr = np.broadcast_to(check_array("process_noise", arr, (n_x, n_x)), (T, n_x, n_x))
-    arr = check_array("process_noise", arr, (T, n_x, n_x))
-    if not np.allclose(arr, np.swapaxes(arr, 1, 2), rtol=1e-10, atol=1e-14):
-        raise ConfigError("process_noise must be symmetric")
-    if np.min(np.linalg.eigvalsh(arr)) < -1e-12 * max(1.0, float(np.abs(arr).max())):
-        raise ConfigError("process_noise must be positive semi-definite (a covariance)")
-    return np.array(arr)
-
-
-def _bounds(name: str, low: Any, high: Any, n: int) -> tuple[FloatArray, FloatArray]:
-    lo = np.full(n, -np.inf) if low is None else np.asarray(low, dtype=np.float64)
-    hi = np.full(n, np.inf) if high is None else np.asarray(high, dtype=np.float64)
-    lo, hi = np.broadcast_to(lo, (n,)).copy(), np.broadcast_to(hi, (n,)).copy()
-    return check_bounds(name, lo, hi)
-
-
-def _weight(name: str, value: Any, n: int) -> FloatArray:
-    w = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
-    if not np.all(np.isfinite(w)) or np.any(w <= 0):
-        raise ConfigError(f"{name} must be positive and finite, got {value!r}")
-    return w
-
-
-class _Limits(NamedTuple):
-    u_low: FloatArray
-    u_high: FloatArray
-    u_weight: FloatArray
-    x_low: FloatArray
-    x_high: FloatArray
-    x_weight: FloatArray
-
-    def penalty(self, X: FloatArray, U: FloatArray) -> float:
-        return float(np.sum(gm.limit_penalty(U, self.u_low, self.u_high, self.u_weight))
-                     + np.sum(gm.limit_penalty(X, self.x_low, self.x_high, self.x_weight)))
-
-
-def local_model(
-    cost: TrajectoryCost, X: FloatArray, U: FloatArray, limits: _Limits
-) -> tuple[FloatArray, FloatArray, gm.ControlPrior]:
-    """Task messages and control priors at ``(X, U)`` (eqs. (8.13), (8.17), Algorithm 2).
-
-    Returns
-    -------
-    R, r : ndarray, shape (T + 1, n_x, n_x), (T + 1, n_x)
-    prior : ControlPrior
-        Batched over ``t = 0 .. T-1``.
-
-    Raises
-    ------
-    ConfigError
-        If the cost couples states and controls (``l_ux != 0``): AICO factorises
-        ``P(z_t | x_t, u_t) = P(z_t | x_t) P(u_t)``.
-    """
-    qm = cost.quadratize(X, U)
-    lux = np.asarray(qm.lux, dtype=np.float64)
-    scale = max(1.0, float(np.abs(qm.lxx).max()), float(np.abs(qm.luu).max()))
-    if lux.size and float(np.abs(lux).max()) > 1e-10 * scale:
-        raise ConfigError(
-            "AICO needs a cost without state-control cross terms (l_ux = 0), since it factorises "
-            "P(z_t | x_t, u_t) = P(z_t | x_t) P(u_t) (eqs. (8.13), (8.14)); use iLQG instead"
-        )
-    R, r = gm.task_message(np.asarray(qm.lxx), np.asarray(qm.lx), X)
-    H, hc = gm.task_message(np.asarray(qm.luu), np.asarray(qm.lu), U)
-    R, r = gm.state_limit_message(R, r, X, limits.x_low, limits.x_high, limits.x_weight)
-    prior = gm.control_prior(H, hc, U, limits.u_low, limits.u_high, limits.u_weight)
-    eig = np.linalg.eigvalsh(prior.H_hat)
-    if np.any(eig.min(axis=-1) <= 0):
-        t = int(np.flatnonzero(eig.min(axis=-1) <= 0)[0])
-        raise ConfigError(
-            f"AICO needs a positive definite control cost (H_t = l_uu / 2 > 0, eq. (8.14)); "
-            f"step {t} has smallest eigenvalue {eig[t].min():.3g}"
-        )
-    return R, r, prior
-
-
-def _simulate(
-    dynamics: Dynamics,
-    x0: FloatArray,
-    o: FloatArray,
-    O: FloatArray,  # noqa: E741
-    A: FloatArray,
-    a: FloatArray,
-    B: FloatArray,
-    linear: bool,
-) -> tuple[FloatArray, FloatArray]:
-    """Roll out ``u_t = o_t + O_t x_t`` on the linearised model or on ``dynamics``.
-
-    The linear case runs the closed loop ``x_{t+1} = (A_t + B_t O_t) x_t + (a_t + B_t o_t)``
-    with the closed-loop terms built in one batched product; the nonlinear case uses the
-    compiled rollout when ``dynamics`` has a CasADi step function
-    (:mod:`ocskills.control.compiled_dynamics`). Divergence is checked once, after the loop,
-    and reported at the first bad step; a failed compiled rollout is repeated step by step
-    so that ``dynamics.step`` decides what to raise.
-    """
-    T = o.shape[0]
-    if linear:
-        A_cl = A + B @ O
-        a_cl = a + (B @ o[:, :, None])[:, :, 0]
-        X = np.empty((T + 1, x0.shape[0]))
-        X[0] = x0
-        with np.errstate(all="ignore"):
-            for t in range(T):
-                X[t + 1] = A_cl[t] @ X[t] + a_cl[t]
-            U = o + (O @ X[:-1, :, None])[:, :, 0]
-        _check_blowup(X)
-        return X, U
-    fast = compiled_dynamics(dynamics) if T > 0 else None
-    if fast is not None and np.all(np.isfinite(o)) and np.all(np.isfinite(O)):
-        # u = o + 0 k + O (x - 0): the law of the forward pass with a zero nominal state
-        n_u = o.shape[1]
-        Xn, Un = fast.rollout_feedback(np.zeros((T + 1, x0.shape[0])), o, np.zeros_like(o), O,
-                                       np.zeros(1), np.full(n_u, -np.inf), np.full(n_u, np.inf),
-                                       x0=x0)
-        if np.all(np.isfinite(Xn)) and np.abs(Xn).max() <= BLOWUP:
-            return Xn[0], Un[0]
-    return _simulate_steps(dynamics, x0, o, O)
-
-
-def _blowup_error(t: int) -> DivergenceError:
-    return DivergenceError(
-        f"AICO iteration diverged: the simulated state at step {t} is non-finite or "
-        f"exceeds {BLOWUP:.0e}; try a learning rate eta < 1, a better initial trajectory "
-        "or larger control costs"
-    )
-
-
-def _check_blowup(X: FloatArray) -> None:
-    with np.errstate(invalid="ignore"):
-        bad = ~np.isfinite(X[1:]).all(axis=1) | (np.abs(X[1:]).max(axis=1) > BLOWUP)
-    if np.any(bad):
-        raise _blowup_error(int(np.argmax(bad)) + 1)
-
-
-def _simulate_steps(
-    dynamics: Dynamics, x0: FloatArray, o: FloatArray, O: FloatArray  # noqa: E741
-) -> tuple[FloatArray, FloatArray]:
-    T = o.shape[0]
-    X = np.zeros((T + 1, x0.shape[0]))
-    U = np.zeros_like(o)
-    X[0] = x0
-    for t in range(T):
-        U[t] = o[t] + O[t] @ X[t]
-        X[t + 1] = dynamics.step(X[t], U[t])
-        if not np.all(np.isfinite(X[t + 1])) or np.abs(X[t + 1]).max() > BLOWUP:
-            raise _blowup_error(t + 1)
-    return X, U
 
 
 def aico(
@@ -502,11 +243,10 @@ def aico(
         )
     if not (np.isfinite(prior_precision) and prior_precision > 0):
         raise ConfigError(f"prior_precision must be positive, got {prior_precision!r}")
-    ul, uh = _bounds("torque limits", u_low, u_high, n_u)
-    xl, xh = _bounds("state limits", x_low, x_high, n_x)
-    limits = _Limits(ul, uh, _weight("torque_limit_weight", torque_limit_weight, n_u),
-                     xl, xh, _weight("state_limit_weight", state_limit_weight, n_x))
-    Q0 = _process_noise(process_noise, T, n_x)
+    limits = limit_terms(u_low, u_high, torque_limit_weight, x_low, x_high, state_limit_weight,
+                         n_u, n_x)
+    ul, uh = limits.u_low, limits.u_high
+    Q0 = process_noise_covariance(process_noise, T, n_x)
     sig2 = (np.zeros(n_u) if control_noise_std is None
             else check_array("control_noise_std", control_noise_std, (n_u,)) ** 2)
     X = (np.repeat(x0v[None], T + 1, axis=0) if X_init is None
@@ -518,9 +258,13 @@ def aico(
     def intrinsic(Xk: FloatArray, Uk: FloatArray) -> float:
         return float(cost.total(Xk, Uk)) + limits.penalty(Xk, Uk)
 
-    def step(Xk: FloatArray, Uk: FloatArray, o_prev: FloatArray | None, O_prev: FloatArray,
-             lam: float, it: int) -> _Iterate:
-        """One iteration of Algorithm 2 at ``(Xk, Uk)``, proximal weight ``lam``."""
+    def initial(Xk: FloatArray, Uk: FloatArray) -> Iterate:
+        return Iterate(Xk, Uk, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)), intrinsic(Xk, Uk),
+                       None, Q0)
+
+    def step(state: Iterate, first: bool, lam: float, it: int) -> Iterate:
+        """One iteration of Algorithm 2 from ``state``, proximal weight ``lam``."""
+        Xk, Uk = state.X, state.U
         A, B, a = linearize_trajectory(dynamics, Xk, Uk)
         Qk = Q0 if control_noise_std is None else Q0 + np.einsum("tiu,u,tju->tij", B, sig2, B)
         R, r, prior = local_model(cost, Xk, Uk, limits)
@@ -535,22 +279,19 @@ def aico(
                 f"AICO messages became non-finite in iteration {it}; the cost or dynamics "
                 "produce an ill-posed local problem"
             )
-        if o_prev is None:  # first iteration: o_hat = o, O_hat = O
+        if first:  # first iteration: o_hat = o, O_hat = O
             o_new, O_new = sw.o.copy(), sw.O.copy()
         else:
-            o_new = (1.0 - eta) * o_prev + eta * sw.o
-            O_new = (1.0 - eta) * O_prev + eta * sw.O
+            o_new = (1.0 - eta) * state.o + eta * sw.o
+            O_new = (1.0 - eta) * state.O + eta * sw.O
         Xn, Un = _simulate(dynamics, x0v, o_new, O_new, A, a, B, simulate == "linear")
         L = intrinsic(Xn, Un)
         if not np.isfinite(L):
             raise DivergenceError(f"AICO intrinsic cost became non-finite in iteration {it}")
-        return _Iterate(Xn, Un, o_new, O_new, L, sw, Qk)
+        return Iterate(Xn, Un, o_new, O_new, L, sw, Qk)
 
-    def settled(L: float, prev: float) -> bool:
-        return abs(L - prev) <= tol * max(abs(prev), 1e-12)
-
-    history = [intrinsic(X, U)]
-    state = _Iterate(X, U, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)), history[0], None, Q0)
+    state = initial(X, U)
+    history = [state.L]
     converged = False
     iterations = 0
     guard_info: dict[str, Any] = {"mode": guard, "restarted": False, "lambda": 0.0}
@@ -559,10 +300,10 @@ def aico(
         try:
             for k in range(max_iter):
                 iterations = k + 1
-                state = step(state.X, state.U, None if k == 0 else state.o, state.O, 0.0, k)
+                state = step(state, k == 0, 0.0, k)
                 prev = history[-1]
                 history.append(state.L)
-                if k >= 1 and settled(state.L, prev):
+                if k >= 1 and settled(state.L, prev, tol):
                     converged = True
                     break
         except (SolverError, DivergenceError) as exc:
@@ -572,43 +313,11 @@ def aico(
                               unguarded_history=tuple(history), unguarded_iterations=iterations)
             plain = False
     if not plain:
-        # Levenberg-Marquardt iteration (see proximal_prior): from the initial trajectory,
-        # lambda raised on a failed or cost-increasing sweep, lowered on an accepted one.
-        history = [intrinsic(X_start, U_start)]
-        state = _Iterate(X_start, U_start, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)),
-                         history[0], None, Q0)
-        lam, rejected, accepted = float(proximal_weight), 0, 0
-        last: Exception | None = None
-        for _ in range(max_iter):
-            iterations += 1
-            try:
-                new = step(state.X, state.U, None if accepted == 0 else state.o, state.O, lam,
-                           iterations - 1)
-            except (SolverError, DivergenceError) as err:
-                last, ok = err, False
-            else:
-                ok = accepted == 0 or new.L <= history[-1]
-            if not ok:
-                rejected += 1
-                lam = max(lam * PROXIMAL_FACTOR, float(proximal_weight))
-                if lam > MAX_PROXIMAL_WEIGHT:
-                    break
-                continue
-            done = accepted >= 1 and lam <= proximal_weight and settled(new.L, history[-1])
-            state = new
-            history.append(new.L)
-            accepted += 1
-            lam = 0.0 if lam / PROXIMAL_FACTOR < MIN_PROXIMAL_RATIO * proximal_weight \
-                else lam / PROXIMAL_FACTOR
-            if done:
-                converged = True
-                break
-        if accepted == 0:
-            raise DivergenceError(
-                f"AICO diverged and no sweep of the Levenberg-Marquardt guard was accepted "
-                f"({iterations} sweeps, last proximal weight {lam:.1e}); last failure: {last}"
-            ) from last
-        guard_info.update(**{"lambda": lam, "rejected": rejected, "accepted": accepted})
+        run = proximal_iterations(step, initial(X_start, U_start), max_iter, proximal_weight,
+                                  tol, iterations)
+        state, history, converged, iterations = run.state, run.history, run.converged, run.sweeps
+        guard_info.update(**{"lambda": run.lam, "rejected": run.rejected,
+                             "accepted": run.accepted})
     X, U, o_hat, O_hat, sweep, Q = state.X, state.U, state.o, state.O, state.sweep, state.Q
     F = np.asarray(dynamics.step(X[:-1], U), dtype=np.float64).reshape(T, n_x)
     info: dict[str, Any] = {

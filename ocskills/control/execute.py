@@ -27,7 +27,7 @@ import numpy as np
 
 from ocskills.control.plan import Plan
 from ocskills.control.quadratic import TrajectoryCost
-from ocskills.control.tracking import control_bounds
+from ocskills.control.tracking_gains import control_bounds
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Dynamics, Policy
 from ocskills.core.records import Trajectory

@@ -26,7 +26,7 @@ import numpy as np
 from ocskills.control.execute import bound_violation, execute
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.quadratic import TrajectoryCost
-from ocskills.control.tracking import control_bounds
+from ocskills.control.tracking_gains import control_bounds
 from ocskills.core.exceptions import ConfigError, DivergenceError
 from ocskills.core.protocols import Dynamics, Policy
 from ocskills.core.seeding import make_rng

@@ -27,14 +27,20 @@ deviations under *Notes*. The forms used are algebraically identical to the (cor
 printed ones but need neither ``Q_bar^{-1}`` nor ``S_bar^{-1}`` / ``V_bar^{-1}``, so they stay
 defined for ``Q = 0`` and singular task precisions.
 
+Modules: this one holds the notation, the task messages and control priors with the limit
+terms, the controller and the beliefs; the ``Q_bar`` forms of eqs. (8.18)-(8.24)
+(:func:`integrated_transition`, :func:`forward_update`, :func:`forward_messages`,
+:func:`backward_update`, :func:`backward_messages`) live in
+:mod:`ocskills.control.qbar_messages` and are re-exported here.
+
 Small control costs: ``Q_bar = Q + B H_hat^{-1} B^T`` is ~``1 / H`` (up to 1e9 for the control
-costs of Table 8.7), and the ``Q_bar`` forms (:func:`backward_update`,
-:func:`backward_messages`, :func:`forward_update`, :func:`forward_messages`) lose accuracy
-(``I + Q_bar V_bar`` numerically singular). :func:`backward_pass` (backward messages and
-controller together, the Riccati recursion) and :func:`forward_pass` (noise ``Q`` first, then
-the integrated control by the Woodbury identity) compute the same messages from ``a, B,
-H_hat, h, Q`` without forming ``Q_bar`` or ``H_hat^{-1}``; AICO uses them. The ``Q_bar``
-forms are kept as the direct transcription of eqs. (8.19)-(8.24).
+costs of Table 8.7), and the ``Q_bar`` forms lose accuracy (``I + Q_bar V_bar`` numerically
+singular). :func:`~ocskills.control.riccati_messages.backward_pass` (backward messages and
+controller together, the Riccati recursion) and
+:func:`~ocskills.control.riccati_messages.forward_pass` (noise ``Q`` first, then the
+integrated control by the Woodbury identity) compute the same messages from ``a, B, H_hat, h,
+Q`` without forming ``Q_bar`` or ``H_hat^{-1}``; AICO uses them. The ``Q_bar`` forms are kept
+as the direct transcription of eqs. (8.19)-(8.24).
 """
 
 from __future__ import annotations
@@ -43,38 +49,46 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
+from ocskills.control.batched_linalg import matvec as _mv
+from ocskills.control.batched_linalg import solve as _solve
+from ocskills.control.batched_linalg import solve_vec as _solve_vec
+from ocskills.control.batched_linalg import sym as _sym
+from ocskills.control.batched_linalg import transpose as _t
 from ocskills.control.limit_costs import box_limit_model, box_penalty
+from ocskills.control.qbar_messages import (
+    Transition,
+    backward_messages,
+    backward_update,
+    forward_messages,
+    forward_update,
+    integrated_transition,
+)
 from ocskills.core.exceptions import SolverError
+
+__all__ = [
+    "MAX_CONDITION",
+    "ControlPrior",
+    "Controller",
+    "Transition",
+    "backward_messages",
+    "backward_update",
+    "belief",
+    "control_prior",
+    "feedback_controller",
+    "forward_messages",
+    "forward_update",
+    "integrated_transition",
+    "invert_transition",
+    "limit_penalty",
+    "state_limit_message",
+    "task_message",
+]
 
 FloatArray = NDArray[np.float64]
 
 #: Largest condition number of ``A_t`` accepted by the forward message (it needs ``A_t^{-1}``).
 MAX_CONDITION = 1e12
-
-
-def _t(M: FloatArray) -> FloatArray:
-    return M.swapaxes(-1, -2)
-
-
-def _sym(M: FloatArray) -> FloatArray:
-    return 0.5 * (M + _t(M))
-
-
-def _mv(M: FloatArray, v: FloatArray) -> FloatArray:
-    return (M @ v[..., None])[..., 0]
-
-
-def _solve(M: FloatArray, b: FloatArray, what: str) -> FloatArray:
-    try:
-        return np.asarray(np.linalg.solve(M, b), dtype=np.float64)
-    except np.linalg.LinAlgError as exc:
-        raise SolverError(f"AICO: {what} is singular") from exc
-
-
-def _solve_vec(M: FloatArray, b: FloatArray, what: str) -> FloatArray:
-    return _solve(M, b[..., None], what)[..., 0]
 
 
 class ControlPrior(NamedTuple):
@@ -94,21 +108,6 @@ class ControlPrior(NamedTuple):
     h: FloatArray
     upper_active: NDArray[np.bool_]
     lower_active: NDArray[np.bool_]
-
-
-class Transition(NamedTuple):
-    """Transition with the controls integrated out, eq. (8.18).
-
-    Attributes
-    ----------
-    a_hat : ndarray, shape (..., n_x)
-        ``a_t + B_t H_hat_t^{-1} h_t``.
-    Q_bar : ndarray, shape (..., n_x, n_x)
-        ``Q_t + B_t H_hat_t^{-1} B_t^T``.
-    """
-
-    a_hat: FloatArray
-    Q_bar: FloatArray
 
 
 class Controller(NamedTuple):
@@ -251,39 +250,6 @@ def limit_penalty(
     return box_penalty(flat, low, high, w).reshape(value.shape[:-1])
 
 
-def integrated_transition(
-    A: FloatArray, a: FloatArray, B: FloatArray, H_hat: FloatArray, h: FloatArray, Q: FloatArray
-) -> Transition:
-    r"""Integrate the controls out of the transition, eq. (8.18).
-
-    .. math:: \int N(x' | A x + a + B u, Q) \, N[u | h, \hat H] \, du
-              = N(x' | A x + \hat a, \bar Q), \quad
-              \hat a = a + B \hat H^{-1} h, \quad \bar Q = Q + B \hat H^{-1} B^T
-
-    (``u ~ N(H_hat^{-1} h, H_hat^{-1})`` pushed through the linear map, plus noise ``Q``).
-
-    Parameters
-    ----------
-    A : ndarray, shape (..., n_x, n_x)
-    a : ndarray, shape (..., n_x)
-        Affine term of the linearised dynamics (eq. (8.12)).
-    B : ndarray, shape (..., n_x, n_u)
-    H_hat : ndarray, shape (..., n_u, n_u)
-        Control precision (must be positive definite).
-    h : ndarray, shape (..., n_u)
-    Q : ndarray, shape (..., n_x, n_x)
-        Process-noise covariance ``Q_t``.
-
-    Notes
-    -----
-    The text after eq. (8.18) writes ``a_hat_t = a_t + B_t H_t^{-1} h_t``; eq. (8.18) itself
-    (and the propagation rule) gives ``H_hat_t^{-1}``, which is used.
-    """
-    Hinv_Bt = _solve(H_hat, _t(B), "control precision H_hat_t")
-    Hinv_h = _solve_vec(H_hat, h, "control precision H_hat_t")
-    return Transition(a + _mv(B, Hinv_h), _sym(Q + B @ Hinv_Bt))
-
-
 def invert_transition(A: FloatArray) -> FloatArray:
     """``A_t^{-1}``, needed by the forward message (eqs. (8.19)-(8.21)).
 
@@ -304,236 +270,6 @@ def invert_transition(A: FloatArray) -> FloatArray:
             "(disable the beliefs with compute_beliefs=False to plan without them)"
         )
     return np.asarray(np.linalg.inv(A), dtype=np.float64)
-
-
-def forward_update(
-    s: FloatArray,
-    S: FloatArray,
-    r: FloatArray,
-    R: FloatArray,
-    A_inv: FloatArray,
-    a_hat: FloatArray,
-    Q_bar: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    r"""One forward message update ``alpha_{t-1} -> alpha_t``, eqs. (8.9), (8.19)-(8.21).
-
-    ``alpha_t(x) = \int N(x | A x' + \hat a, \bar Q) N[x' | \bar s, \bar S] dx'`` with
-    ``S_bar = S_{t-1} + R_{t-1}``, ``s_bar = s_{t-1} + r_{t-1}`` (all step-``t-1`` quantities):
-
-    .. math::
-
-        S_t &= (A^{-T} - K_s) \bar S A^{-1}, \\
-        s_t &= (A^{-T} - K_s) (\bar s + \bar S A^{-1} \hat a), \\
-        K_s &= A^{-T} \bar S (\bar S + A^T \bar Q^{-1} A)^{-1},
-
-    evaluated as ``A^{-T} - K_s = A^{-T} (I + \bar S W)^{-1}`` with
-    ``W = A^{-1} \bar Q A^{-T}`` (Woodbury), which needs no ``Q_bar^{-1}``. In moment form this
-    is ``S_t^{-1} = A \bar S^{-1} A^T + \bar Q``, ``S_t^{-1} s_t = A \bar S^{-1} \bar s + \hat a``.
-
-    Parameters
-    ----------
-    s, S : ndarray, shape (..., n_x), (..., n_x, n_x)
-        ``alpha_{t-1}``.
-    r, R : ndarray, shape (..., n_x), (..., n_x, n_x)
-        ``phi_{t-1}``.
-    A_inv : ndarray, shape (..., n_x, n_x)
-        ``A_{t-1}^{-1}`` (:func:`invert_transition`).
-    a_hat, Q_bar : ndarray
-        :class:`Transition` of step ``t - 1``.
-
-    Returns
-    -------
-    s_t : ndarray, shape (..., n_x)
-    S_t : ndarray, shape (..., n_x, n_x)
-
-    Notes
-    -----
-    Deviations from the printed equations, all derived from eq. (8.9) with eq. (8.18):
-
-    - (8.19), (8.21) print ``S_{t-1}``; eq. (8.9) multiplies in ``phi_{t-1}``, so it is
-      ``S_bar_{t-1} = S_{t-1} + R_{t-1}`` (as ``s_bar_{t-1}`` in (8.20)).
-    - (8.21) prints ``A^{-T} Q_bar^{-1} A^{-1}`` inside the inverse; the propagation rule gives
-      ``A^T Q_bar^{-1} A`` (the printed form is wrong unless ``A`` is orthogonal; scalar check:
-      ``S_t = 1 / (a^2 / S_bar + q)``).
-    - (8.20) adds ``B H_hat^{-1} h`` to ``a_hat``, which already contains it; it enters once.
-    """
-    S_bar = _sym(S + R)
-    s_bar = s + r
-    W = A_inv @ Q_bar @ _t(A_inv)
-    n = S.shape[-1]
-    # C = A^{-T} - K_s = A^{-T} (I + S_bar W)^{-1} = [(I + W S_bar)^{-1} A^{-1}]^T
-    C = _t(_solve(np.eye(n) + W @ S_bar, A_inv, "I + S_bar W (forward message)"))
-    S_next = _sym(C @ S_bar @ A_inv)
-    s_next = _mv(C, s_bar + _mv(S_bar @ A_inv, a_hat))
-    return s_next, S_next
-
-
-def forward_messages(
-    s0: FloatArray,
-    S0: FloatArray,
-    r: FloatArray,
-    R: FloatArray,
-    A_inv: FloatArray,
-    a_hat: FloatArray,
-    Q_bar: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    r"""All forward messages ``alpha_t = N[x | s_t, S_t]``, ``t = 0 .. T``, from ``alpha_0``.
-
-    The recursion of :func:`forward_update` (eqs. (8.19)-(8.21)) over a whole horizon with
-    the per-step work inlined (``W_t = A_t^{-1} Q_bar_t A_t^{-T}`` for all steps at once, one
-    LAPACK ``dgesv`` per step); equal to calling :func:`forward_update` step by step up to
-    rounding.
-
-    Parameters
-    ----------
-    s0, S0 : ndarray, shape (n_x,), (n_x, n_x)
-        ``alpha_0`` (symmetric ``S0``, e.g. ``S_0 = 1e10 I``, ``s_0 = S_0 x_0``).
-    r, R : ndarray, shape (T + 1, n_x), (T + 1, n_x, n_x)
-        Task messages ``phi_t`` (step ``T`` is not used).
-    A_inv : ndarray, shape (T, n_x, n_x)
-        :func:`invert_transition` of every step.
-    a_hat, Q_bar : ndarray, shape (T, n_x), (T, n_x, n_x)
-        :class:`Transition` of every step.
-
-    Returns
-    -------
-    s : ndarray, shape (T + 1, n_x)
-    S : ndarray, shape (T + 1, n_x, n_x)
-
-    Raises
-    ------
-    SolverError
-        If some ``I + W_t S_bar_t`` is singular.
-    """
-    T, n = a_hat.shape
-    s = np.zeros((T + 1, n))
-    S = np.zeros((T + 1, n, n))
-    s[0], S[0] = s0, _sym(np.asarray(S0, dtype=np.float64))
-    eye = np.eye(n)
-    R_sym = _sym(np.asarray(R, dtype=np.float64))  # S_t is symmetric (see backward_messages)
-    W = A_inv @ Q_bar @ _t(A_inv)
-    for t in range(1, T + 1):
-        S_bar = S[t - 1] + R_sym[t - 1]
-        s_bar = s[t - 1] + r[t - 1]
-        # C = A^{-T} (I + S_bar W)^{-1} = [(I + W S_bar)^{-1} A^{-1}]^T
-        _, _, X, info = lapack.dgesv(eye + W[t - 1] @ S_bar, A_inv[t - 1])
-        if info != 0:
-            raise SolverError("AICO: I + S_bar W (forward message) is singular")
-        C = np.ascontiguousarray(X).T  # the memory layout of np.linalg.solve's result
-        St = C @ S_bar @ A_inv[t - 1]
-        S[t] = 0.5 * (St + St.T)
-        s[t] = _mv(C, s_bar + _mv(S_bar @ A_inv[t - 1], a_hat[t - 1]))
-    return s, S
-
-
-def backward_update(
-    v_next: FloatArray,
-    V_next: FloatArray,
-    r_next: FloatArray,
-    R_next: FloatArray,
-    A: FloatArray,
-    a_hat: FloatArray,
-    Q_bar: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    r"""One backward message update ``beta_{t+1} -> beta_t``, eqs. (8.10), (8.22)-(8.24).
-
-    ``beta_t(x) = \int N(x' | A x + \hat a, \bar Q) N[x' | \bar v, \bar V] dx'`` with
-    ``V_bar = V_{t+1} + R_{t+1}``, ``v_bar = v_{t+1} + r_{t+1}``:
-
-    .. math::
-
-        V_t &= (A^T - K_v) \bar V A, \\
-        v_t &= (A^T - K_v) (\bar v - \bar V \hat a), \\
-        K_v &= A^T \bar V (\bar V + \bar Q^{-1})^{-1},
-
-    evaluated as ``A^T - K_v = A^T (I + \bar V \bar Q)^{-1}`` (Woodbury), which needs neither
-    ``Q_bar^{-1}`` nor ``V_bar^{-1}`` (``V_bar_T = R_T`` may be singular, ``Q`` may be 0). For
-    ``Q = 0`` this is the Riccati recursion of the cost ``x^T R x + u^T H u``:
-    ``V_bar_t`` is the cost-to-go Hessian in the thesis' no-1/2 convention.
-
-    Parameters
-    ----------
-    v_next, V_next : ndarray, shape (..., n_x), (..., n_x, n_x)
-        ``beta_{t+1}``.
-    r_next, R_next : ndarray, shape (..., n_x), (..., n_x, n_x)
-        ``phi_{t+1}``.
-    A : ndarray, shape (..., n_x, n_x)
-        ``A_t``.
-    a_hat, Q_bar : ndarray
-        :class:`Transition` of step ``t``.
-
-    Returns
-    -------
-    v_t : ndarray, shape (..., n_x)
-    V_t : ndarray, shape (..., n_x, n_x)
-
-    Notes
-    -----
-    Deviation from the printed (8.23): it subtracts ``V_bar (a_hat + B H_hat^{-1} h)``; since
-    ``a_hat`` already contains ``B H_hat^{-1} h`` (eq. (8.18)) the correct term is
-    ``V_bar a_hat``.
-    """
-    V_bar = _sym(V_next + R_next)
-    v_bar = v_next + r_next
-    n = V_bar.shape[-1]
-    # C = A^T - K_v = A^T (I + V_bar Q_bar)^{-1} = [(I + Q_bar V_bar)^{-1} A]^T
-    C = _t(_solve(np.eye(n) + Q_bar @ V_bar, A, "I + Q_bar V_bar (backward message)"))
-    V = _sym(C @ V_bar @ A)
-    v = _mv(C, v_bar - _mv(V_bar, a_hat))
-    return v, V
-
-
-def backward_messages(
-    r: FloatArray,
-    R: FloatArray,
-    A: FloatArray,
-    a_hat: FloatArray,
-    Q_bar: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    r"""All backward messages ``beta_t = N[x | v_t, V_t]``, ``t = T .. 0``, from ``beta_T = 1``.
-
-    The recursion of :func:`backward_update` (eqs. (8.22)-(8.24)) over a whole horizon,
-    ``v_T = 0``, ``V_T = 0``, with the per-step work inlined (one LAPACK ``dgesv`` per step
-    for ``(I + Q_bar_t V_bar_t)^{-1} A_t``); equal to calling :func:`backward_update` step by
-    step up to rounding.
-
-    Parameters
-    ----------
-    r, R : ndarray, shape (T + 1, n_x), (T + 1, n_x, n_x)
-        Task messages ``phi_t`` (step 0 is not used).
-    A : ndarray, shape (T, n_x, n_x)
-    a_hat, Q_bar : ndarray, shape (T, n_x), (T, n_x, n_x)
-        :class:`Transition` of every step.
-
-    Returns
-    -------
-    v : ndarray, shape (T + 1, n_x)
-    V : ndarray, shape (T + 1, n_x, n_x)
-
-    Raises
-    ------
-    SolverError
-        If some ``I + Q_bar_t V_bar_t`` is singular.
-    """
-    T, n = a_hat.shape
-    v = np.zeros((T + 1, n))
-    V = np.zeros((T + 1, n, n))
-    eye = np.eye(n)
-    # V_t is symmetrised below, so sym(V_{t+1} + R_{t+1}) = V_{t+1} + sym(R_{t+1})
-    # (bitwise for an exactly symmetric R, as task_message builds it)
-    R_sym = _sym(np.asarray(R, dtype=np.float64))
-    for t in range(T - 1, -1, -1):
-        V_bar = V[t + 1] + R_sym[t + 1]
-        v_bar = v[t + 1] + r[t + 1]
-        # C = A^T (I + V_bar Q_bar)^{-1} = [(I + Q_bar V_bar)^{-1} A]^T
-        _, _, X, info = lapack.dgesv(eye + Q_bar[t] @ V_bar, A[t])
-        if info != 0:
-            raise SolverError("AICO: I + Q_bar V_bar (backward message) is singular")
-        C = np.ascontiguousarray(X).T  # the memory layout of np.linalg.solve's result
-        Vt = C @ V_bar @ A[t]
-        V[t] = 0.5 * (Vt + Vt.T)
-        v[t] = _mv(C, v_bar - _mv(V_bar, a_hat[t]))
-    return v, V
 
 
 def feedback_controller(

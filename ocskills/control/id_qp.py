@@ -33,14 +33,11 @@ import scipy.sparse as sp
 from qpsolvers import Problem
 
 from ocskills.control.box_kkt import box_kkt, refine_box_qp
-from ocskills.control.tracking import (
-    DesiredTrajectory,
-    RigidBodyModel,
+from ocskills.control.tracking import AccelerationTracker, DesiredTrajectory, RigidBodyModel
+from ocskills.control.tracking_gains import (
     acceleration_weight,
     bound_vector,
     control_bounds,
-    gain_vector,
-    pd_acceleration,
     split_state,
 )
 from ocskills.core.exceptions import BoundsError, ConfigError, SolverError, UnknownNameError
@@ -320,7 +317,7 @@ def solve_id_qp(problem: IdQpProblem, solver: str = "osqp", **options: Any) -> I
 
 
 # -- policy -------------------------------------------------------------------------------------
-class ConstrainedInverseDynamicsPolicy:
+class ConstrainedInverseDynamicsPolicy(AccelerationTracker):
     """Inverse dynamics tracking within torque limits: the QP with the PD law for ``qdd_des``.
 
     ``qdd_des_t = diag(k_pos)(y_t - q_t) + diag(k_vel)(yd_t - qd_t) [+ ydd_t]`` (ch. 5.2.6)
@@ -329,12 +326,8 @@ class ConstrainedInverseDynamicsPolicy:
 
     Parameters
     ----------
-    model : RigidBodyModel
-        ``mass_matrix(q)``, ``bias(q, qd)``, ``actuation_matrix``.
-    trajectory : DesiredTrajectory
-        Desired ``y``, ``yd`` (and ``ydd``).
-    k_pos, k_vel : float or array_like (n_q,)
-        Acceleration gains [1/s^2], [1/s].
+    model, trajectory, k_pos, k_vel
+        As for :class:`~ocskills.control.tracking.AccelerationTracker`.
     u_min, u_max : float or array_like (n_u,)
         Torque limits [Nm].
     feedforward : bool
@@ -362,43 +355,19 @@ class ConstrainedInverseDynamicsPolicy:
         weight: Any | None = None,
         solver: str = "osqp",
     ) -> None:
-        S = np.asarray(model.actuation_matrix, dtype=np.float64)
-        n_q = trajectory.n_q
-        if S.ndim != 2 or S.shape[0] != n_q:
-            raise ConfigError(
-                f"model actuation matrix must have {n_q} rows (joints), got shape {S.shape}"
-            )
-        if feedforward and trajectory.ydd is None:
-            raise ConfigError(
-                "feedforward=True needs desired accelerations (trajectory.ydd); pass "
-                "feedforward=False or build the trajectory with ydd"
-            )
+        super().__init__(model, trajectory, k_pos, k_vel, feedforward, weight)
         if solver not in qpsolvers.available_solvers:
             raise UnknownNameError("QP solver", solver, qpsolvers.available_solvers)
-        self.model = model
-        self.trajectory = trajectory
-        self.S = S
-        self.k_pos = gain_vector("k_pos", k_pos, n_q)
-        self.k_vel = gain_vector("k_vel", k_vel, n_q)
-        self.u_min, self.u_max = control_bounds(u_min, u_max, S.shape[1])
-        self.feedforward = bool(feedforward)
-        self.weight = acceleration_weight(weight, n_q)
+        self.u_min, self.u_max = control_bounds(u_min, u_max, self.n_u)
         self.solver = solver
         self.last_solution: IdQpSolution | None = None
-
-    @property
-    def n_u(self) -> int:
-        """Number of controls."""
-        return int(self.S.shape[1])
 
     def problem(self, x: FloatArray, t: int) -> IdQpProblem:
         """The QP at state ``x = [q, qd]`` and step ``t`` (for inspection)."""
         q, qd = split_state(x, self.trajectory.n_q)
-        y, yd, ydd = self.trajectory.at(t)
-        z = pd_acceleration(q, qd, y, yd, self.k_pos, self.k_vel,
-                            ydd if self.feedforward else None)
-        return build_id_qp(self.model.mass_matrix(q), self.model.bias(q, qd), z, self.S,
-                           self.u_min, self.u_max, self.weight)
+        return build_id_qp(self.model.mass_matrix(q), self.model.bias(q, qd),
+                           self.desired_acceleration(x, t), self.S, self.u_min, self.u_max,
+                           self.weight)
 
     def act(self, x: FloatArray, t: int) -> FloatArray:
         """Torques (n_u,) [Nm] within the limits."""

@@ -53,6 +53,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ocskills.control.batched_linalg import sym as _sym
 from ocskills.control.linearize import Linearization
 from ocskills.control.lq_model import absolute_terms, lq_model, model_values, nominal_or_zero
 from ocskills.control.plan import Plan
@@ -102,10 +103,6 @@ class RiccatiSolution(NamedTuple):
         """Optimal cost-to-go ``V_t(x)``."""
         xv = check_array("x", x, (self.P.shape[1],))
         return float(0.5 * xv @ self.P[t] @ xv + self.p[t] @ xv + self.s[t])
-
-
-def _sym(M: FloatArray) -> FloatArray:
-    return 0.5 * (M + np.swapaxes(M, -1, -2))
 
 
 def _check_problem(

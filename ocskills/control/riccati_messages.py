@@ -3,8 +3,8 @@ r"""AICO's message passes in Riccati (Joseph) form: exact at tiny control costs.
 The backward messages and the feedback controller of eqs. (8.22)-(8.26) and the forward messages
 of eqs. (8.19)-(8.21), computed without forming ``Q_bar = Q + B H_hat^{-1} B^T`` or
 ``H_hat^{-1}`` (algebraically the same messages as the direct transcriptions in
-:mod:`ocskills.control.gaussian_messages`, which lose digits when ``H_hat`` is tiny). Used by
-:func:`ocskills.control.aico.message_sweep`.
+:mod:`ocskills.control.qbar_messages`, which lose digits when ``H_hat`` is tiny). Used by
+:func:`ocskills.control.aico_sweep.message_sweep`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
-from ocskills.control.gaussian_messages import Controller, _mv, _solve, _solve_vec, _sym, _t
+from ocskills.control.batched_linalg import matvec as _mv
+from ocskills.control.batched_linalg import solve as _solve
+from ocskills.control.batched_linalg import solve_vec as _solve_vec
+from ocskills.control.batched_linalg import sym as _sym
+from ocskills.control.batched_linalg import transpose as _t
+from ocskills.control.gaussian_messages import Controller
 from ocskills.core.exceptions import SolverError
 
 FloatArray = NDArray[np.float64]

@@ -32,8 +32,34 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ocskills.control.tracking_gains import (
+    acceleration_weight,
+    actuation_matrix,
+    bound_vector,
+    control_bounds,
+    gain_vector,
+    pd_gain_matrix,
+    split_state,
+)
 from ocskills.core.exceptions import ConfigError, ShapeError
-from ocskills.core.shapes import FloatArray, check_array, check_bounds
+from ocskills.core.shapes import FloatArray, check_array
+
+__all__ = [
+    "AccelerationTracker",
+    "DesiredTrajectory",
+    "InverseDynamicsPolicy",
+    "PDPolicy",
+    "RigidBodyModel",
+    "acceleration_weight",
+    "bound_vector",
+    "control_bounds",
+    "gain_vector",
+    "inverse_dynamics_torque",
+    "pd_acceleration",
+    "pd_gain_matrix",
+    "pd_torque",
+    "split_state",
+]
 
 
 class RigidBodyModel(Protocol):
@@ -192,85 +218,6 @@ def inverse_dynamics_torque(
     return np.asarray(np.linalg.solve(H, A.T @ W @ (za + np.linalg.solve(Ma, na))))
 
 
-def acceleration_weight(weight: Any | None, n_q: int) -> FloatArray:
-    """The weight ``W`` (n_q, n_q) from ``None`` (identity), a diagonal (n_q,) or a matrix.
-
-    Raises
-    ------
-    ConfigError
-        If ``W`` is not symmetric positive semi-definite.
-    """
-    if weight is None:
-        return np.eye(n_q)
-    w = np.asarray(weight, dtype=np.float64)
-    W = np.diag(check_array("weight", w, (n_q,))) if w.ndim == 1 else check_array(
-        "weight", w, (n_q, n_q))
-    if not np.allclose(W, W.T, rtol=1e-12, atol=1e-14):
-        raise ConfigError("weight W must be symmetric")
-    eig = np.linalg.eigvalsh(W)
-    if eig.min() < -1e-12 * max(1.0, float(np.abs(eig).max())):
-        raise ConfigError(
-            f"weight W must be positive semi-definite; its smallest eigenvalue is {eig.min():.3g}"
-        )
-    return W
-
-
-# -- helpers for the policies -----------------------------------------------------------------
-def gain_vector(name: str, k: Any, size: int) -> FloatArray:
-    """A gain vector (size,) from a scalar or a vector."""
-    arr = np.asarray(k, dtype=np.float64)
-    if arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    return check_array(name, arr, (size,))
-
-
-def pd_gain_matrix(k: Any, n_q: int, actuated: Sequence[int]) -> FloatArray:
-    """Gain matrix (n_u, n_q) acting on the actuated joints' errors.
-
-    ``k`` is a scalar or a vector (n_u,) (``K = diag(k)`` on the actuated joints, zeros on the
-    passive ones), or a full matrix (n_u, n_q) (the general PD law of ch. 5.2.6).
-    """
-    n_u = len(actuated)
-    arr = np.asarray(k, dtype=np.float64)
-    if arr.ndim == 2:
-        return check_array("gain matrix", arr, (n_u, n_q))
-    kv = gain_vector("gains", arr, n_u)
-    K = np.zeros((n_u, n_q))
-    K[np.arange(n_u), list(actuated)] = kv
-    return K
-
-
-def bound_vector(name: str, value: Any, size: int, default: float) -> FloatArray:
-    """A bound vector (size,) from ``None`` (``default``), a scalar or a vector; inf allowed."""
-    if value is None:
-        return np.full(size, default)
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 0:
-        return np.full(size, float(arr))
-    return check_array(name, arr, (size,), finite=False).copy()
-
-
-def control_bounds(
-    u_low: Any | None, u_high: Any | None, n_u: int
-) -> tuple[FloatArray, FloatArray]:
-    """Validated control bounds (each (n_u,)); ``None`` means unbounded.
-
-    Raises
-    ------
-    BoundsError
-        If a lower bound exceeds its upper bound or a bound is NaN.
-    """
-    lo = bound_vector("u_low", u_low, n_u, -np.inf)
-    hi = bound_vector("u_high", u_high, n_u, np.inf)
-    return check_bounds("control", lo, hi)
-
-
-def split_state(x: Any, n_q: int) -> tuple[FloatArray, FloatArray]:
-    """``(q, qd)`` of a state ``x = [q, qd]`` (2 n_q,)."""
-    xv = check_array("x", x, (2 * n_q,))
-    return xv[:n_q], xv[n_q:]
-
-
 # -- policies ----------------------------------------------------------------------------------
 class PDPolicy:
     """Linear PD tracking controller ``u_t = K_pos (y_t - q_t) + K_vel (yd_t - qd_t)``.
@@ -322,12 +269,12 @@ class PDPolicy:
         return np.clip(u, self.u_low, self.u_high)
 
 
-class InverseDynamicsPolicy:
-    """Inverse dynamics tracking control, eq. (5.1): ``u_t = B(q_t) z_t + n(q_t, qd_t)``.
+class AccelerationTracker:
+    """Model, gains and PD law of the inverse-dynamics tracking policies (ch. 5.2.6).
 
-    ``z_t = diag(k_pos)(y_t - q_t) + diag(k_vel)(yd_t - qd_t) + ydd_t`` (the feed-forward
-    ``ydd_t`` only when ``feedforward`` and the trajectory has accelerations). Underactuated
-    models use the least-squares solution of :func:`inverse_dynamics_torque`.
+    The part :class:`InverseDynamicsPolicy` and
+    :class:`~ocskills.control.id_qp.ConstrainedInverseDynamicsPolicy` share: the desired
+    acceleration ``z_t = diag(k_pos)(y_t - q_t) + diag(k_vel)(yd_t - qd_t) [+ ydd_t]``.
 
     Parameters
     ----------
@@ -340,7 +287,65 @@ class InverseDynamicsPolicy:
     feedforward : bool
         Add ``ydd_t`` to ``z_t`` (requires ``trajectory.ydd``).
     weight : array_like (n_q,) or (n_q, n_q), optional
-        Acceleration weight for underactuated models.
+        Acceleration weight ``W`` (identity by default).
+
+    Raises
+    ------
+    ShapeError
+        If the model's actuation matrix does not have ``n_q`` rows, or a gain has the wrong
+        size.
+    ConfigError
+        ``feedforward`` without ``trajectory.ydd``, or ``W`` not positive semi-definite.
+    """
+
+    def __init__(
+        self,
+        model: RigidBodyModel,
+        trajectory: DesiredTrajectory,
+        k_pos: Any,
+        k_vel: Any,
+        feedforward: bool = True,
+        weight: Any | None = None,
+    ) -> None:
+        n_q = trajectory.n_q
+        S = actuation_matrix(model, n_q)
+        if feedforward and trajectory.ydd is None:
+            raise ConfigError(
+                "feedforward=True needs desired accelerations: build the trajectory with ydd "
+                "(e.g. DesiredTrajectory.from_positions) or pass feedforward=False"
+            )
+        self.model = model
+        self.trajectory = trajectory
+        self.S = S
+        self.k_pos = gain_vector("k_pos", k_pos, n_q)
+        self.k_vel = gain_vector("k_vel", k_vel, n_q)
+        self.feedforward = bool(feedforward)
+        self.weight = acceleration_weight(weight, n_q)
+
+    @property
+    def n_u(self) -> int:
+        """Number of controls."""
+        return int(self.S.shape[1])
+
+    def desired_acceleration(self, x: FloatArray, t: int) -> FloatArray:
+        """``z_t`` (n_q,) [rad/s^2] at state ``x`` and step ``t``."""
+        q, qd = split_state(x, self.trajectory.n_q)
+        y, yd, ydd = self.trajectory.at(t)
+        return pd_acceleration(q, qd, y, yd, self.k_pos, self.k_vel,
+                               ydd if self.feedforward else None)
+
+
+class InverseDynamicsPolicy(AccelerationTracker):
+    """Inverse dynamics tracking control, eq. (5.1): ``u_t = B(q_t) z_t + n(q_t, qd_t)``.
+
+    ``z_t = diag(k_pos)(y_t - q_t) + diag(k_vel)(yd_t - qd_t) + ydd_t`` (the feed-forward
+    ``ydd_t`` only when ``feedforward`` and the trajectory has accelerations). Underactuated
+    models use the least-squares solution of :func:`inverse_dynamics_torque`.
+
+    Parameters
+    ----------
+    model, trajectory, k_pos, k_vel, feedforward, weight
+        As for :class:`AccelerationTracker` (``weight`` is used for underactuated models).
     u_low, u_high : float or array_like (n_u,), optional
         Clip the torques [Nm] (the QP of :mod:`~ocskills.control.id_qp` respects them instead).
     """
@@ -356,35 +361,8 @@ class InverseDynamicsPolicy:
         u_low: Any | None = None,
         u_high: Any | None = None,
     ) -> None:
-        S = np.asarray(model.actuation_matrix, dtype=np.float64)
-        n_q = trajectory.n_q
-        if S.ndim != 2 or S.shape[0] != n_q:
-            raise ShapeError("model actuation matrix", (n_q, None), S.shape)
-        if feedforward and trajectory.ydd is None:
-            raise ConfigError(
-                "feedforward=True needs desired accelerations: build the trajectory with ydd "
-                "(e.g. DesiredTrajectory.from_positions) or pass feedforward=False"
-            )
-        self.model = model
-        self.trajectory = trajectory
-        self.S = S
-        self.k_pos = gain_vector("k_pos", k_pos, n_q)
-        self.k_vel = gain_vector("k_vel", k_vel, n_q)
-        self.feedforward = bool(feedforward)
-        self.weight = acceleration_weight(weight, n_q)
-        self.u_low, self.u_high = control_bounds(u_low, u_high, S.shape[1])
-
-    @property
-    def n_u(self) -> int:
-        """Number of controls."""
-        return int(self.S.shape[1])
-
-    def desired_acceleration(self, x: FloatArray, t: int) -> FloatArray:
-        """``z_t`` (n_q,) [rad/s^2] at state ``x`` and step ``t``."""
-        q, qd = split_state(x, self.trajectory.n_q)
-        y, yd, ydd = self.trajectory.at(t)
-        return pd_acceleration(q, qd, y, yd, self.k_pos, self.k_vel,
-                               ydd if self.feedforward else None)
+        super().__init__(model, trajectory, k_pos, k_vel, feedforward, weight)
+        self.u_low, self.u_high = control_bounds(u_low, u_high, self.n_u)
 
     def act(self, x: FloatArray, t: int) -> FloatArray:
         """Torques (n_u,) [Nm] of eq. (5.1) at state ``x = [q, qd]`` and step ``t``."""

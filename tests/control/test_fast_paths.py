@@ -319,7 +319,7 @@ def _message_problem(seed: int, T: int, noise: float) -> dict[str, Any]:
 
 @pytest.mark.parametrize("prior", [10.0, 1e10])
 def test_forward_messages_equal_the_per_step_updates(prior: float) -> None:
-    """Bitwise in practice (same operations, same LAPACK routine); asserted to 1e-12 rel."""
+    """Same operations up to the association of S_bar A^-1 a_hat (rounding); 1e-12 rel."""
     d = _message_problem(6, 30, 1e-2)
     T, n = d["a_hat"].shape
     A_inv = gm.invert_transition(d["A"])
