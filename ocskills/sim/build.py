@@ -11,6 +11,12 @@ unchanged) and then adds in code what a URDF cannot say:
   exactly those of the URDF (the thesis' models have no contacts);
 - one motor per actuated joint (``tau = u``, gear 1) with ``ctrlrange = forcerange = +-effort``;
   MuJoCo clamps controls outside ``ctrlrange``;
+- joint limits: a URDF ``<limit lower=.. upper=..>`` becomes the joint's ``range``, and by
+  default a limit constraint (MuJoCo's soft "mechanical stop"; the compiler's ``autolimits``
+  marks a joint with a range as limited). ``joint_limits=False`` keeps the ranges in the model
+  but marks every joint ``limited = false``, so no limit force ever acts: use it where a range is
+  a task condition (the balancing tasks' "fallen", an episode end) rather than a stop, so that
+  the twin has the same dynamics as the symbolic model, which has no limit forces;
 - sensors: ``jointpos`` and ``jointvel`` of every joint (named ``{joint}_pos`` / ``{joint}_vel``),
   ``subtreecom`` of the first moving body (``com``; the base is massless, so it is the robot's
   centre of mass) and ``framepos`` of a site at every ``{link}_tip`` body (``{link}_tip_pos``).
@@ -105,6 +111,7 @@ def build_mjspec(
     *,
     actuated: list[str] | None = None,
     gravity: float | None = None,
+    joint_limits: bool = True,
 ) -> mujoco.MjSpec:
     """MuJoCo spec of a robot, loaded from its URDF text and completed in code.
 
@@ -120,6 +127,10 @@ def build_mjspec(
         Joints that get a motor; by default those with a positive URDF effort limit.
     gravity : float, optional
         Gravitational acceleration [m/s^2] along -z; default ``spec.gravity`` (9.81 for text).
+    joint_limits : bool
+        ``True``: the URDF joint ranges are limit constraints (a joint stops at its range, up
+        to the softness of MuJoCo's constraint). ``False``: every joint is unlimited (its
+        ``range`` is kept for reference), so the dynamics are ``M qdd + b = tau`` everywhere.
 
     Returns
     -------
@@ -162,6 +173,8 @@ def build_mjspec(
             )
         # Actuator force limits come from the motors below, not from the joint.
         joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if not joint_limits:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
 
     _add_visuals(spec)
 

@@ -35,6 +35,10 @@ class MujocoTwin:
 
     Notes
     -----
+    By default the URDF joint ranges are MuJoCo limit constraints (soft stops);
+    ``from_spec(..., joint_limits=False)`` builds a twin without them (:attr:`limited_joints`
+    tells which joints are limited).
+
     Controls outside ``ctrlrange = [-effort, effort]`` are clamped by MuJoCo before they act;
     :meth:`clamp_control` gives the torques that are really applied and :attr:`n_clamped` counts
     the steps in which clamping happened.
@@ -61,10 +65,33 @@ class MujocoTwin:
         self.step_count = 0
 
     @classmethod
-    def from_spec(cls, spec: PlanarChainSpec, dt: float, integrator: str = "euler") -> MujocoTwin:
-        """Twin of a robot spec (built from ``spec.to_urdf()``)."""
+    def from_spec(
+        cls,
+        spec: PlanarChainSpec,
+        dt: float,
+        integrator: str = "euler",
+        *,
+        joint_limits: bool = True,
+    ) -> MujocoTwin:
+        """Twin of a robot spec (built from ``spec.to_urdf()``).
+
+        Parameters
+        ----------
+        spec : PlanarChainSpec
+            The robot.
+        dt : float
+            MuJoCo time step [s].
+        integrator : {"euler", "rk4"}
+            MuJoCo integrator.
+        joint_limits : bool
+            Whether the joint ranges are limit constraints (mechanical stops, the default) or
+            only recorded in the model (``False``: no limit force, the same dynamics as the
+            symbolic model everywhere; for tasks in which a range is a fall condition). See
+            :func:`~ocskills.sim.build.build_mjspec`.
+        """
         actuated = [spec.joint_names[i] for i in spec.actuated_joints]
-        return cls(build_mjspec(spec, dt, integrator, actuated=actuated))
+        return cls(build_mjspec(spec, dt, integrator, actuated=actuated,
+                                joint_limits=joint_limits))
 
     @classmethod
     def from_urdf(
@@ -75,10 +102,15 @@ class MujocoTwin:
         *,
         actuated: Sequence[str] | None = None,
         gravity: float = 9.81,
+        joint_limits: bool = True,
     ) -> MujocoTwin:
-        """Twin from URDF text; ``actuated`` defaults to joints with a positive effort."""
+        """Twin from URDF text; ``actuated`` defaults to joints with a positive effort.
+
+        ``joint_limits`` as in :meth:`from_spec`.
+        """
         names = None if actuated is None else list(actuated)
-        return cls(build_mjspec(text, dt, integrator, actuated=names, gravity=gravity))
+        return cls(build_mjspec(text, dt, integrator, actuated=names, gravity=gravity,
+                                joint_limits=joint_limits))
 
     # -- sizes ----------------------------------------------------------------------------
     @property
@@ -95,6 +127,14 @@ class MujocoTwin:
     def dt(self) -> float:
         """Time step [s]."""
         return float(self.model.opt.timestep)
+
+    @property
+    def limited_joints(self) -> tuple[str, ...]:
+        """Joints whose range acts as a limit constraint (empty with ``joint_limits=False``)."""
+        return tuple(
+            name for name, lim in zip(self.joint_names, self.model.jnt_limited, strict=True)
+            if lim
+        )
 
     @property
     def actuation_matrix(self) -> FloatArray:
@@ -199,8 +239,8 @@ class MujocoTwin:
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> FloatArray:
         """Joint accelerations ``qdd`` (n,) [rad/s^2] for joint torques ``tau`` (n,) [Nm].
 
-        MuJoCo's ``qacc``: inside the joint ranges this is ``M^-1 (tau - b)``; beyond a limit it
-        includes the (soft) joint-limit constraint force.
+        MuJoCo's ``qacc``: inside the joint ranges (or on a twin without joint limits) this is
+        ``M^-1 (tau - b)``; beyond a limit it includes the (soft) joint-limit constraint force.
         """
         return np.array(self._forward(q, qd, tau).qacc)
 

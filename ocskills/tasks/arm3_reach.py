@@ -31,7 +31,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
@@ -39,7 +38,9 @@ from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
 from ocskills.symbolic.robots import robot_spec
-from ocskills.tasks.base import EpisodicTask
+from ocskills.tasks.base import EpisodicTask, symmetric_bounds
+from ocskills.tasks.fields import velocity_control
+from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 
 Box = tuple[float, float, float, float]
 
@@ -67,11 +68,6 @@ def segment_hits_box(p0: FloatArray, p1: FloatArray, box: Box) -> bool:
         if t0 > t1:
             return False
     return True
-
-
-def _velocity_field(x: ca.SX, u: ca.SX) -> ca.SX:
-    """``q_dot = u``."""
-    return u
 
 
 @dataclass(eq=False)
@@ -124,21 +120,19 @@ class Arm3Reach(EpisodicTask):
     _upper: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not (self.dt > 0 and self.max_joint_speed > 0 and self.goal_radius > 0):
-            raise ConfigError("arm3-reach needs dt, max_joint_speed and goal_radius > 0")
+        check_positive(self, "dt", "max_joint_speed", "goal_radius")
         if not 0 < self.neutral_half_width < self.support_half_width:
             raise ConfigError("need 0 < neutral_half_width < support_half_width")
-        if int(self.horizon_steps) != self.horizon_steps or self.horizon_steps < 1:
-            raise ConfigError(f"horizon_steps must be a positive integer, got {self.horizon_steps}")
-        if int(self.collision_checks) != self.collision_checks or self.collision_checks < 1:
-            raise ConfigError("collision_checks must be a positive integer")
+        check_nonnegative(self, "time_cost", "com_weight", "noise_std")
+        check_steps("horizon_steps", self.horizon_steps)
+        check_steps("collision_checks", self.collision_checks)
         for box in self.obstacles:
             if len(box) != 4 or box[0] > box[1] or box[2] > box[3]:
                 raise ConfigError(f"obstacle {box} must be (x_min, x_max, z_min, z_max)")
         spec = robot_spec("arm3")
         self.model = SymbolicModel.from_spec(spec)
         self._lower, self._upper = (np.asarray(b, dtype=float) for b in spec.joint_limits)
-        self._dyn = OdeDynamics(_velocity_field, 3, 3, self.dt, "euler", name="arm3_kinematic")
+        self._dyn = OdeDynamics(velocity_control, 3, 3, self.dt, "euler", name="arm3_kinematic")
         q0 = np.asarray(self.start, dtype=float)
         if q0.shape != (3,) or self.in_collision(q0):
             raise ConfigError(f"start {self.start} must be a collision-free configuration")
@@ -172,24 +166,9 @@ class Arm3Reach(EpisodicTask):
 
     # -- Task protocol ---------------------------------------------------------------------
     @property
-    def dynamics(self) -> OdeDynamics:
-        """Linear approximate model ``q' = q + dt u`` (no obstacles, no limits)."""
-        return self._dyn
-
-    @property
-    def horizon(self) -> int:
-        """Maximum episode length."""
-        return int(self.horizon_steps)
-
-    @property
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """``|u_i| <= max_joint_speed``."""
-        return np.full(3, -self.max_joint_speed), np.full(3, self.max_joint_speed)
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """Noise std (3,) [rad/s]."""
-        return np.full(3, self.noise_std)
+        return symmetric_bounds(self.max_joint_speed, 3)
 
     @property
     def state_bounds(self) -> tuple[FloatArray, FloatArray]:

@@ -37,7 +37,8 @@ from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray
 from ocskills.sim.push import push_velocity_jump
 from ocskills.symbolic.robots import robot_spec
-from ocskills.tasks.rigid import RigidBodyTask, TwinSimulator
+from ocskills.tasks.options import check_interval, check_nonnegative, duration_steps
+from ocskills.tasks.rigid import PushBalanceTask
 
 #: Joint ranges [rad] (ankle, hip) of the two chapters.
 JOINT_RANGES = {
@@ -48,7 +49,7 @@ COST_MODES = ("ch10.5.1", "ch7.5.2")
 
 
 @dataclass(eq=False)
-class Balance2Push(RigidBodyTask):
+class Balance2Push(PushBalanceTask):
     """2-link balancing after a push (ch. 7.5.2 / 10.5.1); see the module docstring.
 
     Parameters
@@ -94,7 +95,8 @@ class Balance2Push(RigidBodyTask):
     substeps: int = 1
     name: str = field(default="balance2-push", init=False)
     penalty: float = field(init=False)
-    _sim: TwinSimulator | None = field(default=None, init=False, repr=False)
+    #: ``duration / dt`` steps (500).
+    horizon_steps: int = field(init=False)
 
     def __post_init__(self) -> None:
         if self.ranges not in JOINT_RANGES:
@@ -103,21 +105,13 @@ class Balance2Push(RigidBodyTask):
             )
         if self.cost not in COST_MODES:
             raise ConfigError(f"cost must be one of {', '.join(COST_MODES)}, got {self.cost!r}")
-        lo, hi = self.push_range
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-            raise ConfigError(
-                f"push_range must be finite with lower <= upper, got {self.push_range}"
-            )
+        check_interval("push_range", self.push_range)
         if self.push is not None and not np.isfinite(self.push):
             raise ConfigError(f"push must be finite, got {self.push}")
         default = 0.0 if self.cost == "ch10.5.1" else 10000.0
         self.penalty = default if self.fall_penalty is None else float(self.fall_penalty)
-        for key in ("c1", "c2", "velocity_weight", "noise_std", "penalty"):
-            if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
-                raise ConfigError(f"balance2-push: {key} must be >= 0, got {getattr(self, key)}")
-        steps = self.duration / self.dt
-        if self.duration <= 0 or abs(steps - round(steps)) > 1e-9:
-            raise ConfigError(f"duration ({self.duration} s) must be a positive multiple of dt")
+        check_nonnegative(self, "c1", "c2", "velocity_weight", "noise_std", "penalty")
+        self.horizon_steps = duration_steps("duration", self.duration, self.dt)
         self._build(robot_spec("balancer2"))
         if self.push_frame not in self.model.frame_names:
             raise ConfigError(
@@ -126,16 +120,6 @@ class Balance2Push(RigidBodyTask):
             )
 
     # -- Task protocol ---------------------------------------------------------------------
-    @property
-    def horizon(self) -> int:
-        """``duration / dt`` steps (500)."""
-        return int(round(self.duration / self.dt))
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """Noise std (2,) [Nm]."""
-        return np.full(self.n_u, self.noise_std)
-
     @property
     def context_dim(self) -> int:
         """``s^0 = [F]``."""
@@ -158,22 +142,9 @@ class Balance2Push(RigidBodyTask):
         q = np.zeros(self.n_q)
         return push_velocity_jump(self.model, q, self.push_frame, [float(impulse), 0.0, 0.0])
 
-    def initial_state(
-        self, rng: np.random.Generator, context: FloatArray | None = None
-    ) -> FloatArray:
-        """Upright, with the push's velocity jump."""
-        ctx = self.sample_context(rng) if context is None else context
-        return np.concatenate([np.zeros(self.n_q), self.push_velocity(float(ctx[0]))])
-
-    def fallen(self, x: FloatArray) -> bool:
-        """A joint outside its range."""
-        lo, hi = self.joint_ranges
-        q = x[: self.n_q]
-        return bool(np.any(q < lo) or np.any(q > hi))
-
-    def terminated(self, x: FloatArray) -> bool:
-        """Fallen."""
-        return self.fallen(x)
+    def initial_velocity(self, context: FloatArray) -> FloatArray:
+        """The push's velocity jump for ``context = [F]``."""
+        return self.push_velocity(float(context[0]))
 
     def step_cost(self, x: FloatArray, u: FloatArray, t: int) -> float:
         """``0.01 |u|^2`` (ch. 10.5.1) or the quadratic cost of ch. 7.5."""

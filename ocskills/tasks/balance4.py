@@ -59,7 +59,8 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.symbolic.robots import robot_spec
-from ocskills.tasks.rigid import RigidBodyTask, TwinSimulator
+from ocskills.tasks.options import check_interval, check_nonnegative, duration_steps
+from ocskills.tasks.rigid import PushBalanceTask
 
 #: Table 8.6 initial velocity per unit push [rad/s / (N s)] in our joint order
 #: (ankle, knee, hip, arm).
@@ -75,7 +76,7 @@ SCALAR_PUSH_MODELS = ("table", "shoulder")
 
 
 @dataclass(eq=False)
-class Balance4Push(RigidBodyTask):
+class Balance4Push(PushBalanceTask):
     """4-link humanoid balancing after a push (ch. 8.3.2); see the module docstring.
 
     Parameters
@@ -118,7 +119,8 @@ class Balance4Push(RigidBodyTask):
     integrator: str = "rk4"
     substeps: int = 1
     name: str = field(default="balance4-push", init=False)
-    _sim: TwinSimulator | None = field(default=None, init=False, repr=False)
+    #: ``T / dt`` steps (500).
+    horizon_steps: int = field(init=False)
 
     def __post_init__(self) -> None:
         if self.push_model not in PUSH_MODELS:
@@ -140,34 +142,21 @@ class Balance4Push(RigidBodyTask):
                     "push_range applies to push_model='table' or 'shoulder' only, not 'physical'"
                 )
         if self.push_range is not None:
-            lo, hi = self.push_range
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-                raise ConfigError(
-                    f"push_range must be finite with lower <= upper, got {self.push_range}"
-                )
-        for key in ("push_norm", "fall_weight", "angle_weight", "velocity_weight",
-                    "control_weight", "noise_std"):
-            if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
-                raise ConfigError(f"balance4-push: {key} must be >= 0, got {getattr(self, key)}")
+            check_interval("push_range", self.push_range)
+        check_nonnegative(self, "push_norm", "fall_weight", "angle_weight", "velocity_weight",
+                          "control_weight", "noise_std")
         if not (TABLE_8_6_LOWER[3] <= self.arm_target <= TABLE_8_6_UPPER[3]):
             raise ConfigError(
                 f"arm_target must lie in the arm range [-0.6, 3.0] rad, got {self.arm_target}"
             )
-        steps = self.duration / self.dt
-        if self.duration <= 0 or abs(steps - round(steps)) > 1e-9:
-            raise ConfigError(f"duration ({self.duration} s) must be a positive multiple of dt")
+        self.horizon_steps = duration_steps("duration", self.duration, self.dt)
         self._build(robot_spec("balancer4"))
 
     # -- Task protocol ---------------------------------------------------------------------
     @property
-    def horizon(self) -> int:
-        """``T / dt`` steps (500)."""
-        return int(round(self.duration / self.dt))
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """``sigma`` (4,) [Nm]."""
-        return np.full(self.n_u, self.noise_std)
+    def joint_ranges(self) -> tuple[FloatArray, FloatArray]:
+        """The joint ranges of Table 8.6 (lower, upper) [rad] (the fall condition)."""
+        return TABLE_8_6_LOWER.copy(), TABLE_8_6_UPPER.copy()
 
     @property
     def context_dim(self) -> int:
@@ -219,21 +208,9 @@ class Balance4Push(RigidBodyTask):
         j_tip = self.model.frame_jacobian(f"{link}_tip", q)
         return np.asarray((1.0 - s) * j_joint + s * j_tip)
 
-    def initial_state(
-        self, rng: np.random.Generator, context: FloatArray | None = None
-    ) -> FloatArray:
-        """Upright with the push velocities."""
-        ctx = self.sample_context(rng) if context is None else context
-        return np.concatenate([np.zeros(self.n_q), self.push_velocity(ctx)])
-
-    def fallen(self, x: FloatArray) -> bool:
-        """A joint outside the ranges of Table 8.6."""
-        q = x[: self.n_q]
-        return bool(np.any(q < TABLE_8_6_LOWER) or np.any(q > TABLE_8_6_UPPER))
-
-    def terminated(self, x: FloatArray) -> bool:
-        """Fallen."""
-        return self.fallen(x)
+    def initial_velocity(self, context: FloatArray) -> FloatArray:
+        """The push velocities :meth:`push_velocity` of ``context``."""
+        return self.push_velocity(context)
 
     def state_cost(self, x: FloatArray) -> float:
         """``(x - x_r)^T R_E (x - x_r)``."""

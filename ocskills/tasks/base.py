@@ -42,11 +42,46 @@ class Simulator(Protocol):
         ...
 
 
+def symmetric_bounds(limit: Any, n: int | None = None) -> tuple[FloatArray, FloatArray]:
+    """The box ``[-limit, limit]`` as ``(lower, upper)``, each (n,).
+
+    Parameters
+    ----------
+    limit : float or array_like, shape (n,)
+        Half widths (``>= 0``; ``inf`` for an unbounded component), in the control's units.
+    n : int, optional
+        Size of the box for a scalar ``limit`` (default: the size of the array ``limit``).
+
+    Raises
+    ------
+    ConfigError
+        For a negative or NaN half width.
+    """
+    if n is None:
+        lim = np.array(limit, dtype=np.float64).reshape(-1)
+    else:
+        lim = np.full(int(n), float(limit))
+    if np.any(np.isnan(lim)) or np.any(lim < 0):
+        raise ConfigError(f"bounds need half widths >= 0, got {lim}")
+    return -lim, lim.copy()
+
+
 class EpisodicTask(ABC):
     """Base class of the sequential tasks (see :class:`~ocskills.core.protocols.Task`).
 
-    Subclasses provide ``dynamics``, ``horizon``, ``control_bounds``, ``control_noise_std``,
-    ``initial_state``, ``step_cost`` and usually ``terminated``. Optional hooks:
+    Subclasses provide ``control_bounds``, ``initial_state``, ``step_cost`` and usually
+    ``terminated``, and set in ``__post_init__`` (or as dataclass fields) the attributes behind
+    the shared properties:
+
+    - ``_dyn`` - the smooth model, returned by :attr:`dynamics`;
+    - ``horizon_steps`` - the number of control steps of a full episode, returned by
+      :attr:`horizon` (tasks given by a duration compute it with
+      :func:`~ocskills.tasks.options.duration_steps`);
+    - ``noise_std`` - the isotropic control noise std (default 0), giving
+      :attr:`control_noise_std`.
+
+    A task with other noise (or another horizon or model) overrides the property. Optional
+    hooks:
 
     - :meth:`transition` - the true environment step of the symbolic backend (default: the
       smooth model ``dynamics.step``); tasks with non-smooth events (walls, obstacles) override
@@ -61,27 +96,33 @@ class EpisodicTask(ABC):
     name: str = ""
     #: Backends this task can be rolled out on.
     backends: ClassVar[tuple[str, ...]] = ("symbolic",)
+    #: Standard deviation of the control noise, the same on every control [control units].
+    noise_std: float = 0.0
+    #: Number of control steps of a full episode (set by the subclass).
+    horizon_steps: int
+    _dyn: Dynamics
+
+    # -- shared properties ---------------------------------------------------------------
+    @property
+    def dynamics(self) -> Dynamics:
+        """Smooth model dynamics (used by planners; the environment may add events)."""
+        return self._dyn
+
+    @property
+    def horizon(self) -> int:
+        """Number of control steps of a full episode (``horizon_steps``)."""
+        return int(self.horizon_steps)
+
+    @property
+    def control_noise_std(self) -> FloatArray:
+        """Standard deviation of the additive Gaussian control noise (n_u,): ``noise_std``."""
+        return np.full(self.n_u, float(self.noise_std))
 
     # -- required ------------------------------------------------------------------------
     @property
     @abstractmethod
-    def dynamics(self) -> Dynamics:
-        """Smooth model dynamics (used by planners; the environment may add events)."""
-
-    @property
-    @abstractmethod
-    def horizon(self) -> int:
-        """Number of control steps of a full episode."""
-
-    @property
-    @abstractmethod
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """Lower and upper control bounds, each (n_u,)."""
-
-    @property
-    @abstractmethod
-    def control_noise_std(self) -> FloatArray:
-        """Standard deviation of the additive Gaussian control noise (n_u,)."""
 
     @abstractmethod
     def initial_state(

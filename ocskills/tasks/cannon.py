@@ -25,6 +25,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.tasks.options import check_interval
 
 
 @dataclass(eq=False)
@@ -58,9 +59,7 @@ class CannonTask:
         if not (self.mass > 0 and self.gravity > 0 and self.weight >= 0):
             raise ConfigError("cannon needs mass > 0, gravity > 0 and weight >= 0")
         for key in ("distance_range", "wind_range", "angle_range", "speed_range"):
-            lo, hi = getattr(self, key)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-                raise ConfigError(f"cannon {key} must be finite with lower <= upper")
+            check_interval(f"cannon {key}", getattr(self, key))
 
     @property
     def context_dim(self) -> int:

@@ -28,26 +28,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.tasks.base import EpisodicTask
+from ocskills.tasks.base import EpisodicTask, symmetric_bounds
+from ocskills.tasks.fields import point_mass_field
+from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 from ocskills.tasks.puddles import PUDDLES_3D, SUTTON_PUDDLES, Puddle, puddle_depth
 
 #: Extra cost of an attempt to leave the area (ch. 4.5.3).
 BORDER_COST = 5.0
-
-
-def point_mass_field(dim: int, mass: float):  # type: ignore[no-untyped-def]
-    """Vector field ``[p_dot, v_dot] = [v, F / m]`` of a ``dim``-D point mass."""
-
-    def f(x: ca.SX, u: ca.SX) -> ca.SX:
-        return ca.vertcat(x[dim:], u / mass)
-
-    return f
 
 
 @dataclass(eq=False)
@@ -112,15 +104,11 @@ class DynamicPuddleWorld(EpisodicTask):
         if self.dim not in (2, 3):
             raise ConfigError(f"dynamic puddle world dim must be 2 or 3, got {self.dim}")
         self.name = f"puddle-dynamic-{self.dim}d"
-        positive = ("mass", "max_force", "max_speed", "dt", "goal_margin")
-        for key in positive:
-            if not (np.isfinite(getattr(self, key)) and getattr(self, key) > 0):
-                raise ConfigError(f"{self.name}: {key} must be positive, got {getattr(self, key)}")
-        for key in ("c1", "c2", "velocity_weight", "puddle_weight", "border_cost", "noise_std"):
-            if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
-                raise ConfigError(f"{self.name}: {key} must be >= 0, got {getattr(self, key)}")
-        if int(self.horizon_steps) != self.horizon_steps or self.horizon_steps < 1:
-            raise ConfigError(f"horizon_steps must be a positive integer, got {self.horizon_steps}")
+        check_positive(self, "mass", "max_force", "max_speed", "dt", "goal_margin")
+        check_nonnegative(
+            self, "c1", "c2", "velocity_weight", "puddle_weight", "border_cost", "noise_std"
+        )
+        check_steps("horizon_steps", self.horizon_steps)
         if self.start is None:
             self.start = (0.3, 0.6) if self.dim == 2 else (0.3, 0.6, 0.5)
         start = np.asarray(self.start, dtype=float)
@@ -137,24 +125,9 @@ class DynamicPuddleWorld(EpisodicTask):
 
     # -- Task protocol ---------------------------------------------------------------------
     @property
-    def dynamics(self) -> OdeDynamics:
-        """Smooth double-integrator model (no border events)."""
-        return self._dyn
-
-    @property
-    def horizon(self) -> int:
-        """Episode length."""
-        return int(self.horizon_steps)
-
-    @property
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """``|F_i| <= max_force``."""
-        return np.full(self.dim, -self.max_force), np.full(self.dim, self.max_force)
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """Noise std (dim,) [N]."""
-        return np.full(self.dim, self.noise_std)
+        return symmetric_bounds(self.max_force, self.dim)
 
     @property
     def state_bounds(self) -> tuple[FloatArray, FloatArray]:

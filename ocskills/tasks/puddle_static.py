@@ -18,19 +18,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.tasks.base import EpisodicTask
+from ocskills.tasks.base import EpisodicTask, symmetric_bounds
+from ocskills.tasks.fields import velocity_control
+from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 from ocskills.tasks.puddles import MAZE_PUDDLES, Puddle, puddle_depth
-
-
-def _velocity_control(x: ca.SX, u: ca.SX) -> ca.SX:
-    """``p_dot = u``."""
-    return u
 
 
 @dataclass(eq=False)
@@ -75,39 +71,21 @@ class StaticPuddleWorld(EpisodicTask):
     _dyn: OdeDynamics = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not (self.dt > 0 and self.max_speed > 0 and self.goal_radius > 0):
-            raise ConfigError("puddle-static needs dt > 0, max_speed > 0 and goal_radius > 0")
-        if int(self.horizon_steps) != self.horizon_steps or self.horizon_steps < 1:
-            raise ConfigError(f"horizon_steps must be a positive integer, got {self.horizon_steps}")
-        if self.noise_std < 0 or self.time_cost < 0 or self.puddle_weight < 0:
-            raise ConfigError("noise_std, time_cost and puddle_weight must be >= 0")
+        check_positive(self, "dt", "max_speed", "goal_radius")
+        check_steps("horizon_steps", self.horizon_steps)
+        check_nonnegative(self, "noise_std", "time_cost", "puddle_weight")
         for key in ("start", "goal"):
             val = np.asarray(getattr(self, key), dtype=float)
             if val.shape != (2,) or np.any(val < 0) or np.any(val > 1):
                 raise ConfigError(f"{key} must be a point of the unit square, got {val}")
         if any(len(p.start) != 2 for p in self.puddles):
             raise ConfigError("puddles of the static world must be 2-D")
-        self._dyn = OdeDynamics(_velocity_control, 2, 2, self.dt, "euler", name="puddle_static")
-
-    @property
-    def dynamics(self) -> OdeDynamics:
-        """Linear model ``p' = p + dt u`` (without the border)."""
-        return self._dyn
-
-    @property
-    def horizon(self) -> int:
-        """Maximum number of steps."""
-        return int(self.horizon_steps)
+        self._dyn = OdeDynamics(velocity_control, 2, 2, self.dt, "euler", name="puddle_static")
 
     @property
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """``|v_i| <= max_speed``."""
-        return np.full(2, -self.max_speed), np.full(2, self.max_speed)
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """Noise std (2,)."""
-        return np.full(2, self.noise_std)
+        return symmetric_bounds(self.max_speed, 2)
 
     @property
     def state_bounds(self) -> tuple[FloatArray, FloatArray]:

@@ -9,12 +9,17 @@ A rigid-body task runs on two backends with the same controls and noise:
 Integrator pairs: ``"semi_implicit_euler"`` <-> MuJoCo ``"euler"`` (MuJoCo's Euler is
 semi-implicit: ``qd' = qd + h qdd``, ``q' = q + h qd'``), ``"rk4"`` <-> MuJoCo ``"rk4"``; both
 pairs compute the same map up to round-off. Explicit ``"euler"`` has no MuJoCo counterpart.
-The twin's joint-limit constraints are switched off (the ranges are fall conditions of the
-tasks, not mechanical stops), as in the symbolic model.
+The twin is built without joint limits (``MujocoTwin.from_spec(..., joint_limits=False)``):
+in these tasks a joint range is a fall condition (an episode end), not a mechanical stop, and
+the symbolic model has no limit forces either.
+
+:class:`PushBalanceTask` is the common part of the push-balancing tasks: the robot starts
+upright with the joint velocities of a push and has fallen when a joint leaves its range.
 """
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,7 +29,8 @@ from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.chain_spec import PlanarChainSpec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.tasks.base import EpisodicTask
+from ocskills.tasks.base import EpisodicTask, symmetric_bounds
+from ocskills.tasks.options import check_positive, check_steps
 
 #: Symbolic integrator -> MuJoCo integrator of the twin.
 MUJOCO_INTEGRATOR = {"semi_implicit_euler": "euler", "rk4": "rk4"}
@@ -47,12 +53,13 @@ class TwinSimulator:
                 f"integrator {integrator!r} has no MuJoCo counterpart; use one of "
                 f"{', '.join(MUJOCO_INTEGRATOR)} for backend='mujoco'"
             )
-        self.twin = MujocoTwin.from_spec(spec, dt / substeps, MUJOCO_INTEGRATOR[integrator])
         # The URDF joint ranges are task-level fall conditions, not mechanical stops: the
         # symbolic model has no joint-limit forces, so the twin must not have them either
         # (MuJoCo would otherwise apply limit constraints, e.g. inside the RK4 stages of the
         # step in which a balancer falls).
-        self.twin.model.jnt_limited[:] = 0
+        self.twin = MujocoTwin.from_spec(
+            spec, dt / substeps, MUJOCO_INTEGRATOR[integrator], joint_limits=False
+        )
         self.substeps = int(substeps)
 
     def reset(self, x: FloatArray) -> None:
@@ -71,7 +78,8 @@ class RigidBodyTask(EpisodicTask):
     """Base of the tasks on a robot of :mod:`ocskills.symbolic.robots`.
 
     Subclasses are dataclasses with the fields ``dt``, ``integrator`` and ``substeps`` and call
-    :meth:`_build` with the robot spec in ``__post_init__``.
+    :meth:`_build` with the robot spec in ``__post_init__`` (it validates these three fields
+    and sets the symbolic model).
     """
 
     backends: ClassVar[tuple[str, ...]] = ("symbolic", "mujoco")
@@ -88,11 +96,8 @@ class RigidBodyTask(EpisodicTask):
             raise ConfigError(
                 f"unknown integrator {self.integrator!r}; valid: {', '.join(SYMBOLIC_INTEGRATORS)}"
             )
-        if isinstance(self.substeps, bool) or int(self.substeps) != self.substeps \
-                or self.substeps < 1:
-            raise ConfigError(f"substeps must be a positive integer, got {self.substeps}")
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ConfigError(f"dt must be a positive time step [s], got {self.dt}")
+        check_steps("substeps", self.substeps)
+        check_positive(self, "dt")
         self.spec = spec
         self.model = SymbolicModel.from_spec(spec)
         self._dyn = self.model.discrete(self.dt, self.integrator, int(self.substeps))
@@ -111,11 +116,51 @@ class RigidBodyTask(EpisodicTask):
     @property
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """Torque limits of the robot ``|u_i| <= effort_i`` [Nm]."""
-        lim = np.asarray(self.spec.torque_limits, dtype=float)
-        return -lim, lim.copy()
+        return symmetric_bounds(self.spec.torque_limits)
 
     def simulator(self) -> TwinSimulator:
         """The MuJoCo twin (built once per task)."""
         if self._sim is None:
             self._sim = TwinSimulator(self.spec, self.dt, self.integrator, int(self.substeps))
         return self._sim
+
+
+class PushBalanceTask(RigidBodyTask):
+    """Base of the push-balancing tasks (ch. 7.5.2, 8.3.2, 10.5.1).
+
+    The episode starts upright (``q = 0``) with the joint velocities that the push of the
+    context gives, :meth:`initial_velocity`, and ends when the robot has fallen: a joint
+    outside its range ``joint_ranges`` (the range is a fall condition, not a stop; the MuJoCo
+    twin has no joint limits). Subclasses are dataclasses with a ``duration`` field [s] and set
+    ``horizon_steps = duration_steps("duration", duration, dt)`` in ``__post_init__``.
+    """
+
+    duration: float
+
+    @property
+    @abstractmethod
+    def joint_ranges(self) -> tuple[FloatArray, FloatArray]:
+        """Valid joint ranges (lower, upper), each (n_q,) [rad] (the fall condition)."""
+
+    @abstractmethod
+    def initial_velocity(self, context: FloatArray) -> FloatArray:
+        """Joint velocities (n_q,) [rad/s] right after the push of ``context``."""
+
+    def initial_state(
+        self, rng: np.random.Generator, context: FloatArray | None = None
+    ) -> FloatArray:
+        """Upright, ``q = 0``, with the push's velocities ``qd = initial_velocity(context)``."""
+        ctx = self.sample_context(rng) if context is None else context
+        if ctx is None:
+            raise ConfigError(f"task {self.name!r} needs a push context")
+        return np.concatenate([np.zeros(self.n_q), self.initial_velocity(ctx)])
+
+    def fallen(self, x: FloatArray) -> bool:
+        """A joint outside its range."""
+        lo, hi = self.joint_ranges
+        q = x[: self.n_q]
+        return bool(np.any(q < lo) or np.any(q > hi))
+
+    def terminated(self, x: FloatArray) -> bool:
+        """Fallen."""
+        return self.fallen(x)

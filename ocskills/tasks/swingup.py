@@ -24,7 +24,8 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.robots import robot_spec
-from ocskills.tasks.rigid import RigidBodyTask, TwinSimulator, wrap_angle
+from ocskills.tasks.options import check_nonnegative, check_steps
+from ocskills.tasks.rigid import RigidBodyTask, wrap_angle
 
 
 @dataclass(eq=False)
@@ -68,7 +69,6 @@ class SwingUpTask(RigidBodyTask):
     integrator: str = "rk4"
     substeps: int = 1
     name: str = field(default="", init=False)
-    _sim: TwinSimulator | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.robot not in ("pendulum", "acrobot", "double_pendulum"):
@@ -77,23 +77,9 @@ class SwingUpTask(RigidBodyTask):
             )
         if not self.name:
             self.name = f"{self.robot.replace('_', '-')}-swingup"
-        for key in ("c1", "c2", "velocity_weight", "noise_std"):
-            val = getattr(self, key)
-            if not (np.isfinite(val) and val >= 0):
-                raise ConfigError(f"{self.name}: {key} must be >= 0, got {val}")
-        if int(self.horizon_steps) != self.horizon_steps or self.horizon_steps < 1:
-            raise ConfigError(f"horizon_steps must be a positive integer, got {self.horizon_steps}")
+        check_nonnegative(self, "c1", "c2", "velocity_weight", "noise_std")
+        check_steps("horizon_steps", self.horizon_steps)
         self._build(robot_spec(self.robot))
-
-    @property
-    def horizon(self) -> int:
-        """Steps per episode."""
-        return int(self.horizon_steps)
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """Noise std (n_u,) [Nm]."""
-        return np.full(self.n_u, self.noise_std)
 
     @property
     def goal_state(self) -> FloatArray:

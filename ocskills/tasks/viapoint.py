@@ -19,19 +19,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.tasks.base import EpisodicTask
-
-
-def _double_integrator(x: ca.SX, u: ca.SX) -> ca.SX:
-    """``d/dt [phi, phi_dot] = [phi_dot, u]``."""
-    return ca.vertcat(x[1], u[0])
+from ocskills.tasks.base import EpisodicTask, symmetric_bounds
+from ocskills.tasks.fields import point_mass_field
+from ocskills.tasks.options import check_nonnegative, duration_steps
 
 
 @dataclass(eq=False)
@@ -65,49 +61,28 @@ class ViaPointTask(EpisodicTask):
     x0: tuple[float, float] = (0.0, 0.0)
     name: str = field(default="viapoint-1d", init=False)
     _dyn: OdeDynamics = field(init=False, repr=False)
-    _horizon: int = field(init=False, repr=False)
+    #: ``T / dt`` steps (50).
+    horizon_steps: int = field(init=False)
     via_index: int = field(init=False)
 
     def __post_init__(self) -> None:
-        for key in ("via_point", "via_time", "target", "duration", "dt", "noise_std"):
+        for key in ("via_point", "target"):
             if not np.isfinite(getattr(self, key)):
                 raise ConfigError(f"via-point option {key} must be finite")
-        if self.dt <= 0 or self.duration <= 0 or self.noise_std < 0:
-            raise ConfigError("via-point task needs dt > 0, duration > 0 and noise_std >= 0")
-        steps = self.duration / self.dt
-        via = self.via_time / self.dt
-        if abs(steps - round(steps)) > 1e-9 or abs(via - round(via)) > 1e-9:
-            raise ConfigError(
-                f"duration ({self.duration} s) and via_time ({self.via_time} s) must be "
-                f"multiples of dt ({self.dt} s)"
-            )
-        self._horizon, self.via_index = int(round(steps)), int(round(via))
-        if not 0 < self.via_index <= self._horizon:
+        check_nonnegative(self, "noise_std")
+        self.horizon_steps = duration_steps("duration", self.duration, self.dt)
+        self.via_index = duration_steps("via_time", self.via_time, self.dt)
+        if self.via_index > self.horizon_steps:
             raise ConfigError(f"via_time must lie in (0, duration], got {self.via_time} s")
         if len(self.x0) != 2 or not np.all(np.isfinite(self.x0)):
             raise ConfigError(f"x0 must be two finite numbers [phi, phi_dot], got {self.x0}")
-        self._dyn = OdeDynamics(_double_integrator, 2, 1, self.dt, "rk4", name="viapoint")
+        self._dyn = OdeDynamics(point_mass_field(1, 1.0), 2, 1, self.dt, "rk4", name="viapoint")
 
     # -- Task protocol ---------------------------------------------------------------------
     @property
-    def dynamics(self) -> OdeDynamics:
-        """Exact ZOH double integrator (see the module docstring)."""
-        return self._dyn
-
-    @property
-    def horizon(self) -> int:
-        """``T / dt`` steps (50)."""
-        return self._horizon
-
-    @property
     def control_bounds(self) -> tuple[FloatArray, FloatArray]:
         """Unbounded (the thesis gives no limits)."""
-        return np.array([-np.inf]), np.array([np.inf])
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        """``sigma`` (1,) [m/s^2]."""
-        return np.array([self.noise_std])
+        return symmetric_bounds(np.inf, 1)
 
     def initial_state(
         self, rng: np.random.Generator, context: FloatArray | None = None
@@ -125,7 +100,7 @@ class ViaPointTask(EpisodicTask):
     def final_cost(self, x: FloatArray) -> float:
         """``1e4 (phi_dot_T^2 + 10 (g_T - phi_T)^2)`` (and the via-point term if ``t_v = T``)."""
         cost = 1e4 * (float(x[1]) ** 2 + 10.0 * (self.target - float(x[0])) ** 2)
-        if self.via_index == self._horizon:
+        if self.via_index == self.horizon_steps:
             cost += 1e5 * (self.via_point - float(x[0])) ** 2
         return cost
 
@@ -137,9 +112,9 @@ class ViaPointTask(EpisodicTask):
         ConfigError
             If the trajectory does not span the whole horizon.
         """
-        if trajectory.n_steps != self._horizon:
+        if trajectory.n_steps != self.horizon_steps:
             raise ConfigError(
-                f"the via-point cost needs a full episode of {self._horizon} steps, got "
+                f"the via-point cost needs a full episode of {self.horizon_steps} steps, got "
                 f"{trajectory.n_steps}"
             )
         return viapoint_cost(
