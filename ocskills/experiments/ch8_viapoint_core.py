@@ -12,20 +12,27 @@ curves use instead of a noisy estimate:
   ``u_t = k_pos (y_t - phi_t) + k_vel (yd_t - phi_dot_t)``: ``K_t = -[k_pos, k_vel]``,
   ``k_t = k_pos y_t + k_vel yd_t``.
 
+How the DMP is read is a :class:`DmpReading` held by the setup: the default is the thesis'
+literal reading (centres equally spaced in phase, no feed-forward); ``spacing="time"`` puts the
+centres equally spaced in time, ``feedforward=True`` adds the DMP's acceleration to the PD law
+(``k_t += ydd_t``, the inverse-dynamics form of Peters et al. 2008). Every DMP path (the best
+DMP, DMP-CMA, DMP-PI2, the generalisation) reads it from the setup.
+
 The extrinsic cost is evaluated with :func:`~ocskills.movement.pmp_viapoint.viapoint_lqg_cost`,
 which equals the task's ``C(tau)`` for every trajectory (tested against ``tasks.rollout``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ocskills.control.linearize import linearize_trajectory
 from ocskills.control.viapoint_cost import ViaPointCost
-from ocskills.core.exceptions import OcskillsError
+from ocskills.core.exceptions import ConfigError, OcskillsError
 from ocskills.core.shapes import FloatArray
 from ocskills.learn.policy_search import (
     CMAES,
@@ -39,6 +46,7 @@ from ocskills.learn.policy_search import (
 )
 from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
+    DmpConfig,
     PlanningMovementPrimitive,
     dmp_parameter_bounds,
     dmp_rollout,
@@ -49,6 +57,7 @@ from ocskills.movement import (
     simulate_affine_policy,
     viapoint_lqg_cost,
 )
+from ocskills.movement.dmp import BASIS_SPACINGS
 from ocskills.tasks import make_task
 from ocskills.tasks.viapoint import ViaPointTask
 
@@ -56,6 +65,46 @@ from ocskills.tasks.viapoint import ViaPointTask
 #: a reasonable policy, finite so that rank-based updates stay defined.
 FAILURE_COST = 1e8
 N_BASIS = VIAPOINT_DMP_CONFIG.n_basis
+#: Budget keys of the DMP reading and their defaults (the thesis' literal reading).
+DMP_READING_KEYS = {"dmp_spacing": "phase", "dmp_feedforward": False}
+
+
+@dataclass(frozen=True)
+class DmpReading:
+    """How the via-point DMP of Table 8.2 is read and tracked.
+
+    Attributes
+    ----------
+    spacing : {"phase", "time"}
+        Basis centres equally spaced in phase (the appendix's text, the default) or in time.
+    feedforward : bool
+        Track with ``u_t = ydd_t + k_pos (y_t - phi_t) + k_vel (yd_t - phid_t)`` (Peters et al.
+        2008's inverse-dynamics form) instead of the appendix's PD law without ``ydd_t``.
+    """
+
+    spacing: str = "phase"
+    feedforward: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.feedforward, bool):
+            raise ConfigError(f"dmp_feedforward must be true or false, got {self.feedforward!r}")
+        if self.spacing not in BASIS_SPACINGS:
+            raise ConfigError(f"dmp_spacing must be one of {BASIS_SPACINGS}, got {self.spacing!r}")
+
+    @property
+    def config(self) -> DmpConfig:
+        """Table 8.2 with this reading's basis spacing."""
+        return replace(VIAPOINT_DMP_CONFIG, spacing=self.spacing)
+
+    @classmethod
+    def from_budget(cls, config: Mapping[str, Any]) -> DmpReading:
+        """The reading of a budget's ``dmp_spacing`` and ``dmp_feedforward`` (defaults: literal)."""
+        return cls(config.get("dmp_spacing", DMP_READING_KEYS["dmp_spacing"]),
+                   config.get("dmp_feedforward", DMP_READING_KEYS["dmp_feedforward"]))
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"dmp_spacing": ..., "dmp_feedforward": ...}`` (JSON-able)."""
+        return {"dmp_spacing": self.spacing, "dmp_feedforward": self.feedforward}
 
 
 @dataclass
@@ -71,6 +120,8 @@ class ViaPointSetup:
         The extrinsic cost of ch. 8.3.1 as a via-point cost (equal to ``C(tau)``).
     pmp : PlanningMovementPrimitive
         N = 2 PMP with the bounds of Table 8.4.
+    dmp : DmpReading
+        How the DMP is read (default: the thesis' literal reading).
     """
 
     task: ViaPointTask
@@ -79,6 +130,7 @@ class ViaPointSetup:
     c: FloatArray
     cost: ViaPointCost
     pmp: PlanningMovementPrimitive
+    dmp: DmpReading = DmpReading()
 
     @property
     def sigma(self) -> float:
@@ -91,8 +143,9 @@ class ViaPointSetup:
         return np.array(self.task.x0, dtype=np.float64)
 
 
-def make_setup(target: float = 1.0, via_point: float = -0.2) -> ViaPointSetup:
-    """The via-point task of ch. 8.3.1 (sigma = 20) towards ``target``."""
+def make_setup(target: float = 1.0, via_point: float = -0.2,
+               dmp: DmpReading | None = None) -> ViaPointSetup:
+    """The via-point task of ch. 8.3.1 (sigma = 20) towards ``target``, DMP read as ``dmp``."""
     task = make_task("viapoint-1d", target=float(target), via_point=float(via_point))
     if not isinstance(task, ViaPointTask):  # pragma: no cover - registry guarantees it
         raise OcskillsError("viapoint-1d is not a ViaPointTask")
@@ -100,7 +153,8 @@ def make_setup(target: float = 1.0, via_point: float = -0.2) -> ViaPointSetup:
     A, B, c = linearize_trajectory(task.dynamics, np.zeros((T + 1, 2)), np.zeros((T, 1)))
     pmp = PlanningMovementPrimitive(task.dynamics, np.array(task.x0), [task.target], horizon=T,
                                     aico_options={"compute_beliefs": False})
-    return ViaPointSetup(task, A, B, c, viapoint_lqg_cost(task), pmp)
+    return ViaPointSetup(task, A, B, c, viapoint_lqg_cost(task), pmp,
+                         DmpReading() if dmp is None else dmp)
 
 
 # -- affine laws of the two primitives -------------------------------------------------------
@@ -112,29 +166,35 @@ def pmp_law(setup: ViaPointSetup, theta: Any) -> tuple[FloatArray, FloatArray]:
 
 def dmp_desired(
     weights: Any, setup: ViaPointSetup, weight_noise: Any = None
-) -> tuple[FloatArray, FloatArray]:
-    """Desired ``y, yd`` (T + 1,) of the via-point DMP (Table 8.2) towards the task's target."""
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Desired ``y, yd, ydd`` (T + 1,) of the via-point DMP (Table 8.2, read as ``setup.dmp``)."""
     traj = dmp_rollout(np.asarray(weights, dtype=float).reshape(1, N_BASIS), [setup.x0[0]],
-                       [setup.task.target], VIAPOINT_DMP_CONFIG, setup.task.dt,
+                       [setup.task.target], setup.dmp.config, setup.task.dt,
                        setup.task.horizon, weight_noise=weight_noise)
-    return traj.y[:, 0], traj.yd[:, 0]
+    return traj.y[:, 0], traj.yd[:, 0], traj.ydd[:, 0]
 
 
-def pd_law(y: FloatArray, yd: FloatArray, k_pos: Any, k_vel: Any,
-           T: int) -> tuple[FloatArray, FloatArray]:
-    """``(K, k)`` of ``u_t = k_pos (y_t - phi_t) + k_vel (yd_t - phid_t)``; gains scalar or (T,)."""
+def pd_law(y: FloatArray, yd: FloatArray, k_pos: Any, k_vel: Any, T: int,
+           ydd: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """``(K, k)`` of ``u_t = [ydd_t +] k_pos (y_t - phi_t) + k_vel (yd_t - phid_t)``.
+
+    Gains scalar or (T,); with ``ydd`` (T + 1,) the feed-forward ``ydd_t`` is added to ``k_t``.
+    """
     kp = np.broadcast_to(np.asarray(k_pos, dtype=float), (T,))
     kv = np.broadcast_to(np.asarray(k_vel, dtype=float), (T,))
     K = -np.stack([kp, kv], axis=1)[:, None, :]
-    k = (kp * y[:T] + kv * yd[:T])[:, None]
-    return K, k
+    k = kp * y[:T] + kv * yd[:T]
+    if ydd is not None:
+        k = k + ydd[:T]
+    return K, k[:, None]
 
 
 def dmp_law(setup: ViaPointSetup, theta: Any) -> tuple[FloatArray, FloatArray]:
     """``(K, k)`` of the DMP of ``theta = [w_1..w_10, k_pos, k_vel]`` (Table 8.3)."""
     th = np.asarray(theta, dtype=float)
-    y, yd = dmp_desired(th[:N_BASIS], setup)
-    return pd_law(y, yd, th[N_BASIS], th[N_BASIS + 1], setup.task.horizon)
+    y, yd, ydd = dmp_desired(th[:N_BASIS], setup)
+    return pd_law(y, yd, th[N_BASIS], th[N_BASIS + 1], setup.task.horizon,
+                  ydd if setup.dmp.feedforward else None)
 
 
 # -- costs -----------------------------------------------------------------------------------
@@ -241,16 +301,17 @@ def learn_pi2(setup: ViaPointSetup, noisy: bool, n_iterations: int, seed: int,
               exploration_rate: float = 0.05) -> SearchResult:
     """PI2 on the DMP: step-based noise on the weights (and gains), one roll-out per sample."""
     T, dt = setup.task.horizon, setup.task.dt
-    cfg = VIAPOINT_DMP_CONFIG
+    cfg = setup.dmp.config
     feats = forcing_features(phase(np.arange(T) * dt, cfg.alpha_s, cfg.tau), cfg.centres,
                              cfg.widths)  # (T, K)
     basis = np.hstack([feats, np.ones((T, 2))])
 
     def rollout_fn(step_params: FloatArray, rng: np.random.Generator) -> StepOutcome:
         # step t integrates the DMP with the weights theta_w + eps_t (zero base + per-step noise)
-        y, yd = dmp_desired(np.zeros(N_BASIS), setup,
-                            weight_noise=step_params[:, None, :N_BASIS])
-        K, k = pd_law(y, yd, step_params[:, N_BASIS], step_params[:, N_BASIS + 1], T)
+        y, yd, ydd = dmp_desired(np.zeros(N_BASIS), setup,
+                                 weight_noise=step_params[:, None, :N_BASIS])
+        K, k = pd_law(y, yd, step_params[:, N_BASIS], step_params[:, N_BASIS + 1], T,
+                      ydd if setup.dmp.feedforward else None)
         noise = rng.standard_normal((T, 1)) * setup.sigma * float(noisy)
         q, final = step_costs(setup, K, k, noise)
         return StepOutcome(q, final, basis)
@@ -265,7 +326,7 @@ def learn_pi2(setup: ViaPointSetup, noisy: bool, n_iterations: int, seed: int,
 # -- the best DMP: imitation of the optimal PMP's mean, optimised gains --------------------------
 def imitate_mean(setup: ViaPointSetup, mean_positions: FloatArray) -> FloatArray:
     """DMP weights (10,) fitted to a mean trajectory (goal: the task's target)."""
-    res = imitate(mean_positions[:, None], setup.task.dt, VIAPOINT_DMP_CONFIG,
+    res = imitate(mean_positions[:, None], setup.task.dt, setup.dmp.config,
                   goals=[[setup.task.target]])
     return np.asarray(res.weights[0])
 
@@ -276,8 +337,12 @@ def closed_loop_demonstration(setup: ViaPointSetup, q: FloatArray, qd: FloatArra
 
     The PD law has no feed-forward term, so the desired trajectory must lead the mean:
     ``k_pos e + k_vel e_dot = u_t`` for the offset ``e = y - q`` (``e_0 = 0``, explicit Euler;
-    ``k_vel = 0`` gives ``e = u / k_pos``).
+    ``k_vel = 0`` gives ``e = u / k_pos``). With the feed-forward reading
+    (``setup.dmp.feedforward``) the law follows its own desired trajectory and the
+    demonstration is the mean ``q`` itself.
     """
+    if setup.dmp.feedforward:
+        return np.array(q, dtype=float)
     T, dt = setup.task.horizon, setup.task.dt
     e = np.zeros(T + 1)
     for t in range(T):

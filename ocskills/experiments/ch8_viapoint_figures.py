@@ -14,6 +14,17 @@ _LABELS = {"pmp_cma": "PMP (CMA)", "dmp_cma": "DMP (CMA)", "dmp_pi2": "DMP (PI2)
 _TARGETS = (1.5, 1.25, 1.0, 0.75, 0.5)
 
 
+def reading_label(rec: Mapping[str, Any]) -> str:
+    """``""`` for the thesis' literal DMP reading, else e.g. ``", time-spaced centres"``."""
+    reading = rec.get("dmp_reading", {})
+    label = ""
+    if reading.get("dmp_spacing", "phase") != "phase":
+        label += f", {reading['dmp_spacing']}-spaced centres"
+    if reading.get("dmp_feedforward", False):
+        label += ", feed-forward"
+    return label
+
+
 def _fig_8_3(rec: Mapping[str, Any], out_dir: Path) -> Path:
     fig = new_figure(figsize=(10, 6.5))
     dt, v = float(rec["dt"]), int(rec["via_index"])
@@ -38,7 +49,8 @@ def _fig_8_3(rec: Mapping[str, Any], out_dir: Path) -> Path:
         if row == 1:
             ax.set_xlabel("time [s]")
             ax2.set_xlabel("time [s]")
-    fig.suptitle("Fig. 8.3: best available policies, via-point task (sigma = 20)")
+    fig.suptitle("Fig. 8.3: best available policies, via-point task (sigma = 20"
+                 f"{reading_label(rec)})")
     return save_figure(fig, out_dir / "fig8_3_best_policies.png")
 
 
@@ -68,7 +80,8 @@ def _fig_8_4(records: Sequence[Mapping[str, Any]], out_dir: Path) -> Path:
                       else "expected cost of the search mean")
         ax.set_title(title)
         ax.legend(fontsize=8)
-    fig.suptitle(f"Fig. 8.4: learning curves, mean +- std over {len(records)} trials")
+    fig.suptitle(f"Fig. 8.4: learning curves, mean +- std over {len(records)} trials"
+                 f"{reading_label(records[0])}")
     return save_figure(fig, out_dir / "fig8_4_learning_curves.png")
 
 

@@ -10,9 +10,12 @@ import pytest
 
 from ocskills.control.lq_model import lq_model
 from ocskills.control.riccati import solve_tvlqr
+from ocskills.core.exceptions import ConfigError
+from ocskills.experiments import ch8_viapoint_best_dmp as best
 from ocskills.experiments import ch8_viapoint_core as core
 from ocskills.experiments import run_experiment
-from ocskills.movement import VIAPOINT_DMP_CONFIG, DmpParameters, DmpPolicy
+from ocskills.experiments.ch8_viapoint_figures import reading_label
+from ocskills.movement import VIAPOINT_DMP_CONFIG, DmpParameters, DmpPolicy, dmp_rollout
 from ocskills.tasks import rollout
 
 REQUIRED = (
@@ -41,6 +44,8 @@ def _riccati_expected_cost(setup: core.ViaPointSetup) -> float:
 def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
     result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
+    assert result.records[0]["dmp_reading"] == core.DMP_READING_KEYS  # literal by default
+    assert reading_label(result.records[0]) == ""
     data = json.loads((tmp_path / "ch8-viapoint" / "results.json").read_text())
     for key in REQUIRED:
         assert key in result.metrics and key in json.dumps(data)
@@ -63,6 +68,10 @@ def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
     assert rec["best_dmp"]["expected"] == pytest.approx(min(rec["best_dmp_candidates"].values()),
                                                         rel=1e-9)
     assert rec["best_dmp"]["expected"] <= rec["imitated_dmp"]["expected"] * (1 + 1e-9)
+    # the global optimum is a candidate, so the best DMP is it (1e-9 rel.), above the floor
+    assert rec["best_dmp"]["expected"] == pytest.approx(result.metrics["best_dmp_cost_global"],
+                                                        rel=1e-9)
+    assert result.metrics["best_dmp_cost_floor"] <= result.metrics["best_dmp_cost_global"]
     # the thesis' values are references only, never in our metrics
     assert result.reference["optimal_pmp_cost_mean"] == 1173.0
 
@@ -95,3 +104,104 @@ def test_closed_loop_demonstration_is_tracked_by_the_pd_law() -> None:
     e, ed = y - q, np.diff(y - q) / setup.task.dt
     # k_pos e_t + k_vel (e_{t+1} - e_t) / dt = u_t exactly (explicit Euler, 1e-9 abs.)
     assert 80.0 * e[:-1] + 20.0 * ed == pytest.approx(u, abs=1e-9)
+
+
+def _random_theta(rng: np.random.Generator) -> np.ndarray:
+    return np.concatenate([rng.uniform(-100, 100, 10), rng.uniform(5, 100, 2)])
+
+
+@pytest.mark.parametrize("spacing", ["phase", "time"])
+def test_feedforward_law_is_its_definition(spacing: str) -> None:
+    setup = core.make_setup(dmp=core.DmpReading(spacing, feedforward=True))
+    theta = _random_theta(np.random.default_rng(5))
+    K, k = core.dmp_law(setup, theta)
+    T = setup.task.horizon
+    traj = dmp_rollout(theta[:10][None], [0.0], [1.0], setup.dmp.config, setup.task.dt, T)
+    y, yd, ydd = traj.y[:T, 0], traj.yd[:T, 0], traj.ydd[:T, 0]
+    # u_t = ydd_t + k_pos (y_t - q_t) + k_vel (yd_t - qd_t) (1e-12 abs.)
+    assert K[:, 0] == pytest.approx(np.tile(-theta[10:], (T, 1)), abs=1e-12)
+    assert k[:, 0] == pytest.approx(ydd + theta[10] * y + theta[11] * yd, rel=1e-12, abs=1e-9)
+    # the literal law is the same without ydd_t (1e-9 abs.)
+    lit = core.make_setup(dmp=core.DmpReading(spacing))
+    assert core.dmp_law(lit, theta)[1][:, 0] == pytest.approx(k[:, 0] - ydd, abs=1e-9)
+    # and it is the task's DmpPolicy with feed-forward: same noise, same costs (1e-9 rel.)
+    params = DmpParameters(theta[:10][None], theta[10:11], theta[11:12])
+    policy = DmpPolicy(setup.dmp.config, params, [0.0], [1.0], setup.task.dt, feedforward=True)
+    runs = [rollout(setup.task, policy, seed) for seed in range(3)]
+    noise = np.stack([r.trajectory.info["noise"] for r in runs])
+    assert core.rollout_costs(setup, K, k, noise)[0] == pytest.approx([r.cost for r in runs],
+                                                                     rel=1e-9)
+
+
+@pytest.mark.parametrize(("spacing", "feedforward"), [("phase", False), ("time", True)])
+def test_expected_cost_splits_into_mean_and_noise_parts(spacing: str, feedforward: bool) -> None:
+    setup = core.make_setup(dmp=core.DmpReading(spacing, feedforward))
+    response = best.weight_response(setup)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        theta = _random_theta(rng)
+        K, k = core.dmp_law(setup, theta)
+        r0, R = best.mean_cost_residual(setup, response, theta[10], theta[11])
+        mean = float(np.sum((r0 + R @ theta[:10]) ** 2))
+        # E[C] = ||r0 + R w||^2 + C_noise(gains): both parts exact (1e-9 rel.)
+        assert mean == pytest.approx(core.expected_cost(setup, K, k, False), rel=1e-9)
+        assert mean + best.noise_cost(setup, theta[10], theta[11]) == pytest.approx(
+            core.expected_cost(setup, K, k, True), rel=1e-9)
+
+
+def test_best_weights_satisfy_the_kkt_conditions() -> None:
+    setup = core.make_setup(dmp=core.DmpReading("time"))
+    response = best.weight_response(setup)
+    for gains in ((100.0, 85.0), (40.0, 10.0)):
+        w, cost = best.best_weights(setup, response, *gains)
+        r0, R = best.mean_cost_residual(setup, response, *gains)
+        grad = 2 * R.T @ (r0 + R @ w)
+        scale = np.abs(2 * R.T @ r0).max()
+        free = np.abs(w) < 100 - 1e-6
+        # box-constrained optimum: zero gradient on the free weights, pushing outwards on the
+        # active bounds (1e-6 of the gradient's scale)
+        assert np.abs(grad[free]).max(initial=0.0) <= 1e-6 * scale
+        assert np.all(grad[~free] * np.sign(w[~free]) <= 1e-6 * scale)
+        assert cost == pytest.approx(float(np.sum((r0 + R @ w) ** 2)), rel=1e-12)
+
+
+def test_global_best_dmp_and_the_time_spaced_reading() -> None:
+    literal = core.make_setup()
+    plan = literal.pmp.plan_cost(literal.cost)
+    optimum_free = core.expected_cost(literal, plan.K, plan.k, False)
+    results = {}
+    for spacing in ("phase", "time"):
+        setup = core.make_setup(dmp=core.DmpReading(spacing))
+        res = best.best_dmp_global(setup, n_grid=11)
+        results[spacing] = res
+        # the reported cost is the full law's exact E[C] and its parts add up (1e-9 rel.)
+        assert res.cost == pytest.approx(
+            core.expected_cost(setup, *core.dmp_law(setup, res.theta), True), rel=1e-9)
+        assert res.mean_cost + res.noise_cost == pytest.approx(res.cost, rel=1e-9)
+        # no DMP with constant gains beats deterministic optimum + noise floor
+        assert optimum_free + res.noise_floor <= res.cost
+        # CMA on the exact cost started at the optimum finds nothing lower (1e-7 rel.)
+        assert core.refine_exact(setup, res.theta, 60, seed=1)[1] >= res.cost * (1 - 1e-7)
+    # time-spaced centres reach a far lower best DMP than the literal phase spacing
+    # (1337 vs 3614 exactly; margin: a factor 2)
+    assert results["time"].cost < 0.5 * results["phase"].cost
+
+
+def test_dmp_reading_option_end_to_end(tmp_path: Path) -> None:
+    result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
+                            progress=False, overrides={"dmp_spacing": "time"})
+    rec = result.records[0]
+    assert rec["dmp_reading"] == {"dmp_spacing": "time", "dmp_feedforward": False}
+    assert reading_label(rec) == ", time-spaced centres"  # named in the figures' titles
+    # the best DMP of the time-spaced reading is below the literal reading's global optimum
+    # (about 1337 vs 3614; margin: a factor 2)
+    literal = best.best_dmp_global(core.make_setup(), n_grid=11).cost
+    assert result.metrics["best_dmp_cost_global"] < 0.5 * literal
+    assert rec["best_dmp"]["expected"] <= result.metrics["best_dmp_cost_global"] * (1 + 1e-9)
+
+
+def test_dmp_reading_rejects_unknown_values() -> None:
+    with pytest.raises(ConfigError, match="dmp_spacing"):
+        core.DmpReading("log")
+    with pytest.raises(ConfigError, match="dmp_feedforward"):
+        core.DmpReading.from_budget({"dmp_feedforward": "yes"})

@@ -8,15 +8,23 @@ One trial (one seed of every learner):
 2. the best DMP: imitation of the optimal PMP's mean with CMA-optimised gains ``k_pos, k_vel``
    under noise (the PD law has no feed-forward term, so the weights are fitted to the mean
    shifted by the tracking lag, re-fitted for every pair of gains); since that DMP is poor
-   (see below), the best available DMP is the lowest *exact* expected cost found by CMA over
-   all 12 parameters near it or near the DMP learned without noise; 1000 noisy roll-outs of
-   the optimal PMP and of the best DMP (Fig. 8.3);
+   (see below), the best available DMP is the lowest *exact* expected cost among: CMA over
+   all 12 parameters near it or near the DMP learned without noise, and the global optimum in
+   the Table 8.3 box (:func:`~ocskills.experiments.ch8_viapoint_best_dmp.best_dmp_global`, also
+   the metric ``best_dmp_cost_global``; ``best_dmp_cost_floor`` is the lower bound of every DMP
+   with constant gains); 1000 noisy roll-outs of the optimal PMP and of the best DMP (Fig. 8.3);
 3. learning curves (Fig. 8.4): PMP-CMA, DMP-CMA, DMP-PI2 without noise and with sigma = 20
    (CMA evaluations averaged over 20 roll-outs); the curve is the *exact* expected cost of the
    search mean (moment propagation), against the episodes used for learning;
 4. learned PMP parameters of the first via-point (Table 8.1, log10 factors as in the thesis);
 5. generalisation to the targets 1.5 .. 0.5 (Fig. 8.5): PMP re-planned with the new g^[N], DMP
    with the new goal, and the PMP with the via-point moved with the target.
+
+The budget keys ``dmp_spacing`` (``"phase"``: the thesis' text, or ``"time"``) and
+``dmp_feedforward`` (``false``: the appendix's PD law, or ``true``: ``ydd`` added) choose how the
+DMP is read (:class:`~ocskills.experiments.ch8_viapoint_core.DmpReading`) for every DMP path;
+the defaults are the literal reading, e.g. ``ocskills reproduce ch8-viapoint --set
+dmp_spacing=time``.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ocskills.experiments import ch8_viapoint_core as core
+from ocskills.experiments.ch8_viapoint_best_dmp import best_dmp_global
 from ocskills.experiments.ch8_viapoint_figures import make_figures
 from ocskills.experiments.experiment import Experiment
 from ocskills.experiments.registry import register
@@ -80,10 +89,10 @@ def _table_row(theta: Any) -> dict[str, float]:
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """All learners of one seed (see the module docstring)."""
-    setup = core.make_setup()
+    setup = core.make_setup(dmp=core.DmpReading.from_budget(config))
     n_eval, keep, n_avg = int(config["n_eval"]), int(config["n_plot"]), int(config["n_average"])
     rec: dict[str, Any] = {"metrics": {}, "dt": setup.task.dt,
-                           "via_index": setup.task.via_index}
+                           "via_index": setup.task.via_index, "dmp_reading": setup.dmp.as_dict()}
     m = rec["metrics"]
     # 1. optimal and hand-set PMPs
     plan = setup.pmp.plan_cost(setup.cost)
@@ -126,6 +135,10 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     candidates["imitation+refined"] = core.refine_exact(setup, imitated, n_ref, seed + 7)
     candidates["learned-without-noise+refined"] = core.refine_exact(
         setup, learned["dmp_cma_nonoise"], n_ref, seed + 8)
+    best_global = best_dmp_global(setup)
+    candidates["global"] = (best_global.theta, best_global.cost)
+    m["best_dmp_cost_global"] = best_global.cost
+    m["best_dmp_cost_floor"] = rec["optimal_pmp"]["noise_free"] + best_global.noise_floor
     source = min(candidates, key=lambda key: candidates[key][1])
     best_theta = np.asarray(candidates[source][0])
     rec["best_dmp"] = _rollouts(setup, *core.dmp_law(setup, best_theta), n_eval, seed, keep)
@@ -141,7 +154,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     theta_pmp, theta_dmp = learned["pmp_cma_noise"], learned["dmp_cma_noise"]
     zero = np.zeros((1, setup.task.horizon, 1))
     for target in TARGETS:
-        s = core.make_setup(target=target)
+        s = core.make_setup(target=target, dmp=setup.dmp)
         pmp = s.pmp
         X = pmp.plan(theta_pmp).x[:, 0]
         moved = shift_via_points(theta_pmp, [target - 1.0], 2, 1, 1)
@@ -189,6 +202,8 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
         "optimal_pmp_cost_std": _mean(records, "optimal_pmp_cost_std"),
         "best_dmp_cost_mean": _mean(records, "best_dmp_cost_mean"),
         "best_dmp_cost_std": _mean(records, "best_dmp_cost_std"),
+        "best_dmp_cost_global": _mean(records, "best_dmp_cost_global"),
+        "best_dmp_cost_floor": _mean(records, "best_dmp_cost_floor"),
         "learned_pmp_cost_mean": _mean(records, "learned_pmp_cma_cost_mean"),
         "learned_pmp_cost_std": _mean(records, "learned_pmp_cma_cost_std"),
         "learned_dmp_cmaes_cost_mean": _mean(records, "learned_dmp_cma_cost_mean"),
@@ -224,6 +239,10 @@ def _episodes(pmp: int, dmp: int, pi2: int) -> dict[str, int]:
     return {"pmp": pmp, "dmp": dmp, "pi2_iterations": pi2}
 
 
+#: The DMP reading of every budget: the thesis' literal text (see the module docstring).
+_READING = dict(core.DMP_READING_KEYS)
+
+
 register(
     Experiment(
         name="ch8-viapoint",
@@ -233,15 +252,15 @@ register(
             "smoke": {"trials": 1, "n_eval": 50, "n_plot": 10, "n_average": 3,
                       "gain_episodes": 36, "refine_evaluations": 22,
                       "episodes_nonoise": _episodes(20, 22, 2),
-                      "episodes_noise": _episodes(30, 33, 2)},
+                      "episodes_noise": _episodes(30, 33, 2), **_READING},
             "default": {"trials": 4, "n_eval": 1000, "n_plot": 100, "n_average": 20,
                         "gain_episodes": 2000, "refine_evaluations": 10000,
                         "episodes_nonoise": _episodes(3000, 10000, 500),
-                        "episodes_noise": _episodes(40000, 100000, 500)},
+                        "episodes_noise": _episodes(40000, 100000, 500), **_READING},
             "paper": {"trials": 15, "n_eval": 1000, "n_plot": 100, "n_average": 20,
                       "gain_episodes": 4000, "refine_evaluations": 30000,
                       "episodes_nonoise": _episodes(3000, 20000, 2000),
-                      "episodes_noise": _episodes(40000, 200000, 2000)},
+                      "episodes_noise": _episodes(40000, 200000, 2000), **_READING},
         },
         run_trial=run_trial,
         aggregate=aggregate,
