@@ -29,6 +29,7 @@ from ocskills.experiments.ch8_balance4_policies import (
     N_BASIS,
     N_Q,
     Balance4Pmp,
+    balance_dmp_config,
     make_dmp_policy,
     make_pi2_dmp_policy,
 )
@@ -44,7 +45,13 @@ from ocskills.learn.policy_search import (
     StepOutcome,
     optimise,
 )
-from ocskills.movement import BALANCE_DMP_CONFIG, dmp_parameter_bounds, forcing_features, phase
+from ocskills.movement import (
+    BALANCE_DMP_CONFIG,
+    DmpConfig,
+    dmp_parameter_bounds,
+    forcing_features,
+    phase,
+)
 from ocskills.tasks import rollout
 from ocskills.tasks.balance4 import Balance4Push
 
@@ -165,10 +172,12 @@ def dmp_initial_mean() -> FloatArray:
 def learn_dmp_cma(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
     """CMA-ES over the DMP parameters (exploration 0.1 of each range)."""
     tracker = str(config.get("dmp_tracker", "id"))
+    dmp_config = balance_dmp_config(config)
     space = dmp_space()
 
     def episode(theta: FloatArray, rng: np.random.Generator) -> float:
-        return float(rollout(task, make_dmp_policy(task, theta, tracker), rng).cost)
+        policy = make_dmp_policy(task, theta, tracker, dmp_config=dmp_config)
+        return float(rollout(task, policy, rng).cost)
 
     evaluate = AveragedEvaluator(episode, n_rollouts=int(config["rollouts_per_eval"]),
                                  seed=seed, space=space)
@@ -178,9 +187,9 @@ def learn_dmp_cma(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
     return {"curve": curve_dict(result), "theta": result.mean.tolist()}
 
 
-def pi2_basis(task: Balance4Push) -> FloatArray:
+def pi2_basis(task: Balance4Push, dmp_config: DmpConfig = BALANCE_DMP_CONFIG) -> FloatArray:
     """PI2 activations (T, 48): the DMP features ``phi(s_t)`` per DoF block, 1 for the gains."""
-    cfg = BALANCE_DMP_CONFIG
+    cfg = dmp_config
     s = phase(np.arange(task.horizon) * task.dt, cfg.alpha_s, cfg.tau)
     phi = forcing_features(s, cfg.centres, cfg.widths)  # (T, K)
     return np.concatenate([np.tile(phi, (1, N_Q)), np.ones((task.horizon, 2 * N_Q))], axis=1)
@@ -188,11 +197,12 @@ def pi2_basis(task: Balance4Push) -> FloatArray:
 
 def learn_dmp_pi2(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
     """PI2 on the DMP (step-based noise on weights and gains; exploration 0.1, 10 roll-outs)."""
-    basis = pi2_basis(task)
+    dmp_config = balance_dmp_config(config)
+    basis = pi2_basis(task, dmp_config)
     T = task.horizon
 
     def rollout_fn(step_params: FloatArray, rng: np.random.Generator) -> StepOutcome:
-        r = rollout(task, make_pi2_dmp_policy(task, step_params), rng)
+        r = rollout(task, make_pi2_dmp_policy(task, step_params, dmp_config), rng)
         q = np.zeros(T)
         q[: r.trajectory.n_steps] = r.trajectory.step_costs
         final = 0.0 if r.trajectory.terminated else task.final_cost(r.trajectory.states[-1])

@@ -27,7 +27,7 @@ DMP (Pastor form, Table 8.5; parameters of Table 8.3)
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
@@ -42,11 +42,13 @@ from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement import (
     BALANCE_DMP_CONFIG,
     BALANCE_PMP_BOUNDS,
+    DmpConfig,
     DmpParameters,
     DmpPolicy,
     PlanningMovementPrimitive,
     PmpBounds,
 )
+from ocskills.movement.dmp import BASIS_SPACINGS
 from ocskills.tasks import make_task
 from ocskills.tasks.balance4 import (
     SCALAR_PUSH_MODELS,
@@ -282,15 +284,29 @@ def dmp_tracker_factory(task: Balance4Push, tracker: str = "id") -> Callable[...
     raise ConfigError(f"unknown DMP tracker {tracker!r}; valid: 'id', 'qp'")
 
 
+def balance_dmp_config(config: Mapping[str, Any] | None = None) -> DmpConfig:
+    """Table 8.5 with the budget's basis spacing ``dmp_spacing`` (``"phase"`` or ``"time"``).
+
+    As for the via-point task (:mod:`ocskills.experiments.catalog.ch8_viapoint`) the budgets
+    space the centres equally in time; ``"phase"`` is the appendix's literal text.
+    """
+    spacing = "phase" if config is None else str(config.get("dmp_spacing", "phase"))
+    if spacing not in BASIS_SPACINGS:
+        raise UnknownNameError("DMP basis spacing", spacing, BASIS_SPACINGS)
+    return replace(BALANCE_DMP_CONFIG, spacing=spacing)
+
+
 def make_dmp_policy(task: Balance4Push, theta: Any, tracker: str = "id",
-                    arm_target: float | None = None) -> DmpPolicy:
+                    arm_target: float | None = None,
+                    dmp_config: DmpConfig = BALANCE_DMP_CONFIG) -> DmpPolicy:
     """The DMP policy of ``theta`` (48,) from upright rest to the upright goal (Table 8.5)."""
     goal = target_posture(task.arm_target if arm_target is None else arm_target)
-    return DmpPolicy.from_vector(theta, BALANCE_DMP_CONFIG, N_Q, np.zeros(N_Q), goal, task.dt,
+    return DmpPolicy.from_vector(theta, dmp_config, N_Q, np.zeros(N_Q), goal, task.dt,
                                  n_steps=task.horizon, tracker=dmp_tracker_factory(task, tracker))
 
 
-def make_pi2_dmp_policy(task: Balance4Push, step_params: Any) -> Policy:
+def make_pi2_dmp_policy(task: Balance4Push, step_params: Any,
+                        dmp_config: DmpConfig = BALANCE_DMP_CONFIG) -> Policy:
     """DMP policy with per-step parameters (T, 48): weights and gains of step ``t`` at ``t``."""
     sp = check_array("step_params", step_params, (task.horizon, DMP_DIM))
     n_w = N_Q * N_BASIS
@@ -302,5 +318,5 @@ def make_pi2_dmp_policy(task: Balance4Push, step_params: Any) -> Policy:
     def tracker(traj: DesiredTrajectory, _kp: FloatArray, _kv: FloatArray) -> Policy:
         return ScheduledInverseDynamics(task.model, traj, k_pos, k_vel, lo, hi)
 
-    return DmpPolicy(BALANCE_DMP_CONFIG, base, np.zeros(N_Q), target_posture(task.arm_target),
+    return DmpPolicy(dmp_config, base, np.zeros(N_Q), target_posture(task.arm_target),
                      task.dt, n_steps=task.horizon, tracker=tracker, weight_noise=noise)

@@ -15,11 +15,9 @@ _TARGETS = (1.5, 1.25, 1.0, 0.75, 0.5)
 
 
 def reading_label(rec: Mapping[str, Any]) -> str:
-    """``""`` for the thesis' literal DMP reading, else e.g. ``", time-spaced centres"``."""
+    """The DMP reading for the titles, e.g. ``", time-spaced centres"``."""
     reading = rec.get("dmp_reading", {})
-    label = ""
-    if reading.get("dmp_spacing", "phase") != "phase":
-        label += f", {reading['dmp_spacing']}-spaced centres"
+    label = f", {reading.get('dmp_spacing', 'phase')}-spaced centres"
     if reading.get("dmp_feedforward", False):
         label += ", feed-forward"
     return label

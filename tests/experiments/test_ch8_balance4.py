@@ -122,3 +122,22 @@ def test_shoulder_push_is_an_impulse_at_the_shoulder() -> None:
     # the table push of the same F drives hip and knee the other way (Table 8.6)
     table = make_balance_task({}).initial_state(np.random.default_rng(0))
     assert table[6] > 0 > x0[6]
+
+
+def test_dmp_spacing_reaches_every_dmp_path() -> None:
+    from ocskills.experiments.ch8_balance4_policies import balance_dmp_config
+
+    assert balance_dmp_config({}).spacing == "phase"  # the literal text without a budget key
+    timed = balance_dmp_config({"dmp_spacing": "time"})
+    # time spacing: centres at s(t_i) for t_i equally spaced over T = 5 s (1e-12)
+    np.testing.assert_allclose(timed.centres, np.exp(-np.linspace(0.0, 5.0, 10)), rtol=1e-12)
+    task = make_balance_task({"duration": 0.5})
+    theta = dmp_initial_mean()
+    theta[:40] = np.linspace(-0.5, 0.5, 40)  # unequal weights: the centres matter
+    a = make_dmp_policy(task, theta, dmp_config=timed).act(np.zeros(8), 20)
+    b = make_dmp_policy(task, theta).act(np.zeros(8), 20)
+    assert not np.allclose(a, b)  # the spacing changes the desired trajectory
+    g = pi2_basis(task, timed)
+    assert not np.allclose(g, pi2_basis(task))
+    with pytest.raises(UnknownNameError, match="time"):
+        balance_dmp_config({"dmp_spacing": "log"})

@@ -13,7 +13,7 @@ from ocskills.control.riccati import solve_tvlqr
 from ocskills.core.exceptions import ConfigError
 from ocskills.experiments import ch8_viapoint_best_dmp as best
 from ocskills.experiments import ch8_viapoint_core as core
-from ocskills.experiments import run_experiment
+from ocskills.experiments import get_experiment, run_experiment
 from ocskills.experiments.ch8_viapoint_figures import reading_label
 from ocskills.movement import VIAPOINT_DMP_CONFIG, DmpParameters, DmpPolicy, dmp_rollout
 from ocskills.tasks import rollout
@@ -44,8 +44,9 @@ def _riccati_expected_cost(setup: core.ViaPointSetup) -> float:
 def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
     result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
-    assert result.records[0]["dmp_reading"] == core.DMP_READING_KEYS  # literal by default
-    assert reading_label(result.records[0]) == ""
+    # the budgets' reading: time-spaced centres, no feed-forward
+    assert result.records[0]["dmp_reading"] == {"dmp_spacing": "time", "dmp_feedforward": False}
+    assert reading_label(result.records[0]) == ", time-spaced centres"
     data = json.loads((tmp_path / "ch8-viapoint" / "results.json").read_text())
     for key in REQUIRED:
         assert key in result.metrics and key in json.dumps(data)
@@ -188,15 +189,17 @@ def test_global_best_dmp_and_the_time_spaced_reading() -> None:
 
 
 def test_dmp_reading_option_end_to_end(tmp_path: Path) -> None:
+    # the budgets read the DMP with time-spaced centres; the literal phase spacing is an option
+    assert get_experiment("ch8-viapoint").budgets["default"]["dmp_spacing"] == "time"
     result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
-                            progress=False, overrides={"dmp_spacing": "time"})
+                            progress=False, overrides={"dmp_spacing": "phase"})
     rec = result.records[0]
-    assert rec["dmp_reading"] == {"dmp_spacing": "time", "dmp_feedforward": False}
-    assert reading_label(rec) == ", time-spaced centres"  # named in the figures' titles
-    # the best DMP of the time-spaced reading is below the literal reading's global optimum
-    # (about 1337 vs 3614; margin: a factor 2)
-    literal = best.best_dmp_global(core.make_setup(), n_grid=11).cost
-    assert result.metrics["best_dmp_cost_global"] < 0.5 * literal
+    assert rec["dmp_reading"] == {"dmp_spacing": "phase", "dmp_feedforward": False}
+    assert reading_label(rec) == ", phase-spaced centres"  # named in the figures' titles
+    # the literal reading's global optimum lies far above the time-spaced reading's
+    # (about 3614 vs 1337; margin: a factor 2)
+    timed = best.best_dmp_global(core.make_setup(dmp=core.DmpReading("time")), n_grid=11).cost
+    assert result.metrics["best_dmp_cost_global"] > 2.0 * timed
     assert rec["best_dmp"]["expected"] <= result.metrics["best_dmp_cost_global"] * (1 + 1e-9)
 
 

@@ -11,7 +11,8 @@ noise ``sigma = 10 Nm`` and the extrinsic cost eq. (8.6). One trial = one seed o
   (default 20 ms; the law is held over two 10 ms control steps) with ``aico_iterations``
   sweeps (:mod:`ocskills.experiments.ch8_balance4_policies`);
 - PMP-CMA on an LWR model learned in parallel from the executed roll-outs (ch. 8.2.3);
-- DMP-CMA: Pastor DMP (Table 8.5) tracked by inverse dynamics within the torque limits,
+- DMP-CMA: Pastor DMP (Table 8.5; basis centres equally spaced in time, ``dmp_spacing``, as in
+  ``ch8-viapoint``) tracked by inverse dynamics within the torque limits,
   ``theta = [w, k_pos, k_vel]`` in the Table 8.3 box, exploration 0.1, from zero weights;
 - DMP-PI2: the same DMP with step-based noise on weights and gains.
 
@@ -47,6 +48,7 @@ from ocskills.experiments.ch8_balance4_learning import (
     learn_pmp,
 )
 from ocskills.experiments.ch8_balance4_policies import (
+    balance_dmp_config,
     make_balance_task,
     make_dmp_policy,
     make_pi2_dmp_policy,
@@ -89,16 +91,18 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     dmp_rec = learn_dmp_cma(task, cfg, s_dmp)
     w = np.asarray(dmp_rec["theta"])
     tracker = str(cfg.get("dmp_tracker", "id"))
-    dmp_pol = make_dmp_policy(task, w, tracker)
+    dmp_config = balance_dmp_config(cfg)
+    dmp_pol = make_dmp_policy(task, w, tracker, dmp_config=dmp_config)
     dmp_eval = evaluate_policy(task, dmp_pol, n_eval, s_eval, keep=keep)
     dmp_mj = evaluate_policy(task, dmp_pol, n_mj, s_eval, backend="mujoco")
-    dmp_gen = generalise(retarget, lambda t: make_dmp_policy(t, w, tracker), targets)
+    dmp_gen = generalise(retarget, lambda t: make_dmp_policy(t, w, tracker, dmp_config=dmp_config),
+                         targets)
 
     # DMP-PI2 (final mean, executed without exploration noise on the parameters)
     pi2_rec = learn_dmp_pi2(task, cfg, s_pi2)
     w_pi2 = np.asarray(pi2_rec["theta"])
-    pi2_eval = evaluate_policy(task, make_pi2_dmp_policy(task, np.tile(w_pi2, (task.horizon, 1))),
-                               n_eval, s_eval)
+    pi2_policy = make_pi2_dmp_policy(task, np.tile(w_pi2, (task.horizon, 1)), dmp_config)
+    pi2_eval = evaluate_policy(task, pi2_policy, n_eval, s_eval)
 
     # PMP-CMA planning on the LWR model learned in parallel
     lrn_rec, lpmp = learn_pmp(task, cfg, s_lrn, learned_model=True)
@@ -222,7 +226,8 @@ def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
 _COMMON = {"push": 25.0, "noise_std": 10.0, "dt": 0.01, "plan_dt": 0.02,
            "aico_joint_limits": True, "dmp_tracker": "id", "pi2_popsize": 10,
            "model_seed_rollouts": 20, "push_sweep": [], "sweep_eval_rollouts": 20,
-           "push_model": "table", "compare_push_models": ["table", "shoulder"]}
+           "push_model": "table", "compare_push_models": ["table", "shoulder"],
+           "dmp_spacing": "time"}
 
 register(
     Experiment(

@@ -20,11 +20,15 @@ One trial (one seed of every learner):
 5. generalisation to the targets 1.5 .. 0.5 (Fig. 8.5): PMP re-planned with the new g^[N], DMP
    with the new goal, and the PMP with the via-point moved with the target.
 
-The budget keys ``dmp_spacing`` (``"phase"``: the thesis' text, or ``"time"``) and
-``dmp_feedforward`` (``false``: the appendix's PD law, or ``true``: ``ydd`` added) choose how the
-DMP is read (:class:`~ocskills.experiments.ch8_viapoint_core.DmpReading`) for every DMP path;
-the defaults are the literal reading, e.g. ``ocskills reproduce ch8-viapoint --set
-dmp_spacing=time``.
+The budget keys ``dmp_spacing`` and ``dmp_feedforward`` choose how the DMP is read
+(:class:`~ocskills.experiments.ch8_viapoint_core.DmpReading`) for every DMP path. The budgets
+use basis centres equally spaced in *time* (``dmp_spacing="time"``) and the appendix's PD law
+without feed-forward (``dmp_feedforward=false``). The appendix says the centres are "typically
+equally spaced in the range of s"; read literally (``--set dmp_spacing=phase``) 8 of the 10
+centres fall into the first 0.2 s and the best DMP in the Table 8.3 box costs 3614, far from the
+thesis' 1286. Time spacing matches the thesis' own remark that the *last few* centres need very
+large weights because ``s`` "almost vanishes in the end of the movement" (with phase spacing only
+one centre lies in the last 0.28 s and no optimal weight is large), and its best DMP costs 1337.
 """
 
 from __future__ import annotations
@@ -239,8 +243,8 @@ def _episodes(pmp: int, dmp: int, pi2: int) -> dict[str, int]:
     return {"pmp": pmp, "dmp": dmp, "pi2_iterations": pi2}
 
 
-#: The DMP reading of every budget: the thesis' literal text (see the module docstring).
-_READING = dict(core.DMP_READING_KEYS)
+#: The DMP reading of every budget: time-spaced centres, no feed-forward (module docstring).
+_READING = {**core.DMP_READING_KEYS, "dmp_spacing": "time"}
 
 
 register(
