@@ -39,6 +39,7 @@ import numpy as np
 from ocskills.control.lq_model import lq_model
 from ocskills.control.riccati import solve_tvlqr
 from ocskills.experiments import ch8_viapoint_core as core
+from ocskills.experiments.ch8_viapoint_best_dmp import best_dmp_global
 from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
     affine_policy_moments,
@@ -53,7 +54,9 @@ FAST = os.environ.get("OCSKILLS_TUTORIAL_FAST") == "1"
 OUT = Path(os.environ.get("OCSKILLS_TUTORIAL_OUT", "tutorial_output"))
 OUT.mkdir(parents=True, exist_ok=True)
 
-setup = core.make_setup()  # task, its exact linear model, C(tau) as a via-point cost, the PMP
+# task, its exact linear model, C(tau) as a via-point cost, the PMP; the DMP read as in the
+# experiment: basis centres equally spaced in time (README, "Movement primitives")
+setup = core.make_setup(dmp=core.DmpReading(spacing="time"))
 task = setup.task
 DT, T, V = task.dt, task.horizon, task.via_index  # 0.01 s, 50 steps, via-point step 30
 t_grid = np.arange(T + 1) * DT
@@ -240,14 +243,13 @@ print(f"position std: at the via-point {std_opt[V]:.4f}, at the target {std_opt[
 # For contrast, a DMP that imitates the optimal PMP's mean movement and tracks it with the PD
 # law `u_t = k_pos (y_t - phi_t) + k_vel (y'_t - phi'_t)` of the ch. 8 appendix (no
 # feed-forward term), its gains optimised by CMA-ES under noise (`core.optimise_gains`; the
-# weights are re-fitted for every pair of gains to the mean shifted by the tracking lag). This
-# imitation is poor: the mean decelerates sharply just before `T`, where the forcing term has
-# no authority left (`s(T) = exp(-5) = 0.007`), and the DMP arrives with a large velocity
-# (`1e4 phid_T^2` dominates its cost). As in the `ch8-viapoint` experiment, the best DMP we
-# can show is therefore a CMA-ES refinement of all 12 parameters on the *exact* expected cost,
-# started from the imitation (`core.refine_exact`, an analysis tool, not a learner).
-# Either way a tracking controller suppresses the noise all along its reference: it cannot
-# *choose* to intervene only where the task needs it.
+# weights are re-fitted for every pair of gains to the mean shifted by the tracking lag). The
+# imitation is not the best DMP there is: for fixed gains the expected cost of a DMP is
+# quadratic in its weights (the DMP is linear in `w`, the plant is linear), so the *best* DMP
+# in the Table 8.3 box is a bounded least-squares problem per pair of gains
+# (`best_dmp_global`, an analysis tool, not a learner; the `ch8-viapoint` experiment reports
+# it as the best available DMP). Either way a tracking controller suppresses the noise all
+# along its reference: it cannot *choose* to intervene only where the task needs it.
 
 # %%
 start = time.perf_counter()
@@ -261,12 +263,13 @@ X_imit, _ = simulate_affine_policy(setup.A, setup.B, setup.c, K_imit, k_imit, se
 print(f"imitating DMP (k_pos = {gains[0]:.1f}, k_vel = {gains[1]:.1f}): exact E[C] = "
       f"{core.expected_cost(setup, K_imit, k_imit, True):.1f}; noise-free phi(t_v) = "
       f"{X_imit[0, V, 0]:+.3f}, phi_T = {X_imit[0, T, 0]:.3f}, phid_T = {X_imit[0, T, 1]:.2f} m/s")
-theta_dmp, cost_dmp = core.refine_exact(setup, theta_imit, 500 if FAST else 5000, seed=7)
+glob = best_dmp_global(setup, n_grid=11 if FAST else 26)
+theta_dmp, cost_dmp = glob.theta, glob.cost
 K_dmp, k_dmp = core.dmp_law(setup, theta_dmp)
 _, S_dmp = affine_policy_moments(setup.A, setup.B, setup.c, K_dmp, k_dmp, setup.x0, setup.sigma)
 std_dmp = np.sqrt(S_dmp[:, 0, 0])
 costs_dmp, phi_dmp = core.evaluate_law(setup, K_dmp, k_dmp, N_ROLL, np.random.default_rng(2))
-print(f"refined DMP (k_pos = {theta_dmp[-2]:.1f}, k_vel = {theta_dmp[-1]:.1f}, "
+print(f"best DMP (k_pos = {theta_dmp[-2]:.1f}, k_vel = {theta_dmp[-1]:.1f}, "
       f"{time.perf_counter() - start:.1f} s): exact E[C] = {cost_dmp:.1f}, {N_ROLL} roll-outs "
       f"{costs_dmp.mean():.1f} +- {costs_dmp.std() / np.sqrt(N_ROLL):.1f}; position std at "
       f"the via-point {std_dmp[V]:.4f}, at the target {std_dmp[T]:.4f}, largest "
@@ -279,7 +282,7 @@ ax[0].plot(t_grid, plan.x[:, 0], "k", lw=2, label="planned mean")
 ax[0].set(title=f"optimal PMP: {N_ROLL} noisy roll-outs", xlabel="time [s]", ylabel="phi")
 ax[1].plot(t_grid, phi_dmp.T, "C1", lw=0.5, alpha=0.3)
 ax[1].plot(t_grid, X_imit[0, :, 0], "k:", lw=1.5, label="imitating DMP, no noise")
-ax[1].set(title=f"refined DMP: {N_ROLL} noisy roll-outs", xlabel="time [s]")
+ax[1].set(title=f"best DMP: {N_ROLL} noisy roll-outs", xlabel="time [s]")
 for axis in ax[:2]:
     axis.plot([V * DT, T * DT], [task.via_point, task.target], "rx", ms=9, mew=2)
     axis.legend(fontsize=7)
@@ -380,7 +383,7 @@ best = {kind: min(learned[kind], key=lambda r: r.curve.mean_cost[-1]).mean for k
 gen: dict[str, list[np.ndarray]] = {"pmp": [], "dmp": []}
 print("target  phi(t_v) PMP  phi(t_v) DMP   E[C] PMP   E[C] DMP   E[C] optimal")
 for target in TARGETS:
-    s = core.make_setup(target=target)
+    s = core.make_setup(target=target, dmp=setup.dmp)
     laws = {"pmp": core.pmp_law(s, best["pmp"]), "dmp": core.dmp_law(s, best["dmp"])}
     row = {}
     for kind, (K, k) in laws.items():
