@@ -22,6 +22,7 @@ programming", ICRA 2014, doi:10.1109/ICRA.2014.6907001 (Algorithm 1 and the boxQ
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 from typing import Any, NamedTuple
 
@@ -79,10 +80,6 @@ class BoxQPResult(NamedTuple):
         return int(self.status) >= 1
 
 
-def _objective(H: FloatArray, g: FloatArray, x: FloatArray) -> float:
-    return float(x @ g + 0.5 * x @ H @ x)
-
-
 def _initial_point(lo: FloatArray, hi: FloatArray, x0: FloatArray | None) -> FloatArray:
     if x0 is not None:
         x = np.clip(x0, lo, hi)
@@ -97,8 +94,6 @@ def _cholesky(M: FloatArray) -> FloatArray | None:
     """Lower Cholesky factor (LAPACK ``potrf``, zero upper triangle), or None if not PD."""
     L, info = dpotrf(M, lower=1, clean=1)
     return np.asarray(L, dtype=np.float64) if info == 0 else None
-
-
 
 
 def box_qp(
@@ -179,14 +174,32 @@ def box_qp_core(
     step_dec: float = 0.6,
     min_step: float = 1e-22,
     armijo: float = 0.1,
+    chol: FloatArray | None = None,
 ) -> BoxQPResult:
     """:func:`box_qp` without input validation (the hot path of the DDP backward pass).
 
     ``x`` must be a finite point inside ``[lo, hi]``; arrays must be float64 and consistent.
+    ``chol``, if given, is the lower Cholesky factor of ``H`` (LAPACK ``dpotrf`` with a zeroed
+    upper triangle); it is used instead of factorising ``H`` when the first free set is all
+    of the dimensions (the factor it would compute). The floating-point operations are those
+    of the straightforward numpy transcription of the loop, bit for bit; only its slower
+    entry points are replaced: ``np.clip`` / ``np.all`` / ``np.linalg.norm`` / ``@`` by the
+    equivalent ufuncs and ``ndarray.dot`` (the same BLAS calls), the clamped set (comparisons
+    only) by Python floats, boolean indexing of ``H_ff`` by ``compress``, and the indexing by
+    the free set is skipped when nothing is clamped.
     """
     Ha, ga = H, g
     n = ga.shape[0]
-    value = _objective(Ha, ga, x)
+    minimum, maximum, sqrt = np.minimum, np.maximum, math.sqrt
+    lo_l, hi_l = lo.tolist(), hi.tolist()
+
+    def clamped_flags(x: FloatArray, grad: FloatArray) -> list[bool]:
+        # (x <= lo and grad > 0) or (x >= hi and grad < 0), on Python floats (exact)
+        return [(xi <= li and gi > 0) or (xi >= hi_i and gi < 0)
+                for xi, gi, li, hi_i in zip(x.tolist(), grad.tolist(), lo_l, hi_l, strict=True)]
+
+    value = float(x.dot(ga) + (0.5 * x).dot(Ha).dot(x))  # objective 0.5 x^T H x + g^T x
+    flags = [False] * n
     clamped = np.zeros(n, dtype=bool)
     free = ~clamped
     L: FloatArray = np.zeros((0, 0))
@@ -198,39 +211,46 @@ def box_qp_core(
             status = BoxQPStatus.SMALL_IMPROVEMENT
             break
         old_value = value
-        grad = ga + Ha @ x
-        old_clamped = clamped
-        clamped = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
+        grad = ga + Ha.dot(x)
+        old_flags, flags = flags, clamped_flags(x, grad)
+        clamped = np.array(flags, dtype=bool)
         free = ~clamped
-        if np.all(clamped):
+        if all(flags):
             L = np.zeros((0, 0))
             status = BoxQPStatus.ALL_CLAMPED
             break
-        if it == 1 or np.any(old_clamped != clamped):
-            factor = _cholesky(Ha[free][:, free])
+        some_clamped = any(flags)
+        if it == 1 and chol is not None and not some_clamped:
+            L = chol
+        elif it == 1 or flags != old_flags:
+            factor = _cholesky(Ha.compress(free, 0).compress(free, 1) if some_clamped else Ha)
             if factor is None:
                 status = BoxQPStatus.NOT_POSITIVE_DEFINITE
                 break
             L = factor
-        if np.linalg.norm(grad[free]) < min_grad:
+        grad_free = grad[free] if some_clamped else grad
+        if sqrt(grad_free.dot(grad_free)) < min_grad:  # ||grad_f|| as np.linalg.norm computes it
             status = BoxQPStatus.SMALL_GRADIENT
             break
-        grad_clamped = ga + Ha @ np.where(clamped, x, 0.0)
-        search = np.zeros(n)
-        search[free] = -dpotrs(L, grad_clamped[free], lower=1)[0] - x[free]
-        sdotg = float(search @ grad)
+        grad_clamped = ga + Ha.dot(np.where(clamped, x, 0.0))
+        if some_clamped:
+            search = np.zeros(n)
+            search[free] = -dpotrs(L, grad_clamped[free], lower=1)[0] - x[free]
+        else:
+            search = -dpotrs(L, grad_clamped, lower=1)[0] - x
+        sdotg = float(search.dot(grad))
         if sdotg >= 0:
             # with H_ff positive definite, sdotg = -grad_f^T H_ff^-1 grad_f < 0 unless the free
             # gradient vanishes: a non-negative value is round-off at the optimum
             status = BoxQPStatus.SMALL_GRADIENT
             break
         step = 1.0
-        xc = np.clip(x + step * search, lo, hi)
-        vc = _objective(Ha, ga, xc)
+        xc = minimum(maximum(x + step * search, lo), hi)  # projection onto the box
+        vc = float(xc.dot(ga) + (0.5 * xc).dot(Ha).dot(xc))
         while (vc - old_value) / (step * sdotg) < armijo:
             step *= step_dec
-            xc = np.clip(x + step * search, lo, hi)
-            vc = _objective(Ha, ga, xc)
+            xc = minimum(maximum(x + step * search, lo), hi)
+            vc = float(xc.dot(ga) + (0.5 * xc).dot(Ha).dot(xc))
             if step < min_step:
                 status = BoxQPStatus.STEP_TOO_SMALL
                 break
@@ -239,13 +259,14 @@ def box_qp_core(
         x, value = xc, vc
     if status != BoxQPStatus.NOT_POSITIVE_DEFINITE:
         # make the free set and its factor consistent with the returned point
-        grad = ga + Ha @ x
-        final_clamped = ((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0))
-        if np.any(final_clamped != clamped):
-            free = ~final_clamped
-            factor = _cholesky(Ha[free][:, free]) if np.any(free) else np.zeros((0, 0))
+        final_flags = clamped_flags(x, ga + Ha.dot(x))
+        if final_flags != flags:
+            free = ~np.array(final_flags, dtype=bool)
+            factor = (np.zeros((0, 0)) if not free.any() else
+                      _cholesky(Ha.compress(free, 0).compress(free, 1) if not free.all()
+                                else Ha))
             if factor is None:
                 status = BoxQPStatus.NOT_POSITIVE_DEFINITE
             else:
                 L = factor
-    return BoxQPResult(x, free, L, status, it, _objective(Ha, ga, x))
+    return BoxQPResult(x, free, L, status, it, value)  # value = objective at x

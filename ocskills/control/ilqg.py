@@ -40,8 +40,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ocskills.control.ilqg_backward import REG_TYPES, BackwardPass, NoiseModel, backward_pass
+from ocskills.control.compiled_dynamics import compiled_dynamics
+from ocskills.control.ilqg_backward import REG_TYPES, NoiseModel, checked_model, noise_terms
 from ocskills.control.ilqg_forward import forward_pass, rollout_open_loop
+from ocskills.control.ilqg_recursion import BackwardPass, backward_recursion
 from ocskills.control.linearize import linearize_trajectory
 from ocskills.control.plan import Plan, affine_terms
 from ocskills.control.quadratic import QuadraticModel, TrajectoryCost
@@ -79,7 +81,12 @@ class ILQGOptions:
     z_min : float
         Smallest accepted ratio of actual to expected improvement.
     parallel_line_search : bool
-        Roll out all step sizes at once (one batched dynamics call per time step).
+        Roll out several step sizes at once: all of them (one batched dynamics call per time
+        step) for step-by-step dynamics, whose cost per call barely depends on the batch;
+        for dynamics with a compiled step (:mod:`~ocskills.control.compiled_dynamics`),
+        whose cost grows with the batch, in growing batches (the largest step alone, the
+        next two, the rest). The accepted step is the same either way (the first acceptable
+        one in ``alphas``); ``False`` rolls them out one by one.
     max_state : float
         A line-search rollout whose state exceeds this magnitude counts as diverged.
     """
@@ -127,6 +134,22 @@ class _Timer:
         self.counts[key] += 1
 
 
+def line_search_batches(alphas: FloatArray, parallel: bool, compiled: bool) -> list[FloatArray]:
+    """Step sizes in the order and batches the line search rolls them out.
+
+    One by one (``parallel`` off), all at once (step-by-step dynamics), or, for compiled
+    rollouts whose cost is proportional to the batch size, growing batches
+    ``[alpha_0], [alpha_1, alpha_2], [alpha_3, ...]``: usually ``alpha_0 = 1`` is accepted
+    and costs one rollout instead of ``len(alphas)``. The order, and so the accepted step,
+    is the same in every case.
+    """
+    if not parallel:
+        return [alphas[i:i + 1] for i in range(alphas.size)]
+    if not compiled:
+        return [alphas]
+    return [b for b in (alphas[:1], alphas[1:3], alphas[3:]) if b.size]
+
+
 def _line_search(
     dynamics: Dynamics, cost: TrajectoryCost, X: FloatArray, U: FloatArray, J_old: float,
     bp: BackwardPass, lo: FloatArray, hi: FloatArray, opts: ILQGOptions, timer: _Timer,
@@ -147,10 +170,9 @@ def _line_search(
         z = dcost / expected if expected > 0 else float(np.sign(dcost))
         return J_new if z > opts.z_min else None
 
-    alphas = np.asarray(opts.alphas, dtype=np.float64)
-    batches = [alphas] if opts.parallel_line_search else [alphas[i:i + 1]
-                                                          for i in range(alphas.size)]
-    for batch in batches:
+    for batch in line_search_batches(np.asarray(opts.alphas, dtype=np.float64),
+                                     opts.parallel_line_search,
+                                     compiled_dynamics(dynamics) is not None):
         start = time.perf_counter()
         Xb, Ub = forward_pass(dynamics, X, U, bp.k, bp.K, batch, lo, hi, opts.max_state)
         timer.add("forward", start)
@@ -175,17 +197,24 @@ def _expand(dynamics: Dynamics, cost: TrajectoryCost, X: FloatArray, U: FloatArr
     if not all(np.all(np.isfinite(np.asarray(v))) for v in model):
         raise DivergenceError(
             f"iLQG iteration {it}: the cost derivatives along the trajectory are not finite")
-    return A, B, model
+    # checked once per expansion: the backward passes below take the arrays unchecked
+    return A, B, checked_model(model, U.shape[0], X.shape[1], U.shape[1])
 
 
 def _backward(A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray,
               lo: FloatArray, hi: FloatArray, mu: float, dmu: float, opts: ILQGOptions,
               noise: NoiseModel | None, k_warm: FloatArray | None, timer: _Timer,
               ) -> tuple[BackwardPass | None, float, float]:
-    """Backward pass, raising ``mu`` until it succeeds; ``None`` on regularisation overflow."""
+    """Backward pass, raising ``mu`` until it succeeds; ``None`` on regularisation overflow.
+
+    Every input is already validated (``A, B`` by the linearisation, the model by
+    :func:`_expand`, ``U`` and the limits by :func:`ilqg`), so this calls the unchecked
+    recursion of :func:`~ocskills.control.ilqg_backward.backward_pass`.
+    """
+    terms = noise_terms(noise)
     while True:
         start = time.perf_counter()
-        bp = backward_pass(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, noise)
+        bp = backward_recursion(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, *terms)
         timer.add("backward", start)
         if bp.failed_step is None:
             return bp, mu, dmu

@@ -46,13 +46,12 @@ while the additive parts only raise the expected cost by
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dpotrf, dpotrs
 
-from ocskills.control.box_qp import box_qp_core
+from ocskills.control.ilqg_recursion import BackwardPass, backward_recursion
 from ocskills.control.quadratic import QuadraticModel
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array, check_bounds
@@ -61,6 +60,9 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 REG_TYPES = ("control", "state")
+
+__all__ = ["REG_TYPES", "BackwardPass", "NoiseModel", "backward_pass", "checked_model",
+           "noise_terms"]
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,7 @@ class NoiseModel:
         return NoiseModel(W, sa, sm)
 
 
-def _checked_model(model: QuadraticModel, T: int, n_x: int, n_u: int) -> QuadraticModel:
+def checked_model(model: QuadraticModel, T: int, n_x: int, n_u: int) -> QuadraticModel:
     """Float arrays of the expected shapes (ShapeError / NonFiniteError otherwise)."""
     return QuadraticModel(
         value=check_array("cost value", model.value, (T + 1,)),
@@ -113,48 +115,16 @@ def _checked_model(model: QuadraticModel, T: int, n_x: int, n_u: int) -> Quadrat
     )
 
 
-def _u_block(n_x: int, n_u: int) -> FloatArray:
-    """``[[0, 0], [0, I]]`` on ``z = [x, u]``: control regularisation ``mu I`` on ``Q_uu``."""
-    E = np.zeros((n_x + n_u, n_x + n_u))
-    E[n_x:, n_x:] = np.eye(n_u)
-    return E
-
-
-class BackwardPass(NamedTuple):
-    """Output of :func:`backward_pass`.
-
-    Attributes
-    ----------
-    k : ndarray, shape (T, n_u)
-        Feed-forward steps ``du_t`` (the optimal open-loop change of ``u_t``).
-    K : ndarray, shape (T, n_u, n_x)
-        Feedback gains on ``dx_t`` (zero rows for clamped controls).
-    dV : ndarray, shape (2,)
-        ``(sum_t k^T Q_u, sum_t 1/2 k^T Q_uu k)``: expected change
-        ``alpha dV[0] + alpha^2 dV[1]`` of the cost for the step ``alpha k``.
-    Vx : ndarray, shape (T + 1, n_x)
-    Vxx : ndarray, shape (T + 1, n_x, n_x)
-        Value-function derivatives.
-    free : ndarray of bool, shape (T, n_u)
-        Controls not clamped at a limit.
-    noise_weights : ndarray, shape (T, n_u)
-        ``w_t`` of the multiplicative noise (zeros without it): the noise adds
-        ``1/2 sum_t w_t . u_t^2`` to the expected cost.
-    noise_constant : float
-        Expected cost of the additive noise, ``1/2 sum_t tr(W_t V_xx')``.
-    failed_step : int or None
-        Step at which ``Q_uu`` (regularised) was not positive definite; ``None`` on success.
-    """
-
-    k: FloatArray
-    K: FloatArray
-    dV: FloatArray
-    Vx: FloatArray
-    Vxx: FloatArray
-    free: BoolArray
-    noise_weights: FloatArray
-    noise_constant: float
-    failed_step: int | None
+def noise_terms(
+    noise: NoiseModel | None,
+) -> tuple[FloatArray | None, FloatArray | None, FloatArray | None]:
+    """``(sigma_m^2, sigma_a^2, W)`` of a validated noise model (``None`` for absent parts)."""
+    if noise is None:
+        return None, None, None
+    sig_m2 = None if noise.control_multiplicative_std is None else (
+        noise.control_multiplicative_std ** 2)
+    sig_a2 = None if noise.control_std is None else noise.control_std ** 2
+    return sig_m2, sig_a2, noise.state_cov
 
 
 def backward_pass(
@@ -195,6 +165,13 @@ def backward_pass(
     -------
     BackwardPass
         On failure (``failed_step`` set), the arrays hold the steps done so far.
+
+    Notes
+    -----
+    This function validates its inputs and calls
+    :func:`~ocskills.control.ilqg_recursion.backward_recursion`, which evaluates the
+    equations with preallocated buffers (the same floating-point operations as the formulas
+    above; :func:`~ocskills.control.ilqg.ilqg` calls it directly on arrays it has checked).
     """
     if reg_type not in REG_TYPES:
         raise ConfigError(f"reg_type must be one of {REG_TYPES}, got {reg_type!r}")
@@ -212,86 +189,8 @@ def backward_pass(
     )
     if lo.shape != (n_u,):
         raise ShapeError("u_low", (n_u,), lo.shape)
-    limited = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
-    model = _checked_model(model, T, n_x, n_u)
-    kw = np.zeros((T, n_u)) if k_warm is None else check_array("k_warm", k_warm, (T, n_u))
+    model = checked_model(model, T, n_x, n_u)
+    kw = None if k_warm is None else check_array("k_warm", k_warm, (T, n_u))
     nz = None if noise is None else noise.checked(n_x, n_u)
-    sig_m2 = None if nz is None or nz.control_multiplicative_std is None else (
-        nz.control_multiplicative_std ** 2)
-    sig_a2 = None if nz is None or nz.control_std is None else nz.control_std ** 2
-
-    k = np.zeros((T, n_u))
-    K = np.zeros((T, n_u, n_x))
-    Vx = np.zeros((T + 1, n_x))
-    Vxx = np.zeros((T + 1, n_x, n_x))
-    free = np.ones((T, n_u), dtype=bool)
-    wts = np.zeros((T, n_u))
-    const = 0.0
-    dV = np.zeros(2)
-    Vx[T] = model.lx[T]
-    Vxx[T] = 0.5 * (model.lxx[T] + model.lxx[T].T)
-    # batched blocks over z = [x, u]: F = [A B], l_zz = [[l_xx, l_ux^T], [l_ux, l_uu]]
-    F = np.concatenate([Aa, Ba], axis=2)
-    lzz = np.empty((T, n_x + n_u, n_x + n_u))
-    lzz[:, :n_x, :n_x] = model.lxx[:T]
-    lzz[:, n_x:, n_x:] = model.luu
-    lzz[:, n_x:, :n_x] = model.lux
-    lzz[:, :n_x, n_x:] = np.swapaxes(model.lux, 1, 2)
-    lz = np.concatenate([model.lx[:T], model.lu], axis=1)
-    # Levenberg-Marquardt term added to Q_zz (only its u-rows are used)
-    reg = (mu * np.einsum("tiz,tiw->tzw", F, F) if reg_type == "state"
-           else np.broadcast_to(mu * _u_block(n_x, n_u), (T, n_x + n_u, n_x + n_u)))
-    regularised = mu > 0
-    ix, iu = slice(0, n_x), slice(n_x, n_x + n_u)
-    for t in range(T - 1, -1, -1):
-        Ft, Vxn, Vxxn = F[t], Vx[t + 1], Vxx[t + 1]
-        VF = Vxxn @ Ft
-        Qzz = lzz[t] + Ft.T @ VF
-        Qz = lz[t] + Ft.T @ Vxn
-        Qx, Qu = Qz[ix], Qz[iu]
-        Qxx, Quu, Qux = Qzz[ix, ix], Qzz[iu, iu], Qzz[iu, ix]
-        if nz is not None:
-            BVB_diag = np.einsum("ij,ij->j", Ft[:, iu], VF[:, iu])
-            if sig_m2 is not None:
-                wts[t] = sig_m2 * BVB_diag
-                Qu = Qu + wts[t] * Ua[t]
-                Quu = Quu + np.diag(wts[t])
-            if sig_a2 is not None:
-                const += 0.5 * float(sig_a2 @ BVB_diag)
-            if nz.state_cov is not None:
-                const += 0.5 * float(np.einsum("ij,ji->", nz.state_cov, Vxxn))
-        if regularised:
-            QuuF = Quu + reg[t, iu, iu]
-            QuxF = Qux + reg[t, iu, ix]
-        else:
-            QuuF, QuxF = Quu, Qux
-        QuuF = 0.5 * (QuuF + QuuF.T)
-        # unconstrained step first; the box QP only where it violates a limit
-        L, info = dpotrf(QuuF, lower=1, clean=1)
-        if info != 0 and not limited:
-            return BackwardPass(k, K, dV, Vx, Vxx, free, wts, const, t)
-        k_t: FloatArray
-        K_t: FloatArray
-        inside = False
-        if info == 0:
-            sol = dpotrs(L, np.column_stack([Qu, QuxF]), lower=1)[0]
-            k_t, K_t = -sol[:, 0], -sol[:, 1:]
-            inside = not limited or bool(np.all((Ua[t] + k_t >= lo) & (Ua[t] + k_t <= hi)))
-        if not inside:
-            lo_t, hi_t = lo - Ua[t], hi - Ua[t]
-            res = box_qp_core(QuuF, Qu, lo_t, hi_t, np.clip(kw[t], lo_t, hi_t))
-            if not res.success:
-                return BackwardPass(k, K, dV, Vx, Vxx, free, wts, const, t)
-            k_t = res.x
-            K_t = np.zeros((n_u, n_x))
-            if np.any(res.free):
-                K_t[res.free] = -dpotrs(res.chol_free, QuxF[res.free], lower=1)[0]
-            free[t] = res.free
-        Quu_k = Quu @ k_t
-        dV[0] += k_t @ Qu
-        dV[1] += 0.5 * k_t @ Quu_k
-        Vx[t] = Qx + K_t.T @ (Quu_k + Qu) + Qux.T @ k_t
-        Vt = Qxx + K_t.T @ (Quu @ K_t + Qux) + Qux.T @ K_t
-        Vxx[t] = 0.5 * (Vt + Vt.T)  # round-off asymmetry would grow along unstable dynamics
-        k[t], K[t] = k_t, K_t
-    return BackwardPass(k, K, dV, Vx, Vxx, free, wts, const, None)
+    return backward_recursion(Aa, Ba, model, Ua, lo, hi, float(mu), reg_type, kw,
+                              *noise_terms(nz))

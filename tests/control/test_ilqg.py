@@ -10,13 +10,15 @@ from ilqg_lq_problems import AffineDynamics, random_lq_problem
 from qpsolvers import solve_qp
 from scipy import sparse
 
-from ocskills.control.ilqg import ILQGOptions, ilqg
+from ocskills.control.ilqg import ILQGOptions, ilqg, line_search_batches
 from ocskills.control.ilqg_backward import NoiseModel, backward_pass
 from ocskills.control.linearize import linearize_trajectory
 from ocskills.control.quadratic import QuadraticModel
 from ocskills.control.quadratic_cost import QuadraticCost
 from ocskills.control.riccati import expected_cost, riccati_backward, solve_lq
 from ocskills.core.exceptions import BoundsError, ConfigError, DivergenceError, ShapeError
+from ocskills.symbolic.model import SymbolicModel
+from ocskills.symbolic.robots import robot_spec
 
 LQ_CASES = [(0, 4, 2, False), (1, 4, 2, True), (2, 3, 1, True), (3, 6, 3, False), (4, 5, 2, True)]
 
@@ -368,3 +370,32 @@ def test_torque_limit_penalty_converges_to_the_box_solution() -> None:
         errors.append(np.max(np.abs(pen.u - box.u)))
     assert errors[1] < 1e-5  # the penalty solution approaches the box-constrained optimum
     assert 30.0 < errors[0] / errors[1] < 300.0  # at the rate 1 / weight
+
+
+def test_line_search_batches_keep_the_order_of_the_step_sizes() -> None:
+    alphas = np.array(ILQGOptions().alphas)
+    for parallel in (False, True):
+        for compiled in (False, True):
+            batches = line_search_batches(alphas, parallel, compiled)
+            np.testing.assert_array_equal(np.concatenate(batches), alphas)  # exact
+    assert len(line_search_batches(alphas, True, False)) == 1
+    assert [b.size for b in line_search_batches(alphas, True, True)] == [1, 2, alphas.size - 3]
+    assert [b.size for b in line_search_batches(alphas[:2], True, True)] == [1, 1]
+
+
+def test_growing_line_search_batches_give_the_serial_plan_on_compiled_dynamics() -> None:
+    dt, T = 0.05, 60
+    spec = robot_spec("pendulum")
+    dyn = SymbolicModel.from_spec(spec).discrete(dt, "semi_implicit_euler")  # compiled step
+    cost = QuadraticCost(dt * np.diag([0.1, 0.01]), dt * 0.01 * np.eye(1), T,
+                         Q_final=np.diag([100.0, 10.0]))
+    lim = spec.torque_limits
+    args = (dyn, cost, np.array([np.pi, 0.0]), np.full((T, 1), 0.5), -lim, lim)  # swing-up
+    staged = ilqg(*args, options=ILQGOptions(max_iter=40))
+    serial = ilqg(*args, options=ILQGOptions(max_iter=40, parallel_line_search=False))
+    assert any(a < 1.0 for a in staged.info["alpha_history"])  # later batches were used
+    assert staged.info["alpha_history"] == serial.info["alpha_history"]
+    # each rollout is the same computation alone or in a batch: equal up to 1e-12 relative
+    np.testing.assert_allclose(staged.u, serial.u, rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(staged.K, serial.K, rtol=1e-12, atol=1e-12)
+    assert staged.info["counts"]["forward"] <= serial.info["counts"]["forward"]
