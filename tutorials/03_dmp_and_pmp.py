@@ -55,8 +55,9 @@ OUT = Path(os.environ.get("OCSKILLS_TUTORIAL_OUT", "tutorial_output"))
 OUT.mkdir(parents=True, exist_ok=True)
 
 # task, its exact linear model, C(tau) as a via-point cost, the PMP; the DMP read as in the
-# experiment: basis centres equally spaced in time (README, "Movement primitives")
-setup = core.make_setup(dmp=core.DmpReading(spacing="time"))
+# experiment: basis centres equally spaced in time, the PMP's state cost at the via-points only
+# (README, "Movement primitives")
+setup = core.make_setup(dmp=core.DmpReading(spacing="time"), running_state_cost=False)
 task = setup.task
 DT, T, V = task.dt, task.horizon, task.via_index  # 0.01 s, 50 steps, via-point step 30
 t_grid = np.arange(T + 1) * DT
@@ -198,8 +199,10 @@ print("figure:", OUT / "tutorial03_dmp_goals.png")
 # Its expected cost is computed exactly by propagating the Gaussian state
 # (`expected_affine_policy_cost`); 100 noisy roll-outs of the task (`ocskills.tasks.rollout`)
 # estimate it. The hand-set `N = 2` parameters read off the cost (`viapoint_handset_theta`)
-# are far from optimal: eq. (8.3) charges the via-point precision at every
-# step of the first phase, not only at the via-point.
+# are far from optimal if eq. (8.3)'s state cost is charged at every step of a phase (the
+# thesis' text); with the state cost at the via-points only (`running_state_cost=False`, the
+# reading the `ch8-viapoint` experiment uses, README "Movement primitives") they *are* the
+# optimum, as ch. 8.3.1 says.
 
 # %%
 N_ROLL = 100
@@ -228,7 +231,10 @@ ref = solve_tvlqr(setup.A, setup.B, setup.c, lq, setup.x0,
 print(f"  Riccati (LQG) optimal expected cost {ref.info['expected_cost']:.4f} vs AICO's law "
       f"{exact:.4f}; max |K_AICO - K_Riccati| = {np.abs(K_opt - ref.K).max():.1e}")
 K_hs, k_hs = core.pmp_law(setup, viapoint_handset_theta(task))
-print(f"hand-set N = 2 PMP: exact E[C] = {core.expected_cost(setup, K_hs, k_hs, True):.1f}")
+literal = core.make_setup(dmp=setup.dmp, running_state_cost=True)
+K_lit, k_lit = core.pmp_law(literal, viapoint_handset_theta(task))
+print(f"hand-set N = 2 PMP: exact E[C] = {core.expected_cost(setup, K_hs, k_hs, True):.1f} "
+      f"(running state cost of eq. (8.3): {core.expected_cost(literal, K_lit, k_lit, True):.1f})")
 
 # exact trial-to-trial standard deviation of the position over time
 _, S_opt = affine_policy_moments(setup.A, setup.B, setup.c, K_opt, k_opt, setup.x0,
@@ -383,7 +389,7 @@ best = {kind: min(learned[kind], key=lambda r: r.curve.mean_cost[-1]).mean for k
 gen: dict[str, list[np.ndarray]] = {"pmp": [], "dmp": []}
 print("target  phi(t_v) PMP  phi(t_v) DMP   E[C] PMP   E[C] DMP   E[C] optimal")
 for target in TARGETS:
-    s = core.make_setup(target=target, dmp=setup.dmp)
+    s = core.make_setup(target=target, dmp=setup.dmp, running_state_cost=False)
     laws = {"pmp": core.pmp_law(s, best["pmp"]), "dmp": core.dmp_law(s, best["dmp"])}
     row = {}
     for kind, (K, k) in laws.items():

@@ -20,6 +20,12 @@ the control ``u_t`` applied after it; step 0 (whose state is fixed, but whose co
 belongs to phase 1. The via-point steps ``e_i`` carry the factor ``1/dt``; ``e_N = T`` is the
 final cost ``l_T(x_T) = (x_T - g^{[N]})^T R^{[N]} (x_T - g^{[N]}) / dt`` (there is no ``u_T``).
 Every phase must cover at least one step.
+
+``running_state_cost=False`` drops the state term of eq. (8.3) *inside* the phases and keeps it
+only at the via-point steps (still with the ``1/dt`` factor); the control term stays at every
+step. This is not the thesis' text but what its via-point results imply: with it the PMP read
+off the extrinsic cost of ch. 8.3.1 *is* the LQG optimum, as ch. 8.3.1 says it is, while with
+the running state cost it is not (README, "Movement primitives").
 """
 
 from __future__ import annotations
@@ -151,7 +157,12 @@ class ViaPointCost(CostBase):
         durations: Any,
         dt: float,
         horizon: int,
+        running_state_cost: bool = True,
     ) -> None:
+        if not isinstance(running_state_cost, bool):
+            raise ConfigError(
+                f"running_state_cost must be True or False, got {running_state_cost!r}"
+            )
         if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
             raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
         if not np.isfinite(dt) or dt <= 0:
@@ -189,14 +200,19 @@ class ViaPointCost(CostBase):
         #: factors (T + 1, n_x) and diagonal control weights (T, n_u)
         self.x_ref: FloatArray = self.phases.goals[phase]
         self.state_weights: FloatArray = self.phases.precisions[phase]
+        if not running_state_cost:
+            via = np.zeros(T + 1, dtype=bool)
+            via[ends] = True
+            self.state_weights[~via] = 0.0
         self.state_weights[ends] /= dt
+        self.running_state_cost = running_state_cost
         self.control_weights: FloatArray = self.phases.control_costs[phase[:-1]]
         self._T, self.n_x, self.n_u = T, n_x, Hc.shape[1]
 
     @classmethod
     def from_log(
         cls, goals: Any, log_precisions: Any, log_control_costs: Any, durations: Any,
-        dt: float, horizon: int,
+        dt: float, horizon: int, running_state_cost: bool = True,
     ) -> ViaPointCost:
         """Build from log-space weights: ``R = diag(exp r)``, ``H = diag(exp h)`` per phase.
 
@@ -205,7 +221,7 @@ class ViaPointCost(CostBase):
         """
         r = check_array("log_precisions", log_precisions, ndim=2)
         h = check_array("log_control_costs", log_control_costs, ndim=2)
-        return cls(goals, np.exp(r), np.exp(h), durations, dt, horizon)
+        return cls(goals, np.exp(r), np.exp(h), durations, dt, horizon, running_state_cost)
 
     @staticmethod
     def theta_size(n_phases: int, n_q: int, n_u: int, fixed_final: bool = True) -> int:
@@ -223,6 +239,7 @@ class ViaPointCost(CostBase):
         dt: float,
         horizon: int,
         final_goal: Any = None,
+        running_state_cost: bool = True,
     ) -> ViaPointCost:
         """Build from the parameter vector of eq. (8.4) (positions, log weights, ``n_x = 2 n_q``).
 
@@ -239,6 +256,8 @@ class ViaPointCost(CostBase):
             As in :class:`ViaPointCost`.
         final_goal : array_like, shape (n_q,), optional
             The fixed ``g^{[N]}``.
+        running_state_cost : bool
+            As in :class:`ViaPointCost` (module docstring).
 
         Raises
         ------
@@ -265,7 +284,7 @@ class ViaPointCost(CostBase):
             g = np.vstack([g, gN])
             r = np.vstack([r, tail[:n_x]])
             h = np.vstack([h, tail[n_x:]])
-        return cls.from_log(g, r, h, d, dt, horizon)
+        return cls.from_log(g, r, h, d, dt, horizon, running_state_cost)
 
     def to_theta(self, fixed_final: bool = True) -> FloatArray:
         """The parameter vector of eq. (8.4) (inverse of :meth:`from_theta`; positions only)."""

@@ -144,15 +144,21 @@ class ViaPointSetup:
 
 
 def make_setup(target: float = 1.0, via_point: float = -0.2,
-               dmp: DmpReading | None = None) -> ViaPointSetup:
-    """The via-point task of ch. 8.3.1 (sigma = 20) towards ``target``, DMP read as ``dmp``."""
+               dmp: DmpReading | None = None, running_state_cost: bool = True) -> ViaPointSetup:
+    """The via-point task of ch. 8.3.1 (sigma = 20) towards ``target``, DMP read as ``dmp``.
+
+    ``running_state_cost`` is the PMP's option (:class:`~ocskills.movement.pmp.
+    PlanningMovementPrimitive`): eq. (8.3)'s state cost at every step of a phase, or only at the
+    via-points.
+    """
     task = make_task("viapoint-1d", target=float(target), via_point=float(via_point))
     if not isinstance(task, ViaPointTask):  # pragma: no cover - registry guarantees it
         raise OcskillsError("viapoint-1d is not a ViaPointTask")
     T = task.horizon
     A, B, c = linearize_trajectory(task.dynamics, np.zeros((T + 1, 2)), np.zeros((T, 1)))
     pmp = PlanningMovementPrimitive(task.dynamics, np.array(task.x0), [task.target], horizon=T,
-                                    aico_options={"compute_beliefs": False})
+                                    aico_options={"compute_beliefs": False},
+                                    running_state_cost=running_state_cost)
     return ViaPointSetup(task, A, B, c, viapoint_lqg_cost(task), pmp,
                          DmpReading() if dmp is None else dmp)
 

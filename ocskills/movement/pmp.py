@@ -92,6 +92,9 @@ class PlanningMovementPrimitive:
         limits, ...). ``X_init``, ``u_low`` and ``u_high`` are set by the primitive.
     check_bounds : bool
         Reject parameters outside ``bounds`` (NaN and wrong lengths are always rejected).
+    running_state_cost : bool
+        Eq. (8.3)'s state cost at every step of a phase (default, the thesis' text) or only at
+        the via-points (:mod:`ocskills.control.viapoint_cost`).
 
     Raises
     ------
@@ -116,6 +119,7 @@ class PlanningMovementPrimitive:
         u_high: Any = None,
         aico_options: Mapping[str, Any] | None = None,
         check_bounds: bool = True,
+        running_state_cost: bool = True,
     ) -> None:
         n_x, n_u = int(dynamics.n_x), int(dynamics.n_u)
         if n_x != bounds.n_x or n_u != bounds.n_u:
@@ -142,6 +146,7 @@ class PlanningMovementPrimitive:
         self.u_low, self.u_high = u_low, u_high
         self.aico_options = opts
         self.check_bounds = bool(check_bounds)
+        self.running_state_cost = running_state_cost
         self.lower, self.upper = pmp_parameter_bounds(bounds, self.n_phases)
         self.names = pmp_parameter_names(self.n_phases, self.n_q, n_u)
 
@@ -180,7 +185,7 @@ class PlanningMovementPrimitive:
         """
         return ViaPointCost.from_theta(
             self.check(theta), n_q=self.n_q, n_u=self.n_u, dt=self.dt, horizon=self.horizon,
-            final_goal=self.target,
+            final_goal=self.target, running_state_cost=self.running_state_cost,
         )
 
     def plan_cost(self, cost: ViaPointCost) -> Plan:
@@ -225,6 +230,7 @@ class PlanningMovementPrimitive:
             args["dynamics"], args["x0"], args["target"], horizon=self.horizon, dt=self.dt,
             n_phases=self.n_phases, bounds=self.bounds, u_low=self.u_low, u_high=self.u_high,
             aico_options=self.aico_options, check_bounds=self.check_bounds,
+            running_state_cost=self.running_state_cost,
         )
 
 

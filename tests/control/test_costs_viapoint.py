@@ -117,6 +117,31 @@ def test_one_over_dt_factor_sits_exactly_at_the_via_point_step() -> None:
         assert cost.total(Xd, U) == pytest.approx(R[phase, 0] * factor * 0.01, rel=1e-12)
 
 
+def test_via_point_only_state_cost() -> None:
+    dt, T = 0.01, 50
+    R = np.array([[3.0, 0.5], [7.0, 2.0]])
+    H = np.array([[1e-3], [2e-3]])
+    full = ViaPointCost([[-0.2], [1.0]], R, H, [0.3], dt, T)
+    via = ViaPointCost([[-0.2], [1.0]], R, H, [0.3], dt, T, running_state_cost=False)
+    # the via-point steps keep R / dt, every other step has no state cost (exact)
+    np.testing.assert_array_equal(via.state_weights[[30, 50]], full.state_weights[[30, 50]])
+    others = np.setdiff1d(np.arange(T + 1), [30, 50])
+    np.testing.assert_array_equal(via.state_weights[others], 0.0)
+    np.testing.assert_array_equal(via.control_weights, full.control_weights)
+    # the cost of any trajectory is the full cost minus the running state terms (1e-12)
+    rng = np.random.default_rng(3)
+    X, U = rng.standard_normal((T + 1, 2)), rng.standard_normal((T, 1))
+    running = np.sum(full.state_weights[others] * (X[others] - full.x_ref[others]) ** 2)
+    assert via.total(X, U) == pytest.approx(full.total(X, U) - running, rel=1e-12)
+    # the option travels through from_theta
+    theta = full.to_theta(fixed_final=False)
+    again = ViaPointCost.from_theta(theta, n_q=1, n_u=1, dt=dt, horizon=T,
+                                    running_state_cost=False)
+    np.testing.assert_allclose(again.state_weights, via.state_weights, rtol=1e-12)
+    with pytest.raises(ConfigError, match="running_state_cost"):
+        ViaPointCost([[-0.2], [1.0]], R, H, [0.3], dt, T, running_state_cost=1)  # type: ignore[arg-type]
+
+
 def test_rounding_of_phase_ends_and_step_zero() -> None:
     # 0.123 s / 0.01 s = 12.3 -> step 12; 0.127 s -> step 13 (nearest step)
     for d, e in ((0.123, 12), (0.127, 13)):

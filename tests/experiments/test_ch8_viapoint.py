@@ -208,3 +208,21 @@ def test_dmp_reading_rejects_unknown_values() -> None:
         core.DmpReading("log")
     with pytest.raises(ConfigError, match="dmp_feedforward"):
         core.DmpReading.from_budget({"dmp_feedforward": "yes"})
+
+
+def test_handset_pmp_is_optimal_with_via_point_only_state_costs() -> None:
+    # ch. 8.3.1: "the PMP parameters can be directly obtained by looking at the extrinsic costs
+    # [...] the PMP solution is the optimal solution". With eq. (8.3)'s running state cost the
+    # hand-set N = 2 PMP is far from optimal; with state costs only at the via-points it is the
+    # LQG optimum (exact expected costs; tolerance 1e-6 relative, the hand-set velocity
+    # precision at the via-point is 1e-6 instead of 0)
+    from ocskills.movement import viapoint_handset_theta
+
+    optimum = _riccati_expected_cost(core.make_setup())
+    for running, check in ((True, lambda c: c > 10.0 * optimum),
+                           (False, lambda c: c == pytest.approx(optimum, rel=1e-6))):
+        setup = core.make_setup(running_state_cost=running)
+        K, k = core.pmp_law(setup, viapoint_handset_theta(setup.task))
+        assert check(core.expected_cost(setup, K, k, noisy=True)), running
+    budget = get_experiment("ch8-viapoint").budgets["default"]
+    assert budget["pmp_running_state_cost"] is False

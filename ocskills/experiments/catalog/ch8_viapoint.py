@@ -29,6 +29,12 @@ centres fall into the first 0.2 s and the best DMP in the Table 8.3 box costs 36
 thesis' 1286. Time spacing matches the thesis' own remark that the *last few* centres need very
 large weights because ``s`` "almost vanishes in the end of the movement" (with phase spacing only
 one centre lies in the last 0.28 s and no optimal weight is large), and its best DMP costs 1337.
+
+The PMPs' via-point cost (eq. (8.3)) charges the state cost at the via-points only
+(``pmp_running_state_cost=false``; ``true`` is the text's running cost at every step of a phase,
+:mod:`ocskills.control.viapoint_cost`). Ch. 8.3.1 says the PMP read off the extrinsic cost is the
+LQG optimum; with the running cost it costs 19 931 against the optimum's 1206, with via-point
+costs only it is the optimum (tested), and the learned PMP can then approach it.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.experiments import ch8_viapoint_core as core
 from ocskills.experiments.ch8_viapoint_best_dmp import best_dmp_global
 from ocskills.experiments.ch8_viapoint_figures import make_figures
@@ -93,10 +100,14 @@ def _table_row(theta: Any) -> dict[str, float]:
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """All learners of one seed (see the module docstring)."""
-    setup = core.make_setup(dmp=core.DmpReading.from_budget(config))
+    running = config.get("pmp_running_state_cost", True)
+    if not isinstance(running, bool):
+        raise ConfigError(f"pmp_running_state_cost must be true or false, got {running!r}")
+    setup = core.make_setup(dmp=core.DmpReading.from_budget(config), running_state_cost=running)
     n_eval, keep, n_avg = int(config["n_eval"]), int(config["n_plot"]), int(config["n_average"])
     rec: dict[str, Any] = {"metrics": {}, "dt": setup.task.dt,
-                           "via_index": setup.task.via_index, "dmp_reading": setup.dmp.as_dict()}
+                           "via_index": setup.task.via_index, "dmp_reading": setup.dmp.as_dict(),
+                           "pmp_running_state_cost": running}
     m = rec["metrics"]
     # 1. optimal and hand-set PMPs
     plan = setup.pmp.plan_cost(setup.cost)
@@ -158,12 +169,13 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     theta_pmp, theta_dmp = learned["pmp_cma_noise"], learned["dmp_cma_noise"]
     zero = np.zeros((1, setup.task.horizon, 1))
     for target in TARGETS:
-        s = core.make_setup(target=target, dmp=setup.dmp)
+        s = core.make_setup(target=target, dmp=setup.dmp, running_state_cost=running)
         pmp = s.pmp
         X = pmp.plan(theta_pmp).x[:, 0]
         moved = shift_via_points(theta_pmp, [target - 1.0], 2, 1, 1)
         free = pmp.__class__(s.task.dynamics, s.x0, [target], horizon=s.task.horizon,
-                             check_bounds=False, aico_options={"compute_beliefs": False})
+                             check_bounds=False, aico_options={"compute_beliefs": False},
+                             running_state_cost=running)
         Xa = free.plan(moved).x[:, 0]
         Kd, kd = core.dmp_law(s, theta_dmp)
         Xd = core.rollout_costs(s, Kd, kd, zero)[1][0]
@@ -244,7 +256,7 @@ def _episodes(pmp: int, dmp: int, pi2: int) -> dict[str, int]:
 
 
 #: The DMP reading of every budget: time-spaced centres, no feed-forward (module docstring).
-_READING = {**core.DMP_READING_KEYS, "dmp_spacing": "time"}
+_READING = {**core.DMP_READING_KEYS, "dmp_spacing": "time", "pmp_running_state_cost": False}
 
 
 register(
