@@ -150,10 +150,14 @@ class Balance4Pmp:
         e.g. a learned :class:`~ocskills.learn.model_learning.LwrDynamics`.
     joint_limits : bool
         Give AICO the joint ranges of Table 8.6 as state limits.
+    running_state_cost : bool
+        Eq. (8.3)'s state cost at every step of a phase (default) or at the via-points only
+        (:mod:`ocskills.control.viapoint_cost`).
     """
 
     def __init__(self, task: Balance4Push, plan_dt: float = 0.02, aico_iterations: int = 15,
-                 dynamics: Dynamics | None = None, joint_limits: bool = True) -> None:
+                 dynamics: Dynamics | None = None, joint_limits: bool = True,
+                 running_state_cost: bool = True) -> None:
         ratio = plan_dt / task.dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(f"plan_dt ({plan_dt} s) must be a multiple of dt ({task.dt} s)")
@@ -174,7 +178,8 @@ class Balance4Pmp:
         self.x0 = task.initial_state(np.random.default_rng(0))  # deterministic (table push)
         self.primitive = PlanningMovementPrimitive(
             dyn, self.x0, target_posture(task.arm_target), horizon=self.horizon, dt=plan_dt,
-            bounds=self.bounds, u_low=lo, u_high=hi, aico_options=opts)
+            bounds=self.bounds, u_low=lo, u_high=hi, aico_options=opts,
+            running_state_cost=running_state_cost)
 
     @property
     def dim(self) -> int:

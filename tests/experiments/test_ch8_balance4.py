@@ -84,6 +84,21 @@ def test_pmp_rejects_bad_theta_and_holds_its_law() -> None:
         np.testing.assert_array_equal(held.act(x, t), law.act(x, t // 2))
 
 
+def test_pmp_running_state_cost_option_reaches_the_cost() -> None:
+    task = make_balance_task({"duration": 0.4})
+    pmp = Balance4Pmp(task, plan_dt=0.02, aico_iterations=2, running_state_cost=False)
+    theta = 0.5 * (pmp.lower + pmp.upper)
+    cost = pmp.primitive.cost(theta)
+    ends = cost.phases.ends
+    off = np.setdiff1d(np.arange(pmp.horizon + 1), ends)
+    np.testing.assert_array_equal(cost.state_weights[off], 0.0)  # via-points only
+    assert np.all(cost.state_weights[ends] > 0)
+    # kept when the arm target moves (generalisation) and on another model
+    retarget = pmp.with_target(make_balance_task({"duration": 0.4}, arm_target=1.0))
+    assert not retarget.primitive.running_state_cost
+    assert Balance4Pmp(task, plan_dt=0.02).primitive.cost(theta).state_weights[off].min() > 0
+
+
 def test_scheduled_tracker_equals_inverse_dynamics_with_constant_gains() -> None:
     task = make_balance_task({"duration": 0.3})
     theta = dmp_initial_mean()

@@ -227,7 +227,7 @@ _COMMON = {"push": 25.0, "noise_std": 10.0, "dt": 0.01, "plan_dt": 0.02,
            "aico_joint_limits": True, "dmp_tracker": "id", "pi2_popsize": 10,
            "model_seed_rollouts": 20, "push_sweep": [], "sweep_eval_rollouts": 20,
            "push_model": "table", "compare_push_models": ["table", "shoulder"],
-           "dmp_spacing": "time"}
+           "dmp_spacing": "time", "pmp_running_state_cost": True}
 
 register(
     Experiment(
