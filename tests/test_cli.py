@@ -88,6 +88,12 @@ def test_reproduce_default_executor_is_process(tmp_path: Path, capsys: Any) -> N
         (["toy-mean", "--set", "samples"], "--set expects KEY=VALUE"),
         (["toy-mean", "--set", "=5"], "--set expects KEY=VALUE"),
         (["toy-mean", "--trials", "2", "--set", "trials=3"], "trials is given twice"),
+        # the experiments' own option checks run before any work (not inside a worker)
+        (["ch8-balance4", "--budget", "smoke", "--set", "push_model=hip", "--executor",
+          "process"], "unknown push model 'hip'; valid push model names: shoulder, table"),
+        (["ch8-balance4", "--budget", "smoke", "--set", "dmp_tracker=pd"],
+         "unknown DMP tracker 'pd'"),
+        (["ch8-viapoint", "--budget", "smoke", "--set", "dmp_spacing=log"], "dmp_spacing"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(

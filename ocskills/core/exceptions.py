@@ -9,6 +9,7 @@ describe a bad argument also derive from the matching builtin (``ValueError``, `
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 
 class OcskillsError(Exception):
@@ -35,6 +36,9 @@ class ShapeError(OcskillsError, ValueError):
         exp = "(" + ", ".join("any" if e is None else str(e) for e in self.expected) + ")"
         super().__init__(f"{name} must have shape {exp}, got shape {self.actual}")
 
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable: crosses process-pool boundaries
+        return (type(self), (self.name, self.expected, self.actual))
+
 
 class NonFiniteError(OcskillsError, ValueError):
     """An array holds NaN or infinite entries where finite values are required."""
@@ -44,6 +48,9 @@ class NonFiniteError(OcskillsError, ValueError):
         self.indices = None if indices is None else tuple(indices)
         where = "" if indices is None else f" at flat indices {list(self.indices or ())[:8]}"
         super().__init__(f"{name} must be finite (no NaN or inf), found non-finite entries{where}")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.name, self.indices))
 
 
 class BoundsError(OcskillsError, ValueError):
@@ -80,6 +87,9 @@ class UnknownNameError(ConfigError, LookupError):
     def __str__(self) -> str:  # LookupError would quote the message otherwise
         return str(self.args[0])
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.kind, self.name, self.valid))
+
 
 class SolverError(OcskillsError, RuntimeError):
     """A numerical solver (QP, planner, integrator) failed."""
@@ -103,3 +113,6 @@ class MissingDependencyError(OcskillsError, ImportError):
             f"{package} is required for this feature; install it with "
             f"`pip install 'ocskills[{extra}]'`"
         )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.package, self.extra))

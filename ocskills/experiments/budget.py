@@ -83,7 +83,8 @@ class RunConfig:
         ConfigError
             For a trial count < 1, a seed that is not a non-negative integer, an override
             whose type does not fit the budget's value, ``trials`` and ``overrides["trials"]``
-            that disagree, or budget sizes that are not JSON-able.
+            that disagree, budget sizes that are not JSON-able, or a configuration the
+            experiment's ``check_config`` refuses.
         """
         base = experiment.sizes(budget)
         where = f"experiment {experiment.name!r}, budget {budget!r}"
@@ -100,6 +101,8 @@ class RunConfig:
         n = experiment.default_trials(budget) if trials is None else _check_int("trials", trials, 1)
         config = cls(experiment.name, budget, _check_int("seed", seed, 0), n, sizes, changed)
         config.hash  # noqa: B018 - fails early on sizes that are not JSON-able
+        if experiment.check_config is not None:
+            experiment.check_config(config.trial_config)
         return config
 
     @property

@@ -61,6 +61,8 @@ N_Q = 4
 N_BASIS = BALANCE_DMP_CONFIG.n_basis
 #: Number of DMP parameters ``K D + 2 D`` (48).
 DMP_DIM = N_Q * (N_BASIS + 2)
+#: DMP trackers: inverse dynamics clipped to the torque limits, or the torque-constrained QP.
+DMP_TRACKERS = ("id", "qp")
 #: Planner failures that count as "no controller" (AICO raises these; see the module docstring).
 PLAN_ERRORS = (OcskillsError, np.linalg.LinAlgError, FloatingPointError)
 
@@ -88,7 +90,7 @@ def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
     """
     model = str(config.get("push_model", "table")) if push_model is None else push_model
     if model not in SCALAR_PUSH_MODELS:
-        raise UnknownNameError("push model of ch8-balance4", model, SCALAR_PUSH_MODELS)
+        raise UnknownNameError("push model", model, SCALAR_PUSH_MODELS)
     task: Balance4Push = make_task(
         "balance4-push", push=float(config.get("push", 25.0)), push_model=model,
         noise_std=float(config.get("noise_std", 10.0)),
@@ -286,7 +288,7 @@ def dmp_tracker_factory(task: Balance4Push, tracker: str = "id") -> Callable[...
             return ConstrainedInverseDynamicsPolicy(model, traj, k_pos, k_vel, lo, hi,
                                                     feedforward=False)
         return make_qp
-    raise ConfigError(f"unknown DMP tracker {tracker!r}; valid: 'id', 'qp'")
+    raise UnknownNameError("DMP tracker", tracker, DMP_TRACKERS)
 
 
 def balance_dmp_config(config: Mapping[str, Any] | None = None) -> DmpConfig:

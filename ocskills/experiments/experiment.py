@@ -37,6 +37,8 @@ TrialFunction = Callable[[Mapping[str, Any], int, int], TrialRecord]
 AggregateFunction = Callable[[Sequence[TrialRecord], Mapping[str, Any]], Mapping[str, float]]
 #: ``make_figures(records, metrics, out_dir) -> list of PNG paths written into out_dir``.
 FigureFunction = Callable[[Sequence[TrialRecord], Mapping[str, float], Path], Sequence[Path]]
+#: ``check_config(config)`` raises ConfigError for a configuration the trials cannot run.
+ConfigCheck = Callable[[Mapping[str, Any]], None]
 
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]*$")
 
@@ -76,6 +78,11 @@ class Experiment:
         to ours. Never copied into our metrics.
     thesis_location : str, optional
         Where the reference values come from, e.g. ``"ch. 4.5.1, fig. 4.6"``.
+    check_config : callable, optional
+        ``check_config(config)`` raises a :class:`~ocskills.core.exceptions.ConfigError` for a
+        configuration (budget sizes with the user's overrides) the trials cannot run; the
+        runner calls it before any work, so a bad ``--set`` value fails at once with a clear
+        message instead of inside a worker.
     """
 
     name: str
@@ -86,6 +93,7 @@ class Experiment:
     make_figures: FigureFunction = _no_figures
     reference: Mapping[str, float | str] = field(default_factory=dict)
     thesis_location: str = ""
+    check_config: ConfigCheck | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
@@ -122,6 +130,11 @@ class Experiment:
         for attr in ("run_trial", "aggregate", "make_figures"):
             if not callable(getattr(self, attr)):
                 raise ConfigError(f"experiment {self.name!r}: {attr} must be callable")
+        if self.check_config is not None and not callable(self.check_config):
+            raise ConfigError(f"experiment {self.name!r}: check_config must be callable")
+        if self.check_config is not None:
+            for sizes in self.budgets.values():  # the declared budgets must be valid themselves
+                self.check_config(sizes)
         for key, value in self.reference.items():
             if isinstance(value, bool) or not isinstance(value, int | float | str):
                 raise ConfigError(

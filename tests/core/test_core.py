@@ -37,6 +37,18 @@ def test_exception_tree_subclasses_builtins() -> None:
     assert issubclass(MissingDependencyError, ImportError)
 
 
+def test_errors_survive_pickling() -> None:
+    # errors cross process-pool boundaries; a custom __init__ must not break unpickling
+    import pickle
+
+    for err in (ShapeError("x", (2, None), (3,)), NonFiniteError("x", [1, 4]),
+                UnknownNameError("experiment", "nope", ["b", "a"]),
+                MissingDependencyError("ray", "ray"), ConfigError("bad")):
+        again = pickle.loads(pickle.dumps(err))
+        assert type(again) is type(err) and str(again) == str(err)
+        assert again.__dict__ == err.__dict__
+
+
 def test_unknown_name_lists_valid_names() -> None:
     err = UnknownNameError("experiment", "nope", ["b", "a"])
     assert str(err) == "unknown experiment 'nope'; valid experiment names: a, b"

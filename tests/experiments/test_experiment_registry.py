@@ -49,6 +49,22 @@ def test_experiment_rejects_bad_declarations() -> None:
         _make(reference={"x": [1, 2]})
 
 
+def _positive_samples(config: Any) -> None:
+    if config.get("samples", 1) <= 0:
+        raise ConfigError(f"samples must be > 0, got {config['samples']}")
+
+
+def test_check_config_guards_budgets_and_overrides() -> None:
+    with pytest.raises(ConfigError, match="check_config"):
+        _make(check_config=3)
+    with pytest.raises(ConfigError, match="samples must be > 0"):  # a declared budget
+        _make(budgets=_budgets(samples=0), check_config=_positive_samples)
+    exp = _make(budgets=_budgets(samples=5), check_config=_positive_samples)
+    assert RunConfig.create(exp, "smoke", None, 0, {"samples": 3}).sizes["samples"] == 3
+    with pytest.raises(ConfigError, match="samples must be > 0"):  # the user's override
+        RunConfig.create(exp, "smoke", None, 0, {"samples": -1})
+
+
 def test_default_trials_and_budget_lookup() -> None:
     exp = toy.TOY_MEAN
     assert [exp.default_trials(b) for b in ("smoke", "default", "paper")] == [4, 6, 20]

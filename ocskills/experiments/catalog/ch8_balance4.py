@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.seeding import spawn_seeds
 from ocskills.experiments.ch8_balance4_figures import make_figures
 from ocskills.experiments.ch8_balance4_learning import (
@@ -48,6 +49,7 @@ from ocskills.experiments.ch8_balance4_learning import (
     learn_pmp,
 )
 from ocskills.experiments.ch8_balance4_policies import (
+    DMP_TRACKERS,
     balance_dmp_config,
     make_balance_task,
     make_dmp_policy,
@@ -55,6 +57,7 @@ from ocskills.experiments.ch8_balance4_policies import (
 )
 from ocskills.experiments.experiment import Experiment
 from ocskills.experiments.registry import register
+from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS
 
 #: Final arm targets of Fig. 8.10 [rad].
 ARM_TARGETS = [3.0, 2.5, 2.0, 1.5, 1.0, 0.5, 0.0, -0.2, -0.4, -0.6]
@@ -218,6 +221,23 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     }
 
 
+def check_config(config: Mapping[str, Any]) -> None:
+    """Refuse, before any work, the option values the trials cannot run (names and types)."""
+    models = [config.get("push_model", "table"), *config.get("compare_push_models", [])]
+    for model in models:
+        if model not in SCALAR_PUSH_MODELS:
+            raise UnknownNameError("push model", str(model), SCALAR_PUSH_MODELS)
+    push = config.get("push", 25.0)
+    if isinstance(push, bool) or not isinstance(push, int | float) or not np.isfinite(push):
+        raise ConfigError(f"push must be a finite number [N s], got {push!r}")
+    if config.get("dmp_tracker", "id") not in DMP_TRACKERS:
+        raise UnknownNameError("DMP tracker", str(config.get("dmp_tracker")), DMP_TRACKERS)
+    balance_dmp_config(config)
+    if not isinstance(config.get("pmp_running_state_cost", True), bool):
+        raise ConfigError("pmp_running_state_cost must be true or false, got "
+                          f"{config.get('pmp_running_state_cost')!r}")
+
+
 def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
              out_dir: Path) -> list[Path]:
     return make_figures(records, metrics, out_dir)
@@ -264,5 +284,6 @@ register(
             "pmp_learned_model_final_cost_mean": "same as PMP with the known model (Fig. 8.11)",
         },
         thesis_location="ch. 8.3.2, Figs. 8.6-8.11, Tables 8.5-8.7",
+        check_config=check_config,
     )
 )

@@ -98,11 +98,18 @@ def _table_row(theta: Any) -> dict[str, float]:
             "log10_r1_vel": float(th[3] / ln10), "log10_h1": float(th[4] / ln10)}
 
 
-def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
-    """All learners of one seed (see the module docstring)."""
+def check_config(config: Mapping[str, Any]) -> None:
+    """Refuse, before any work, a DMP or PMP reading the trials cannot run."""
+    core.DmpReading.from_budget(config)
     running = config.get("pmp_running_state_cost", True)
     if not isinstance(running, bool):
         raise ConfigError(f"pmp_running_state_cost must be true or false, got {running!r}")
+
+
+def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
+    """All learners of one seed (see the module docstring)."""
+    check_config(config)
+    running = bool(config.get("pmp_running_state_cost", True))
     setup = core.make_setup(dmp=core.DmpReading.from_budget(config), running_state_cost=running)
     n_eval, keep, n_avg = int(config["n_eval"]), int(config["n_plot"]), int(config["n_average"])
     rec: dict[str, Any] = {"metrics": {}, "dt": setup.task.dt,
@@ -309,6 +316,7 @@ register(
             "table_8_1_nonoise_log10_r1_vel_mean": -0.8,
             "table_8_1_nonoise_log10_h1_mean": -3.05,
         },
+        check_config=check_config,
         thesis_location="ch. 8.3.1 text, Figs. 8.3-8.5, Table 8.1; appendix Tables 8.2-8.4",
     )
 )
