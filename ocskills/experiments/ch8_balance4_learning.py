@@ -57,7 +57,13 @@ from ocskills.tasks import rollout
 from ocskills.tasks.balance4 import Balance4Push
 
 #: LWR kernel bandwidths of ``[q (rad), qd (rad/s), u (Nm)]`` for the balancer's model.
-LWR_BANDWIDTH = np.array([0.15] * 4 + [0.8] * 4 + [10.0, 60.0, 60.0, 30.0])
+#: Four times the first choice ``[0.15, 0.8, 10/60/60/30]``: AICO exploits the learned model
+#: where it has no data, and wide kernels make it smoother there. Measured (push_model
+#: "shoulder", F = 20 N s, default budget): the known-model PMP's theta planned on an LWR model
+#: of 20 seed + 30 of its own noisy roll-outs kept balance in 0/10 roll-outs at 1x, 5/10 at 4x;
+#: the learned-model PMP-CMA's final cost over 4 seeds was 13.6e3-47.4e3 (mean 30.2e3) at 1x,
+#: 1.1e3-27.0e3 (mean 18.1e3, lower in every seed) at 4x; it still falls in most seeds.
+LWR_BANDWIDTH = 4.0 * np.array([0.15] * 4 + [0.8] * 4 + [10.0, 60.0, 60.0, 30.0])
 
 
 def curve_dict(result: SearchResult) -> dict[str, list[float]]:

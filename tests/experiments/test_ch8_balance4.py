@@ -156,3 +156,34 @@ def test_dmp_spacing_reaches_every_dmp_path() -> None:
     assert not np.allclose(g, pi2_basis(task))
     with pytest.raises(UnknownNameError, match="time"):
         balance_dmp_config({"dmp_spacing": "log"})
+
+
+def test_learned_model_feeding_10ms_data_to_the_20ms_planning_model() -> None:
+    # add_to_model pairs (x_t, u_t) with (x_{t+1} - x_t) / dt_data and the model steps
+    # x + plan_dt f_hat: on data of a linear 10 ms map x' = Ad x + Bd u, LWR is exact, so the
+    # 20 ms model must be x + 2 (Ad x + Bd u - x), A = I + 2 (Ad - I), B = 2 Bd (1e-8).
+    # (On the balancer this "ideal LWR" plans the known-model theta as well as RK4 at 20 ms.)
+    from ocskills.core.records import Trajectory
+    from ocskills.experiments.ch8_balance4_learning import add_to_model
+    from ocskills.learn.model_learning import LwrDynamics
+
+    rng = np.random.default_rng(3)
+    Ad = np.eye(2) + 0.02 * rng.standard_normal((2, 2))
+    Bd = 0.01 * rng.standard_normal((2, 1))
+    trajs = []
+    for _ in range(10):
+        x = [rng.uniform(-1, 1, 2)]
+        U = rng.uniform(-1, 1, (25, 1))
+        for u in U:
+            x.append(Ad @ x[-1] + Bd @ u)
+        trajs.append(Trajectory(np.array(x), U, 0.01, np.zeros(25)))
+    model = LwrDynamics(2, 1, 0.02, [0.5, 0.5, 1.0])
+    add_to_model(model, trajs, 0.01)
+    assert model.n_samples == 250
+    xq, uq = rng.uniform(-0.8, 0.8, (30, 2)), rng.uniform(-0.8, 0.8, (30, 1))
+    np.testing.assert_allclose(model.step(xq, uq), xq + 2.0 * (xq @ Ad.T + uq @ Bd.T - xq),
+                               atol=1e-8)
+    A_hat, B_hat = model.jacobians(xq, uq)
+    np.testing.assert_allclose(A_hat, np.broadcast_to(np.eye(2) + 2.0 * (Ad - np.eye(2)),
+                                                      A_hat.shape), atol=1e-8)
+    np.testing.assert_allclose(B_hat, np.broadcast_to(2.0 * Bd, B_hat.shape), atol=1e-8)
