@@ -52,25 +52,31 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return target
 
 
-def _to_jsonable(obj: Any) -> Any:
+def plain_json(obj: Any, encode_special: bool = True) -> Any:
+    """``obj`` with numpy values, tuples and mappings as plain Python JSON types.
+
+    With ``encode_special`` NaN becomes ``None``, infinities ``"inf"``/``"-inf"`` and paths
+    strings (what the result files store); without, those values are left as they are (so a
+    caller can still tell them apart, e.g. to refuse them).
+    """
     if isinstance(obj, Mapping):
-        return {str(k): _to_jsonable(v) for k, v in obj.items()}
+        return {str(k): plain_json(v, encode_special) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_to_jsonable(v) for v in obj]
+        return [plain_json(v, encode_special) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _to_jsonable(obj.tolist())
+        return plain_json(obj.tolist(), encode_special)
     if isinstance(obj, np.generic):
-        return _to_jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
+        return plain_json(obj.item(), encode_special)
+    if encode_special and isinstance(obj, float) and not math.isfinite(obj):
         return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    if isinstance(obj, Path):
+    if encode_special and isinstance(obj, Path):
         return str(obj)
     return obj
 
 
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write ``obj`` as indented JSON atomically (numpy values converted, NaN as null)."""
-    text = json.dumps(_to_jsonable(obj), indent=2, sort_keys=False, allow_nan=False)
+    text = json.dumps(plain_json(obj), indent=2, sort_keys=False, allow_nan=False)
     return atomic_write_bytes(path, (text + "\n").encode())
 
 

@@ -28,9 +28,8 @@ import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-import numpy as np
-
 from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.core.io import plain_json
 
 
 def parse_value(text: str) -> Any:
@@ -91,19 +90,6 @@ _EXPECTED = {
     "list": ("a list", "lists"),
     "dict": ("a dict (JSON object)", "dicts"),
 }
-
-
-def _plain(obj: Any) -> Any:
-    """``obj`` with numpy values, tuples and mappings as plain Python JSON types."""
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _plain(obj.item())
-    return obj
 
 
 def _fit(value: Any, default: Any) -> tuple[Any, str | None]:
@@ -181,13 +167,13 @@ def apply_overrides(
                     "seed": " (choose the seed with --seed)"}.get(str(key), "")
             unknown.add_note(f"{where} has these keys; see `ocskills list`{hint}")
             raise unknown
-        value = _plain(raw)
+        value = plain_json(raw, encode_special=False)
         try:
             json.dumps(value, allow_nan=False)
         except (TypeError, ValueError) as exc:
             what = "must be finite" if _non_finite(value) else "must be JSON-able"
             raise ConfigError(f"{where}: config key {key!r} {what}, got {raw!r}") from exc
-        default = _plain(sizes[key])
+        default = plain_json(sizes[key], encode_special=False)
         fitted, expected = _fit(value, default)
         if expected is not None:
             raise ConfigError(

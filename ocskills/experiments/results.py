@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ocskills.core.exceptions import ConfigError, OutputError, SolverError
-from ocskills.core.io import _to_jsonable, atomic_write_json, ensure_dir, read_json
+from ocskills.core.io import atomic_write_json, ensure_dir, plain_json, read_json
 from ocskills.experiments.budget import RunConfig
 
 TRIAL_FORMAT = 1
@@ -77,7 +77,7 @@ def normalise_record(record: Any, where: str) -> dict[str, Any]:
     if clash:
         raise SolverError(f"{where}: record keys {clash} are reserved for the runner")
     try:
-        out: dict[str, Any] = json.loads(json.dumps(_to_jsonable(record), allow_nan=False))
+        out: dict[str, Any] = json.loads(json.dumps(plain_json(record), allow_nan=False))
     except (TypeError, ValueError) as exc:
         raise SolverError(f"{where}: the record is not JSON-able: {exc}") from exc
     check_metrics(out["metrics"], where)
