@@ -22,6 +22,20 @@ from ocskills.experiments.experiment import Experiment
 from ocskills.experiments.overrides import apply_overrides, format_assignments
 
 
+def config_flag(config: Mapping[str, Any], key: str, default: bool) -> bool:
+    """The boolean option ``config[key]`` (``default`` if absent).
+
+    Raises
+    ------
+    ConfigError
+        The value is not ``true``/``false`` (e.g. ``--set key=1``).
+    """
+    value = config.get(key, default)
+    if not isinstance(value, bool):
+        raise ConfigError(f"{key} must be true or false, got {value!r}")
+    return value
+
+
 def _check_int(name: str, value: Any, minimum: int) -> int:
     """``value`` as an int >= ``minimum`` or a :class:`ConfigError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Rollout
 from ocskills.core.shapes import FloatArray
+from ocskills.experiments.budget import config_flag
 from ocskills.experiments.ch8_balance4_policies import (
     DMP_DIM,
     N_BASIS,
@@ -133,9 +133,7 @@ def learn_pmp(task: Balance4Push, config: Any, seed: int,
     Returns the record (curve, final ``theta`` = the CMA mean, plan-failure counters) and the
     primitive (planning on the final learned model when ``learned_model``).
     """
-    running = config.get("pmp_running_state_cost", True)
-    if not isinstance(running, bool):
-        raise ConfigError(f"pmp_running_state_cost must be true or false, got {running!r}")
+    running = config_flag(config, "pmp_running_state_cost", True)
     pmp = Balance4Pmp(task, float(config["plan_dt"]), int(config["aico_iterations"]),
                       joint_limits=bool(config.get("aico_joint_limits", True)),
                       running_state_cost=running)

@@ -39,6 +39,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.seeding import spawn_seeds
+from ocskills.experiments.budget import config_flag
 from ocskills.experiments.ch8_balance4_figures import make_figures
 from ocskills.experiments.ch8_balance4_learning import (
     cost_stats,
@@ -233,9 +234,7 @@ def check_config(config: Mapping[str, Any]) -> None:
     if config.get("dmp_tracker", "id") not in DMP_TRACKERS:
         raise UnknownNameError("DMP tracker", str(config.get("dmp_tracker")), DMP_TRACKERS)
     balance_dmp_config(config)
-    if not isinstance(config.get("pmp_running_state_cost", True), bool):
-        raise ConfigError("pmp_running_state_cost must be true or false, got "
-                          f"{config.get('pmp_running_state_cost')!r}")
+    config_flag(config, "pmp_running_state_cost", True)
 
 
 def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],

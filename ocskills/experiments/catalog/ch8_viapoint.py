@@ -45,8 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
 from ocskills.experiments import ch8_viapoint_core as core
+from ocskills.experiments.budget import config_flag
 from ocskills.experiments.ch8_viapoint_best_dmp import best_dmp_global
 from ocskills.experiments.ch8_viapoint_figures import make_figures
 from ocskills.experiments.experiment import Experiment
@@ -101,15 +101,12 @@ def _table_row(theta: Any) -> dict[str, float]:
 def check_config(config: Mapping[str, Any]) -> None:
     """Refuse, before any work, a DMP or PMP reading the trials cannot run."""
     core.DmpReading.from_budget(config)
-    running = config.get("pmp_running_state_cost", True)
-    if not isinstance(running, bool):
-        raise ConfigError(f"pmp_running_state_cost must be true or false, got {running!r}")
+    config_flag(config, "pmp_running_state_cost", True)
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """All learners of one seed (see the module docstring)."""
-    check_config(config)
-    running = bool(config.get("pmp_running_state_cost", True))
+    running = config_flag(config, "pmp_running_state_cost", True)
     setup = core.make_setup(dmp=core.DmpReading.from_budget(config), running_state_cost=running)
     n_eval, keep, n_avg = int(config["n_eval"]), int(config["n_plot"]), int(config["n_average"])
     rec: dict[str, Any] = {"metrics": {}, "dt": setup.task.dt,
