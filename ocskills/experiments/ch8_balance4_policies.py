@@ -48,7 +48,6 @@ from ocskills.movement import (
     PlanningMovementPrimitive,
     PmpBounds,
 )
-from ocskills.movement.dmp import BASIS_SPACINGS
 from ocskills.tasks import make_task
 from ocskills.tasks.balance4 import (
     SCALAR_PUSH_MODELS,
@@ -298,9 +297,7 @@ def balance_dmp_config(config: Mapping[str, Any] | None = None) -> DmpConfig:
     space the centres equally in time; ``"phase"`` is the appendix's literal text.
     """
     spacing = "phase" if config is None else str(config.get("dmp_spacing", "phase"))
-    if spacing not in BASIS_SPACINGS:
-        raise UnknownNameError("DMP basis spacing", spacing, BASIS_SPACINGS)
-    return replace(BALANCE_DMP_CONFIG, spacing=spacing)
+    return replace(BALANCE_DMP_CONFIG, spacing=spacing)  # DmpConfig checks the name
 
 
 def make_dmp_policy(task: Balance4Push, theta: Any, tracker: str = "id",

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.shapes import FloatArray
 
 DMP_FORMS = ("pastor", "schaal", "schaal-unscaled")
@@ -97,7 +97,7 @@ class DmpConfig:
         if self.form not in DMP_FORMS:
             raise ConfigError(f"unknown DMP form {self.form!r}; valid forms: {DMP_FORMS}")
         if self.spacing not in BASIS_SPACINGS:
-            raise ConfigError(f"unknown basis spacing {self.spacing!r}; valid: {BASIS_SPACINGS}")
+            raise UnknownNameError("DMP basis spacing", str(self.spacing), BASIS_SPACINGS)
 
     @property
     def centres(self) -> FloatArray:
@@ -141,7 +141,7 @@ def basis_centres(
         return np.linspace(1.0, s_end, n_basis)
     if spacing == "time":
         return phase(np.linspace(0.0, duration, n_basis), alpha_s, tau)
-    raise ConfigError(f"unknown basis spacing {spacing!r}; valid: {BASIS_SPACINGS}")
+    raise UnknownNameError("DMP basis spacing", str(spacing), BASIS_SPACINGS)
 
 
 def basis_widths(centres: FloatArray, alpha_s: float, tau: float, duration: float) -> FloatArray:
