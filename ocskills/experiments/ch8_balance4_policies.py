@@ -79,6 +79,13 @@ def balance4_pmp_bounds(duration: float = 5.0, plan_dt: float = 0.02) -> PmpBoun
     return replace(BALANCE_PMP_BOUNDS, duration=(d_lo, d_hi))
 
 
+def check_name(kind: str, name: Any, valid: tuple[str, ...]) -> str:
+    """``name`` if it is one of ``valid``, else :class:`UnknownNameError` naming the ``kind``."""
+    if name not in valid:
+        raise UnknownNameError(kind, str(name), valid)
+    return str(name)
+
+
 def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
                       push_model: str | None = None) -> Balance4Push:
     """The task of ch. 8.3.2 (``F = 25 N s``, ``sigma = 10 Nm``, ``dt = 10 ms``) of a budget.
@@ -87,9 +94,8 @@ def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
     (``"table"``) or the same push as an impulse at the shoulder of our model (``"shoulder"``);
     :mod:`ocskills.tasks.balance4`.
     """
-    model = str(config.get("push_model", "table")) if push_model is None else push_model
-    if model not in SCALAR_PUSH_MODELS:
-        raise UnknownNameError("push model", model, SCALAR_PUSH_MODELS)
+    model = check_name("push model", config.get("push_model", "table")
+                       if push_model is None else push_model, SCALAR_PUSH_MODELS)
     task: Balance4Push = make_task(
         "balance4-push", push=float(config.get("push", 25.0)), push_model=model,
         noise_std=float(config.get("noise_std", 10.0)),
@@ -275,6 +281,7 @@ class ScheduledInverseDynamics:
 
 def dmp_tracker_factory(task: Balance4Push, tracker: str = "id") -> Callable[..., Policy]:
     """``tracker(desired, k_pos, k_vel) -> Policy`` for :class:`~ocskills.movement.DmpPolicy`."""
+    check_name("DMP tracker", tracker, DMP_TRACKERS)
     lo, hi = task.control_bounds
     model = task.model
     if tracker == "id":
@@ -282,12 +289,11 @@ def dmp_tracker_factory(task: Balance4Push, tracker: str = "id") -> Callable[...
             return InverseDynamicsPolicy(model, traj, k_pos, k_vel, feedforward=False,
                                          u_low=lo, u_high=hi)
         return make_id
-    if tracker == "qp":
-        def make_qp(traj: DesiredTrajectory, k_pos: FloatArray, k_vel: FloatArray) -> Policy:
-            return ConstrainedInverseDynamicsPolicy(model, traj, k_pos, k_vel, lo, hi,
-                                                    feedforward=False)
-        return make_qp
-    raise UnknownNameError("DMP tracker", tracker, DMP_TRACKERS)
+
+    def make_qp(traj: DesiredTrajectory, k_pos: FloatArray, k_vel: FloatArray) -> Policy:
+        return ConstrainedInverseDynamicsPolicy(model, traj, k_pos, k_vel, lo, hi,
+                                                feedforward=False)
+    return make_qp
 
 
 def balance_dmp_config(config: Mapping[str, Any] | None = None) -> DmpConfig:

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import spawn_seeds
 from ocskills.experiments.budget import config_flag
 from ocskills.experiments.ch8_balance4_figures import make_figures
@@ -52,6 +52,7 @@ from ocskills.experiments.ch8_balance4_learning import (
 from ocskills.experiments.ch8_balance4_policies import (
     DMP_TRACKERS,
     balance_dmp_config,
+    check_name,
     make_balance_task,
     make_dmp_policy,
     make_pi2_dmp_policy,
@@ -224,15 +225,12 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
 
 def check_config(config: Mapping[str, Any]) -> None:
     """Refuse, before any work, the option values the trials cannot run (names and types)."""
-    models = [config.get("push_model", "table"), *config.get("compare_push_models", [])]
-    for model in models:
-        if model not in SCALAR_PUSH_MODELS:
-            raise UnknownNameError("push model", str(model), SCALAR_PUSH_MODELS)
+    for model in [config.get("push_model", "table"), *config.get("compare_push_models", [])]:
+        check_name("push model", model, SCALAR_PUSH_MODELS)
     push = config.get("push", 25.0)
     if isinstance(push, bool) or not isinstance(push, int | float) or not np.isfinite(push):
         raise ConfigError(f"push must be a finite number [N s], got {push!r}")
-    if config.get("dmp_tracker", "id") not in DMP_TRACKERS:
-        raise UnknownNameError("DMP tracker", str(config.get("dmp_tracker")), DMP_TRACKERS)
+    check_name("DMP tracker", config.get("dmp_tracker", "id"), DMP_TRACKERS)
     balance_dmp_config(config)
     config_flag(config, "pmp_running_state_cost", True)
 
