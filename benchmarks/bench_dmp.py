@@ -9,9 +9,9 @@ its goal. Settings are matched so that both integrate the same continuous system
   with ``alpha = 25``, ``beta = 6.25``, ``tau = T`` (movement_primitives' defaults; ours
   ``form="pastor"`` <-> their ``smooth_scaling=True``; ``--form schaal-unscaled`` <-> ``False``);
 - canonical system ``s = exp(-alpha_s t / T)`` with ``alpha_s = -ln 0.01`` (their choice: the
-  phase reaches 0.01 at ``T``); the same ``K`` basis centres, equally spaced in time
+  phase reaches 0.01 at ``T``); the same ``K`` basis centers, equally spaced in time
   (our ``spacing="time"``); the widths differ by design (theirs overlap at 0.8, ours at
-  ``exp(-1)``, see :mod:`ocskills.movement.dmp`), so the fitted weights differ;
+  ``exp(-1)``, see :mod:`ocskills.movement.dmp.primitive`), so the fitted weights differ;
 - the same ridge coefficient; derivatives of the demonstration by finite differences in each
   library (theirs also zero the final velocity and acceleration; the demonstration ends at rest);
 - integrators: ``rk4`` = our classical RK4 with step ``dt`` vs their ``"rk4-cython"`` (their

@@ -11,7 +11,7 @@ its ratio to crocoddyl's (ours / crocoddyl), iterations to each planner's own co
 criterion and to within 1e-5 (relative) of the best final cost, the final cost evaluated with
 ONE cost function (our ``QuadraticCost``) on each solution's trajectory with the controls
 clipped to the limits, the dynamics defect of that trajectory, and the share of the solve time
-spent in linearisation (dynamics and cost derivatives), the backward pass (AICO: the message
+spent in linearization (dynamics and cost derivatives), the backward pass (AICO: the message
 sweep) and the forward pass / line search (AICO: simulation of the new mode). Timings are for
 reading only; nothing asserts on them.
 
@@ -39,8 +39,8 @@ import numpy as np
 from bench_problem import QUICK, ROBOT, BenchConfig, BenchProblem, Run, build_problem, evaluate
 from crocoddyl_peer import load_crocoddyl, run_crocoddyl
 
-from ocskills.control.aico import aico
-from ocskills.control.ilqg import ILQGOptions, ilqg
+from ocskills.control.aico.driver import aico
+from ocskills.control.ilqg.driver import ILQGOptions, ilqg
 from ocskills.core.exceptions import MissingDependencyError
 from ocskills.core.io import atomic_write_json
 
@@ -125,7 +125,7 @@ def timed_functions(module: ModuleType, groups: dict[str, Sequence[str]],
             setattr(module, name, fn)
 
 
-#: AICO helpers per phase: linearisation of the dynamics, the local cost model (task messages
+#: AICO helpers per phase: linearization of the dynamics, the local cost model (task messages
 #: and control priors), the message sweep (backward messages and controller) and the
 #: simulation of the new mode.
 AICO_PHASES: dict[str, Sequence[str]] = {
@@ -139,8 +139,8 @@ def run_aico(problem: BenchProblem) -> Run:
     """AICO with the torque-limit extension (beliefs off: the controller does not need them)."""
     lim = problem.u_limit
     phases: dict[str, float] = {}
-    # the module itself: `ocskills.control.aico` as an attribute is the re-exported function
-    module = importlib.import_module("ocskills.control.aico")
+    # the module itself: `ocskills.control.aico.driver` as an attribute is the re-exported function
+    module = importlib.import_module("ocskills.control.aico.driver")
     with timed_functions(module, AICO_PHASES, phases):
         start = time.perf_counter()
         plan = aico(problem.dynamics, problem.cost, problem.x0, X_init=problem.X0,

@@ -28,11 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ocskills.control.lqr import dlqr
-from ocskills.control.quadratic_cost import QuadraticCost
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.lq.lqr import dlqr
 from ocskills.core.protocols import Dynamics
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 from ocskills.tasks.balance4 import TABLE_8_6_VELOCITY
 
 FloatArray = NDArray[np.float64]

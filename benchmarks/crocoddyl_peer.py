@@ -23,7 +23,7 @@ import numpy as np
 from bench_problem import ROBOT, BenchProblem, FloatArray, Run
 
 from ocskills.core.exceptions import MissingDependencyError, ModelError
-from ocskills.symbolic.robots import robot_spec
+from ocskills.robots.catalog import robot_spec
 
 
 def load_crocoddyl() -> ModuleType:
@@ -54,7 +54,7 @@ def build_crocoddyl_problem(croc: ModuleType, problem: BenchProblem) -> Any:
     Weights: crocoddyl's running cost is ``dt * 0.5 r^T W r``, so ``W = 2 Q / dt`` (and
     ``2 R / dt``); the terminal model (``dt = 0``) is not scaled, ``W_T = 2 Q_T``.
     """
-    from ocskills.symbolic.pinocchio_model import PinocchioModel
+    from ocskills.numeric.pinocchio_model import PinocchioModel
 
     dt = problem.config.dt
     model = PinocchioModel.from_spec(robot_spec(ROBOT)).model

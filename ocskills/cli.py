@@ -32,7 +32,7 @@ import ocskills
 from ocskills.core.exceptions import OcskillsError
 
 if TYPE_CHECKING:
-    from ocskills.experiments.runner import RunResult
+    from ocskills.experiments.framework.runner import RunResult
 
 
 def _user_error(exc: BaseException) -> bool:
@@ -47,15 +47,15 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _load_plugins(args: argparse.Namespace) -> None:
-    from ocskills.experiments.registry import load_plugin
+    from ocskills.experiments.framework.registry import load_plugin
 
     for spec in getattr(args, "plugin", None) or []:
         load_plugin(spec)
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from ocskills.experiments.experiment import BUDGET_NAMES
-    from ocskills.experiments.registry import all_experiments
+    from ocskills.experiments.framework.experiment import BUDGET_NAMES
+    from ocskills.experiments.framework.registry import all_experiments
 
     _load_plugins(args)
     experiments = all_experiments()
@@ -70,8 +70,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from ocskills.experiments.overrides import parse_assignments
-    from ocskills.experiments.runner import run_experiment
+    from ocskills.experiments.framework.overrides import parse_assignments
+    from ocskills.experiments.framework.runner import run_experiment
 
     overrides = parse_assignments(args.set or [])
     _load_plugins(args)
@@ -92,8 +92,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _print_result(result: RunResult) -> None:
     """Print the run's header line, the summary table and the written files."""
-    from ocskills.experiments.overrides import format_assignments
-    from ocskills.experiments.summary import format_summary
+    from ocskills.experiments.framework.overrides import format_assignments
+    from ocskills.experiments.framework.summary import format_summary
 
     cfg = result.config
     resumed = f", {result.n_resumed} resumed" if result.n_resumed else ""
@@ -111,7 +111,7 @@ def _print_result(result: RunResult) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from ocskills.experiments.demo import run_demo
+    from ocskills.experiments.demo.run import run_demo
 
     _load_plugins(args)
     _print_result(run_demo(args.out))
@@ -119,12 +119,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_models(args: argparse.Namespace) -> int:
-    from ocskills.symbolic.robots import robot_names, robot_spec
+    from ocskills.robots.catalog import robot_names, robot_spec
 
     for name in robot_names():
         print(f"{name:<16} {robot_spec(name).description}")
     if args.write:
-        from ocskills.symbolic.model_files import write_models
+        from ocskills.robots.model_files import write_models
 
         for path in write_models():
             print(f"wrote {path}")

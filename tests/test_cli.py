@@ -20,7 +20,7 @@ from ocskills.experiments import (
     register,
     unregister,
 )
-from ocskills.symbolic.robots import robot_names
+from ocskills.robots.catalog import robot_names
 
 PLUGIN = Path(__file__).parent / "experiments" / "toy_experiments.py"
 toy = load_plugin(PLUGIN)
@@ -184,7 +184,7 @@ def test_models_lists_robots_and_writes(capsys: Any, monkeypatch: Any, tmp_path:
     assert main(["models"]) == 0
     out = capsys.readouterr().out
     assert [line.split()[0] for line in out.splitlines()] == list(robot_names())
-    import ocskills.symbolic.model_files as model_files
+    import ocskills.robots.model_files as model_files
 
     written = [tmp_path / "pendulum.urdf"]
     monkeypatch.setattr(model_files, "write_models", lambda: written)  # keep models/ untouched

@@ -25,10 +25,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.pinocchio_model import PinocchioModel
-from ocskills.symbolic.robots import robot_names, robot_spec
 
 FAST = os.environ.get("OCSKILLS_TUTORIAL_FAST") == "1"
 OUT = Path(os.environ.get("OCSKILLS_TUTORIAL_OUT", "tutorial_output"))
@@ -37,7 +37,7 @@ print("robots:", ", ".join(robot_names()))
 
 # %% [markdown]
 # ## The one source of truth
-# The spec holds lengths, masses, centres of mass, inertias, joint ranges and torque limits;
+# The spec holds lengths, masses, centers of mass, inertias, joint ranges and torque limits;
 # the URDF under `models/` is generated from it.
 
 # %%

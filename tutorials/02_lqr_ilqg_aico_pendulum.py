@@ -44,10 +44,10 @@ from ocskills.control import (
     linearize,
     solve_tvlqr,
 )
-from ocskills.control.riccati import lq_model
+from ocskills.control.lq.riccati import lq_model
+from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
 FAST = os.environ.get("OCSKILLS_TUTORIAL_FAST") == "1"
 OUT = Path(os.environ.get("OCSKILLS_TUTORIAL_OUT", "tutorial_output"))
@@ -64,8 +64,8 @@ print(f"pendulum: n_x = {dyn.n_x}, n_u = {dyn.n_u}, dt = {dyn.dt} s, |u| <= {U_M
 
 # %% [markdown]
 # ## 1. LQR: balancing at the top
-# Linearising the discrete dynamics at the upright equilibrium `x = 0, u = 0` gives
-# `x_{t+1} = A x_t + B u_t`. `dlqr` (python-control) minimises
+# Linearizing the discrete dynamics at the upright equilibrium `x = 0, u = 0` gives
+# `x_{t+1} = A x_t + B u_t`. `dlqr` (python-control) minimizes
 # `sum_t x_t^T Q x_t + u_t^T R u_t` (the thesis' convention, no factor 1/2) with the law
 # `u = -K x`, `K = (R + B^T S B)^{-1} B^T S A`, `S` the solution of the discrete algebraic
 # Riccati equation. In the package convention `u = k + K x` the gain is `result.feedback = -K`.
@@ -87,7 +87,7 @@ policy = TimeVaryingLinearPolicy(np.repeat(lqr_res.feedback[None], T_BAL, axis=0
 balance_cost = QuadraticCost(Q, R, T_BAL)
 x_start = np.array([0.2, 0.0])  # 0.2 rad from the top, at rest (|K x| < 5 Nm: no clipping)
 bal = execute(policy, dyn, balance_cost, x_start, twin=twin)
-# the prediction x0^T S x0 holds for the linearised model (a linear rollout reproduces it to
+# the prediction x0^T S x0 holds for the linearized model (a linear rollout reproduces it to
 # 1e-10); the nonlinear pendulum costs slightly less, gravity torque being ~ sin(th) < th
 print(f"LQR balance: predicted x0^T S x0 = {x_start @ lqr_res.S @ x_start:.6f}, "
       f"model {bal.model_cost:.6f}, MuJoCo {bal.mujoco_cost:.6f}, "
@@ -114,7 +114,7 @@ print("figure:", OUT / "tutorial02_lqr_balance.png")
 # ## 2. Finite-horizon time-varying LQR
 # `solve_tvlqr(A_t, B_t, c_t, model, x0)` runs the backward Riccati recursion with affine terms
 # for time-indexed quadratic costs (the reference solution every other planner is tested
-# against). With the linearisation held constant over `T` steps and no final cost, the gains
+# against). With the linearization held constant over `T` steps and no final cost, the gains
 # `K_t` equal the `dlqr` gain far from the horizon and relax to zero near its end (there is no
 # future left to pay for). With the final weight `Q_T = S` (the infinite-horizon cost-to-go) the
 # finite-horizon problem *is* the infinite one and the gains are constant.
@@ -161,13 +161,13 @@ swing_cost = QuadraticCost(Q, R, T, Q_final=np.diag([100.0, 10.0]))
 
 # %% [markdown]
 # ## 4. iLQG with box control limits
-# iLQG (Todorov & Li 2005) iterates: linearise the dynamics along the nominal trajectory
+# iLQG (Todorov & Li 2005) iterates: linearize the dynamics along the nominal trajectory
 # `(x_bar_t, u_bar_t)` and expand the cost to second order; a backward pass solves the local
 # LQ problem for the feed-forward steps `k_t` and gains `K_t`; a forward pass with a
 # backtracking line search rolls out `u_t = u_bar_t + alpha k_t + K_t (x_t - x_bar_t)` on the
 # nonlinear model. The control limits enter the backward pass as a box-constrained QP per
 # step (Tassa, Mansard & Todorov 2014): `k_t` respects the box and the rows of `K_t` of
-# clamped controls are zero. Levenberg-Marquardt regularisation of `Q_uu` keeps the steps
+# clamped controls are zero. Levenberg-Marquardt regularization of `Q_uu` keeps the steps
 # safe when the local model is not convex.
 #
 # Initial controls: for this quadratic cost on the unwrapped angle, `U0 = 0` would work too
@@ -192,7 +192,7 @@ print(f"iLQG executed with its feedback law: predicted {rep_ilqg.predicted_cost:
 # %% [markdown]
 # ## 5. AICO with torque limits
 # Approximate Inference Control (Toussaint 2009) turns the control problem into inference in
-# a linear-Gaussian chain. With the dynamics linearised along the current trajectory,
+# a linear-Gaussian chain. With the dynamics linearized along the current trajectory,
 # `x_{t+1} = A_t x_t + a_t + B_t u_t + w_t` (eq. (8.12)), and the costs written as the task
 # messages `phi_t = N[x | r_t, R_t]` (eq. (8.13)), the thesis' extension adds the torque
 # limits to the control prior: `P(u_t) = N[u | h_t, H_hat_t]` with `H_hat_t = H_t + H^U_t +
@@ -206,10 +206,10 @@ print(f"iLQG executed with its feedback law: predicted {rep_ilqg.predicted_cost:
 # - reads off the feedback controller `u_t = o_t + O_t x_t` of the posterior `P(u_t | x_t)`
 #   (eqs. (8.25), (8.26));
 # - blends it into the running controller with the learning rate `eta` and simulates it to get
-#   the new mode, around which the next sweep re-linearises.
+#   the new mode, around which the next sweep re-linearizes.
 #
 # It stops when the intrinsic cost `L` (the cost plus the active limit penalties) stops
-# changing. The printed (8.19)-(8.24) contain errors; `ocskills.control.gaussian_messages`
+# changing. The printed (8.19)-(8.24) contain errors; `ocskills.control.aico.gaussian_messages`
 # implements the versions derived from eq. (8.18) and documents each deviation. The penalty
 # (weight 1e4) lets the nominal controls exceed the limit by about `|dJ/du| / (2 w)`; the
 # executed policy clips to the limit. AICO starts from `x_0` held constant: no initial guess
@@ -240,7 +240,7 @@ print(f"iLQG vs AICO cost (MuJoCo): "
 # symbolic semi-implicit Euler step is MuJoCo's Euler step), the executed torques with the
 # limits, and the cost per iteration. iLQG's cost decreases monotonically (only improving
 # steps are accepted). AICO's intrinsic cost `L` (cost plus limit penalty) is not monotone:
-# the first sweeps, linearised far from the solution, command torques well beyond the limit,
+# the first sweeps, linearized far from the solution, command torques well beyond the limit,
 # which the penalty (weight 1e4) makes expensive. `L` oscillates while the active set of the
 # torque limit changes from sweep to sweep, and drops to the same optimum as iLQG once the
 # active set has settled.

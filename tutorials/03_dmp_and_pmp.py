@@ -16,10 +16,10 @@
 #    exact expected cost vs its Monte-Carlo estimate;
 # 3. **learning from scratch** with CMA-ES: PMP (Table 8.4) vs DMP (Table 8.3) on the same
 #    episode budget;
-# 4. **generalisation** to new targets: re-planning the PMP vs changing the DMP goal.
+# 4. **generalization** to new targets: re-planning the PMP vs changing the DMP goal.
 #
 # The building blocks come from `ocskills.movement`, `ocskills.learn.policy_search` and the
-# experiment `ch8-viapoint` (`ocskills.experiments.ch8_viapoint_core`), which this tutorial
+# experiment `ch8-viapoint` (`ocskills.experiments.ch08_pmp.viapoint.core`), which this tutorial
 # reuses. Run it as a script (`python tutorials/03_dmp_and_pmp.py`) or open it with jupytext.
 # `OCSKILLS_TUTORIAL_FAST=1` uses tiny learning budgets (one seed, 2000 episodes); the full
 # mode learns with 3 seeds and 40000 episodes each (about a minute).
@@ -36,10 +36,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ocskills.control.lq_model import lq_model
-from ocskills.control.riccati import solve_tvlqr
-from ocskills.experiments import ch8_viapoint_core as core
-from ocskills.experiments.ch8_viapoint_best_dmp import best_dmp_global
+from ocskills.control.costs.lq_model import lq_model
+from ocskills.control.lq.riccati import solve_tvlqr
+from ocskills.experiments.ch08_pmp.viapoint import core
+from ocskills.experiments.ch08_pmp.viapoint.best_dmp import best_dmp_global
 from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
     affine_policy_moments,
@@ -55,7 +55,7 @@ OUT = Path(os.environ.get("OCSKILLS_TUTORIAL_OUT", "tutorial_output"))
 OUT.mkdir(parents=True, exist_ok=True)
 
 # task, its exact linear model, C(tau) as a via-point cost, the PMP; the DMP read as in the
-# experiment: basis centres equally spaced in time, the PMP's state cost at the via-points only
+# experiment: basis centers equally spaced in time, the PMP's state cost at the via-points only
 # (README, "Movement primitives")
 setup = core.make_setup(dmp=core.DmpReading(spacing="time"), running_state_cost=False)
 task = setup.task
@@ -83,7 +83,7 @@ print(f"via-point task: dt = {DT} s, T = {T} steps, via-point {task.via_point} a
 # (`ocskills.movement.imitate`).
 #
 # As demonstration we take the minimum-jerk movement through the via-point: the positions
-# `y_0 .. y_T` that minimise the summed squared third differences, at rest at both ends
+# `y_0 .. y_T` that minimize the summed squared third differences, at rest at both ends
 # (three equal samples), with `y_30 = g_v` - a linear least-squares problem with equality
 # constraints, solved through its KKT system.
 
@@ -248,7 +248,7 @@ print(f"position std: at the via-point {std_opt[V]:.4f}, at the target {std_opt[
 # %% [markdown]
 # For contrast, a DMP that imitates the optimal PMP's mean movement and tracks it with the PD
 # law `u_t = k_pos (y_t - phi_t) + k_vel (y'_t - phi'_t)` of the ch. 8 appendix (no
-# feed-forward term), its gains optimised by CMA-ES under noise (`core.optimise_gains`; the
+# feed-forward term), its gains optimized by CMA-ES under noise (`core.optimize_gains`; the
 # weights are re-fitted for every pair of gains to the mean shifted by the tracking lag). The
 # imitation is not the best DMP there is: for fixed gains the expected cost of a DMP is
 # quadratic in its weights (the DMP is linear in `w`, the plant is linear), so the *best* DMP
@@ -260,7 +260,7 @@ print(f"position std: at the via-point {std_opt[V]:.4f}, at the target {std_opt[
 # %%
 start = time.perf_counter()
 mean_traj = (plan.x[:, 0], plan.x[:, 1], plan.u[:, 0])
-w_imit, gains, _ = core.optimise_gains(setup, None, 200 if FAST else 2000, 20, seed=0,
+w_imit, gains, _ = core.optimize_gains(setup, None, 200 if FAST else 2000, 20, seed=0,
                                        mean=mean_traj)
 theta_imit = np.concatenate([w_imit, gains])
 K_imit, k_imit = core.dmp_law(setup, theta_imit)
@@ -307,7 +307,7 @@ print("figure:", OUT / "tutorial03_pmp_variance.png")
 # %% [markdown]
 # ## 3. Learning from scratch: PMP-CMA vs DMP-CMA
 # Both primitives are learned with CMA-ES (`ocskills.learn.policy_search.CMAES`, pycma) in the
-# unit cube of their parameter box, starting from the box centre (ch. 8.3.1):
+# unit cube of their parameter box, starting from the box center (ch. 8.3.1):
 #
 # - PMP, `N = 2` (one free via-point and the given target), 8 parameters, bounds of Table 8.4
 #   (log factors), exploration rate 0.1;
@@ -373,7 +373,7 @@ fig.savefig(OUT / "tutorial03_learning_curves.png", dpi=100)
 print("figure:", OUT / "tutorial03_learning_curves.png")
 
 # %% [markdown]
-# ## 4. Generalisation to new targets
+# ## 4. Generalization to new targets
 # The learned parameters are reused for the targets `g_T in [1.5, 1.25, 1, 0.75, 0.5]`
 # (Fig. 8.5): the PMP re-plans its intrinsic cost with the new final via-point `g^[N]`, the DMP
 # runs with the new goal `g`. The PMP's learned via-point stays where it was learned and the
@@ -415,5 +415,5 @@ for axis, kind in zip(ax, ("dmp", "pmp"), strict=True):
 ax[0].set_ylabel("phi (noise-free)")
 ax[1].legend(fontsize=7)
 fig.tight_layout()
-fig.savefig(OUT / "tutorial03_generalisation.png", dpi=100)
-print("figure:", OUT / "tutorial03_generalisation.png")
+fig.savefig(OUT / "tutorial03_generalization.png", dpi=100)
+print("figure:", OUT / "tutorial03_generalization.png")

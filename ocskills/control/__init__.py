@@ -4,31 +4,30 @@ Time-varying LQR (Riccati), iLQG and AICO handle torque and joint limits; tracki
 (PD, inverse dynamics) and torque-constrained inverse dynamics as a QP follow given trajectories.
 
 Every planner depends only on the :class:`~ocskills.core.protocols.Dynamics` protocol and the
-:class:`~ocskills.control.quadratic.TrajectoryCost` interface and returns a
+:class:`~ocskills.control.costs.trajectory_cost.TrajectoryCost` interface and returns a
 :class:`~ocskills.control.plan.Plan` whose policy is ``u_t = k_t + K_t x_t``.
 """
 
-from ocskills.control.aico import aico
-from ocskills.control.casadi_cost import CasadiCost
-from ocskills.control.execute import ExecutionReport, execute
-from ocskills.control.execute_batch import BatchExecutionReport, execute_batch
-from ocskills.control.id_qp import (
+from ocskills.control.aico.driver import aico
+from ocskills.control.costs.casadi_cost import CasadiCost
+from ocskills.control.costs.limit_costs import JointLimitCost, TorqueLimitCost
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.costs.sum_cost import SumCost
+from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
+from ocskills.control.dynamics.linearize import Linearization, linearize_trajectory
+from ocskills.control.ilqg.driver import ILQGOptions, NoiseModel, ilqg
+from ocskills.control.lq.lqr import LqrResult, dlqr, linearize, lqr
+from ocskills.control.lq.riccati import expected_cost, solve_lq, solve_tvlqr
+from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
+from ocskills.control.tracking.controllers import DesiredTrajectory, InverseDynamicsPolicy, PDPolicy
+from ocskills.control.tracking.id_qp import (
     ConstrainedInverseDynamicsPolicy,
     IdQpError,
     build_id_qp,
     solve_id_qp,
 )
-from ocskills.control.ilqg import ILQGOptions, NoiseModel, ilqg
-from ocskills.control.limit_costs import JointLimitCost, TorqueLimitCost
-from ocskills.control.linearize import Linearization, linearize_trajectory
-from ocskills.control.lqr import LqrResult, dlqr, linearize, lqr
-from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
-from ocskills.control.quadratic import QuadraticModel, TrajectoryCost
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.riccati import expected_cost, solve_lq, solve_tvlqr
-from ocskills.control.sum_cost import SumCost
-from ocskills.control.tracking import DesiredTrajectory, InverseDynamicsPolicy, PDPolicy
-from ocskills.control.viapoint_cost import ViaPointCost, straight_line_initialisation
+from ocskills.control.validation.execute import ExecutionReport, execute
+from ocskills.control.validation.execute_batch import BatchExecutionReport, execute_batch
 
 __all__ = [
     "BatchExecutionReport",
@@ -51,7 +50,6 @@ __all__ = [
     "TimeVaryingLinearPolicy",
     "TorqueLimitCost",
     "TrajectoryCost",
-    "ViaPointCost",
     "aico",
     "build_id_qp",
     "dlqr",
@@ -65,5 +63,4 @@ __all__ = [
     "solve_id_qp",
     "solve_lq",
     "solve_tvlqr",
-    "straight_line_initialisation",
 ]

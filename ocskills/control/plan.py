@@ -12,12 +12,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array
-
-FloatArray = NDArray[np.float64]
+from ocskills.core.types import FloatArray
 
 
 @dataclass(frozen=True)
@@ -82,7 +80,7 @@ class Plan:
     u_low, u_high : ndarray, shape (n_u,)
         Control bounds the plan respects.
     info : dict
-        Planner-specific extras (regularisation history, timings, messages, ...).
+        Planner-specific extras (regularization history, timings, messages, ...).
     """
 
     x: FloatArray

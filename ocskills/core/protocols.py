@@ -10,11 +10,9 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.records import Trajectory
-
-FloatArray = NDArray[np.float64]
+from ocskills.core.types import FloatArray
 
 
 @runtime_checkable

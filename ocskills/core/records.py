@@ -6,11 +6,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ShapeError
-
-FloatArray = NDArray[np.float64]
+from ocskills.core.types import FloatArray
 
 
 @dataclass(frozen=True)

@@ -6,11 +6,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
-
-FloatArray = NDArray[np.float64]
+from ocskills.core.types import FloatArray
 
 
 def check_array(

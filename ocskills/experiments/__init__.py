@@ -1,12 +1,13 @@
 """Reproductions of the thesis' experiments: registry, runner, executors and results files.
 
 Register an :class:`Experiment` with :func:`register`; run it with :func:`run_experiment` or
-``ocskills reproduce NAME``. See :mod:`ocskills.experiments.experiment` for the contract of
+``ocskills reproduce NAME``. See :mod:`ocskills.experiments.framework.experiment` for the contract
+of
 ``run_trial``, ``aggregate`` and ``make_figures``.
 """
 
-from ocskills.experiments.budget import RunConfig
-from ocskills.experiments.executors import (
+from ocskills.experiments.framework.budget import RunConfig
+from ocskills.experiments.framework.executors import (
     EXECUTOR_NAMES,
     Executor,
     ProcessExecutor,
@@ -15,8 +16,8 @@ from ocskills.experiments.executors import (
     TrialError,
     make_executor,
 )
-from ocskills.experiments.experiment import BUDGET_NAMES, Experiment, TrialRecord
-from ocskills.experiments.registry import (
+from ocskills.experiments.framework.experiment import BUDGET_NAMES, Experiment, TrialRecord
+from ocskills.experiments.framework.registry import (
     all_experiments,
     experiment_names,
     get_experiment,
@@ -24,9 +25,9 @@ from ocskills.experiments.registry import (
     register,
     unregister,
 )
-from ocskills.experiments.results import read_results
-from ocskills.experiments.runner import RunResult, run_experiment
-from ocskills.experiments.summary import format_summary
+from ocskills.experiments.framework.results import read_results
+from ocskills.experiments.framework.runner import RunResult, run_experiment
+from ocskills.experiments.framework.summary import format_summary
 
 __all__ = [
     "BUDGET_NAMES",

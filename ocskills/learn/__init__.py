@@ -6,7 +6,7 @@ Subpackages (imported on demand, none is loaded by ``import ocskills.learn``):
     Episodic policy search over a bounded parameter vector (thesis ch. 8.2.4 and ch. 9): the
     ask/tell interface :class:`~ocskills.learn.policy_search.EpisodicSearch`, the unit-cube
     scaling :class:`~ocskills.learn.policy_search.BoxSpace`, evaluation averaged over noisy
-    roll-outs, the optimisation loop, CMA-ES (through pycma) and PI2.
+    roll-outs, the optimization loop, CMA-ES (through pycma) and PI2.
 ``ocskills.learn.model_learning``
     Dynamics model learning (locally weighted regression, thesis ch. 8.2.3).
 """

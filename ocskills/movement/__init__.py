@@ -5,50 +5,49 @@ muscle synergies (ch. 5.1, 5.2.4) and Planning Movement Primitives (ch. 8.2: a v
 cost planned by AICO). This module only re-exports.
 """
 
-from ocskills.movement.dmp import (
-    BALANCE_DMP_CONFIG,
-    DMP_FORMS,
-    VIAPOINT_DMP_CONFIG,
-    DmpConfig,
-    basis_centres,
-    basis_functions,
-    basis_widths,
-    forcing_features,
-    forcing_term,
-    phase,
-)
-from ocskills.movement.dmp_imitation import (
+from ocskills.movement.dmp.imitation import (
     ImitationResult,
     demonstration_derivatives,
     imitate,
     target_forcing,
 )
-from ocskills.movement.dmp_integration import (
+from ocskills.movement.dmp.integration import (
     INTEGRATION_METHODS,
     DmpTrajectory,
     dmp_rollout,
     dmp_step,
 )
-from ocskills.movement.dmp_parameters import (
+from ocskills.movement.dmp.parameters import (
     DMP_PARAMETER_BOUNDS,
     DmpParameters,
     dmp_parameter_bounds,
     parameter_size,
 )
-from ocskills.movement.dmp_policy import (
+from ocskills.movement.dmp.policy import (
     AccelerationPD,
     DmpGaussianPolicy,
     DmpPolicy,
     TrackerFactory,
     policy_features,
 )
-from ocskills.movement.pmp import PlanningMovementPrimitive, shift_via_points
-from ocskills.movement.pmp_evaluation import (
+from ocskills.movement.dmp.primitive import (
+    BALANCE_DMP_CONFIG,
+    DMP_FORMS,
+    VIAPOINT_DMP_CONFIG,
+    DmpConfig,
+    basis_centers,
+    basis_functions,
+    basis_widths,
+    forcing_features,
+    forcing_term,
+    phase,
+)
+from ocskills.movement.pmp.evaluation import (
     affine_policy_moments,
     expected_affine_policy_cost,
     simulate_affine_policy,
 )
-from ocskills.movement.pmp_parameters import (
+from ocskills.movement.pmp.parameters import (
     BALANCE_PMP_BOUNDS,
     VIAPOINT_PMP_BOUNDS,
     PmpBounds,
@@ -61,13 +60,14 @@ from ocskills.movement.pmp_parameters import (
     pmp_theta_size,
     to_unit_cube,
 )
-from ocskills.movement.pmp_viapoint import (
+from ocskills.movement.pmp.primitive import PlanningMovementPrimitive, shift_via_points
+from ocskills.movement.pmp.viapoint import (
     viapoint_control_cost,
     viapoint_handset_theta,
     viapoint_lqg_cost,
 )
 from ocskills.movement.splines import SplinePrimitive, evaluate_spline, fit_cubic_spline
-from ocskills.movement.synergies import (
+from ocskills.movement.synergies.muscle import (
     SynergyFit,
     choose_n_synergies,
     fit_synergies,
@@ -79,20 +79,20 @@ from ocskills.movement.synergies import (
     vaf,
     vaf_curve,
 )
-from ocskills.movement.synergy_primitive import SynergyPrimitive, shifted_waveforms
-from ocskills.movement.time_varying_fit import (
-    TimeVaryingFit,
-    fit_time_varying_synergies,
-    polish_onsets,
-    shift_synergy,
-)
-from ocskills.movement.time_varying_synergies import (
+from ocskills.movement.synergies.primitive import SynergyPrimitive, shifted_waveforms
+from ocskills.movement.synergies.time_varying import (
     cross_correlation,
     find_onsets,
     fit_coefficients,
     r_squared,
     time_varying_activation,
     update_waveforms,
+)
+from ocskills.movement.synergies.time_varying_fit import (
+    TimeVaryingFit,
+    fit_time_varying_synergies,
+    polish_onsets,
+    shift_synergy,
 )
 
 __all__ = [
@@ -118,7 +118,7 @@ __all__ = [
     "VIAPOINT_DMP_CONFIG",
     "VIAPOINT_PMP_BOUNDS",
     "affine_policy_moments",
-    "basis_centres",
+    "basis_centers",
     "basis_functions",
     "basis_widths",
     "check_pmp_theta",

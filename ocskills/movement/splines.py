@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ocskills.control.tracking import DesiredTrajectory
+from ocskills.control.tracking.controllers import DesiredTrajectory
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array, check_bounds, check_in_bounds
 
@@ -309,7 +309,7 @@ class SplinePrimitive:
             Time step [s].
         T : int
             Number of steps; the result has ``T + 1`` rows (the layout of
-            :class:`ocskills.control.tracking.DesiredTrajectory`).
+            :class:`ocskills.control.tracking.controllers.DesiredTrajectory`).
 
         Returns
         -------

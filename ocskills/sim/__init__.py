@@ -1,7 +1,6 @@
-"""MuJoCo twins of the robot models: build from the URDF, step, roll out, perturb."""
+"""MuJoCo twins of the robot models: build from the URDF, step, batch rollouts."""
 
 from ocskills.sim.build import build_mjspec, compile_mjspec
-from ocskills.sim.push import push_state, push_velocity_jump
 from ocskills.sim.rollout import batch_rollout, rollout_loop
 from ocskills.sim.twin import MujocoTwin
 
@@ -10,7 +9,5 @@ __all__ = [
     "batch_rollout",
     "build_mjspec",
     "compile_mjspec",
-    "push_state",
-    "push_velocity_jump",
     "rollout_loop",
 ]

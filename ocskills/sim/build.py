@@ -19,7 +19,7 @@ unchanged) and then adds in code what a URDF cannot say:
   the twin has the same dynamics as the symbolic model, which has no limit forces;
 - sensors: ``jointpos`` and ``jointvel`` of every joint (named ``{joint}_pos`` / ``{joint}_vel``),
   ``subtreecom`` of the first moving body (``com``; the base is massless, so it is the robot's
-  centre of mass) and ``framepos`` of a site at every ``{link}_tip`` body (``{link}_tip_pos``).
+  center of mass) and ``framepos`` of a site at every ``{link}_tip`` body (``{link}_tip_pos``).
 
 Armature, damping and friction loss of the joints are zero (checked), so no term outside the
 rigid-body equations ``M qdd + b = tau`` enters MuJoCo's dynamics.
@@ -33,8 +33,8 @@ import mujoco
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError, ModelError
-from ocskills.symbolic.chain_spec import PlanarChainSpec
-from ocskills.symbolic.model_files import urdf_joint_efforts, validate_urdf_text
+from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.robots.model_files import urdf_joint_efforts, validate_urdf_text
 
 #: Compiler block inserted into the URDF so that massless frames survive and inertias are kept.
 MUJOCO_URDF_BLOCK = (

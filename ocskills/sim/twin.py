@@ -2,7 +2,7 @@
 
 A :class:`MujocoTwin` is a thin class over a compiled ``MjModel`` built by
 :func:`ocskills.sim.build.build_mjspec` from the robot's URDF. It exposes the same quantities
-as :class:`ocskills.symbolic.pinocchio_model.PinocchioModel` (``mass_matrix``, ``bias``,
+as :class:`ocskills.numeric.pinocchio_model.PinocchioModel` (``mass_matrix``, ``bias``,
 ``forward_dynamics``, ``com``, ``com_jacobian``, ``frame_position``) so the two can be compared,
 plus stepping and rollouts. State ``x = [q, qd]`` (2n,), control ``u`` (n_u,) = motor torques [Nm].
 
@@ -20,9 +20,9 @@ import numpy as np
 
 from ocskills.core.exceptions import UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.sim import rollout as _rollout
 from ocskills.sim.build import build_mjspec, compile_mjspec
-from ocskills.symbolic.chain_spec import PlanarChainSpec
 
 
 class MujocoTwin:
@@ -245,7 +245,7 @@ class MujocoTwin:
         return np.array(self._forward(q, qd, tau).qacc)
 
     def com(self, q: Any) -> FloatArray:
-        """Centre of mass of the robot (3,) [m] (``subtree_com`` of the world body)."""
+        """Center of mass of the robot (3,) [m] (``subtree_com`` of the world body)."""
         return np.array(self._forward(q).subtree_com[0])
 
     def com_jacobian(self, q: Any) -> FloatArray:

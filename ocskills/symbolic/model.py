@@ -1,6 +1,6 @@
 r"""The symbolic (CasADi) rigid-body model of a robot, built from its URDF.
 
-Notation (shared with :class:`~ocskills.symbolic.pinocchio_model.PinocchioModel` and the MuJoCo
+Notation (shared with :class:`~ocskills.numeric.pinocchio_model.PinocchioModel` and the MuJoCo
 twin): ``q`` (n_q,) joint positions [rad or m] in the order of the URDF's moving joints
 (depth-first from the base), ``qd`` (n_q,) velocities, ``tau`` (n_q,) joint torques [Nm],
 ``u`` (n_u,) torques of the actuated joints with ``tau = S u``, state ``x = [q, qd]``:
@@ -27,10 +27,10 @@ import numpy as np
 
 from ocskills.core.exceptions import ModelError, UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.robots.urdf import UrdfTree, parse_urdf
 from ocskills.symbolic import rigid_body as rb
-from ocskills.symbolic.chain_spec import PlanarChainSpec
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.urdf import UrdfTree, parse_urdf
 
 
 def _ident(text: str) -> str:
@@ -48,7 +48,7 @@ class SymbolicModel:
     Parameters
     ----------
     urdf : UrdfTree
-        The parsed URDF (:func:`ocskills.symbolic.urdf.parse_urdf`).
+        The parsed URDF (:func:`ocskills.robots.urdf.parse_urdf`).
     actuated : sequence of str, optional
         Names of the actuated joints; by default the joints with a positive effort limit.
     gravity : float
@@ -213,7 +213,7 @@ class SymbolicModel:
 
     @cached_property
     def com_fn(self) -> ca.Function:
-        """``q -> c(q)`` (3,): centre of mass of the moving bodies in the world frame [m]."""
+        """``q -> c(q)`` (3,): center of mass of the moving bodies in the world frame [m]."""
         return self._fn("com", [self._q], [self._com_expr], ["q"], ["com"])
 
     @cached_property
@@ -232,8 +232,8 @@ class SymbolicModel:
     @cached_property
     def _com_expr(self) -> ca.SX:
         if self.tree.total_mass <= 0.0:
-            raise ModelError(f"model {self.name!r} has no moving mass: no centre of mass")
-        return rb.centre_of_mass(self.tree, self._q)
+            raise ModelError(f"model {self.name!r} has no moving mass: no center of mass")
+        return rb.center_of_mass(self.tree, self._q)
 
     def _check_frame(self, name: str) -> None:
         if name not in self.tree.frames:
@@ -301,7 +301,7 @@ class SymbolicModel:
         return np.asarray(out.full()).ravel()
 
     def com(self, q: Any) -> FloatArray:
-        """Centre of mass of the moving bodies in the world frame (3,) [m]."""
+        """Center of mass of the moving bodies in the world frame (3,) [m]."""
         return np.asarray(self.com_fn(self._vec("q", q)).full()).ravel()
 
     def com_jacobian(self, q: Any) -> FloatArray:

@@ -11,13 +11,11 @@ from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.shapes import check_array
+from ocskills.core.types import FloatArray
 from ocskills.symbolic.integrators import integrator as get_integrator
-
-FloatArray = NDArray[np.float64]
 
 
 class OdeDynamics:
@@ -46,7 +44,7 @@ class OdeDynamics:
     and mapped over batches, so a horizon is evaluated in one call; ``step``, ``jacobians`` and
     ``continuous`` evaluate dense copies of them through ``Function.buffer()`` straight into
     numpy arrays (no ``DM`` conversion). The public ``step_function`` lets planners compile
-    whole rollouts (:mod:`ocskills.control.compiled_dynamics`).
+    whole rollouts (:mod:`ocskills.control.dynamics.compiled_dynamics`).
     """
 
     def __init__(

@@ -11,8 +11,8 @@ is
 
 and forces transform with ``X^{-T}``, i.e. ``{}^A X_B^* = ({}^B X_A)^T`` (eq. 2.25). The motion
 subspace of joint ``i`` is ``S_i = [a_i; 0]`` (revolute, unit axis ``a_i``) or ``[0; a_i]``
-(prismatic). The spatial inertia of a body of mass ``m``, centre of mass ``c`` and rotational
-inertia ``I_c`` about the centre of mass (eq. 2.63) is
+(prismatic). The spatial inertia of a body of mass ``m``, center of mass ``c`` and rotational
+inertia ``I_c`` about the center of mass (eq. 2.63) is
 
 .. math:: I = \begin{bmatrix} I_c + m [c]_\times [c]_\times^T & m [c]_\times \\
           m [c]_\times^T & m 1 \end{bmatrix}.
@@ -22,7 +22,7 @@ Gravity ``g_vec`` (3,) [m/s^2] enters as a fictitious base acceleration ``a_0 = 
 
 Links attached by fixed joints are merged into the moving body they are welded to (their mass
 properties are added; their frames are kept). Mass welded to the fixed base does not move and is
-left out of the dynamics and of the centre of mass (as in Pinocchio).
+left out of the dynamics and of the center of mass (as in Pinocchio).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ModelError
 from ocskills.core.shapes import FloatArray
-from ocskills.symbolic.urdf import UrdfTree, rpy_matrix
+from ocskills.robots.urdf import UrdfTree, rpy_matrix
 
 SX = ca.SX
 Pose = tuple[SX, SX]  # (R (3, 3), p (3,)): rotation and origin of a frame in its reference frame
@@ -60,9 +60,9 @@ class BodyTree:
     masses : tuple of float
         Body masses [kg] (merged over welded links).
     coms : tuple of ndarray, each shape (3,)
-        Centres of mass in the body frame [m].
+        Centers of mass in the body frame [m].
     inertias : tuple of ndarray, each shape (3, 3)
-        Rotational inertia about the centre of mass, body axes [kg m^2].
+        Rotational inertia about the center of mass, body axes [kg m^2].
     frames : dict of str to (int, ndarray (4, 4))
         Every link and joint name mapped to the body it is fixed to (``-1`` = base) and its
         constant pose in that body's frame. A joint's frame is its child link's frame.
@@ -255,8 +255,8 @@ def frame_pose(tree: BodyTree, name: str, q: SX) -> Pose:
     return r_b @ r_f, p_b + r_b @ p_f
 
 
-def centre_of_mass(tree: BodyTree, q: SX) -> SX:
-    """Centre of mass of the moving bodies ``c(q) = sum_i m_i (R_i c_i + p_i) / sum_i m_i``."""
+def center_of_mass(tree: BodyTree, q: SX) -> SX:
+    """Center of mass of the moving bodies ``c(q) = sum_i m_i (R_i c_i + p_i) / sum_i m_i``."""
     total = SX.zeros(3)
     for m, c, (r, p) in zip(tree.masses, tree.coms, body_poses(tree, q), strict=True):
         total += m * (r @ SX(c) + p)

@@ -1,4 +1,4 @@
-r"""3-link arm reaching with obstacles and a centre-of-mass penalty (ch. 3.5.2).
+r"""3-link arm reaching with obstacles and a center-of-mass penalty (ch. 3.5.2).
 
 Robot ``arm3`` (links 0.5 m, 3/2/1 kg, base at the origin of the x-z plane, ``q = 0`` points
 straight up, positive angles tilt backwards towards -x). Kinematic control as in the thesis: the
@@ -35,9 +35,9 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.robots import robot_spec
 from ocskills.tasks.base import EpisodicTask, symmetric_bounds
 from ocskills.tasks.fields import velocity_control
 from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
@@ -85,7 +85,7 @@ class Arm3Reach(EpisodicTask):
     start : tuple of float
         Start configuration [rad].
     goal : tuple of float
-        Goal centre (x, z) [m] of the tip of link 3.
+        Goal center (x, z) [m] of the tip of link 3.
     goal_radius : float
         [m].
     obstacles : tuple of boxes

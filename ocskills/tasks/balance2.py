@@ -35,9 +35,9 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray
-from ocskills.sim.push import push_velocity_jump
-from ocskills.symbolic.robots import robot_spec
+from ocskills.robots.catalog import robot_spec
 from ocskills.tasks.options import check_interval, check_nonnegative, duration_steps
+from ocskills.tasks.push import push_velocity_jump
 from ocskills.tasks.rigid import PushBalanceTask
 
 #: Joint ranges [rad] (ankle, hip) of the two chapters.

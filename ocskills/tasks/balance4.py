@@ -18,14 +18,14 @@ Push (``push_model``):
   its velocities carry 37 N s of momentum instead of 25 and drive the knee and the hip towards
   their -0.05 / 0.1 rad limits (README, "Movement primitives"). Context ``s^0 = [F]``.
 - ``"physical"`` (ch. 10.5.1): ``s^0 = f`` (4,) are horizontal impulses [N s] on the shank,
-  thigh, trunk and arm, each applied at the link's centre of mass ``c_i``, and
+  thigh, trunk and arm, each applied at the link's center of mass ``c_i``, and
   ``qd_0 = M^-1 sum_i J_{c_i}^T [f_i, 0, 0]``. ``c_i`` lies on the segment from the link's joint
   frame to its tip frame at the fraction ``s_i = com_i / length_i``, so
   ``J_{c_i} = (1 - s_i) J_{joint_i} + s_i J_{tip_i}`` exactly. Sampled vectors have a uniformly
-  random direction and ``|f| = 25 N s`` (ch. 10.5.1 normalises the force vector); a given
-  context is used as it is (so an experiment may add its +-2.5 N s noise after normalising).
+  random direction and ``|f| = 25 N s`` (ch. 10.5.1 normalizes the force vector); a given
+  context is used as it is (so an experiment may add its +-2.5 N s noise after normalizing).
 
-Sign check: a physical forward push of 25 N s at the trunk's centre of mass gives, in our model,
+Sign check: a physical forward push of 25 N s at the trunk's center of mass gives, in our model,
 ``qd_0 = [0.27, -1.46, 0.99, -0.89]`` rad/s: the signs of Table 8.6 (the magnitudes differ;
 the thesis' model is Atkeson and Stephens'). Note that with the table's knee velocity
 (-1.85 rad/s for 25 N s) the knee starts towards its -0.05 rad limit, so without immediate knee
@@ -42,7 +42,7 @@ Extrinsic cost, eq. (8.6):
 
 ``t_s`` is the last time the robot has not fallen and ``x_{t_s}`` the last valid state, ``R_E``
 diagonal with 1e3 on the angles and 10 on the velocities, ``H_E = 5e-6 I``; ``x_r`` is upright
-at rest with the arm at ``arm_target`` (generalisation experiments: 3, 2.5, .., -0.6 rad). The
+at rest with the arm at ``arm_target`` (generalization experiments: 3, 2.5, .., -0.6 rad). The
 sum runs over all executed controls. As step costs: ``u^T H_E u`` per step, the final term at
 the end of a full episode (:meth:`Balance4Push.final_cost`), and at a fall the event cost
 ``2e3 (t_s - T)^2 + (x_{t_s} - x_r)^T R_E (x_{t_s} - x_r)`` with ``x_{t_s} = x_t`` the state before
@@ -58,7 +58,7 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray, check_array
-from ocskills.symbolic.robots import robot_spec
+from ocskills.robots.catalog import robot_spec
 from ocskills.tasks.options import check_interval, check_nonnegative, duration_steps
 from ocskills.tasks.rigid import PushBalanceTask
 
@@ -68,7 +68,7 @@ TABLE_8_6_VELOCITY = np.array([1.2e-2, -7.4e-2, 5.1e-2, -0.4e-2])
 #: Table 8.6 joint ranges [rad] in our order.
 TABLE_8_6_LOWER = np.array([-0.8, -0.05, -2.0, -0.6])
 TABLE_8_6_UPPER = np.array([0.8, 2.5, 0.1, 3.0])
-#: Links that the per-body impulses of the physical push act on (at their centres of mass).
+#: Links that the per-body impulses of the physical push act on (at their centers of mass).
 PUSH_LINKS = ("shank", "thigh", "trunk", "arm")
 PUSH_MODELS = ("table", "shoulder", "physical")
 #: Push models whose context is the scalar ``[F]``.
@@ -89,7 +89,7 @@ class Balance4Push(PushBalanceTask):
     push_range : tuple of float, optional
         ``"table"``/``"shoulder"`` only: draw ``F ~ U(push_range)`` instead of the fixed push.
     push_norm : float
-        ``"physical"``: sampled impulse vectors are normalised to this norm [N s] (25).
+        ``"physical"``: sampled impulse vectors are normalized to this norm [N s] (25).
     arm_target : float
         Final arm angle of ``x_r`` [rad] (0).
     fall_weight, angle_weight, velocity_weight, control_weight : float
@@ -201,7 +201,7 @@ class Balance4Push(PushBalanceTask):
         return np.asarray(np.linalg.solve(self.model.mass_matrix(q), impulse))
 
     def com_jacobian_of_link(self, link: str, q: FloatArray) -> FloatArray:
-        """Translational Jacobian (3, 4) of a link's centre of mass (module docstring)."""
+        """Translational Jacobian (3, 4) of a link's center of mass (module docstring)."""
         spec = next(k for k in self.spec.links if k.name == link)
         s = spec.com / spec.length
         j_joint = self.model.frame_jacobian(link, q)

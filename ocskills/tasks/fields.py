@@ -1,7 +1,7 @@
 r"""CasADi vector fields ``x_dot = f(x, u)`` of the point-mass and kinematic tasks.
 
 The point-mass tasks are written directly in CasADi (DESIGN.md); these are their continuous-time
-models, discretised by :class:`~ocskills.symbolic.ode.OdeDynamics`:
+models, discretized by :class:`~ocskills.symbolic.ode.OdeDynamics`:
 
 - :func:`velocity_control` - the control sets the velocity, ``x_dot = u`` (static puddle world,
   kinematic 3-link arm);

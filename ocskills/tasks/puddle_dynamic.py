@@ -2,7 +2,7 @@ r"""Dynamic puddle world of ch. 4.5.3 (and ch. 3.5.3) in k = 2 or 3 dimensions.
 
 A point mass ``m = 1 kg`` is accelerated by a force ``F`` (|F_i| <= 2 N): ``x = [p, v]``
 (2k,), ``p_ddot = F / m``, ``dt = 0.1 s``, 50 steps. The smooth model :attr:`dynamics` is the
-double integrator (RK4 with ``F`` held over the step, which is its exact discretisation).
+double integrator (RK4 with ``F`` held over the step, which is its exact discretization).
 
 The environment step (:meth:`DynamicPuddleWorld.transition`) adds the non-smooth events of the
 thesis on top of it: the velocities are clipped to ``[-1, 1]``; if the next position would leave

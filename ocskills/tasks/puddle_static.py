@@ -1,6 +1,6 @@
 r"""Static puddle world of ch. 3.5.1: a velocity-controlled point in a maze of puddles.
 
-Dynamics ``x_dot = v_x, y_dot = v_y`` (the control sets the velocity), exactly discretised as
+Dynamics ``x_dot = v_x, y_dot = v_y`` (the control sets the velocity), exactly discretized as
 ``p' = p + dt u``. The world is the unit square; the true environment step clips the position to
 it (the border is a wall; this clipping is the only difference from the linear model
 ``dynamics``). Step cost, "negative reward proportional to the required time plus penalties for
@@ -44,7 +44,7 @@ class StaticPuddleWorld(EpisodicTask):
     start : tuple of float
         Start position.
     goal : tuple of float
-        Centre of the goal disc.
+        Center of the goal disc.
     goal_radius : float
         Radius of the goal disc.
     time_cost : float

@@ -26,7 +26,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
-from ocskills.symbolic.chain_spec import PlanarChainSpec
+from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
 from ocskills.tasks.base import EpisodicTask, symmetric_bounds
@@ -75,7 +75,7 @@ class TwinSimulator:
 
 
 class RigidBodyTask(EpisodicTask):
-    """Base of the tasks on a robot of :mod:`ocskills.symbolic.robots`.
+    """Base of the tasks on a robot of :mod:`ocskills.robots.catalog`.
 
     Subclasses are dataclasses with the fields ``dt``, ``integrator`` and ``substeps`` and call
     :meth:`_build` with the robot spec in ``__post_init__`` (it validates these three fields

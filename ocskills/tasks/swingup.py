@@ -23,7 +23,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
-from ocskills.symbolic.robots import robot_spec
+from ocskills.robots.catalog import robot_spec
 from ocskills.tasks.options import check_nonnegative, check_steps
 from ocskills.tasks.rigid import RigidBodyTask, wrap_angle
 

@@ -41,7 +41,7 @@ class ViaPointTask(EpisodicTask):
     via_time : float
         ``t_v`` [s] (thesis: 0.3); must be a multiple of ``dt`` inside the episode.
     target : float
-        ``g_T`` [m] (thesis: 1; the generalisation experiments use 0.5 .. 1.5).
+        ``g_T`` [m] (thesis: 1; the generalization experiments use 0.5 .. 1.5).
     duration : float
         ``T`` [s] (thesis: 0.5).
     dt : float

@@ -7,12 +7,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ocskills.control.aico import aico, message_sweep, straight_path
-from ocskills.control.linear_dynamics import LinearDynamics
-from ocskills.control.linearize import linearize_trajectory
-from ocskills.control.quadratic import QuadraticModel
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.riccati import lq_model, solve_tvlqr
+from ocskills.control.aico.driver import aico, message_sweep, straight_path
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.costs.trajectory_cost import QuadraticModel
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics
+from ocskills.control.dynamics.linearize import linearize_trajectory
+from ocskills.control.lq.riccati import lq_model, solve_tvlqr
 from ocskills.core.exceptions import (
     BoundsError,
     ConfigError,
@@ -275,8 +275,8 @@ def test_pendulum_swing_up_in_mujoco(simulate: str) -> None:
     Executed in MuJoCo (same URDF, Euler = semi-implicit Euler) the cost matches the plan's
     prediction within 2 %, the pendulum ends within 0.05 rad of the top, torques stay in limits.
     """
+    from ocskills.robots.catalog import robot_spec
     from ocskills.symbolic.model import SymbolicModel
-    from ocskills.symbolic.robots import robot_spec
 
     spec = robot_spec("pendulum")
     dt, T = 0.05, 100
@@ -305,8 +305,8 @@ def test_balancer4_push_recovery_in_mujoco() -> None:
     limit costs. In MuJoCo: torques within limits, joint ranges never left, back upright
     (|q| < 1e-3 rad at 2 s), cost within 2 % of the plan's prediction.
     """
+    from ocskills.robots.catalog import robot_spec
     from ocskills.symbolic.model import SymbolicModel
-    from ocskills.symbolic.robots import robot_spec
 
     spec = robot_spec("balancer4")
     dt, T, F = 0.02, 100, 10.0
@@ -331,7 +331,7 @@ def test_balancer4_push_recovery_in_mujoco() -> None:
     assert abs(mj_cost - plan.info["task_cost"]) <= 0.02 * plan.info["task_cost"]
 
 
-# -- initialisation -------------------------------------------------------------------------
+# -- initialization -------------------------------------------------------------------------
 
 
 def test_straight_path_through_via_points() -> None:
@@ -426,8 +426,8 @@ def test_nan_dynamics_raise_divergence() -> None:
 
 def test_torque_limit_cost_term_gives_the_same_plan() -> None:
     """u_low/u_high and a TorqueLimitCost in the cost build the same prior (eq. (8.17)); 1e-10."""
-    from ocskills.control.limit_costs import TorqueLimitCost
-    from ocskills.control.sum_cost import SumCost
+    from ocskills.control.costs.limit_costs import TorqueLimitCost
+    from ocskills.control.costs.sum_cost import SumCost
 
     T = 20
     dyn, cost = double_integrator(T)

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ocskills.control.aico import aico
-from ocskills.control.aico_guard import (
+from ocskills.control.aico.driver import aico
+from ocskills.control.aico.guard import (
     MAX_PROXIMAL_WEIGHT,
     MIN_PROXIMAL_RATIO,
     PROXIMAL_FACTOR,
@@ -17,14 +17,14 @@ from ocskills.control.aico_guard import (
     proximal_iterations,
     settled,
 )
-from ocskills.control.id_qp import ConstrainedInverseDynamicsPolicy
-from ocskills.control.linear_dynamics import random_lq_problem
-from ocskills.control.tracking import DesiredTrajectory, InverseDynamicsPolicy
+from ocskills.control.dynamics.linear_dynamics import random_lq_problem
+from ocskills.control.tracking.controllers import DesiredTrajectory, InverseDynamicsPolicy
+from ocskills.control.tracking.id_qp import ConstrainedInverseDynamicsPolicy
 from ocskills.core.exceptions import DivergenceError, ShapeError, SolverError
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
-aico_module = importlib.import_module("ocskills.control.aico")
+aico_module = importlib.import_module("ocskills.control.aico.driver")
 
 
 def test_driver_looks_up_its_helpers_in_the_aico_module(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -2,8 +2,8 @@
 
 The printed message equations integrate the controls out, ``Q_bar = Q + B H_hat^{-1} B^T``;
 for ``H_hat = 1e-9 I`` that matrix is ~1e9 and ``I + Q_bar V_bar`` numerically singular. The
-Riccati-form passes (:func:`~ocskills.control.riccati_messages.backward_pass`,
-:func:`~ocskills.control.riccati_messages.forward_pass`) never form it.
+Riccati-form passes (:func:`~ocskills.control.aico.riccati_messages.backward_pass`,
+:func:`~ocskills.control.aico.riccati_messages.forward_pass`) never form it.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from test_aico import lq_problem, rel, riccati_reference
 
-from ocskills.control import gaussian_messages as gm
-from ocskills.control import riccati_messages as rm
-from ocskills.control.aico import aico, proximal_prior
-from ocskills.control.linear_dynamics import LinearDynamics
-from ocskills.control.quadratic_cost import QuadraticCost
+from ocskills.control.aico import gaussian_messages as gm
+from ocskills.control.aico import riccati_messages as rm
+from ocskills.control.aico.driver import aico, proximal_prior
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics
 from ocskills.core.exceptions import ConfigError, DivergenceError
 
 

@@ -7,7 +7,7 @@ import pytest
 from qpsolvers import solve_qp
 from scipy import sparse
 
-from ocskills.control.box_qp import BoxQPStatus, box_qp
+from ocskills.control.qp.box_qp import BoxQPStatus, box_qp
 from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
 
 

@@ -6,11 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocskills.control.casadi_cost import CasadiCost
-from ocskills.control.limit_costs import JointLimitCost, TorqueLimitCost
-from ocskills.control.quadratic import QuadraticModel, TrajectoryCost
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.sum_cost import SumCost
+from ocskills.control.costs.casadi_cost import CasadiCost
+from ocskills.control.costs.limit_costs import JointLimitCost, TorqueLimitCost
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.costs.sum_cost import SumCost
+from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 
 EPS = 1e-5  # central-difference step

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control.quadratic import QuadraticModel, TrajectoryCost
-from ocskills.control.riccati import solve_tvlqr
-from ocskills.control.viapoint_cost import ViaPointCost, straight_line_initialisation
+from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
+from ocskills.control.lq.riccati import solve_tvlqr
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
+from ocskills.movement.pmp.viapoint_cost import ViaPointCost, straight_line_initialization
 
 
 def _fd_model(cost, X, U, eps=1e-5) -> QuadraticModel:
@@ -168,18 +168,18 @@ def test_riccati_plan_approaches_the_via_point_with_its_precision() -> None:
     assert errors[-1] < 1e-2
 
 
-def test_straight_line_initialisation() -> None:
+def test_straight_line_initialization() -> None:
     dt, T = 0.01, 50
     cost = ViaPointCost([[-0.2, 0.4], [1.0, 0.0]], np.ones((2, 4)), np.ones((2, 2)), [0.3], dt, T)
     x0 = np.array([0.0, 0.1, 0.5, -0.5])
-    X = straight_line_initialisation(x0, cost.phases, dt)
+    X = straight_line_initialization(x0, cost.phases, dt)
     assert X.shape == (T + 1, 4)
     np.testing.assert_array_equal(X[0], x0)
     np.testing.assert_allclose(X[30], [-0.2, 0.4, 0.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(X[50], [1.0, 0.0, 0.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(X[15], 0.5 * (x0 + X[30]), atol=1e-15)  # linear in between
     np.testing.assert_allclose(X[40], 0.5 * (X[30] + X[50]), atol=1e-15)
-    Xv = straight_line_initialisation(x0, cost, consistent_velocities=True)
+    Xv = straight_line_initialization(x0, cost, consistent_velocities=True)
     np.testing.assert_allclose(Xv[:, :2], X[:, :2], atol=1e-15)
     # q_{t+1} - q_t = dt qd_t along the path (t >= 1), 1e-12 absolute
     np.testing.assert_allclose(Xv[2:, :2] - Xv[1:-1, :2], dt * Xv[1:-1, 2:], atol=1e-12)

@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from ocskills.control.execute import ExecutionReport, bound_violation, execute
-from ocskills.control.execute_batch import execute_batch
+from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.tracking import DesiredTrajectory, PDPolicy
+from ocskills.control.tracking.controllers import DesiredTrajectory, PDPolicy
+from ocskills.control.validation.execute import ExecutionReport, bound_violation, execute
+from ocskills.control.validation.execute_batch import execute_batch
 from ocskills.core.exceptions import BoundsError, ConfigError, DivergenceError, ShapeError
+from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.robots import robot_spec
 from ocskills.tasks.rigid import TwinSimulator
 
 DT, T = 0.01, 150
@@ -66,7 +66,7 @@ def test_lqr_cost_on_model_equals_mujoco(pendulum, noise_std: float) -> None:
     np.testing.assert_array_equal(rep.model.info["noise"], rep.mujoco.info["noise"])
     assert rep.model_cost == pytest.approx(cost.total(rep.model.states, rep.model.controls),
                                            rel=1e-14)
-    assert abs(rep.model.states[-1, 0]) < 0.05  # LQR stabilises the top
+    assert abs(rep.model.states[-1, 0]) < 0.05  # LQR stabilizes the top
     if noise_std > 0:
         assert np.std(rep.model.info["noise"]) == pytest.approx(noise_std, rel=0.2)
         # the commanded control u = pi(x) + eps is what the rollout clipped

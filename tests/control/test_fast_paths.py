@@ -1,6 +1,7 @@
 """Fast paths of the planners' hot loops equal the step-by-step protocol paths.
 
-Compiled CasADi rollouts and linearisation (:mod:`ocskills.control.compiled_dynamics`, used by
+Compiled CasADi rollouts and linearization (:mod:`ocskills.control.dynamics.compiled_dynamics`,
+used by
 ``linearize_trajectory``, ``rollout_open_loop``, ``forward_pass`` and AICO's nonlinear
 simulation), AICO's closed-loop linear simulation and the inlined backward messages. The
 reference ("slow") path is the same function called on a wrapper that hides the dynamics'
@@ -17,22 +18,22 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocskills.control import gaussian_messages as gm
-from ocskills.control.aico import aico
-from ocskills.control.compiled_dynamics import compiled_dynamics
-from ocskills.control.ilqg import ILQGOptions, ilqg
-from ocskills.control.ilqg_forward import forward_pass, rollout_open_loop
-from ocskills.control.linear_dynamics import LinearDynamics
-from ocskills.control.linearize import linearize_trajectory
-from ocskills.control.quadratic_cost import QuadraticCost
+from ocskills.control.aico import gaussian_messages as gm
+from ocskills.control.aico.driver import aico
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics
+from ocskills.control.dynamics.linearize import linearize_trajectory
+from ocskills.control.ilqg.driver import ILQGOptions, ilqg
+from ocskills.control.ilqg.forward import forward_pass, rollout_open_loop
 from ocskills.core.exceptions import DivergenceError
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.robots import robot_spec
 
 RTOL = 1e-12
-#: the module (``ocskills.control.aico`` as an attribute is the re-exported function)
-aico_module = importlib.import_module("ocskills.control.aico")
+#: the module (``ocskills.control.aico.driver`` as an attribute is the re-exported function)
+aico_module = importlib.import_module("ocskills.control.aico.driver")
 
 
 def rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -337,7 +338,7 @@ def test_forward_messages_equal_the_per_step_updates(prior: float) -> None:
 
 def test_message_sweep_beliefs_unchanged_by_the_inlined_recursions() -> None:
     """message_sweep (inlined loops) against the per-step message functions; 1e-12 rel."""
-    from ocskills.control.aico import message_sweep
+    from ocskills.control.aico.driver import message_sweep
 
     d = _message_problem(7, 25, 1e-3)
     T, n = d["a_hat"].shape

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control import gaussian_messages as gm
+from ocskills.control.aico import gaussian_messages as gm
 from ocskills.core.exceptions import SolverError
 
 RTOL = 1e-9

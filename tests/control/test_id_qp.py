@@ -10,8 +10,13 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import lsq_linear
 
-from ocskills.control.execute import execute
-from ocskills.control.id_qp import (
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.tracking.controllers import (
+    DesiredTrajectory,
+    InverseDynamicsPolicy,
+    inverse_dynamics_torque,
+)
+from ocskills.control.tracking.id_qp import (
     ConstrainedInverseDynamicsPolicy,
     IdQpError,
     IdQpProblem,
@@ -19,12 +24,7 @@ from ocskills.control.id_qp import (
     build_id_qp,
     solve_id_qp,
 )
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.tracking import (
-    DesiredTrajectory,
-    InverseDynamicsPolicy,
-    inverse_dynamics_torque,
-)
+from ocskills.control.validation.execute import execute
 from ocskills.core.exceptions import (
     BoundsError,
     ConfigError,
@@ -32,9 +32,9 @@ from ocskills.core.exceptions import (
     SolverError,
     UnknownNameError,
 )
+from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
 
 @pytest.fixture(scope="module")

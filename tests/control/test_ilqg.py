@@ -10,15 +10,15 @@ from ilqg_lq_problems import AffineDynamics, random_lq_problem
 from qpsolvers import solve_qp
 from scipy import sparse
 
-from ocskills.control.ilqg import ILQGOptions, ilqg, line_search_batches
-from ocskills.control.ilqg_backward import NoiseModel, backward_pass
-from ocskills.control.linearize import linearize_trajectory
-from ocskills.control.quadratic import QuadraticModel
-from ocskills.control.quadratic_cost import QuadraticCost
-from ocskills.control.riccati import expected_cost, riccati_backward, solve_lq
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.costs.trajectory_cost import QuadraticModel
+from ocskills.control.dynamics.linearize import linearize_trajectory
+from ocskills.control.ilqg.backward import NoiseModel, backward_pass
+from ocskills.control.ilqg.driver import ILQGOptions, ilqg, line_search_batches
+from ocskills.control.lq.riccati import expected_cost, riccati_backward, solve_lq
 from ocskills.core.exceptions import BoundsError, ConfigError, DivergenceError, ShapeError
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
 LQ_CASES = [(0, 4, 2, False), (1, 4, 2, True), (2, 3, 1, True), (3, 6, 3, False), (4, 5, 2, True)]
 
@@ -87,7 +87,7 @@ def test_backward_pass_alone_is_the_exact_newton_step() -> None:
     np.testing.assert_allclose(bp.Vxx, ref.info["P"], rtol=1e-9, atol=1e-9)
 
 
-def test_backward_pass_regularisation_and_failure() -> None:
+def test_backward_pass_regularization_and_failure() -> None:
     dyn, cost, x0 = random_lq_problem(6)
     T = cost.horizon
     X, U = np.zeros((T + 1, 4)), np.zeros((T, 2))
@@ -95,7 +95,7 @@ def test_backward_pass_regularisation_and_failure() -> None:
     model = cost.quadratize(X, U)
     big = 1e8
     bp = backward_pass(A, B, model, U, mu=big)
-    # huge control regularisation: k -> -Q_u / mu (a gradient step), 1e-6 relative
+    # huge control regularization: k -> -Q_u / mu (a gradient step), 1e-6 relative
     Qu_last = model.lu[T - 1] + B[T - 1].T @ model.lx[T]
     np.testing.assert_allclose(bp.k[T - 1], -Qu_last / big, rtol=1e-6)
     bad = model._replace(luu=-1e3 * np.broadcast_to(np.eye(2), (T, 2, 2)))
@@ -222,7 +222,7 @@ def test_multiplicative_noise_law_is_optimal_for_the_expected_cost() -> None:
 
 
 class _NaNCost:
-    """QuadraticCost whose derivatives become NaN after ``calls`` quadratisations."""
+    """QuadraticCost whose derivatives become NaN after ``calls`` quadratizations."""
 
     def __init__(self, base: QuadraticCost, calls: int) -> None:
         self.base, self.calls = base, calls
@@ -249,7 +249,7 @@ class _ConcaveCost(_NaNCost):
         return model._replace(luu=-1e14 * np.broadcast_to(np.eye(2), model.luu.shape))
 
 
-def test_divergence_and_regularisation_overflow() -> None:
+def test_divergence_and_regularization_overflow() -> None:
     dyn, cost, x0 = random_lq_problem(30)
     U0 = np.zeros((20, 2))
     # derivatives at the trajectory accepted in iteration 1 are needed by iteration 2
@@ -303,7 +303,7 @@ class _RaisingDynamics(AffineDynamics):
 
 @pytest.mark.parametrize("dyn_cls", [AffineDynamics, _RaisingDynamics])
 def test_forward_pass_stops_diverging_rollouts_only(dyn_cls: type) -> None:
-    from ocskills.control.ilqg_forward import forward_pass
+    from ocskills.control.ilqg.forward import forward_pass
 
     dyn = dyn_cls(1.1 * np.eye(2), np.eye(2))
     T = 30
@@ -354,8 +354,8 @@ def test_noise_model_with_box_limits() -> None:
 
 def test_torque_limit_penalty_converges_to_the_box_solution() -> None:
     """iLQG on QuadraticCost + TorqueLimitCost (ch. 8 appendix): error O(1 / weight)."""
-    from ocskills.control.limit_costs import TorqueLimitCost
-    from ocskills.control.sum_cost import SumCost
+    from ocskills.control.costs.limit_costs import TorqueLimitCost
+    from ocskills.control.costs.sum_cost import SumCost
 
     dyn, cost, x0 = random_lq_problem(10, unstable=True)
     x0 = 3.0 * x0

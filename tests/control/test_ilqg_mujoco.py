@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control.ilqg import ILQGOptions, ilqg
+from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.ilqg.driver import ILQGOptions, ilqg
 from ocskills.control.plan import Plan
-from ocskills.control.quadratic_cost import QuadraticCost
+from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
 DT = 0.05  # [s]
 CASES = {"pendulum": (5.0, 60), "double_pendulum": (10.0, 80)}  # |u| limit [Nm], horizon T
@@ -95,10 +95,10 @@ def test_feedback_rejects_a_perturbed_start_in_mujoco(swingup) -> None:  # type:
 
 
 def test_swingup_with_a_non_quadratic_casadi_cost() -> None:
-    """A periodic CasADi cost (indefinite Hessian when hanging) needs the regularisation."""
+    """A periodic CasADi cost (indefinite Hessian when hanging) needs the regularization."""
     import casadi as ca
 
-    from ocskills.control.casadi_cost import CasadiCost
+    from ocskills.control.costs.casadi_cost import CasadiCost
 
     dyn, _, x0, limit, T = _problem("pendulum")
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
@@ -118,7 +118,7 @@ def test_swingup_with_a_non_quadratic_casadi_cost() -> None:
 
 def test_balancer4_push_recovery_in_mujoco() -> None:
     """A 10 N s push (Table 8.6 velocities) recovered within the torque limits, in MuJoCo."""
-    from ocskills.control.lqr import dlqr
+    from ocskills.control.lq.lqr import dlqr
     from ocskills.tasks.balance4 import TABLE_8_6_VELOCITY
 
     spec = robot_spec("balancer4")

@@ -1,13 +1,13 @@
-"""The optimised backward recursion against a plain transcription of its equations."""
+"""The optimized backward recursion against a plain transcription of its equations."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ocskills.control.box_qp import box_qp, box_qp_core
-from ocskills.control.ilqg_backward import NoiseModel, backward_pass
-from ocskills.control.quadratic import QuadraticModel
+from ocskills.control.costs.trajectory_cost import QuadraticModel
+from ocskills.control.ilqg.backward import NoiseModel, backward_pass
+from ocskills.control.qp.box_qp import box_qp, box_qp_core
 
 #: relative tolerance (to each array's largest entry): the recursion performs the same
 #: floating-point operations as the reference (equal bit for bit with numpy's BLAS here);

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control.linear_dynamics import LinearDynamics, random_lq_problem
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics, random_lq_problem
 from ocskills.core import ConfigError, Dynamics, NonFiniteError, ShapeError
 
 

@@ -1,4 +1,4 @@
-"""Tests of the batched trajectory linearisation."""
+"""Tests of the batched trajectory linearization."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from ilqg_lq_problems import AffineDynamics
 
-from ocskills.control.linearize import linearize_trajectory
+from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.core.exceptions import DivergenceError, ShapeError
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_spec
 
 
 @pytest.fixture(scope="module")

@@ -1,17 +1,17 @@
-"""python-control LQR wrappers: closed forms, stabilisation, errors, linearisation."""
+"""python-control LQR wrappers: closed forms, stabilization, errors, linearization."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ocskills.control.lqr import dlqr, linearize, lqr
+from ocskills.control.lq.lqr import dlqr, linearize, lqr
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
 
 
 @pytest.mark.parametrize(("a", "b", "q", "r"), [(1.0, 1.0, 1.0, 1.0), (-0.5, 2.0, 3.0, 0.1)])
 def test_scalar_continuous_closed_form(a: float, b: float, q: float, r: float) -> None:
-    # CARE 2 a S - S^2 b^2 / r + q = 0, stabilising root; K = b S / r
+    # CARE 2 a S - S^2 b^2 / r + q = 0, stabilizing root; K = b S / r
     S = r * (a + np.sqrt(a**2 + b**2 * q / r)) / b**2
     res = lqr([[a]], [[b]], [[q]], [[r]])
     assert res.S[0, 0] == pytest.approx(S, rel=1e-10)  # tolerance 1e-10 relative
@@ -34,7 +34,7 @@ def test_scalar_discrete_closed_form(a: float, b: float, q: float, r: float) -> 
     assert res.stable and res.discrete
 
 
-def test_unstable_system_is_stabilised() -> None:
+def test_unstable_system_is_stabilized() -> None:
     rng = np.random.default_rng(0)
     A = rng.standard_normal((4, 4)) + 1.0 * np.eye(4)
     B = rng.standard_normal((4, 2))
@@ -49,8 +49,8 @@ def test_unstable_system_is_stabilised() -> None:
 
 
 def test_pendulum_upright_balanced_by_dlqr() -> None:
+    from ocskills.robots.catalog import robot_spec
     from ocskills.symbolic.model import SymbolicModel
-    from ocskills.symbolic.robots import robot_spec
 
     dyn = SymbolicModel.from_spec(robot_spec("pendulum")).discrete(0.01, "rk4")
     A, B = linearize(dyn, np.zeros(2), np.zeros(1))
@@ -64,8 +64,8 @@ def test_pendulum_upright_balanced_by_dlqr() -> None:
 
 
 def test_linearize_checks_equilibrium() -> None:
+    from ocskills.robots.catalog import robot_spec
     from ocskills.symbolic.model import SymbolicModel
-    from ocskills.symbolic.robots import robot_spec
 
     dyn = SymbolicModel.from_spec(robot_spec("pendulum")).discrete(0.01, "rk4")
     with pytest.raises(ConfigError, match="not an equilibrium"):

@@ -6,9 +6,9 @@ import control
 import numpy as np
 import pytest
 
-from ocskills.control.linearize import linearize_trajectory
-from ocskills.control.quadratic import QuadraticModel
-from ocskills.control.riccati import (
+from ocskills.control.costs.trajectory_cost import QuadraticModel
+from ocskills.control.dynamics.linearize import linearize_trajectory
+from ocskills.control.lq.riccati import (
     expected_cost,
     lq_model,
     model_values,
@@ -45,7 +45,7 @@ def _random_problem(rng: np.random.Generator, T: int, n_x: int, n_u: int, unstab
 
 
 def _kkt_solve(A, B, c, model, X_nom, U_nom, x0, t0=0):
-    """Minimise the tail from step t0 (x_t0 = x0) by one dense KKT solve over all x, u."""
+    """Minimize the tail from step t0 (x_t0 = x0) by one dense KKT solve over all x, u."""
     T, n_x, n_u = A.shape[0], A.shape[1], B.shape[2]
     S = T - t0
     nz = (S + 1) * n_x + S * n_u
@@ -205,8 +205,8 @@ class _Linear:
         return np.broadcast_to(self.A, (n, 2, 2)), np.broadcast_to(self.B, (n, 2, 1))
 
 
-def test_solve_lq_with_linearisation_and_nominal_model() -> None:
-    from ocskills.control.quadratic_cost import QuadraticCost
+def test_solve_lq_with_linearization_and_nominal_model() -> None:
+    from ocskills.control.costs.quadratic_cost import QuadraticCost
 
     dyn = _Linear()
     T = 15
@@ -255,7 +255,7 @@ def test_bad_shapes_raise_shape_error() -> None:
 def test_expected_cost_under_control_noise_matches_monte_carlo() -> None:
     # the via-point task of ch. 8.3.1: double integrator, sigma = 20 on the applied control,
     # via-point cost (8.3) charged on the applied (noisy) controls
-    from ocskills.control.viapoint_cost import ViaPointCost
+    from ocskills.movement.pmp.viapoint_cost import ViaPointCost
 
     dt, T, N, sigma = 0.01, 50, 4000, 20.0
     A = np.broadcast_to([[1.0, dt], [0.0, 1.0]], (T, 2, 2))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control.tracking import (
+from ocskills.control.tracking.controllers import (
     DesiredTrajectory,
     InverseDynamicsPolicy,
     PDPolicy,
@@ -13,10 +13,10 @@ from ocskills.control.tracking import (
     inverse_dynamics_torque,
 )
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
-from ocskills.symbolic.chain_spec import PlanarChainSpec
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import robot_spec
+from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.pinocchio_model import PinocchioModel
-from ocskills.symbolic.robots import robot_spec
 
 
 def _dp_spec() -> PlanarChainSpec:
@@ -121,7 +121,7 @@ def test_inverse_dynamics_tracking_converges_on_the_model(double_pendulum: Symbo
 
 
 def test_underactuated_inverse_dynamics_is_least_squares(acrobot: SymbolicModel) -> None:
-    # with S (2 x 1) the law minimises ||M^-1 (S u - n) - z||_W^2: normal equations hold (1e-10)
+    # with S (2 x 1) the law minimizes ||M^-1 (S u - n) - z||_W^2: normal equations hold (1e-10)
     rng = np.random.default_rng(5)
     S = acrobot.actuation_matrix
     for _ in range(3):

@@ -13,7 +13,7 @@ import pytest
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.experiments import Experiment, RunConfig, load_plugin, read_results, run_experiment
-from ocskills.experiments.overrides import (
+from ocskills.experiments.framework.overrides import (
     apply_overrides,
     format_assignments,
     parse_assignments,

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocskills.control.tracking import InverseDynamicsPolicy
+from ocskills.control.tracking.controllers import InverseDynamicsPolicy
 from ocskills.core.exceptions import BoundsError, UnknownNameError
 from ocskills.experiments import read_results, run_experiment
-from ocskills.experiments.ch8_balance4_learning import dmp_initial_mean, pi2_basis
-from ocskills.experiments.ch8_balance4_policies import (
+from ocskills.experiments.ch08_pmp.balance4.learning import dmp_initial_mean, pi2_basis
+from ocskills.experiments.ch08_pmp.balance4.policies import (
     DMP_DIM,
     Balance4Pmp,
     HeldPolicy,
@@ -93,7 +93,7 @@ def test_pmp_running_state_cost_option_reaches_the_cost() -> None:
     off = np.setdiff1d(np.arange(pmp.horizon + 1), ends)
     np.testing.assert_array_equal(cost.state_weights[off], 0.0)  # via-points only
     assert np.all(cost.state_weights[ends] > 0)
-    # kept when the arm target moves (generalisation) and on another model
+    # kept when the arm target moves (generalization) and on another model
     retarget = pmp.with_target(make_balance_task({"duration": 0.4}, arm_target=1.0))
     assert not retarget.primitive.running_state_cost
     assert Balance4Pmp(task, plan_dt=0.02).primitive.cost(theta).state_weights[off].min() > 0
@@ -118,7 +118,7 @@ def test_pi2_basis_shapes_and_values() -> None:
     g = pi2_basis(task)
     assert g.shape == (task.horizon, DMP_DIM)
     np.testing.assert_array_equal(g[:, 40:], 1.0)  # gains: no basis (M = I)
-    # each DoF block holds the same normalised features phi(s) (sum_i phi_i = s <= 1)
+    # each DoF block holds the same normalized features phi(s) (sum_i phi_i = s <= 1)
     np.testing.assert_array_equal(g[:, :10], g[:, 30:40])
     assert np.all(g[:, :10].sum(axis=1) <= 1.0 + 1e-12)
 
@@ -140,15 +140,15 @@ def test_shoulder_push_is_an_impulse_at_the_shoulder() -> None:
 
 
 def test_dmp_spacing_reaches_every_dmp_path() -> None:
-    from ocskills.experiments.ch8_balance4_policies import balance_dmp_config
+    from ocskills.experiments.ch08_pmp.balance4.policies import balance_dmp_config
 
     assert balance_dmp_config({}).spacing == "phase"  # the literal text without a budget key
     timed = balance_dmp_config({"dmp_spacing": "time"})
-    # time spacing: centres at s(t_i) for t_i equally spaced over T = 5 s (1e-12)
-    np.testing.assert_allclose(timed.centres, np.exp(-np.linspace(0.0, 5.0, 10)), rtol=1e-12)
+    # time spacing: centers at s(t_i) for t_i equally spaced over T = 5 s (1e-12)
+    np.testing.assert_allclose(timed.centers, np.exp(-np.linspace(0.0, 5.0, 10)), rtol=1e-12)
     task = make_balance_task({"duration": 0.5})
     theta = dmp_initial_mean()
-    theta[:40] = np.linspace(-0.5, 0.5, 40)  # unequal weights: the centres matter
+    theta[:40] = np.linspace(-0.5, 0.5, 40)  # unequal weights: the centers matter
     a = make_dmp_policy(task, theta, dmp_config=timed).act(np.zeros(8), 20)
     b = make_dmp_policy(task, theta).act(np.zeros(8), 20)
     assert not np.allclose(a, b)  # the spacing changes the desired trajectory
@@ -164,7 +164,7 @@ def test_learned_model_feeding_10ms_data_to_the_20ms_planning_model() -> None:
     # 20 ms model must be x + 2 (Ad x + Bd u - x), A = I + 2 (Ad - I), B = 2 Bd (1e-8).
     # (On the balancer this "ideal LWR" plans the known-model theta as well as RK4 at 20 ms.)
     from ocskills.core.records import Trajectory
-    from ocskills.experiments.ch8_balance4_learning import add_to_model
+    from ocskills.experiments.ch08_pmp.balance4.learning import add_to_model
     from ocskills.learn.model_learning import LwrDynamics
 
     rng = np.random.default_rng(3)

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocskills.control.lq_model import lq_model
-from ocskills.control.riccati import solve_tvlqr
+from ocskills.control.costs.lq_model import lq_model
+from ocskills.control.lq.riccati import solve_tvlqr
 from ocskills.core.exceptions import ConfigError
-from ocskills.experiments import ch8_viapoint_best_dmp as best
-from ocskills.experiments import ch8_viapoint_core as core
 from ocskills.experiments import get_experiment, run_experiment
-from ocskills.experiments.ch8_viapoint_figures import reading_label
+from ocskills.experiments.ch08_pmp.viapoint import best_dmp as best
+from ocskills.experiments.ch08_pmp.viapoint import core
+from ocskills.experiments.ch08_pmp.viapoint.figures import reading_label
 from ocskills.movement import VIAPOINT_DMP_CONFIG, DmpParameters, DmpPolicy, dmp_rollout
 from ocskills.tasks import rollout
 
@@ -44,9 +44,9 @@ def _riccati_expected_cost(setup: core.ViaPointSetup) -> float:
 def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
     result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
-    # the budgets' reading: time-spaced centres, no feed-forward
+    # the budgets' reading: time-spaced centers, no feed-forward
     assert result.records[0]["dmp_reading"] == {"dmp_spacing": "time", "dmp_feedforward": False}
-    assert reading_label(result.records[0]) == ", time-spaced centres"
+    assert reading_label(result.records[0]) == ", time-spaced centers"
     data = json.loads((tmp_path / "ch8-viapoint" / "results.json").read_text())
     for key in REQUIRED:
         assert key in result.metrics and key in json.dumps(data)
@@ -183,19 +183,19 @@ def test_global_best_dmp_and_the_time_spaced_reading() -> None:
         assert optimum_free + res.noise_floor <= res.cost
         # CMA on the exact cost started at the optimum finds nothing lower (1e-7 rel.)
         assert core.refine_exact(setup, res.theta, 60, seed=1)[1] >= res.cost * (1 - 1e-7)
-    # time-spaced centres reach a far lower best DMP than the literal phase spacing
+    # time-spaced centers reach a far lower best DMP than the literal phase spacing
     # (1337 vs 3614 exactly; margin: a factor 2)
     assert results["time"].cost < 0.5 * results["phase"].cost
 
 
 def test_dmp_reading_option_end_to_end(tmp_path: Path) -> None:
-    # the budgets read the DMP with time-spaced centres; the literal phase spacing is an option
+    # the budgets read the DMP with time-spaced centers; the literal phase spacing is an option
     assert get_experiment("ch8-viapoint").budgets["default"]["dmp_spacing"] == "time"
     result = run_experiment("ch8-viapoint", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False, overrides={"dmp_spacing": "phase"})
     rec = result.records[0]
     assert rec["dmp_reading"] == {"dmp_spacing": "phase", "dmp_feedforward": False}
-    assert reading_label(rec) == ", phase-spaced centres"  # named in the figures' titles
+    assert reading_label(rec) == ", phase-spaced centers"  # named in the figures' titles
     # the literal reading's global optimum lies far above the time-spaced reading's
     # (about 3614 vs 1337; margin: a factor 2)
     timed = best.best_dmp_global(core.make_setup(dmp=core.DmpReading("time")), n_grid=11).cost

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.experiments.catalog.control_validation import plan_problem, validate
-from ocskills.experiments.control_problems import swingup_problem
+from ocskills.experiments.validation.control_problems import swingup_problem
+from ocskills.experiments.validation.control_validation import plan_problem, validate
 
 
 @pytest.mark.parametrize("planner", ["ilqg", "aico"])

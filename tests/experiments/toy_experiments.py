@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ocskills.experiments import Experiment, register
-from ocskills.experiments.figures import new_figure, save_figure
+from ocskills.experiments.framework.figures import new_figure, save_figure
 
 TRUE_MEAN = 1.5
 

@@ -325,8 +325,8 @@ def test_update_uses_a_snapshot_of_a_shared_buffer() -> None:
 
 # -- planning on the learned model ---------------------------------------------------------
 def test_ilqg_plans_on_learned_pendulum() -> None:
-    from ocskills.control.ilqg import ilqg
-    from ocskills.control.quadratic_cost import QuadraticCost
+    from ocskills.control.costs.quadratic_cost import QuadraticCost
+    from ocskills.control.ilqg.driver import ilqg
     from ocskills.symbolic.ode import OdeDynamics
 
     dt, T = 0.05, 30
@@ -402,8 +402,8 @@ def test_bad_inputs_raise_package_errors() -> None:
 
 
 def test_aico_on_learned_linear_model_equals_true_model() -> None:
-    from ocskills.control.aico import aico
-    from ocskills.control.quadratic_cost import QuadraticCost
+    from ocskills.control.aico.driver import aico
+    from ocskills.control.costs.quadratic_cost import QuadraticCost
     from ocskills.symbolic.ode import OdeDynamics
 
     A, B = random_linear(12)

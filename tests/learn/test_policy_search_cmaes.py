@@ -13,7 +13,7 @@ from ocskills.learn.policy_search import (
     AveragedEvaluator,
     BoxSpace,
     StepRollout,
-    optimise,
+    optimize,
 )
 
 
@@ -31,7 +31,7 @@ def test_cma_converges_to_known_optimum_within_bounds() -> None:
     ev = AveragedEvaluator(
         batch_cost=lambda p, r, k: quadratic(target * scale)(p * scale, r, k), space=space
     )
-    res = optimise(CMAES(space, exploration_rate=0.2, seed=3), ev, n_episodes=500)
+    res = optimize(CMAES(space, exploration_rate=0.2, seed=3), ev, n_episodes=500)
     assert res.episodes <= 500 + 8  # the last iteration may overshoot by < one population
     # within 1e-3 of theta* (in each parameter's own units, relative to its range)
     np.testing.assert_allclose(res.mean * scale, target * scale, atol=1e-3)
@@ -153,6 +153,6 @@ def test_cma_with_averaged_noisy_evaluations() -> None:
             (len(p), k))
 
     ev = AveragedEvaluator(batch_cost=batch, n_rollouts=20, seed=0)
-    res = optimise(CMAES(space, exploration_rate=0.1, seed=0), ev, n_episodes=4000)
+    res = optimize(CMAES(space, exploration_rate=0.1, seed=0), ev, n_episodes=4000)
     # the noise floor limits accuracy: within 0.05 (measured 0.01-0.026 over 5 seeds)
     np.testing.assert_allclose(res.mean, target, atol=0.05)

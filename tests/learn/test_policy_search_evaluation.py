@@ -12,7 +12,7 @@ from ocskills.learn.policy_search import (
     AveragedEvaluator,
     BoxSpace,
     IterationInfo,
-    optimise,
+    optimize,
 )
 
 SPACE = BoxSpace.uniform(3, -1.0, 1.0)
@@ -103,7 +103,7 @@ def test_loop_budgets_and_curve() -> None:
     ev = AveragedEvaluator(batch_cost=quadratic, n_rollouts=20)
     mean_ev = AveragedEvaluator(batch_cost=quadratic)
     s = CMAES(SPACE, popsize=6, seed=0)
-    res = optimise(s, ev, n_episodes=1000, mean_evaluate=mean_ev)
+    res = optimize(s, ev, n_episodes=1000, mean_evaluate=mean_ev)
     # 6 candidates x 20 roll-outs = 120 episodes per iteration; stop once >= 1000
     np.testing.assert_array_equal(res.curve.episodes, 120 * np.arange(1, 10))
     assert res.stop_reason == "n_episodes" and res.episodes == 1080 == ev.episodes
@@ -126,21 +126,21 @@ def test_loop_plain_callable_callback_and_resume() -> None:
         return info.iteration < 3
 
     s = PI2(SPACE, 1, seed=1)
-    res = optimise(s, lambda p: np.sum(p**2, axis=1), n_iterations=10, callback=cb,
+    res = optimize(s, lambda p: np.sum(p**2, axis=1), n_iterations=10, callback=cb,
                    progress=True)
     assert res.stop_reason == "callback" and res.iterations == 3 and len(seen) == 3
     assert res.episodes == 30  # a plain callable counts one episode per candidate
     assert np.isnan(res.curve.mean_cost).all()
     # resuming from the search's state continues the iteration count
-    res2 = optimise(s, lambda p: np.sum(p**2, axis=1), n_iterations=2)
+    res2 = optimize(s, lambda p: np.sum(p**2, axis=1), n_iterations=2)
     assert s.iteration == 5 and res2.iterations == 2
     with pytest.raises(ConfigError, match="budget"):
-        optimise(s, lambda p: np.zeros(len(p)))
+        optimize(s, lambda p: np.zeros(len(p)))
     with pytest.raises(ConfigError):
-        optimise(s, lambda p: np.zeros(len(p)), n_iterations=-1)
+        optimize(s, lambda p: np.zeros(len(p)), n_iterations=-1)
 
 
 def test_loop_stops_on_converged_cma() -> None:
     s = CMAES(SPACE, seed=0, options={"tolfun": 1e-3, "tolfunhist": 1e-3})
-    res = optimise(s, lambda p: np.zeros(len(p)), n_iterations=500)  # flat: converges at once
+    res = optimize(s, lambda p: np.zeros(len(p)), n_iterations=500)  # flat: converges at once
     assert res.iterations < 500 and res.stop_reason not in ("n_iterations", "n_episodes")

@@ -16,7 +16,7 @@ from ocskills.learn.policy_search import (
     RolloutEvaluator,
     StepOutcome,
     StepRollout,
-    optimise,
+    optimize,
     pi2_delta,
     pi2_probabilities,
     project_noise,
@@ -26,7 +26,7 @@ T, N_BASIS = 40, 6
 
 
 def basis() -> np.ndarray:
-    """Normalised Gaussian activations g_t, shape (T, N_BASIS) (like a DMP's features)."""
+    """Normalized Gaussian activations g_t, shape (T, N_BASIS) (like a DMP's features)."""
     t = np.linspace(0.0, 1.0, T)
     c = np.linspace(0.0, 1.0, N_BASIS)
     g = np.exp(-0.5 * ((t[:, None] - c[None, :]) / 0.1) ** 2)
@@ -94,12 +94,12 @@ def test_pi2_delta_matches_loop_reference() -> None:
                                    rtol=0, atol=1e-12)
 
 
-def test_probabilities_min_max_normalised() -> None:
+def test_probabilities_min_max_normalized() -> None:
     S = np.array([[1.0, 5.0, 2.0], [3.0, 5.0, 2.5], [2.0, 5.0, 10.0]])
     P = pi2_probabilities(S, h=10.0)
     np.testing.assert_allclose(P.sum(axis=0), 1.0, atol=1e-15)
     np.testing.assert_allclose(P[:, 1], 1 / 3, atol=1e-15)  # equal costs -> uniform
-    # best / worst probability ratio is exp(h) after min-max normalisation (1e-12 relative)
+    # best / worst probability ratio is exp(h) after min-max normalization (1e-12 relative)
     np.testing.assert_allclose(P[0, 0] / P[1, 0], np.exp(10.0), rtol=1e-12)
     # invariant to affine transformations of the costs
     np.testing.assert_allclose(pi2_probabilities(3.0 * S + 100.0), P, atol=1e-15)
@@ -139,7 +139,7 @@ def test_pi2_reduces_cost_by_90_percent(noise: str) -> None:
     pi2 = PI2(SPACE, T, mean=np.zeros(N_BASIS), exploration_rate=0.1, popsize=10,
               decay=0.98, noise=noise, n_reuse=3, seed=2)
     c0 = noise_free_cost(pi2.mean)[0]
-    res = optimise(pi2, RolloutEvaluator(toy_rollout, seed=3), n_iterations=60,
+    res = optimize(pi2, RolloutEvaluator(toy_rollout, seed=3), n_iterations=60,
                    mean_evaluate=noise_free_cost)
     # > 90 % reduction of the noise-free cost of the mean (measured ~99.9 %)
     assert res.curve.mean_cost[-1] < 0.1 * c0
@@ -151,7 +151,7 @@ def test_episode_based_pi2_reduces_quadratic() -> None:
     pi2 = PI2(SPACE, 1, exploration_rate=0.1, decay=0.97, seed=4)
     ev = AveragedEvaluator(batch_cost=lambda p, r, k: noise_free_cost(p)[:, None], space=SPACE)
     c0 = noise_free_cost(pi2.mean)[0]
-    res = optimise(pi2, ev, n_iterations=80, mean_evaluate=noise_free_cost)
+    res = optimize(pi2, ev, n_iterations=80, mean_evaluate=noise_free_cost)
     assert res.curve.mean_cost[-1] < 0.1 * c0  # > 90 % (measured ~99.99 %)
 
 
@@ -212,7 +212,7 @@ def test_bad_rollouts_give_clear_errors() -> None:
     with pytest.raises(ShapeError):
         StepRollout(np.ones(3), np.ones((4, N_BASIS)))
     with pytest.raises(ConfigError, match="episode-wise"):
-        optimise(CMAES(SPACE), RolloutEvaluator(toy_rollout), n_iterations=1)
+        optimize(CMAES(SPACE), RolloutEvaluator(toy_rollout), n_iterations=1)
     with pytest.raises(ConfigError):
         PI2(SPACE, 3, blocks=[[0, 1], [1, 2]])
     with pytest.raises(ConfigError):
@@ -237,6 +237,6 @@ def test_pi2_without_basis_uses_identity_projection() -> None:
     pi2 = PI2(SPACE, T, mean=np.zeros(N_BASIS), exploration_rate=0.1, decay=0.98,
               noise="episode", seed=1)
     c0 = noise_free_cost(pi2.mean)[0]
-    res = optimise(pi2, RolloutEvaluator(rollout_without_basis, seed=2), n_iterations=60,
+    res = optimize(pi2, RolloutEvaluator(rollout_without_basis, seed=2), n_iterations=60,
                    mean_evaluate=noise_free_cost)
     assert res.curve.mean_cost[-1] < 0.1 * c0  # > 90 % without the basis (measured 96-99.6 %)

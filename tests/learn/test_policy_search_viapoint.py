@@ -4,7 +4,7 @@ CMA-ES: the policy is open loop, ``theta`` holds 5 piecewise-constant accelerati
 each). Without noise the extrinsic cost is exactly quadratic in ``theta``, so its minimum ``C*``
 follows from a quadratic fit of 1 + 2*5 + 10 roll-outs (exact up to rounding) and a linear solve.
 
-PI2: the controls are linear in the parameters through normalised Gaussian activations,
+PI2: the controls are linear in the parameters through normalized Gaussian activations,
 ``u_t = g_t^T (theta + eps_t)`` (eq. (9.3)); the task's step costs and final cost give ``S``.
 """
 
@@ -19,7 +19,7 @@ from ocskills.learn.policy_search import (
     BoxSpace,
     RolloutEvaluator,
     StepOutcome,
-    optimise,
+    optimize,
     task_episode_cost,
 )
 from ocskills.tasks import make_task, rollout
@@ -52,7 +52,7 @@ def test_cma_on_viapoint_reaches_the_quadratic_optimum() -> None:
 
     space = BoxSpace.uniform(N_SEG, -200.0, 200.0, prefix="u")  # optimum inside (|u| < 100)
     ev = AveragedEvaluator(cost, space=space, seed=0)
-    res = optimise(CMAES(space, exploration_rate=0.1, seed=0), ev, n_episodes=400)
+    res = optimize(CMAES(space, exploration_rate=0.1, seed=0), ev, n_episodes=400)
     # within 0.5 % of the available improvement (measured ~0.04 %), and never below C*
     assert (res.best_cost - c_opt) / (c0 - c_opt) < 5e-3
     assert res.best_cost >= c_opt * (1 - 1e-9)
@@ -77,7 +77,7 @@ def test_pi2_on_viapoint_reduces_cost_by_90_percent() -> None:
     pi2 = PI2(space, n_t, mean=np.zeros(n_b), exploration_rate=0.1, popsize=10, n_reuse=5,
               decay=0.95, noise="episode", seed=0)
     c0 = noise_free(pi2.mean[None, :])[0]
-    res = optimise(pi2, RolloutEvaluator(step_rollout, seed=1), n_iterations=40,
+    res = optimize(pi2, RolloutEvaluator(step_rollout, seed=1), n_iterations=40,
                    mean_evaluate=noise_free)
     # > 90 % reduction of the cost of the mean in 400 roll-outs (measured 96-97 % over seeds)
     assert res.curve.mean_cost[-1] < 0.1 * c0

@@ -21,7 +21,7 @@ from ocskills.movement import (
     forcing_term,
     phase,
 )
-from ocskills.movement.dmp import acceleration, drive
+from ocskills.movement.dmp.primitive import acceleration, drive
 
 CFG = VIAPOINT_DMP_CONFIG
 
@@ -44,23 +44,23 @@ def test_phase_solves_canonical_system() -> None:
     assert s[0] == 1.0
 
 
-def test_centres_and_widths() -> None:
+def test_centers_and_widths() -> None:
     s_end = np.exp(-CFG.alpha_s * CFG.duration / CFG.tau)
-    c = CFG.centres
+    c = CFG.centers
     # equally spaced in phase over [s(T), 1] (thesis), exact to 1e-12
     np.testing.assert_allclose(np.diff(c), np.full(9, (s_end - 1) / 9), atol=1e-12)
     np.testing.assert_allclose(CFG.widths, np.full(10, (1 - s_end) / 9 / np.sqrt(2)), rtol=1e-12)
-    ct = dataclasses.replace(CFG, spacing="time").centres
+    ct = dataclasses.replace(CFG, spacing="time").centers
     # equally spaced in time: log(c) equally spaced
     np.testing.assert_allclose(np.diff(np.log(ct)), np.full(9, np.log(s_end) / 9), rtol=1e-12)
     one = dataclasses.replace(CFG, n_basis=1)
-    assert one.centres.shape == (1,) and one.widths[0] > 0
+    assert one.centers.shape == (1,) and one.widths[0] > 0
 
 
 def test_forcing_term_matches_thesis_formula() -> None:
     rng = np.random.default_rng(0)
     w = rng.normal(size=(3, CFG.n_basis)) * 30
-    c, sig = CFG.centres, CFG.widths
+    c, sig = CFG.centers, CFG.widths
     for s in rng.uniform(0.0, 1.0, size=20):
         psi = np.exp(-0.5 * (s - c) ** 2 / sig**2)
         expected = (psi * s) @ w.T / psi.sum()  # f(s) = sum psi_i w_i s / sum psi_i
@@ -70,9 +70,9 @@ def test_forcing_term_matches_thesis_formula() -> None:
         np.testing.assert_allclose(basis_functions(s, c, sig), psi, rtol=1e-12)
 
 
-def test_forcing_features_finite_far_from_centres() -> None:
+def test_forcing_features_finite_far_from_centers() -> None:
     cfg = dataclasses.replace(CFG, n_basis=30)
-    phi = forcing_features(np.array([0.0, 1e-30, 5.0]), cfg.centres, cfg.widths)
+    phi = forcing_features(np.array([0.0, 1e-30, 5.0]), cfg.centers, cfg.widths)
     assert np.all(np.isfinite(phi))
     np.testing.assert_allclose(phi.sum(axis=-1), [0.0, 1e-30, 5.0], rtol=1e-12)
 
@@ -85,7 +85,7 @@ def test_transformation_system_equations(form: str) -> None:
     y0, g, y, yd = (rng.normal(size=4) for _ in range(4))
     t = 0.137
     s = phase(t, cfg.alpha_s, cfg.tau)
-    f = forcing_term(s, w, cfg.centres, cfg.widths)
+    f = forcing_term(s, w, cfg.centers, cfg.widths)
     az, bz, tau = cfg.alpha_z, cfg.beta_z, cfg.tau
     z = tau * yd
     if form == "pastor":  # thesis appendix of ch. 8
@@ -232,7 +232,7 @@ def test_step_based_weight_noise(form: str, method: str, substeps: int) -> None:
     nom = dmp_rollout(w, y0, g, cfg, 0.01, 40, method=method, substeps=substeps)
     np.testing.assert_array_equal(one.y[:8], nom.y[:8])
     assert np.abs(one.y[9:] - nom.y[9:]).max() > 1e-6
-    phi = forcing_features(nom.s[7], cfg.centres, cfg.widths)
+    phi = forcing_features(nom.s[7], cfg.centers, cfg.widths)
     amp = g - y0 if form == "schaal" else 1.0
     np.testing.assert_allclose(one.ydd[7] - nom.ydd[7], amp * (delta @ phi) / cfg.tau**2,
                                rtol=1e-9, atol=1e-9)

@@ -1,4 +1,4 @@
-"""DMP imitation learning and generalisation to new starts and goals (Schaal vs Pastor)."""
+"""DMP imitation learning and generalization to new starts and goals (Schaal vs Pastor)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def _reproduce(weights: np.ndarray, demo: np.ndarray, cfg: DmpConfig) -> np.ndar
 @pytest.mark.parametrize("spacing", ["phase", "time"])
 @pytest.mark.parametrize("n_basis", [10, 20])
 def test_reproduces_smooth_demonstration(form: str, spacing: str, n_basis: int) -> None:
-    # RMS bound: 1 % of the range, 2 % for 10 centres equally spaced in phase (the thesis'
+    # RMS bound: 1 % of the range, 2 % for 10 centers equally spaced in phase (the thesis'
     # spacing leaves the slow end of the movement, s < 0.12, to a single basis function)
     bound = 2e-2 if (spacing, n_basis) == ("phase", 10) else 1e-2
     cfg = dataclasses.replace(CFG, form=form, spacing=spacing, n_basis=n_basis)

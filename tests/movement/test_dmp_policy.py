@@ -11,8 +11,8 @@ from dmp_demos import DT as DEMO_DT
 from dmp_demos import dip_demo
 from scipy.stats import multivariate_normal
 
-from ocskills.control.id_qp import ConstrainedInverseDynamicsPolicy
-from ocskills.control.tracking import DesiredTrajectory, InverseDynamicsPolicy
+from ocskills.control.tracking.controllers import DesiredTrajectory, InverseDynamicsPolicy
+from ocskills.control.tracking.id_qp import ConstrainedInverseDynamicsPolicy
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.protocols import Policy
 from ocskills.movement import (
@@ -25,7 +25,7 @@ from ocskills.movement import (
     imitate,
     policy_features,
 )
-from ocskills.movement.dmp import acceleration, drive
+from ocskills.movement.dmp.primitive import acceleration, drive
 from ocskills.tasks import make_task, rollout
 
 CFG = VIAPOINT_DMP_CONFIG
@@ -52,7 +52,7 @@ def test_linear_policy_features(form: str) -> None:
         np.testing.assert_allclose(np.sum(phi * w, axis=1) + k, expected, rtol=1e-10)
         # thesis: Phi = Psi s / (tau^2 sum Psi) (unscaled forms)
         s = np.exp(-cfg.alpha_s * t / cfg.tau)
-        psi = np.exp(-0.5 * (s - cfg.centres) ** 2 / cfg.widths**2)
+        psi = np.exp(-0.5 * (s - cfg.centers) ** 2 / cfg.widths**2)
         if form != "schaal":
             np.testing.assert_allclose(phi[0], psi * s / (cfg.tau**2 * psi.sum()), rtol=1e-12)
 
@@ -90,7 +90,7 @@ def test_default_tracker_is_the_thesis_pd_law() -> None:
     np.testing.assert_allclose(ff.act(x, 5) - pol.act(x, 5), pol.desired.ydd[5], rtol=1e-12)
 
 
-def test_desired_trajectory_and_generalisation() -> None:
+def test_desired_trajectory_and_generalization() -> None:
     params = _params(1, 35)
     pol = DmpPolicy(CFG, params, [0.0], [1.0], DT)
     ref = dmp_rollout(params.weights, [0.0], [1.0], CFG, DT, 50)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.control.lq_model import lq_model
-from ocskills.control.riccati import solve_tvlqr
+from ocskills.control.costs.lq_model import lq_model
+from ocskills.control.lq.riccati import solve_tvlqr
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.movement import (
     BALANCE_PMP_BOUNDS,
@@ -182,7 +182,7 @@ def test_bad_parameter_vectors_give_clear_errors(task, pmp) -> None:  # type: ig
         free.cost(bad)
 
 
-def test_generalisation_replans_for_new_targets(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_generalization_replans_for_new_targets(task, pmp) -> None:  # type: ignore[no-untyped-def]
     theta = viapoint_handset_theta(task)
     finals = []
     for target in (0.5, 1.0, 1.5):
@@ -200,8 +200,8 @@ def test_generalisation_replans_for_new_targets(task, pmp) -> None:  # type: ign
 
 def test_balance_bounds_follow_our_joint_order() -> None:
     """Via-point ranges of Table 8.6 in the model's order ankle, knee, hip, shoulder (exact)."""
-    from ocskills.movement.pmp_parameters import BALANCE_PMP_BOUNDS, pmp_theta_size
-    from ocskills.symbolic.robots import robot_spec
+    from ocskills.movement.pmp.parameters import BALANCE_PMP_BOUNDS, pmp_theta_size
+    from ocskills.robots.catalog import robot_spec
     from ocskills.tasks.balance4 import TABLE_8_6_LOWER, TABLE_8_6_UPPER
 
     spec = robot_spec("balancer4")

@@ -136,7 +136,7 @@ def test_parameter_layout_without_durations():
 
 def test_tracked_by_inverse_dynamics_controller():
     """The spline is a desired trajectory for the tracking controllers of ch. 5.2.6."""
-    from ocskills.control.tracking import InverseDynamicsPolicy
+    from ocskills.control.tracking.controllers import InverseDynamicsPolicy
 
     class UnitMass:  # double integrator qdd = u: B = I, n = 0
         actuation_matrix = np.eye(2)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
-from ocskills.movement.synergies import (
+from ocskills.movement.synergies.muscle import (
     choose_n_synergies,
     fit_synergies,
     fit_synergies_nmf,

@@ -1,4 +1,4 @@
-"""Time-varying synergies as a parametrised primitive w = [c, tau] (ch. 5.2.4)."""
+"""Time-varying synergies as a parametrized primitive w = [c, tau] (ch. 5.2.4)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
 from ocskills.core.protocols import Policy
-from ocskills.movement.synergy_primitive import SynergyPrimitive
-from ocskills.movement.time_varying_synergies import time_varying_activation
+from ocskills.movement.synergies.primitive import SynergyPrimitive
+from ocskills.movement.synergies.time_varying import time_varying_activation
 
 K, D, L, N = 3, 4, 7, 30
 

@@ -6,19 +6,19 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
-from ocskills.movement.synergies import match_synergies
-from ocskills.movement.time_varying_fit import (
-    fit_time_varying_synergies,
-    polish_onsets,
-    shift_synergy,
-)
-from ocskills.movement.time_varying_synergies import (
+from ocskills.movement.synergies.muscle import match_synergies
+from ocskills.movement.synergies.time_varying import (
     cross_correlation,
     find_onsets,
     fit_coefficients,
     r_squared,
     time_varying_activation,
     update_waveforms,
+)
+from ocskills.movement.synergies.time_varying_fit import (
+    fit_time_varying_synergies,
+    polish_onsets,
+    shift_synergy,
 )
 
 
@@ -27,9 +27,9 @@ def _synergies(rng: np.random.Generator, K: int, D: int, L: int) -> np.ndarray:
     tau = np.arange(L)
     W = np.zeros((K, D, L))
     for i in range(K):
-        centres = rng.permutation(np.linspace(0, L - 1, D))
+        centers = rng.permutation(np.linspace(0, L - 1, D))
         amps = rng.uniform(0.3, 1.0, D)
-        W[i] = amps[:, None] * np.exp(-0.5 * ((tau[None] - centres[:, None]) / 2.0) ** 2)
+        W[i] = amps[:, None] * np.exp(-0.5 * ((tau[None] - centers[:, None]) / 2.0) ** 2)
     return W / np.sqrt(np.sum(W**2, axis=(1, 2)))[:, None, None]
 
 

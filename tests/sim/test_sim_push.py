@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ShapeError, UnknownNameError
-from ocskills.sim.push import push_state, push_velocity_jump
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.sim.twin import MujocoTwin
-from ocskills.symbolic.pinocchio_model import PinocchioModel
-from ocskills.symbolic.robots import robot_names, robot_spec
+from ocskills.tasks.push import push_state, push_velocity_jump
 
 
 @pytest.mark.parametrize("name", robot_names())

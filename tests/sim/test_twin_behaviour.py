@@ -16,9 +16,9 @@ from ocskills.core.exceptions import (
     ShapeError,
     UnknownNameError,
 )
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.sim.build import build_mjspec
 from ocskills.sim.twin import MujocoTwin
-from ocskills.symbolic.robots import robot_names, robot_spec
 
 
 @pytest.mark.parametrize("name", robot_names())

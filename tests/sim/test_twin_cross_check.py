@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
+from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.sim.twin import MujocoTwin
-from ocskills.symbolic.chain_spec import PlanarChainSpec
-from ocskills.symbolic.pinocchio_model import PinocchioModel
-from ocskills.symbolic.robots import random_parameters, robot_names, robot_spec
 
 TOL = {"rtol": 1e-9, "atol": 1e-9}
 

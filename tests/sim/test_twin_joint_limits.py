@@ -11,10 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.pinocchio_model import PinocchioModel
-from ocskills.symbolic.robots import robot_names, robot_spec
 
 #: arm3 shoulder at 2.6 rad moving at 4 rad/s towards its 2.8 rad limit (gravity pulls it there).
 ARM_X0 = np.array([2.6, 0.0, 0.0, 4.0, 0.0, 0.0])

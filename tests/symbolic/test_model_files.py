@@ -8,14 +8,14 @@ import pytest
 
 from ocskills.core.exceptions import ModelError, UnknownNameError
 from ocskills.paths import models_dir
-from ocskills.symbolic.model_files import load_urdf_text, validate_urdf_text, write_models
-from ocskills.symbolic.robots import robot_names, robot_spec
+from ocskills.robots.catalog import robot_names, robot_spec
+from ocskills.robots.model_files import load_urdf_text, validate_urdf_text, write_models
 
 
 @pytest.mark.parametrize("name", robot_names())
 def test_committed_urdf_equals_spec(name: str) -> None:
     # The file under models/ must be exactly what the one source of truth generates;
-    # regenerate with ocskills.symbolic.model_files.write_models() if this fails.
+    # regenerate with ocskills.robots.model_files.write_models() if this fails.
     committed = (models_dir() / f"{name}.urdf").read_text(encoding="utf-8")
     assert committed == robot_spec(name).to_urdf()
     validate_urdf_text(committed)

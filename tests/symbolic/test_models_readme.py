@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ocskills.paths import models_dir
-from ocskills.symbolic.model_files import parameter_table
-from ocskills.symbolic.robots import robot_names, robot_spec
+from ocskills.robots.catalog import robot_names, robot_spec
+from ocskills.robots.model_files import parameter_table
 
 
 @pytest.mark.parametrize("name", robot_names())

@@ -17,10 +17,10 @@ from ocskills.core import (
     UnknownNameError,
 )
 from ocskills.core.protocols import Dynamics
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.integrators import INTEGRATORS
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.robots import robot_spec
 
 ACROBOT = SymbolicModel.from_spec(robot_spec("acrobot"))
 

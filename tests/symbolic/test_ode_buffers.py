@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from ocskills.core import DivergenceError
+from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
-from ocskills.symbolic.robots import robot_spec
 
 
 def _sparse_linear(x: ca.SX, u: ca.SX) -> ca.SX:

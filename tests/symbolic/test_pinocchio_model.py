@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ModelError, NonFiniteError, ShapeError, UnknownNameError
-from ocskills.symbolic.chain_spec import PlanarChainSpec
-from ocskills.symbolic.pinocchio_model import PinocchioModel, revolute_urdf_text
-from ocskills.symbolic.robots import random_parameters, robot_names, robot_spec
+from ocskills.numeric.pinocchio_model import PinocchioModel, revolute_urdf_text
+from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
+from ocskills.robots.chain_spec import PlanarChainSpec
 
 
 def random_specs() -> list[PlanarChainSpec]:
@@ -135,7 +135,7 @@ def test_thesis_pendulum_equation() -> None:
         expected = (m * g * np.sin(th) + u) / (0.5 * m * length**2)
         # the point-mass inertia 1e-9 kg m^2 perturbs the 0.5 kg m^2 by 2e-9 relative
         assert qdd == pytest.approx(expected, rel=1e-8, abs=1e-8)
-    # sign convention: a small positive angle falls further (gravity destabilises upright),
+    # sign convention: a small positive angle falls further (gravity destabilizes upright),
     # and tilts the link backwards (towards -x)
     assert model.forward_dynamics([0.1], [0.0], [0.0])[0] > 0
     assert model.frame_position("link_tip", [0.1])[0] < 0

@@ -14,9 +14,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.symbolic import rigid_body as rb
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_names, robot_spec
 
 TREE_URDF = """<robot name="tree">
   <link name="base"><inertial><mass value="3"/>
@@ -194,7 +194,7 @@ def test_com_is_mass_weighted_mean_of_link_coms(name: str, model: SymbolicModel)
         if body < 0 or link.mass == 0:
             continue
         rot, pos = ca.Function("pose", [qs], list(rb.frame_pose(model.tree, link.name, qs)))(q)
-        # the link's own centre of mass, through its frame pose
+        # the link's own center of mass, through its frame pose
         total += link.mass * (np.asarray(pos).ravel() + np.asarray(rot) @ link.com)
     # tolerance 1e-12 relative: the same sum in another order
     np.testing.assert_allclose(model.com(q), total / model.total_mass, atol=1e-12)

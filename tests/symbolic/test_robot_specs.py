@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from ocskills.core import ModelError, UnknownNameError
-from ocskills.symbolic.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
-from ocskills.symbolic.robots import HUMANOID_MASS, robot_names, robot_spec
+from ocskills.robots.catalog import HUMANOID_MASS, robot_names, robot_spec
+from ocskills.robots.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
 
 
 def test_every_robot_builds_a_urdf_with_all_joints() -> None:

@@ -1,4 +1,4 @@
-"""SymbolicModel: construction, attributes, compiled functions, input checks, discretisation."""
+"""SymbolicModel: construction, attributes, compiled functions, input checks, discretization."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 
 from ocskills.core import ConfigError, ModelError, NonFiniteError, ShapeError, UnknownNameError
 from ocskills.core.protocols import Dynamics
+from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.symbolic.model import SymbolicModel
-from ocskills.symbolic.robots import robot_names, robot_spec
 
 
 @pytest.mark.parametrize("name", robot_names())

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from ocskills.core import ModelError
-from ocskills.symbolic.robots import robot_names, robot_spec
-from ocskills.symbolic.urdf import parse_urdf, rpy_matrix
+from ocskills.robots.catalog import robot_names, robot_spec
+from ocskills.robots.urdf import parse_urdf, rpy_matrix
 
 INERTIAL = '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'
 
@@ -63,7 +63,7 @@ def test_rpy_matrix_is_rz_ry_rx() -> None:
                                atol=1e-15)
 
 
-def test_inertial_origin_rotates_the_inertia_and_axis_is_normalised() -> None:
+def test_inertial_origin_rotates_the_inertia_and_axis_is_normalized() -> None:
     text = _robot(
         '<link name="base"/><link name="a"><inertial><origin xyz="0.1 0.2 0.3" rpy="0 0 1.5"/>'
         '<mass value="2"/><inertia ixx="1" ixy="0" ixz="0" iyy="2" iyz="0" izz="3"/>'

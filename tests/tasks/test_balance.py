@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
-from ocskills.symbolic.pinocchio_model import PinocchioModel
+from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.tasks import make_task, rollout
 from ocskills.tasks.balance2 import balance2_reward_cost
 from ocskills.tasks.balance4 import PUSH_LINKS, balance4_cost
@@ -143,7 +143,7 @@ def test_balance4_physical_push() -> None:
                   for n, fi in zip(PUSH_LINKS, f, strict=True))
     # central differences: error ~1e-10 on O(1) Jacobians
     np.testing.assert_allclose(jac_sym, impulse, rtol=1e-7, atol=1e-8)
-    # upright: the generalised momentum of the ankle, (M qd)[0], is the angular momentum about
+    # upright: the generalized momentum of the ankle, (M qd)[0], is the angular momentum about
     # the ankle axis; it jumps by the moment of the impulses, -sum f_i (z_i - z_ankle)
     # (axis -y: dx/dq = -(z - z_ankle))
     zero = np.zeros(4)
@@ -160,7 +160,7 @@ def test_balance4_physical_push() -> None:
 
 
 def test_table_8_6_signs_match_a_physical_push_at_the_trunk() -> None:
-    # our angle convention matches Table 8.6: a forward push at the trunk's centre of mass gives
+    # our angle convention matches Table 8.6: a forward push at the trunk's center of mass gives
     # the table's signs (ankle +, knee -, hip +, arm -); magnitudes differ (other model)
     phys = make_task("balance4-push", push_model="physical").push_velocity(
         np.array([0.0, 0.0, 25.0, 0.0]))

@@ -1,4 +1,4 @@
-"""Via-point task of ch. 8.3.1: exact discretisation and the extrinsic cost."""
+"""Via-point task of ch. 8.3.1: exact discretization and the extrinsic cost."""
 
 from __future__ import annotations
 

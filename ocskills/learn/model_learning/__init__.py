@@ -6,7 +6,7 @@ from ocskills.learn.model_learning.buffer import (
     finite_difference_velocities,
 )
 from ocskills.learn.model_learning.learned_dynamics import LwrDynamics
-from ocskills.learn.model_learning.lwr import (
+from ocskills.learn.regression.lwr import (
     LinearModel,
     LwrIndex,
     LwrPrediction,

@@ -29,8 +29,7 @@ from numpy.typing import NDArray
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import check_array
-
-FloatArray = NDArray[np.float64]
+from ocskills.core.types import FloatArray
 
 #: Default capacity, as in the thesis (ch. 8.2.3).
 DEFAULT_CAPACITY = 100_000

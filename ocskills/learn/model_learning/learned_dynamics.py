@@ -8,7 +8,7 @@ r"""A dynamics model learned by locally weighted regression (ch. 8.2.3), usable 
 .. math:: A = I + dt\, \partial \hat f / \partial x, \qquad B = dt\, \partial \hat f / \partial u,
 
 a learned model of ``f_Dyn`` in eq. (8.1). The derivatives are the slopes of the local linear
-fits (:func:`~ocskills.learn.model_learning.lwr.lwr_predict`), as LWR defines them; they are not
+fits (:func:`~ocskills.learn.regression.lwr.lwr_predict`), as LWR defines them; they are not
 the exact derivative of ``step`` (which would also differentiate the kernel weights). Both agree
 on linear data and converge to the true Jacobians as the data densify (see the tests).
 With the default forward-difference targets ``(x_{t+1} - x_t) / dt``
@@ -30,13 +30,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import check_array
+from ocskills.core.types import FloatArray
 from ocskills.learn.model_learning.buffer import DEFAULT_CAPACITY, SampleBuffer
-from ocskills.learn.model_learning.lwr import (
+from ocskills.learn.regression.lwr import (
     DEFAULT_RIDGE,
     DEFAULT_WEIGHT_CUTOFF,
     LwrIndex,
@@ -47,8 +47,6 @@ from ocskills.learn.model_learning.lwr import (
     default_neighbours,
     lwr_predict,
 )
-
-FloatArray = NDArray[np.float64]
 
 
 class LwrDynamics:
@@ -63,7 +61,7 @@ class LwrDynamics:
     bandwidth : float or array_like, shape (n_x + n_u,)
         Kernel bandwidth per input ``[x, u]`` in the inputs' units, ``D = diag(1 / h^2)``.
         A few percent to ~20 % of each input's range is a good start
-        (:func:`~ocskills.learn.model_learning.lwr.suggest_bandwidth`).
+        (:func:`~ocskills.learn.regression.lwr.suggest_bandwidth`).
     capacity : int
         FIFO buffer size (default 1e5, as in the thesis).
     neighbours : int, optional

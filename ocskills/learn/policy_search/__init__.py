@@ -2,7 +2,7 @@
 
 Notation: parameters ``theta`` (dim,) of a movement primitive inside a box ``[lower, upper]``
 (:class:`BoxSpace`, Tables 8.3, 8.4, 8.7), searched in unit-cube coordinates ``u`` so that one
-*exploration rate* fits all parameters; the episode cost ``C(tau)`` is always minimised,
+*exploration rate* fits all parameters; the episode cost ``C(tau)`` is always minimized,
 ``J(theta) = E[C(tau) | theta]`` (eq. (9.1)), estimated from ``K`` noisy roll-outs.
 
 - :class:`EpisodicSearch`: ask/tell interface (episode-based exploration);
@@ -10,7 +10,7 @@ Notation: parameters ``theta`` (dim,) of a movement primitive inside a box ``[lo
   :class:`StepRollout` (step-based exploration, eq. (9.3)).
 - :class:`AveragedEvaluator` (``K``-roll-out averages, episode counter) and
   :class:`RolloutEvaluator` (per-step roll-outs).
-- :func:`optimise`: the one loop, with the learning curve.
+- :func:`optimize`: the one loop, with the learning curve.
 - :class:`CMAES` (pycma) and :class:`PI2` (Theodorou et al. 2010).
 
 Example (episode-based; a noisy task evaluated over ``K = 20`` roll-outs as in ch. 8.3.1)::
@@ -19,13 +19,13 @@ Example (episode-based; a noisy task evaluated over ``K = 20`` roll-outs as in c
                                   BoxSpace([0, 0], [100, 100], ["k_pos", "k_vel"])])
     cost = task_episode_cost(make_task("viapoint-1d"), make_dmp_policy)    # theta -> Policy
     evaluate = AveragedEvaluator(cost, n_rollouts=20, seed=1, space=space)
-    result = optimise(CMAES(space, exploration_rate=0.05, seed=0), evaluate, n_episodes=20000)
+    result = optimize(CMAES(space, exploration_rate=0.05, seed=0), evaluate, n_episodes=20000)
     result.mean, result.curve.episodes, result.curve.best_so_far
 
 Step-based (PI2): ``rollout_fn(step_params (T, dim), rng) -> StepOutcome(step_costs,
 final_cost, basis)`` runs step ``t`` with ``step_params[t]`` and reports the activations ``g_t``
-(for a DMP its normalised Gaussian features times the phase); then
-``optimise(PI2(space, T, ...), RolloutEvaluator(rollout_fn, seed=1), n_iterations=100)``.
+(for a DMP its normalized Gaussian features times the phase); then
+``optimize(PI2(space, T, ...), RolloutEvaluator(rollout_fn, seed=1), n_iterations=100)``.
 New methods (FD, PGPE, REINFORCE, eNAC, PoWER, RWR, ...) subclass :class:`EpisodicSearch` or
 :class:`StepBasedSearch` and implement only their update.
 """
@@ -49,7 +49,7 @@ from ocskills.learn.policy_search.loop import (
     IterationInfo,
     LearningCurve,
     SearchResult,
-    optimise,
+    optimize,
 )
 from ocskills.learn.policy_search.pi2 import PI2, pi2_delta, pi2_probabilities, project_noise
 from ocskills.learn.policy_search.search_space import BoxSpace
@@ -70,7 +70,7 @@ __all__ = [
     "StepOutcome",
     "StepRollout",
     "check_costs",
-    "optimise",
+    "optimize",
     "pi2_delta",
     "pi2_probabilities",
     "project_noise",

@@ -29,14 +29,12 @@ from typing import Any
 
 import cma
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.seeding import SeedLike
+from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.interface import EpisodicSearch
 from ocskills.learn.policy_search.search_space import BoxSpace
-
-FloatArray = NDArray[np.float64]
 
 __all__ = ["CMAES"]
 
@@ -62,7 +60,7 @@ class CMAES(EpisodicSearch):
     space : BoxSpace
         Parameter box (Tables 8.3, 8.4, 8.7).
     mean : array_like, shape (dim,), optional
-        Initial mean in parameter units; the box centre if omitted.
+        Initial mean in parameter units; the box center if omitted.
     exploration_rate : float
         Initial step size ``sigma0`` in unit-cube coordinates (fraction of each range).
     popsize : int, optional

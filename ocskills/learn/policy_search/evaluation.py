@@ -22,14 +22,12 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array
+from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.interface import StepRollout
 from ocskills.learn.policy_search.search_space import BoxSpace
-
-FloatArray = NDArray[np.float64]
 
 #: ``episode_cost(theta, rng) -> C(tau)`` for one noisy episode with parameters ``theta``.
 EpisodeCost = Callable[[FloatArray, np.random.Generator], float]

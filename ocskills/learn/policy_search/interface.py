@@ -8,7 +8,7 @@ Every method searches a parameter vector ``theta`` of a movement primitive insid
     \theta^* = \arg\min_\theta J(\theta), \qquad
     J(\theta) = \int_\tau p(\tau; \theta) C(\tau) d\tau          \quad \text{eq. (9.1)}
 
-with the episode cost ``C(tau)`` to *minimise* (the negative summed reward of eq. (9.1)).
+with the episode cost ``C(tau)`` to *minimize* (the negative summed reward of eq. (9.1)).
 The thesis distinguishes two kinds of exploration (ch. 9.1):
 
 *episode-based* methods (CMA-ES, FD, PGPE, CEM; ch. 9.3)
@@ -33,14 +33,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError, SolverError
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import check_array
+from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
-
-FloatArray = NDArray[np.float64]
 
 __all__ = ["EpisodicSearch", "StepBasedSearch", "StepRollout", "check_costs"]
 
@@ -86,7 +84,7 @@ class StepRollout:
     final_cost : float
         Terminal cost ``phi_T`` of the final state (0 if the task has none).
     basis : ndarray, shape (T, dim), optional
-        Basis activations ``g_t`` of each parameter at step ``t`` (for a DMP the normalised
+        Basis activations ``g_t`` of each parameter at step ``t`` (for a DMP the normalized
         Gaussian features times the phase); ``None`` if the policy supplies none.
 
     Notes
@@ -144,7 +142,7 @@ class EpisodicSearch(ABC):
     -----
     Subclasses implement ``popsize``, ``_ask() -> (n, dim)`` (candidates in parameter units,
     inside the box), ``_tell(params, costs)`` (the update), ``_mean() -> (dim,)`` and
-    ``_get_state`` / ``_set_state``. Costs are always minimised.
+    ``_get_state`` / ``_set_state``. Costs are always minimized.
     """
 
     def __init__(self, space: BoxSpace, *, seed: SeedLike = None) -> None:
@@ -236,7 +234,7 @@ class EpisodicSearch(ABC):
         params : array_like, shape (n, dim)
             The evaluated candidates (normally those of the last :meth:`ask`).
         costs : array_like, shape (n,)
-            Their costs, to minimise; NaN or inf raise :class:`NonFiniteError`.
+            Their costs, to minimize; NaN or inf raise :class:`NonFiniteError`.
         """
         x = self.space.check_batch(params, "params")
         c = check_costs(costs, x.shape[0])

@@ -1,6 +1,6 @@
 """The one policy-search loop: ask, evaluate, tell, record the learning curve.
 
-Every method of :mod:`ocskills.learn.policy_search` runs through :func:`optimise` (template
+Every method of :mod:`ocskills.learn.policy_search` runs through :func:`optimize` (template
 method, as in Stable-Baselines3): an algorithm only supplies its update. An iteration is
 
 * episode-based: ``params = search.ask()``; ``costs = evaluate(params)``;
@@ -22,15 +22,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.policy_search.interface import EpisodicSearch, StepBasedSearch
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-
-__all__ = ["IterationInfo", "LearningCurve", "SearchResult", "optimise"]
+__all__ = ["IterationInfo", "LearningCurve", "SearchResult", "optimize"]
 
 
 @dataclass(frozen=True)
@@ -110,7 +107,7 @@ class LearningCurve:
 
 @dataclass(frozen=True)
 class SearchResult:
-    """Outcome of :func:`optimise`.
+    """Outcome of :func:`optimize`.
 
     Attributes
     ----------
@@ -142,7 +139,7 @@ def _episodes(evaluate: Any) -> int:
     return int(evaluate.episodes)
 
 
-def optimise(
+def optimize(
     search: EpisodicSearch,
     evaluate: Callable[..., Any],
     *,

@@ -18,7 +18,7 @@ activations ``g_{k,t}`` (dim,) through which ``theta`` acts on the controls,
              + \frac{1}{2} \sum_{j=t+1}^{T-1} (\theta + M_{k,j}\varepsilon_{k,j})^T R
              (\theta + M_{k,j}\varepsilon_{k,j}).
 
-3. Probabilities per time step with the customary min-max normalisation
+3. Probabilities per time step with the customary min-max normalization
    (``lambda = (max_k S - min_k S) / h``, ``h = 10``),
 
    .. math:: P_{k,t} = \frac{\exp(-h \tilde S_{k,t})}{\sum_l \exp(-h \tilde S_{l,t})},
@@ -52,10 +52,10 @@ from numpy.typing import NDArray
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike
+from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.interface import StepBasedSearch, StepRollout
 from ocskills.learn.policy_search.search_space import BoxSpace
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 __all__ = ["PI2", "pi2_delta", "pi2_probabilities", "project_noise"]
@@ -146,7 +146,7 @@ def pi2_delta(
     blocks : sequence of index arrays, optional
         See :func:`project_noise`.
     h : float
-        Eliteness of the min-max normalised exponentiation (10 is customary).
+        Eliteness of the min-max normalized exponentiation (10 is customary).
     control_cost : float
         ``r`` of ``R = r I`` in the parameter control-cost term of ``S`` (0 switches it off).
 
@@ -198,7 +198,7 @@ class PI2(StepBasedSearch):
     n_steps : int
         Steps ``T`` of a roll-out.
     mean : array_like, shape (dim,), optional
-        Initial parameters; the box centre if omitted.
+        Initial parameters; the box center if omitted.
     exploration_rate : float or array_like, shape (dim,)
         Initial noise standard deviation ``sigma`` in unit-cube coordinates.
     popsize : int

@@ -21,13 +21,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ocskills.core.exceptions import BoundsError, ShapeError
 from ocskills.core.shapes import check_array
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
+from ocskills.core.types import BoolArray, FloatArray
 
 __all__ = ["BoxSpace"]
 
@@ -137,7 +134,7 @@ class BoxSpace:
 
     @property
     def center(self) -> FloatArray:
-        """Centre of the box ``(lower + upper) / 2``, shape (dim,)."""
+        """Center of the box ``(lower + upper) / 2``, shape (dim,)."""
         return 0.5 * (self._lower + self._upper)
 
     def label(self, i: int) -> str:

@@ -1,0 +1,1 @@
+"""Trajectory costs: the planner interface, quadratic, CasADi, limit and sum costs."""

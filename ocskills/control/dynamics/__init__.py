@@ -1,0 +1,1 @@
+"""Dynamics helpers: linear dynamics, batched linearization, compiled CasADi steps."""

@@ -1,0 +1,1 @@
+"""Iterative LQG with box control limits: driver, backward pass, recursion, forward pass."""

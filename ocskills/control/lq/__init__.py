@@ -1,0 +1,1 @@
+"""Linear-quadratic control: LQR (python-control) and the finite-horizon Riccati recursion."""

@@ -1,0 +1,307 @@
+r"""Planner-level validation: execute a policy on the model and in MuJoCo and compare costs.
+
+:func:`execute` runs any policy (a :class:`~ocskills.control.plan.Plan`'s feedback law, a
+tracking controller, anything with ``act(x, t)``) from ``x0`` for ``T`` steps
+
+.. math:: u_t = \operatorname{clip}(\pi(x_t, t) + \varepsilon_t, u_{min}, u_{max}),\qquad
+          \varepsilon_t \sim \mathcal N(0, \operatorname{diag}(\sigma^2))
+
+on (a) the symbolic model (any :class:`~ocskills.core.protocols.Dynamics`) and (b) the MuJoCo
+twin, with the same noise draws on both (one seeded generator), and reports the cost the planner
+predicted, the cost on the model and the cost measured in MuJoCo (all with the same
+:class:`~ocskills.control.costs.trajectory_cost.TrajectoryCost`), the torque-limit violations of the
+commanded (``pi + eps``) and applied controls, and the largest state difference model vs
+MuJoCo. The episode loop itself is :func:`ocskills.tasks.base.rollout` (the one loop of
+ocskills): :func:`execute` wraps dynamics, bounds, noise and ``x0`` in a small task.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ocskills.control.costs.trajectory_cost import TrajectoryCost
+from ocskills.control.plan import Plan
+from ocskills.control.tracking.gains import control_bounds
+from ocskills.core.exceptions import ConfigError
+from ocskills.core.protocols import Dynamics, Policy
+from ocskills.core.records import Trajectory
+from ocskills.core.seeding import SeedLike, make_rng
+from ocskills.core.shapes import FloatArray, check_array
+from ocskills.tasks.base import EpisodicTask, Simulator, rollout
+
+
+@dataclass(frozen=True)
+class ExecutionReport:
+    """Result of :func:`execute`.
+
+    Attributes
+    ----------
+    model : Trajectory
+        Run on the symbolic model; ``step_costs`` are the cost's stage values and
+        ``info["final_cost"]`` its final value, ``info["commanded"]`` the commanded controls
+        ``pi(x_t, t) + eps_t`` (T, n_u), ``info["noise"]`` the noise ``eps_t``.
+    mujoco : Trajectory or None
+        The same in MuJoCo (``controls``: the torques MuJoCo applied after its ctrlrange clamp).
+    predicted_cost : float or None
+        The planner's cost (``plan.cost``), if known.
+    model_cost : float
+        ``J(X, U)`` of the model run.
+    mujoco_cost : float or None
+        ``J(X, U)`` of the MuJoCo run.
+    commanded_violation : float
+        ``max_t,i max(u_min - u, u - u_max, 0)`` of the commanded controls over both runs [Nm].
+    applied_violation : float
+        The same for the applied controls (0 whenever ``clip`` is set).
+    max_state_difference : float or None
+        ``max_t ||x_t^model - x_t^mujoco||_inf``.
+    u_low, u_high : ndarray, shape (n_u,)
+        The control bounds the violations refer to.
+    """
+
+    model: Trajectory
+    mujoco: Trajectory | None
+    predicted_cost: float | None
+    model_cost: float
+    mujoco_cost: float | None
+    commanded_violation: float
+    applied_violation: float
+    max_state_difference: float | None
+    u_low: FloatArray
+    u_high: FloatArray
+
+    @property
+    def cost_gap(self) -> float | None:
+        """``|J_mujoco - J_model| / max(|J_model|, 1e-12)`` (relative)."""
+        if self.mujoco_cost is None:
+            return None
+        return abs(self.mujoco_cost - self.model_cost) / max(abs(self.model_cost), 1e-12)
+
+    @property
+    def prediction_gap(self) -> float | None:
+        """``|J_model - J_predicted| / max(|J_predicted|, 1e-12)`` (relative)."""
+        if self.predicted_cost is None:
+            return None
+        return abs(self.model_cost - self.predicted_cost) / max(abs(self.predicted_cost), 1e-12)
+
+
+def bound_violation(u: Any, u_low: FloatArray, u_high: FloatArray) -> float:
+    """``max(u_low - u, u - u_high, 0)`` over all entries of ``u`` (..., n_u) [Nm]."""
+    ua = np.asarray(u, dtype=np.float64)
+    if ua.size == 0:
+        return 0.0
+    return float(max(np.max(u_low - ua), np.max(ua - u_high), 0.0))
+
+
+class _TwinStepper:
+    """A :class:`MujocoTwin` as a ``Simulator``: ``substeps`` MuJoCo steps per control step."""
+
+    def __init__(self, twin: Any, substeps: int) -> None:
+        self.twin = twin
+        self.substeps = substeps
+
+    def reset(self, x: FloatArray) -> None:
+        self.twin.set_state(x)
+
+    def step(self, u: FloatArray) -> FloatArray:
+        x: FloatArray = self.twin.get_state()
+        for _ in range(self.substeps):
+            x = self.twin.step(u)
+        return x
+
+
+def _simulator(twin: Any, dt: float) -> tuple[Simulator, Any]:
+    """The simulator to drive and the MuJoCo twin inside it (or ``None``)."""
+    if hasattr(twin, "set_state") and hasattr(twin, "get_state") and hasattr(twin, "step"):
+        ratio = dt / float(twin.dt)
+        substeps = int(round(ratio))
+        if substeps < 1 or not math.isclose(ratio, substeps, rel_tol=1e-9):
+            raise ConfigError(
+                f"the model's dt = {dt:g} s must be a whole multiple of the twin's time step "
+                f"{float(twin.dt):g} s"
+            )
+        return _TwinStepper(twin, substeps), twin
+    if hasattr(twin, "reset") and hasattr(twin, "step"):
+        return twin, getattr(twin, "twin", None)
+    raise ConfigError(
+        f"twin must be a MujocoTwin or a simulator with reset(x) and step(u), got "
+        f"{type(twin).__name__}"
+    )
+
+
+class _ExecutionTask(EpisodicTask):
+    """Dynamics, bounds, noise and ``x0`` as a task, so that ``rollout`` runs the loop."""
+
+    backends: ClassVar[tuple[str, ...]] = ("symbolic", "mujoco")
+
+    def __init__(
+        self, dynamics: Dynamics, x0: FloatArray, n_steps: int, lo: FloatArray, hi: FloatArray,
+        std: FloatArray, sim: Simulator | None,
+    ) -> None:
+        self.name = "execution"
+        self._dynamics, self._x0, self._n_steps = dynamics, x0, n_steps
+        self._lo, self._hi, self._std, self._simulator = lo, hi, std, sim
+
+    @property
+    def dynamics(self) -> Dynamics:
+        return self._dynamics
+
+    @property
+    def horizon(self) -> int:
+        return self._n_steps
+
+    @property
+    def control_bounds(self) -> tuple[FloatArray, FloatArray]:
+        return self._lo, self._hi
+
+    @property
+    def control_noise_std(self) -> FloatArray:
+        return self._std
+
+    def initial_state(
+        self, rng: np.random.Generator, context: FloatArray | None = None
+    ) -> FloatArray:
+        return self._x0.copy()
+
+    def step_cost(self, x: FloatArray, u: FloatArray, t: int) -> float:
+        return 0.0  # the trajectory cost is evaluated on the whole run afterwards
+
+    def simulator(self) -> Simulator:
+        if self._simulator is None:
+            raise ConfigError("no MuJoCo twin given")
+        return self._simulator
+
+
+def _with_cost(traj: Trajectory, cost: TrajectoryCost, controls: FloatArray) -> Trajectory:
+    values = cost.values(traj.states, controls)
+    info = dict(traj.info)
+    info["commanded"] = info["commanded"] + info["noise"]
+    info["final_cost"] = float(values[-1])
+    return dataclasses.replace(traj, controls=controls, step_costs=np.asarray(values[:-1]),
+                               info=info)
+
+
+def execute(
+    policy: Policy | Plan,
+    dynamics: Dynamics,
+    cost: TrajectoryCost,
+    x0: Any = None,
+    *,
+    twin: Any = None,
+    u_low: Any = None,
+    u_high: Any = None,
+    noise_std: Any = 0.0,
+    seed: SeedLike = None,
+    predicted_cost: float | None = None,
+    clip: bool = True,
+) -> ExecutionReport:
+    """Execute ``policy`` for ``cost.horizon`` steps on the model and (optionally) in MuJoCo.
+
+    Parameters
+    ----------
+    policy : Policy or Plan
+        Anything with ``act(x, t)``; a :class:`Plan` runs ``plan.policy()`` and supplies the
+        defaults of ``x0`` (``plan.x[0]``), the bounds and ``predicted_cost`` (``plan.cost``).
+    dynamics : Dynamics
+        The model, e.g. ``SymbolicModel.discrete(dt, "semi_implicit_euler")``.
+    cost : TrajectoryCost
+        Cost evaluated on both runs; its horizon is the number of steps ``T``.
+    x0 : array_like, shape (n_x,)
+        Initial state.
+    twin : MujocoTwin or Simulator, optional
+        The MuJoCo twin (its time step must divide ``dynamics.dt``), or any simulator with
+        ``reset(x)`` / ``step(u)`` (e.g. a task's ``simulator()``).
+    u_low, u_high : float or array_like (n_u,), optional
+        Control bounds [Nm] (default: the plan's, else unbounded).
+    noise_std : float or array_like (n_u,)
+        Standard deviation of the additive control noise [Nm].
+    seed : int, Generator, SeedSequence or None
+        Seed of the noise; both runs use the same draws.
+    predicted_cost : float, optional
+        The planner's prediction (overrides ``plan.cost``).
+    clip : bool
+        Clip ``pi + eps`` to the bounds before applying it (``False``: apply it unclipped on
+        the model; MuJoCo still clamps to its ``ctrlrange``).
+
+    Returns
+    -------
+    ExecutionReport
+
+    Raises
+    ------
+    ConfigError
+        Bad noise, a twin time step that does not divide ``dt``, an object that is no twin, a
+        plan whose horizon differs from the cost's.
+    ShapeError, NonFiniteError
+        ``x0`` or policy outputs of the wrong shape or non-finite.
+    BoundsError
+        Lower bound above upper bound.
+    DivergenceError
+        A run became non-finite or unstable.
+    """
+    n_x, n_u = int(dynamics.n_x), int(dynamics.n_u)
+    if isinstance(policy, Plan):
+        plan = policy
+        if plan.horizon != cost.horizon:
+            raise ConfigError(
+                f"the plan has {plan.horizon} steps but the cost's horizon is {cost.horizon}"
+            )
+        policy = plan.policy()
+        x0 = plan.x[0] if x0 is None else x0
+        u_low = plan.u_low if u_low is None else u_low
+        u_high = plan.u_high if u_high is None else u_high
+        predicted_cost = plan.cost if predicted_cost is None else predicted_cost
+    if not isinstance(policy, Policy):
+        raise ConfigError(f"policy must have act(x, t), got {type(policy).__name__}")
+    if x0 is None:
+        raise ConfigError("x0 is required unless a Plan is executed")
+    x_init = check_array("x0", x0, (n_x,))
+    lo, hi = control_bounds(u_low, u_high, n_u)
+    std = np.asarray(noise_std, dtype=np.float64)
+    std = np.full(n_u, float(std)) if std.ndim == 0 else check_array("noise_std", std, (n_u,))
+    if np.any(std < 0):
+        raise ConfigError(f"noise_std must be >= 0, got {std}")
+    n_steps = int(cost.horizon)
+    sim, mj_twin = (None, None) if twin is None else _simulator(twin, float(dynamics.dt))
+    lo_run, hi_run = (lo, hi) if clip else (np.full(n_u, -np.inf), np.full(n_u, np.inf))
+    task = _ExecutionTask(dynamics, x_init, n_steps, lo_run, hi_run, std, sim)
+    gen = make_rng(seed)
+    gen_mujoco = copy.deepcopy(gen)  # the same noise draws on both runs
+    use_noise = bool(np.any(std > 0))
+
+    model_run = rollout(task, policy, gen, "symbolic",
+                        noise=use_noise, n_steps=n_steps).trajectory
+    model_run = _with_cost(model_run, cost, model_run.controls)
+    commanded = [model_run.info["commanded"]]
+    applied = [model_run.controls]
+    mj_run: Trajectory | None = None
+    mj_cost: float | None = None
+    diff: float | None = None
+    if sim is not None:
+        mj_raw = rollout(task, policy, gen_mujoco, "mujoco",
+                         noise=use_noise, n_steps=n_steps).trajectory
+        mj_u = mj_raw.controls
+        if mj_twin is not None:  # the torques MuJoCo really applies (ctrlrange clamp)
+            mj_u = np.array([mj_twin.clamp_control(u)[0] for u in mj_u]).reshape(mj_u.shape)
+        mj_run = _with_cost(mj_raw, cost, mj_u)
+        mj_cost = float(np.sum(mj_run.step_costs) + mj_run.info["final_cost"])
+        diff = float(np.max(np.abs(mj_run.states - model_run.states)))
+        commanded.append(mj_run.info["commanded"])
+        applied.append(mj_u)
+    return ExecutionReport(
+        model=model_run,
+        mujoco=mj_run,
+        predicted_cost=None if predicted_cost is None else float(predicted_cost),
+        model_cost=float(np.sum(model_run.step_costs) + model_run.info["final_cost"]),
+        mujoco_cost=mj_cost,
+        commanded_violation=max(bound_violation(c, lo, hi) for c in commanded),
+        applied_violation=max(bound_violation(a, lo, hi) for a in applied),
+        max_state_difference=diff,
+        u_low=lo,
+        u_high=hi,
+    )

@@ -1,0 +1,1 @@
+"""``ocskills demo``: the library's main job in one run."""

@@ -1,0 +1,1 @@
+"""The experiment framework: registry, budgets, overrides, runner, executors, results, figures."""

@@ -1,0 +1,1 @@
+"""Validation experiments: model cross-check and planner validation against Riccati and MuJoCo."""

@@ -1,0 +1,160 @@
+"""``models-crosscheck``: the three derivations of every robot agree (CasADi = Pinocchio = MuJoCo).
+
+Every robot is described once (its :class:`~ocskills.robots.chain_spec.PlanarChainSpec` and
+the URDF generated from it) and loaded three ways. For each built-in robot - trial 0 with the
+nominal parameters, trial ``i > 0`` with random link lengths in [0.3, 1.5] m and masses in
+[0.5, 50] kg - and for random states, this experiment compares between all pairs of models:
+
+* the mass matrix ``M(q)`` and the bias forces ``b(q, qd)`` of ``M qdd + b = tau``,
+* the forward dynamics ``qdd = M^-1 (tau - b)``,
+* the center of mass ``c(q)`` and its Jacobian ``J_c(q) = dc/dq``,
+* one semi-implicit Euler step of length ``dt`` (MuJoCo's ``Euler`` integrator).
+
+The metrics are the largest absolute disagreements over all robots, states and model pairs.
+The thesis has no such numbers: this is the foundation every reproduction stands on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from itertools import combinations
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.seeding import make_rng
+from ocskills.experiments.framework.experiment import Experiment
+from ocskills.experiments.framework.figures import new_figure, save_figure
+from ocskills.experiments.framework.registry import register
+from ocskills.numeric.pinocchio_model import PinocchioModel
+from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
+from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.sim.twin import MujocoTwin
+from ocskills.symbolic.model import SymbolicModel
+
+#: Quantities compared, in the order of the metrics.
+QUANTITIES = ("mass_matrix", "bias", "forward_dynamics", "com", "com_jacobian", "step")
+#: Time step of the compared integration step [s].
+STEP_DT = 0.01
+
+
+def random_state(
+    spec: PlanarChainSpec, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random ``(q, qd, tau)``: q strictly inside the joint ranges, tau within the torque limits."""
+    lo, hi = spec.joint_limits
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    margin = 0.02 * (hi - lo)
+    q = rng.uniform(lo + margin, hi - margin)
+    qd = rng.normal(0.0, 1.0, size=spec.n_joints)
+    u = rng.uniform(-1.0, 1.0, size=len(spec.actuated_joints)) * spec.torque_limits
+    return q, qd, spec.actuation_matrix @ u
+
+
+def _semi_implicit_step(
+    qdd_fn: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+) -> np.ndarray:
+    qd_next = qd + STEP_DT * qdd_fn(q, qd, tau)
+    return np.concatenate([q + STEP_DT * qd_next, qd_next])
+
+
+def compare_robot(
+    spec: PlanarChainSpec, rng: np.random.Generator, n_states: int
+) -> dict[str, float]:
+    """Largest pairwise disagreement of every quantity for one robot over ``n_states`` states."""
+    sym = SymbolicModel.from_spec(spec)
+    pino = PinocchioModel.from_spec(spec)
+    twin = MujocoTwin.from_spec(spec, dt=STEP_DT, integrator="euler")
+    step_sym = sym.discrete(STEP_DT, integrator="semi_implicit_euler")
+    s_pinv = np.linalg.pinv(spec.actuation_matrix)  # u = S^+ tau for tau in range(S)
+    errors = dict.fromkeys(QUANTITIES, 0.0)
+    for _ in range(n_states):
+        q, qd, tau = random_state(spec, rng)
+        u = s_pinv @ tau
+        x = np.concatenate([q, qd])
+        values: dict[str, list[np.ndarray]] = {key: [] for key in QUANTITIES}
+        for model in (sym, pino, twin):
+            values["mass_matrix"].append(model.mass_matrix(q))
+            values["bias"].append(model.bias(q, qd))
+            values["forward_dynamics"].append(model.forward_dynamics(q, qd, tau))
+            values["com"].append(model.com(q))
+            values["com_jacobian"].append(model.com_jacobian(q))
+        twin.set_state(x)
+        values["step"] = [
+            step_sym.step(x, u),
+            _semi_implicit_step(pino.forward_dynamics, q, qd, tau),
+            twin.step(u),
+        ]
+        for key, triple in values.items():
+            for a, b in combinations(triple, 2):
+                errors[key] = max(errors[key], float(np.max(np.abs(a - b))))
+    return errors
+
+
+def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
+    """Compare all robots; trial 0 uses the nominal parameters, later trials random ones."""
+    rng = make_rng(seed)
+    per_robot: dict[str, dict[str, float]] = {}
+    for name in robot_names():
+        spec = robot_spec(name)
+        if trial_index > 0:
+            spec = random_parameters(spec, rng)
+        per_robot[name] = compare_robot(spec, rng, int(config["states"]))
+    metrics = {
+        f"{key}_err": max(errs[key] for errs in per_robot.values()) for key in QUANTITIES
+    }
+    return {"metrics": metrics, "per_robot": per_robot, "nominal": trial_index == 0}
+
+
+def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
+    """Largest disagreement over all trials, per quantity, and overall."""
+    metrics = {
+        f"{key}_err": max(float(r["metrics"][f"{key}_err"]) for r in records) for key in QUANTITIES
+    }
+    metrics["max_err"] = max(metrics.values())
+    metrics["robots"] = float(len(robot_names()))
+    return metrics
+
+
+def make_figures(
+    records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
+) -> list[Path]:
+    """Bar chart: largest disagreement per robot and quantity (log scale), with the 1e-9 line."""
+    names = list(robot_names())
+    fig = new_figure(figsize=(9, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / len(QUANTITIES)
+    floor = 1e-17
+    for k, key in enumerate(QUANTITIES):
+        vals = [max(max(float(r["per_robot"][n][key]) for r in records), floor) for n in names]
+        ax.bar(np.arange(len(names)) + (k - len(QUANTITIES) / 2 + 0.5) * width, vals, width,
+               label=key)
+    ax.axhline(1e-9, color="k", ls="--", lw=1, label="1e-9 tolerance")
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(names)), names)
+    ax.set_ylabel("max |difference| (CasADi, Pinocchio, MuJoCo)")
+    ax.set_title(f"models-crosscheck over {len(records)} parameter set(s)")
+    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    return [save_figure(fig, out_dir / "models_crosscheck.png")]
+
+
+register(
+    Experiment(
+        name="models-crosscheck",
+        description="CasADi, Pinocchio and MuJoCo models of every robot agree (M, b, qdd, c, J_c)",
+        budgets={
+            "smoke": {"trials": 2, "states": 4},
+            "default": {"trials": 6, "states": 40},
+            "paper": {"trials": 20, "states": 200},
+        },
+        run_trial=run_trial,
+        aggregate=aggregate,
+        make_figures=make_figures,
+        thesis_location="DESIGN.md 'One source of truth' (no thesis values)",
+    )
+)

@@ -1,0 +1,1 @@
+"""Regression shared by value functions and model learning: locally weighted regression (LWR)."""

@@ -1,0 +1,1 @@
+"""Planning Movement Primitives (ch. 8.2): via-point cost, parameters, primitive, evaluation."""

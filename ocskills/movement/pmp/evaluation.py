@@ -1,0 +1,140 @@
+r"""Exact and batched evaluation of time-varying affine policies on affine systems.
+
+Both movement primitives of the via-point task are time-varying affine state feedback laws on
+a linear system: the PMP's ``u_t = k_t + K_t x_t`` (eq. (8.5)) and a DMP tracked by the PD law,
+``u_t = k_pos (y_t - q_t) + k_vel (yd_t - qd_t)``, i.e. ``K_t = -[k_pos, k_vel]``,
+``k_t = k_pos y_t + k_vel yd_t``. With additive Gaussian control noise (the applied control is
+``u_t + eps_t``, ``eps_t ~ N(0, diag(sigma^2))``) the state stays Gaussian,
+
+.. math:: \mu_{t+1} = (A_t + B_t K_t) \mu_t + B_t k_t + c_t, \qquad
+          \Sigma_{t+1} = (A_t + B_t K_t) \Sigma_t (A_t + B_t K_t)^T
+          + B_t \operatorname{diag}(\sigma^2) B_t^T,
+
+and the expected value of a diagonal quadratic cost ``sum_t (x_t - g_t)^T W_t (x_t - g_t) +
+u_t^T H_t u_t`` (charged on the applied control; e.g. a
+:class:`~ocskills.movement.pmp.viapoint_cost.ViaPointCost`) is exact:
+
+.. math:: E[C] = \sum_t \big[(\mu_t - g_t)^T W_t (\mu_t - g_t) + tr(W_t \Sigma_t)\big]
+          + \sum_t \big[\bar u_t^T H_t \bar u_t + tr(H_t (K_t \Sigma_t K_t^T
+          + \operatorname{diag}(\sigma^2)))\big], \quad \bar u_t = k_t + K_t \mu_t .
+
+:func:`simulate_affine_policy` runs many noisy roll-outs of the same law side by side (one
+vectorised step per time step), without control limits.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.exceptions import ShapeError
+from ocskills.core.shapes import FloatArray, check_array
+
+
+def _check_system(
+    A: Any, B: Any, c: Any, K: Any, k: Any
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    Aa = check_array("A", A, ndim=3)
+    T, n_x = Aa.shape[0], Aa.shape[1]
+    Aa = check_array("A", Aa, (T, n_x, n_x))
+    Ba = check_array("B", B, (T, n_x, None))
+    n_u = Ba.shape[2]
+    ca = np.zeros((T, n_x)) if c is None else check_array("c", c, (T, n_x))
+    Ka = check_array("K", K, (T, n_u, n_x))
+    ka = check_array("k", k, (T, n_u))
+    return Aa, Ba, ca, Ka, ka
+
+
+def affine_policy_moments(
+    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, control_std: Any = 0.0
+) -> tuple[FloatArray, FloatArray]:
+    """State means (T + 1, n_x) and covariances (T + 1, n_x, n_x) of the law under noise.
+
+    Parameters
+    ----------
+    A, B, c : array_like, shapes (T, n_x, n_x), (T, n_x, n_u), (T, n_x) or None
+        ``x_{t+1} = A_t x_t + B_t u_t + c_t``.
+    K, k : array_like, shapes (T, n_u, n_x), (T, n_u)
+        The law ``u_t = k_t + K_t x_t``.
+    x0 : array_like, shape (n_x,)
+        Deterministic initial state.
+    control_std : float or array_like, shape (n_u,)
+        Standard deviation of the additive control noise.
+    """
+    Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
+    T, n_x = ca.shape
+    n_u = Ba.shape[2]
+    Su = np.diag(np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,)) ** 2)
+    mu = np.zeros((T + 1, n_x))
+    S = np.zeros((T + 1, n_x, n_x))
+    mu[0] = check_array("x0", x0, (n_x,))
+    for t in range(T):
+        F = Aa[t] + Ba[t] @ Ka[t]
+        mu[t + 1] = F @ mu[t] + Ba[t] @ ka[t] + ca[t]
+        S[t + 1] = F @ S[t] @ F.T + Ba[t] @ Su @ Ba[t].T
+    return mu, S
+
+
+def expected_affine_policy_cost(
+    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, state_weights: Any, x_ref: Any,
+    control_weights: Any, control_std: Any = 0.0,
+) -> float:
+    """Exact expected cost of the law (module docstring) for diagonal quadratic weights.
+
+    Parameters
+    ----------
+    A, B, c, K, k, x0, control_std
+        As in :func:`affine_policy_moments`.
+    state_weights, x_ref : array_like, shape (T + 1, n_x)
+        Diagonals of ``W_t`` and references ``g_t`` (e.g. ``ViaPointCost.state_weights``,
+        ``ViaPointCost.x_ref``).
+    control_weights : array_like, shape (T, n_u)
+        Diagonals of ``H_t``.
+    """
+    Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
+    T, n_x = ca.shape
+    n_u = Ba.shape[2]
+    W = check_array("state_weights", state_weights, (T + 1, n_x))
+    G = check_array("x_ref", x_ref, (T + 1, n_x))
+    H = check_array("control_weights", control_weights, (T, n_u))
+    std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
+    mu, S = affine_policy_moments(Aa, Ba, ca, Ka, ka, x0, std)
+    var_x = np.einsum("tii->ti", S)
+    state = np.sum(W * ((mu - G) ** 2 + var_x))
+    u_mean = ka + np.einsum("tux,tx->tu", Ka, mu[:-1])
+    var_u = np.einsum("tux,txy,tuy->tu", Ka, S[:-1], Ka) + std**2
+    return float(state + np.sum(H * (u_mean**2 + var_u)))
+
+
+def simulate_affine_policy(
+    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, noise: Any
+) -> tuple[FloatArray, FloatArray]:
+    """Batched noisy roll-outs: ``u_t = k_t + K_t x_t + eps_t`` applied, no limits.
+
+    Parameters
+    ----------
+    A, B, c, K, k, x0
+        As in :func:`affine_policy_moments`.
+    noise : array_like, shape (n, T, n_u)
+        Control noise ``eps`` of each roll-out (zeros for noise-free roll-outs).
+
+    Returns
+    -------
+    X : ndarray, shape (n, T + 1, n_x)
+    U : ndarray, shape (n, T, n_u)
+        Applied controls (including the noise).
+    """
+    Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
+    T, n_x = ca.shape
+    eps = check_array("noise", noise, ndim=3)
+    if eps.shape[1:] != (T, Ba.shape[2]):
+        raise ShapeError("noise", (None, T, Ba.shape[2]), eps.shape)
+    n = eps.shape[0]
+    X = np.zeros((n, T + 1, n_x))
+    U = np.zeros_like(eps)
+    X[:, 0] = check_array("x0", x0, (n_x,))
+    for t in range(T):
+        U[:, t] = ka[t] + X[:, t] @ Ka[t].T + eps[:, t]
+        X[:, t + 1] = X[:, t] @ Aa[t].T + U[:, t] @ Ba[t].T + ca[t]
+    return X, U

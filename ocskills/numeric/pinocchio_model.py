@@ -1,0 +1,228 @@
+r"""Numeric rigid-body model of a robot with Pinocchio, built from the robot's URDF.
+
+Notation (shared with the CasADi and MuJoCo models): ``q`` (n,) joint angles [rad] in URDF joint
+order from the base outwards, ``qd`` (n,) joint velocities [rad/s], ``tau`` (n,) joint torques
+[Nm]; the equations of motion are
+
+.. math:: M(q)\,\ddot q + b(q, \dot q) = \tau, \qquad \tau = S u,
+
+with mass matrix ``M``, bias forces ``b`` (Coriolis, centrifugal and gravity) and the actuation
+matrix ``S`` (n, n_u) that maps the torques ``u`` of the actuated joints to joint torques.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ocskills.core.exceptions import ModelError, UnknownNameError
+from ocskills.core.shapes import FloatArray, check_array
+from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.robots.model_files import urdf_joint_efforts, validate_urdf_text
+
+#: Joint limit [rad] given to continuous URDF joints rewritten as revolute joints.
+CONTINUOUS_LIMIT = 1.0e9
+
+
+def revolute_urdf_text(text: str) -> str:
+    """Rewrite every ``continuous`` joint of a URDF as ``revolute`` with very large limits.
+
+    Pinocchio represents a continuous joint by ``(cos q, sin q)`` (``nq = 2``, ``nv = 1``); as a
+    revolute joint with limits ``+-CONTINUOUS_LIMIT`` it has ``nq = nv = 1`` and identical
+    dynamics, so ``q`` is the plain joint angle.
+
+    Raises
+    ------
+    ModelError
+        If the text is not a valid URDF (see :func:`validate_urdf_text`).
+    """
+    root = validate_urdf_text(text)
+    for joint in root.findall("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit", {"effort": "0.0", "velocity": "1000.0"})
+        limit.set("lower", repr(-CONTINUOUS_LIMIT))
+        limit.set("upper", repr(CONTINUOUS_LIMIT))
+    return ET.tostring(root, encoding="unicode")
+
+
+class PinocchioModel:
+    """Mass matrix, bias forces, forward/inverse dynamics and kinematics of a fixed-base chain.
+
+    Build with :meth:`from_spec` or :meth:`from_urdf`. All methods take ``q`` and ``qd`` of
+    shape (n,) and raise :class:`~ocskills.core.exceptions.ShapeError` /
+    :class:`~ocskills.core.exceptions.NonFiniteError` for bad inputs.
+
+    Parameters
+    ----------
+    urdf : str
+        URDF text (continuous joints allowed).
+    gravity : float
+        Gravitational acceleration [m/s^2] along -z.
+    actuated : sequence of str, optional
+        Names of the actuated joints; by default the joints with a positive URDF effort limit.
+    """
+
+    def __init__(
+        self, urdf: str, gravity: float = 9.81, actuated: Sequence[str] | None = None
+    ) -> None:
+        text = revolute_urdf_text(urdf)
+        try:
+            self.model = pin.buildModelFromXML(text)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"Pinocchio cannot build the model from the URDF: {exc}") from exc
+        if self.model.nq != self.model.nv:
+            raise ModelError(
+                f"only 1-DoF revolute/prismatic joints are supported (nq={self.model.nq}, "
+                f"nv={self.model.nv})"
+            )
+        self.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        self.data = self.model.createData()
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
+        efforts = urdf_joint_efforts(urdf)
+        if actuated is None:
+            actuated = [j for j in self.joint_names if efforts.get(j, 0.0) > 0.0]
+        for j in actuated:
+            if j not in self.joint_names:
+                raise UnknownNameError("joint", j, self.joint_names)
+        self.actuated_joints: tuple[int, ...] = tuple(
+            i for i, j in enumerate(self.joint_names) if j in set(actuated)
+        )
+        self.torque_limits: FloatArray = np.array(
+            [efforts.get(self.joint_names[i], 0.0) for i in self.actuated_joints]
+        )
+        self.frame_names: tuple[str, ...] = tuple(f.name for f in self.model.frames)
+
+    # -- constructors -------------------------------------------------------------------
+    @classmethod
+    def from_spec(cls, spec: PlanarChainSpec) -> PinocchioModel:
+        """Model of a spec, built from ``spec.to_urdf()`` with ``spec.gravity``."""
+        names = [spec.joint_names[i] for i in spec.actuated_joints]
+        model = cls(spec.to_urdf(), gravity=spec.gravity, actuated=names)
+        if model.joint_names != spec.joint_names:
+            raise ModelError(
+                f"Pinocchio joint order {model.joint_names} differs from the spec's "
+                f"{spec.joint_names}"
+            )
+        return model
+
+    @classmethod
+    def from_urdf(
+        cls, text: str, actuated: Sequence[str] | None = None, gravity: float = 9.81
+    ) -> PinocchioModel:
+        """Model from URDF text; ``actuated`` defaults to joints with a positive effort."""
+        return cls(text, gravity=gravity, actuated=actuated)
+
+    # -- sizes ----------------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return int(self.model.nv)
+
+    @property
+    def n_u(self) -> int:
+        """Number of actuated joints."""
+        return len(self.actuated_joints)
+
+    @property
+    def actuation_matrix(self) -> FloatArray:
+        """``S`` (n, n_u) with ``tau = S u``."""
+        s = np.zeros((self.n_joints, self.n_u))
+        for col, i in enumerate(self.actuated_joints):
+            s[i, col] = 1.0
+        return s
+
+    # -- checks ---------------------------------------------------------------------------
+    def _vec(self, name: str, value: Any) -> FloatArray:
+        return np.ascontiguousarray(check_array(name, value, (self.n_joints,)))
+
+    def _frame_id(self, name: str) -> int:
+        if name not in self.frame_names or name == "universe":
+            raise UnknownNameError("frame", name, [f for f in self.frame_names if f != "universe"])
+        return int(self.model.getFrameId(name))
+
+    # -- dynamics -------------------------------------------------------------------------
+    def mass_matrix(self, q: Any) -> FloatArray:
+        """Joint-space mass matrix ``M(q)`` (n, n) [kg m^2], symmetric.
+
+        ``pin.crba`` fills only the upper triangle; it is mirrored here.
+        """
+        qv = self._vec("q", q)
+        m = np.array(pin.crba(self.model, self.data, qv)).reshape(self.n_joints, self.n_joints)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def bias(self, q: Any, qd: Any) -> FloatArray:
+        """Bias forces ``b(q, qd) = C(q, qd) qd + g(q)`` (n,) [Nm] (``pin.nonLinearEffects``)."""
+        qv, vv = self._vec("q", q), self._vec("qd", qd)
+        return np.array(pin.nonLinearEffects(self.model, self.data, qv, vv))
+
+    def gravity_torque(self, q: Any) -> FloatArray:
+        """Gravity part ``g(q)`` of the bias forces (n,) [Nm]."""
+        qv = self._vec("q", q)
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, qv))
+
+    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> FloatArray:
+        """Joint accelerations ``qdd = M^-1 (tau - b)`` (n,) [rad/s^2] (``pin.aba``).
+
+        ``tau`` are joint torques (n,) [Nm]; use ``actuation_matrix @ u`` for actuator torques.
+        """
+        qv, vv, tv = self._vec("q", q), self._vec("qd", qd), self._vec("tau", tau)
+        return np.array(pin.aba(self.model, self.data, qv, vv, tv))
+
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> FloatArray:
+        """Joint torques ``tau = M qdd + b`` (n,) [Nm] (``pin.rnea``)."""
+        qv, vv, av = self._vec("q", q), self._vec("qd", qd), self._vec("qdd", qdd)
+        return np.array(pin.rnea(self.model, self.data, qv, vv, av))
+
+    def state_derivative(self, x: Any, u: Any) -> FloatArray:
+        """``xdot = [qd, qdd]`` (2n,) for the state ``x = [q, qd]`` and actuator torques ``u``."""
+        n = self.n_joints
+        xv = check_array("x", x, (2 * n,))
+        uv = check_array("u", u, (self.n_u,))
+        qdd = self.forward_dynamics(xv[:n], xv[n:], self.actuation_matrix @ uv)
+        return np.concatenate([xv[n:], qdd])
+
+    # -- kinematics -----------------------------------------------------------------------
+    def com(self, q: Any) -> FloatArray:
+        """Center of mass of the whole robot in the world frame (3,) [m]."""
+        qv = self._vec("q", q)
+        return np.array(pin.centerOfMass(self.model, self.data, qv))
+
+    def com_jacobian(self, q: Any) -> FloatArray:
+        """Jacobian ``d com / d q`` (3, n) [m/rad]."""
+        qv = self._vec("q", q)
+        jac = pin.jacobianCenterOfMass(self.model, self.data, qv)
+        return np.array(jac).reshape(3, self.n_joints)
+
+    def frame_position(self, name: str, q: Any) -> FloatArray:
+        """World position of a frame (a link, ``{link}_tip``, a joint) (3,) [m].
+
+        Raises
+        ------
+        UnknownNameError
+            For a frame name the model does not have; the message lists the frames.
+        """
+        fid = self._frame_id(name)
+        qv = self._vec("q", q)
+        pin.framesForwardKinematics(self.model, self.data, qv)
+        return np.array(self.data.oMf[fid].translation)
+
+    def frame_jacobian(self, name: str, q: Any) -> FloatArray:
+        """Translational Jacobian of a frame's origin in world axes, ``d p / d q`` (3, n) [m/rad].
+
+        The linear rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
+        """
+        fid = self._frame_id(name)
+        qv = self._vec("q", q)
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, qv, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        # Pinocchio returns an (m, 1) matrix as a 1-D array: restore the shape.
+        return np.array(jac).reshape(6, self.n_joints)[:3, :]
