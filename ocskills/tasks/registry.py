@@ -8,9 +8,20 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
+
+if TYPE_CHECKING:  # the task modules are imported on first use only
+    from ocskills.tasks.arm3_reach import Arm3Reach
+    from ocskills.tasks.balance2 import Balance2Push
+    from ocskills.tasks.balance4 import Balance4Push
+    from ocskills.tasks.base import EpisodicTask
+    from ocskills.tasks.cannon import CannonTask
+    from ocskills.tasks.puddle_dynamic import DynamicPuddleWorld
+    from ocskills.tasks.puddle_static import StaticPuddleWorld
+    from ocskills.tasks.swingup import AcrobotSwingUp, DoublePendulumSwingUp, PendulumSwingUp
+    from ocskills.tasks.viapoint import ViaPointTask
 
 #: name -> (module, class, fixed keyword arguments)
 _TASKS: dict[str, tuple[str, str, dict[str, Any]]] = {
@@ -58,7 +69,35 @@ def task_options(name: str) -> tuple[str, ...]:
     )
 
 
-def make_task(name: str, **options: Any) -> Any:
+@overload
+def make_task(name: Literal["pendulum-swingup"], **options: Any) -> PendulumSwingUp: ...
+@overload
+def make_task(name: Literal["acrobot-swingup"], **options: Any) -> AcrobotSwingUp: ...
+@overload
+def make_task(
+    name: Literal["double-pendulum-swingup"], **options: Any
+) -> DoublePendulumSwingUp: ...
+@overload
+def make_task(name: Literal["puddle-static"], **options: Any) -> StaticPuddleWorld: ...
+@overload
+def make_task(
+    name: Literal["puddle-dynamic-2d", "puddle-dynamic-3d"], **options: Any
+) -> DynamicPuddleWorld: ...
+@overload
+def make_task(name: Literal["viapoint-1d"], **options: Any) -> ViaPointTask: ...
+@overload
+def make_task(name: Literal["balance2-push"], **options: Any) -> Balance2Push: ...
+@overload
+def make_task(name: Literal["balance4-push"], **options: Any) -> Balance4Push: ...
+@overload
+def make_task(name: Literal["cannon"], **options: Any) -> CannonTask: ...
+@overload
+def make_task(name: Literal["arm3-reach"], **options: Any) -> Arm3Reach: ...
+@overload
+def make_task(name: str, **options: Any) -> EpisodicTask | CannonTask: ...
+
+
+def make_task(name: str, **options: Any) -> EpisodicTask | CannonTask:
     """Build a task by name with its thesis defaults, overridden by ``options``.
 
     Parameters
@@ -74,6 +113,11 @@ def make_task(name: str, **options: Any) -> Any:
         Unknown task name (the message lists the valid names).
     ConfigError
         Unknown option or invalid option value.
+
+    Returns
+    -------
+    EpisodicTask or CannonTask
+        The task; type checkers see the concrete class of each literal name.
     """
     cls = task_class(name)
     valid = task_options(name)
@@ -82,4 +126,5 @@ def make_task(name: str, **options: Any) -> Any:
         raise ConfigError(
             f"task {name!r} has no option(s) {', '.join(bad)}; valid options: {', '.join(valid)}"
         )
-    return cls(**_TASKS[name][2], **options)
+    task: EpisodicTask | CannonTask = cls(**_TASKS[name][2], **options)
+    return task

@@ -282,3 +282,25 @@ def test_constrained_policy_in_mujoco() -> None:
     assert rep.commanded_violation == 0.0 and rep.applied_violation == 0.0
     assert np.mean(np.isclose(np.abs(rep.model.controls), 4.0, atol=1e-12, rtol=0)) > 0.05
     assert rep.mujoco_cost == pytest.approx(rep.model_cost, rel=1e-8)
+
+
+def test_solve_filters_only_the_backend_notices(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The backend's two expected notices are filtered; any other warning reaches the caller.
+    import warnings
+
+    problem = build_id_qp(np.eye(1), np.zeros(1), [1.0], None, -5.0, 5.0)
+    real = qpsolvers.solve_problem
+
+    def noisy(*args: object, **kwargs: object) -> object:
+        warnings.warn("OSQP exited with status 'solved inaccurate'", UserWarning, stacklevel=1)
+        warnings.warn("The default value of raise_error will change", PendingDeprecationWarning,
+                      stacklevel=1)
+        warnings.warn("something else went wrong", RuntimeWarning, stacklevel=1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", noisy)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sol = solve_id_qp(problem)
+    assert [str(w.message) for w in caught] == ["something else went wrong"]
+    np.testing.assert_allclose(sol.u, [1.0], atol=1e-9)  # qdd_des = 1 with M = 1, b = 0

@@ -47,8 +47,10 @@ def test_ch8_balance4_smoke(tmp_path: Path) -> None:
     assert saved["metrics"]["mujoco_cost_gap"] < 1e-6
     for name in FIGURES:
         assert (tmp_path / "ch8-balance4" / name).is_file(), name
-    # the thesis' numbers are references only, never our metrics
-    assert saved["metrics"]["best_pmp_cost"] != 307.0
+    # our metric is the best of our trials' evaluations; the thesis' value is kept apart
+    trial_costs = [trial["metrics"]["pmp_cost"] for trial in saved["trials"]]
+    assert saved["metrics"]["best_pmp_cost"] == min(trial_costs)
+    assert saved["reference"]["best_pmp_cost"] == 307.0
     # the sweep: the smaller push with Table 8.6, the full push with the shoulder impulse
     assert "sweep_pmp_cost_F10" in saved["metrics"]
     assert "sweep_pmp_cost_shoulder_push_F25" in saved["metrics"]

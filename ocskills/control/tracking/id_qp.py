@@ -287,7 +287,13 @@ def solve_id_qp(problem: IdQpProblem, solver: str = "osqp", **options: Any) -> I
     backend = Problem(sp.csc_matrix(P), q, lb=lb, ub=ub)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            # The two warnings the backend gives for outcomes handled below: OSQP 1.x's notice
+            # about its future ``raise_error`` default, and qpsolvers' echo of a non-optimal
+            # OSQP status (reported as an IdQpError with that status).
+            warnings.filterwarnings(
+                "ignore", "The default value of raise_error", PendingDeprecationWarning
+            )
+            warnings.filterwarnings("ignore", "OSQP exited with status", UserWarning)
             sol = qpsolvers.solve_problem(backend, solver=solver, **opts)
     except Exception as exc:  # any backend failure (qpsolvers, OSQPException, ...)
         raise IdQpError(
