@@ -16,14 +16,14 @@ def _random_viapoints(rng: np.random.Generator, m: int = 6, n_dof: int = 3):
 
 
 @pytest.mark.parametrize("boundary", ["clamped", "natural"])
-def test_interpolates_via_points(boundary):
+def test_interpolates_via_points(boundary) -> None:
     rng = np.random.default_rng(0)
     times, points = _random_viapoints(rng)
     y, _, _ = evaluate_spline(fit_cubic_spline(times, points, boundary), times)
     np.testing.assert_allclose(y, points, rtol=0, atol=1e-12)  # tolerance 1e-12
 
 
-def test_clamped_boundary_velocities():
+def test_clamped_boundary_velocities() -> None:
     rng = np.random.default_rng(1)
     times, points = _random_viapoints(rng)
     v0, v1 = rng.normal(size=3), rng.normal(size=3)
@@ -36,14 +36,14 @@ def test_clamped_boundary_velocities():
     np.testing.assert_allclose(yd0, 0.0, atol=1e-10)
 
 
-def test_natural_boundary_zero_acceleration():
+def test_natural_boundary_zero_acceleration() -> None:
     rng = np.random.default_rng(2)
     times, points = _random_viapoints(rng)
     _, _, ydd = evaluate_spline(fit_cubic_spline(times, points, "natural"), times[[0, -1]])
     np.testing.assert_allclose(ydd, 0.0, atol=1e-9)  # tolerance 1e-9
 
 
-def test_continuity_of_derivatives_at_interior_knots():
+def test_continuity_of_derivatives_at_interior_knots() -> None:
     rng = np.random.default_rng(3)
     times, points = _random_viapoints(rng)
     spline = fit_cubic_spline(times, points)
@@ -60,7 +60,7 @@ def test_continuity_of_derivatives_at_interior_knots():
     assert np.max(jumps) > 1e-3
 
 
-def test_derivatives_match_finite_differences():
+def test_derivatives_match_finite_differences() -> None:
     rng = np.random.default_rng(4)
     times, points = _random_viapoints(rng)
     spline = fit_cubic_spline(times, points, "clamped", 0.3, -0.2)
@@ -74,7 +74,7 @@ def test_derivatives_match_finite_differences():
     np.testing.assert_allclose((yd_p - yd_m) / (2 * h), ydd, atol=1e-5)
 
 
-def test_rests_outside_the_via_point_interval():
+def test_rests_outside_the_via_point_interval() -> None:
     times = np.array([0.1, 0.3, 0.6])
     points = np.array([[0.0], [1.0], [-0.5]])
     y, yd, ydd = evaluate_spline(fit_cubic_spline(times, points, "natural"), [0.0, 0.05, 1.0])
@@ -89,7 +89,7 @@ def test_rests_outside_the_via_point_interval():
     np.testing.assert_allclose(yd_grid[3], yd_end[0], atol=1e-9)  # tolerance 1e-9
 
 
-def test_desired_trajectory_grid_and_shapes():
+def test_desired_trajectory_grid_and_shapes() -> None:
     rng = np.random.default_rng(5)
     times, points = _random_viapoints(rng, m=4, n_dof=2)
     prim = SplinePrimitive(times, points)
@@ -103,7 +103,7 @@ def test_desired_trajectory_grid_and_shapes():
     np.testing.assert_allclose(y[-1], points[-1], atol=1e-12)  # resting past t_{m-1}
 
 
-def test_vector_round_trip_positions_and_durations():
+def test_vector_round_trip_positions_and_durations() -> None:
     rng = np.random.default_rng(6)
     times, points = _random_viapoints(rng, m=5, n_dof=2)
     prim = SplinePrimitive(times, points, fix_start=True, fix_end=True, learn_durations=True,
@@ -126,7 +126,7 @@ def test_vector_round_trip_positions_and_durations():
     np.testing.assert_allclose(y, moved.points, atol=1e-12)  # still interpolates; 1e-12
 
 
-def test_parameter_layout_without_durations():
+def test_parameter_layout_without_durations() -> None:
     points = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]])
     prim = SplinePrimitive([0.0, 0.5, 1.0], points)  # first via-point fixed by default
     np.testing.assert_array_equal(prim.to_vector(), [2.0, 3.0, 4.0, 5.0])
@@ -134,7 +134,7 @@ def test_parameter_layout_without_durations():
     assert free_all.n_params == 6
 
 
-def test_tracked_by_inverse_dynamics_controller():
+def test_tracked_by_inverse_dynamics_controller() -> None:
     """The spline is a desired trajectory for the tracking controllers of ch. 5.2.6."""
     from ocskills.control.tracking.controllers import InverseDynamicsPolicy
 
@@ -162,7 +162,7 @@ def test_tracked_by_inverse_dynamics_controller():
     assert err < 1e-3  # [m]; feed-forward + PD on a zero-order hold, dt = 1 ms
 
 
-def test_bad_inputs_raise_package_errors():
+def test_bad_inputs_raise_package_errors() -> None:
     with pytest.raises(ConfigError, match="strictly increasing"):
         fit_cubic_spline([0.0, 0.5, 0.5], np.zeros((3, 1)))
     with pytest.raises(ConfigError, match="strictly increasing"):

@@ -32,7 +32,7 @@ def _nonnegative_data(seed: int = 0):
     return M, C, M @ C
 
 
-def test_nmf_recovers_a_known_factorisation():
+def test_nmf_recovers_a_known_factorisation() -> None:
     M, C, A = _nonnegative_data()
     fit = fit_synergies_nmf(A, K, seed=0)
     assert fit.vaf > 0.999  # exact rank-4 non-negative data
@@ -48,7 +48,7 @@ def test_nmf_recovers_a_known_factorisation():
     np.testing.assert_allclose(fit.activation(fit.C), fit.M @ fit.C)
 
 
-def test_vaf_increases_with_the_number_of_synergies():
+def test_vaf_increases_with_the_number_of_synergies() -> None:
     _, _, A = _nonnegative_data(1)
     noisy = A + np.random.default_rng(2).uniform(0.0, 0.3, A.shape)
     curve = vaf_curve(noisy, 8, "nmf")
@@ -63,13 +63,13 @@ def test_vaf_increases_with_the_number_of_synergies():
     assert np.all(pca[:8] >= curve - 1e-9)
 
 
-def test_choose_n_synergies_finds_the_true_number():
+def test_choose_n_synergies_finds_the_true_number() -> None:
     _, _, A = _nonnegative_data()
     assert choose_n_synergies(A, threshold=0.995) == K
     assert choose_n_synergies(A, threshold=0.995, method="pca") == K
 
 
-def test_pca_synergies_of_signed_data():
+def test_pca_synergies_of_signed_data() -> None:
     rng = np.random.default_rng(3)
     M = rng.normal(size=(D, 3))
     A = M @ rng.normal(size=(3, 200))
@@ -85,7 +85,7 @@ def test_pca_synergies_of_signed_data():
     assert 1.0 - fit2.vaf == pytest.approx(s[2] ** 2 / np.sum(s**2), rel=1e-9)
 
 
-def test_coefficients_for_given_synergies():
+def test_coefficients_for_given_synergies() -> None:
     M, C, A = _nonnegative_data(4)
     np.testing.assert_allclose(synergy_coefficients(M, A), C, atol=1e-9)  # NNLS, exact data
     signed = M @ np.random.default_rng(5).normal(size=(K, 50))
@@ -93,7 +93,7 @@ def test_coefficients_for_given_synergies():
     np.testing.assert_allclose(M @ c, signed, atol=1e-10)  # least squares, exact data
 
 
-def test_synthesize_and_vaf():
+def test_synthesize_and_vaf() -> None:
     M, C, A = _nonnegative_data()
     np.testing.assert_allclose(synchronous_activation(M, C), A, atol=0)
     np.testing.assert_allclose(synchronous_activation(M, C[:, 0]), A[:, 0], atol=0)
@@ -102,7 +102,7 @@ def test_synthesize_and_vaf():
     assert vaf(A, 0.5 * A) == pytest.approx(0.75, abs=1e-14)
 
 
-def test_bad_inputs_raise_package_errors():
+def test_bad_inputs_raise_package_errors() -> None:
     _, _, A = _nonnegative_data()
     signed = A - A.mean()
     with pytest.raises(BoundsError, match="non-negative"):

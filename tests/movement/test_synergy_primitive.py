@@ -17,7 +17,7 @@ def _waveforms(seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(0.1, 1.0, (K, D, L))
 
 
-def test_integer_shifts_equal_the_synthesis():
+def test_integer_shifts_equal_the_synthesis() -> None:
     W = _waveforms()
     c = np.array([0.5, 1.0, 2.0])
     shifts = np.array([-3, 10, 27])  # cut at the start, inside, cut at the end
@@ -26,7 +26,7 @@ def test_integer_shifts_equal_the_synthesis():
     np.testing.assert_allclose(prim.activation(), expected, atol=1e-14)
 
 
-def test_fractional_shifts_interpolate_linearly_and_continuously():
+def test_fractional_shifts_interpolate_linearly_and_continuously() -> None:
     W = _waveforms(1)
     c = np.array([1.0, 0.7, 1.3])
     base = np.array([-6.0, 4.0, 22.0])  # includes a synergy entering at the episode start
@@ -43,7 +43,7 @@ def test_fractional_shifts_interpolate_linearly_and_continuously():
         assert np.max(np.abs(hi - lo)) < 1e-5  # Lipschitz: max |dW| * 2 eps
 
 
-def test_vector_round_trip_bounds_and_policy():
+def test_vector_round_trip_bounds_and_policy() -> None:
     W = _waveforms(2)
     prim = SynergyPrimitive(W, [1.0, 2.0, 0.0], [0.0, 5.5, -2.0], N, coefficient_upper=3.0)
     w = prim.to_vector()
@@ -59,7 +59,7 @@ def test_vector_round_trip_bounds_and_policy():
     np.testing.assert_array_equal(prim.act(np.zeros(5), N + 4), np.zeros(D))  # past the episode
 
 
-def test_bad_inputs_raise_package_errors():
+def test_bad_inputs_raise_package_errors() -> None:
     W = _waveforms(3)
     prim = SynergyPrimitive(W, np.ones(K), np.zeros(K), N)
     with pytest.raises(BoundsError, match="outside its bounds"):

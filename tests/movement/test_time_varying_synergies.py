@@ -53,7 +53,7 @@ def _naive(W, C, onsets, N):
     return X
 
 
-def test_synthesize_matches_the_definition_including_cut_synergies():
+def test_synthesize_matches_the_definition_including_cut_synergies() -> None:
     rng = np.random.default_rng(0)
     W = rng.uniform(size=(3, 4, 6))
     C = rng.uniform(size=(5, 3))
@@ -65,7 +65,7 @@ def test_synthesize_matches_the_definition_including_cut_synergies():
     np.testing.assert_allclose(one_episode, X[1], atol=0)
 
 
-def test_cross_correlation_matches_the_definition():
+def test_cross_correlation_matches_the_definition() -> None:
     rng = np.random.default_rng(1)
     R = rng.normal(size=(2, 3, 12))
     W = rng.uniform(size=(2, 3, 4))
@@ -80,7 +80,7 @@ def test_cross_correlation_matches_the_definition():
                 assert phi[s, i, j] == pytest.approx(np.sum(R[s] * shifted), abs=1e-10)
 
 
-def test_steps_at_the_true_solution():
+def test_steps_at_the_true_solution() -> None:
     W, C, onsets, X = _episodes(2)
     # the coefficients of the true onsets are the true ones (exact data; tolerance 1e-9)
     np.testing.assert_allclose(fit_coefficients(X, W, onsets), C, atol=1e-9)
@@ -90,7 +90,7 @@ def test_steps_at_the_true_solution():
     assert np.max(np.abs(find_onsets(X, W) - onsets)) <= 1
 
 
-def test_multiplicative_update_keeps_non_negativity_and_does_not_increase_the_error():
+def test_multiplicative_update_keeps_non_negativity_and_does_not_increase_the_error() -> None:
     W, C, onsets, X = _episodes(3)
     Wk = np.random.default_rng(4).uniform(0.1, 1.0, W.shape)
     errors = []
@@ -104,7 +104,7 @@ def test_multiplicative_update_keeps_non_negativity_and_does_not_increase_the_er
 
 
 @pytest.mark.parametrize(("seed", "n_synergies"), [(5, 2), (6, 3)])
-def test_fit_recovers_synergies_onsets_and_scalings(seed, n_synergies):
+def test_fit_recovers_synergies_onsets_and_scalings(seed, n_synergies) -> None:
     W, C, onsets, X = _episodes(seed, K=n_synergies)
     L = W.shape[2]
     fit = fit_time_varying_synergies(X, n_synergies, L, seed=0, n_init=2)
@@ -119,7 +119,7 @@ def test_fit_recovers_synergies_onsets_and_scalings(seed, n_synergies):
     assert fit.reconstruction(X.shape[2]).shape == X.shape
 
 
-def test_fit_on_noisy_data():
+def test_fit_on_noisy_data() -> None:
     W, C, onsets, X = _episodes(7)
     noisy = X + np.abs(np.random.default_rng(8).normal(0.0, 0.02, X.shape))
     fit = fit_time_varying_synergies(noisy, 3, W.shape[2], seed=1, n_init=2)
@@ -130,7 +130,7 @@ def test_fit_on_noisy_data():
     assert np.max(np.abs(fit.onsets[:, perm] - onsets)) <= 1  # [samples]
 
 
-def test_polish_onsets_repairs_onsets_off_by_one_sample():
+def test_polish_onsets_repairs_onsets_off_by_one_sample() -> None:
     W, C, onsets, X = _episodes(12)
     off = onsets + np.random.default_rng(13).integers(-1, 2, onsets.shape)
     assert np.any(off != onsets)
@@ -139,14 +139,14 @@ def test_polish_onsets_repairs_onsets_off_by_one_sample():
     np.testing.assert_array_equal(polish_onsets(X, W, off + 5, previous=onsets), onsets)
 
 
-def test_single_episode_input():
+def test_single_episode_input() -> None:
     W, C, onsets, X = _episodes(14, K=2, S=1)
     fit = fit_time_varying_synergies(X[0], 2, W.shape[2], seed=0, n_init=1, max_iter=5)
     assert fit.coefficients.shape == (1, 2) and fit.onsets.shape == (1, 2)
     assert fit.W.shape == W.shape
 
 
-def test_shift_synergy_moves_content_and_compensates_onsets():
+def test_shift_synergy_moves_content_and_compensates_onsets() -> None:
     W, _, onsets, _ = _episodes(9)
     Wn, on = shift_synergy(W, onsets, 1, 2, 60)
     np.testing.assert_array_equal(Wn[1, :, 2:], W[1, :, :-2])
@@ -156,14 +156,14 @@ def test_shift_synergy_moves_content_and_compensates_onsets():
     np.testing.assert_array_equal(on[:, [0, 2]], onsets[:, [0, 2]])
 
 
-def test_r_squared():
+def test_r_squared() -> None:
     _, _, _, X = _episodes(10)
     assert r_squared(X, X) == 1.0
     mean = X.mean(axis=(0, 2), keepdims=True) * np.ones_like(X)
     assert r_squared(X, mean) == pytest.approx(0.0, abs=1e-12)  # the per-muscle mean: R^2 = 0
 
 
-def test_bad_inputs_raise_package_errors():
+def test_bad_inputs_raise_package_errors() -> None:
     W, C, onsets, X = _episodes(11)
     with pytest.raises(BoundsError, match="non-negative"):
         fit_time_varying_synergies(X - 0.1, 3, 15)
