@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-from typing import TYPE_CHECKING, Any, Literal, overload
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple, overload
 
-from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.core.exceptions import ConfigError
+from ocskills.core.registry import Registry
 
 if TYPE_CHECKING:  # the task modules are imported on first use only
     from ocskills.tasks.arm3_reach import Arm3Reach
@@ -23,25 +24,49 @@ if TYPE_CHECKING:  # the task modules are imported on first use only
     from ocskills.tasks.swingup import AcrobotSwingUp, DoublePendulumSwingUp, PendulumSwingUp
     from ocskills.tasks.viapoint import ViaPointTask
 
-#: name -> (module, class, fixed keyword arguments)
-_TASKS: dict[str, tuple[str, str, dict[str, Any]]] = {
-    "pendulum-swingup": ("ocskills.tasks.swingup", "PendulumSwingUp", {}),
-    "acrobot-swingup": ("ocskills.tasks.swingup", "AcrobotSwingUp", {}),
-    "double-pendulum-swingup": ("ocskills.tasks.swingup", "DoublePendulumSwingUp", {}),
-    "puddle-static": ("ocskills.tasks.puddle_static", "StaticPuddleWorld", {}),
-    "puddle-dynamic-2d": ("ocskills.tasks.puddle_dynamic", "DynamicPuddleWorld", {"dim": 2}),
-    "puddle-dynamic-3d": ("ocskills.tasks.puddle_dynamic", "DynamicPuddleWorld", {"dim": 3}),
-    "viapoint-1d": ("ocskills.tasks.viapoint", "ViaPointTask", {}),
-    "balance2-push": ("ocskills.tasks.balance2", "Balance2Push", {}),
-    "balance4-push": ("ocskills.tasks.balance4", "Balance4Push", {}),
-    "cannon": ("ocskills.tasks.cannon", "CannonTask", {}),
-    "arm3-reach": ("ocskills.tasks.arm3_reach", "Arm3Reach", {}),
-}
+
+
+class TaskEntry(NamedTuple):
+    """Where a task class lives and the keyword arguments fixed by its name."""
+
+    module: str
+    cls: str
+    fixed: dict[str, Any]
+
+
+#: The tasks of the thesis, in the order of its chapters.
+TASKS: Registry[TaskEntry] = Registry("task", sort=False)
+
+
+def register_task(
+    name: str, module: str, cls: str, fixed: dict[str, Any] | None = None, *, replace: bool = False
+) -> TaskEntry:
+    """Make ``make_task(name)`` build ``module.cls(**fixed, **options)``.
+
+    The module is imported when the task is first built, not now.
+    """
+    return TASKS.add(name, TaskEntry(module, cls, dict(fixed or {})), replace=replace)
+
+
+for _name, _module, _cls, _fixed in (
+    ("pendulum-swingup", "ocskills.tasks.swingup", "PendulumSwingUp", {}),
+    ("acrobot-swingup", "ocskills.tasks.swingup", "AcrobotSwingUp", {}),
+    ("double-pendulum-swingup", "ocskills.tasks.swingup", "DoublePendulumSwingUp", {}),
+    ("puddle-static", "ocskills.tasks.puddle_static", "StaticPuddleWorld", {}),
+    ("puddle-dynamic-2d", "ocskills.tasks.puddle_dynamic", "DynamicPuddleWorld", {"dim": 2}),
+    ("puddle-dynamic-3d", "ocskills.tasks.puddle_dynamic", "DynamicPuddleWorld", {"dim": 3}),
+    ("viapoint-1d", "ocskills.tasks.viapoint", "ViaPointTask", {}),
+    ("balance2-push", "ocskills.tasks.balance2", "Balance2Push", {}),
+    ("balance4-push", "ocskills.tasks.balance4", "Balance4Push", {}),
+    ("cannon", "ocskills.tasks.cannon", "CannonTask", {}),
+    ("arm3-reach", "ocskills.tasks.arm3_reach", "Arm3Reach", {}),
+):
+    register_task(_name, _module, _cls, _fixed)
 
 
 def task_names() -> tuple[str, ...]:
     """Names accepted by :func:`make_task`."""
-    return tuple(_TASKS)
+    return TASKS.names()
 
 
 def task_class(name: str) -> type:
@@ -52,18 +77,15 @@ def task_class(name: str) -> type:
     UnknownNameError
         If ``name`` is not one of :func:`task_names`.
     """
-    try:
-        module, cls, _ = _TASKS[name]
-    except KeyError:
-        raise UnknownNameError("task", name, _TASKS) from None
-    cls_obj: type = getattr(importlib.import_module(module), cls)
+    entry = TASKS.get(name)
+    cls_obj: type = getattr(importlib.import_module(entry.module), entry.cls)
     return cls_obj
 
 
 def task_options(name: str) -> tuple[str, ...]:
     """Option names accepted by ``make_task(name, ...)``."""
     cls = task_class(name)
-    fixed = _TASKS[name][2]
+    fixed = TASKS.get(name).fixed
     return tuple(
         f.name for f in dataclasses.fields(cls) if f.init and f.name not in fixed
     )
@@ -126,5 +148,5 @@ def make_task(name: str, **options: Any) -> EpisodicTask | CannonTask:
         raise ConfigError(
             f"task {name!r} has no option(s) {', '.join(bad)}; valid options: {', '.join(valid)}"
         )
-    task: EpisodicTask | CannonTask = cls(**_TASKS[name][2], **options)
+    task: EpisodicTask | CannonTask = cls(**TASKS.get(name).fixed, **options)
     return task

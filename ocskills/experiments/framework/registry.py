@@ -25,11 +25,10 @@ from pathlib import Path
 from types import ModuleType
 from typing import overload
 
-from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.core.exceptions import ConfigError
+from ocskills.core.registry import Registry
 from ocskills.experiments.framework.experiment import Experiment
 
-_REGISTRY: dict[str, Experiment] = {}
-_CATALOG_LOADED = False
 BUILTIN_MODULES = (
     "ocskills.experiments.validation.models_crosscheck",
     "ocskills.experiments.validation.control_validation",
@@ -37,6 +36,9 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch08_pmp.balance4.experiment",
     "ocskills.experiments.demo.experiment",
 )
+
+#: Every experiment known to ``ocskills reproduce``.
+EXPERIMENTS: Registry[Experiment] = Registry("experiment", BUILTIN_MODULES)
 
 
 @overload
@@ -75,33 +77,18 @@ def register(
     exp = experiment if isinstance(experiment, Experiment) else experiment()
     if not isinstance(exp, Experiment):
         raise ConfigError(f"register() needs an Experiment or a factory of one, got {exp!r}")
-    if exp.name in _REGISTRY and _REGISTRY[exp.name] is not exp and not replace:
-        raise ConfigError(
-            f"an experiment named {exp.name!r} is already registered; choose another name"
-        )
-    _REGISTRY[exp.name] = exp
+    EXPERIMENTS.add(exp.name, exp, replace=replace)
     return experiment
 
 
 def unregister(name: str) -> None:
     """Remove ``name`` from the registry (no error if absent); meant for tests."""
-    _REGISTRY.pop(name, None)
-
-
-def _load_catalog() -> None:
-    """Import every module of :data:`BUILTIN_MODULES` once (they register experiments)."""
-    global _CATALOG_LOADED
-    if _CATALOG_LOADED:
-        return
-    for module in BUILTIN_MODULES:
-        importlib.import_module(module)
-    _CATALOG_LOADED = True
+    EXPERIMENTS.remove(name)
 
 
 def experiment_names() -> tuple[str, ...]:
     """Names of all registered experiments, sorted."""
-    _load_catalog()
-    return tuple(sorted(_REGISTRY))
+    return EXPERIMENTS.names()
 
 
 def get_experiment(name: str) -> Experiment:
@@ -112,17 +99,12 @@ def get_experiment(name: str) -> Experiment:
     UnknownNameError
         If no experiment has that name; the message lists the valid names.
     """
-    if name not in _REGISTRY:  # plugins registered already need no catalog import
-        _load_catalog()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise UnknownNameError("experiment", str(name), _REGISTRY) from None
+    return EXPERIMENTS.get(name)
 
 
 def all_experiments() -> list[Experiment]:
     """All registered experiments, sorted by name."""
-    return [_REGISTRY[n] for n in experiment_names()]
+    return [EXPERIMENTS.get(n) for n in experiment_names()]
 
 
 def load_plugin(spec: str | os.PathLike[str]) -> ModuleType:
