@@ -77,7 +77,7 @@ def small_biped() -> TreeSpec:
     (``{side}_hip_roll``), ``{side}_thigh`` (``{side}_hip_pitch``), ``{side}_shank``
     (``{side}_knee``), ``{side}_foot`` (``{side}_ankle_pitch``). Frames: ``torso_top``, a rotated
     ``imu`` on the torso, ``{side}_sole`` and ``{side}_sole_{front,back}_{left,right}``. With
-    ``q = 0`` the legs are straight and the soles 0.2355 m below the pelvis origin.
+    ``q = 0`` the legs are straight and the soles 0.2955 m below the pelvis origin.
     """
     bodies = [
         BodySpec("pelvis", inertial=box_inertial(0.5, (0.06, 0.14, 0.06))),

@@ -1,4 +1,4 @@
-"""The robots of the thesis, each defined once as a :class:`PlanarChainSpec`.
+"""The robots of the thesis, each defined once as a :class:`PlanarChainSpec`, and the test trees.
 
 Parameters the thesis gives are used verbatim; the others are documented choices (see
 ``models/README.md``). ``robot_spec(name)`` returns the spec; its URDF is ``models/{name}.urdf``.
@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from ocskills.core.exceptions import UnknownNameError
+from ocskills.robots.biped import small_biped
 from ocskills.robots.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
+from ocskills.robots.tree_spec import TreeSpec
 
 
 def _rod(mass: float, length: float) -> float:
@@ -183,3 +185,28 @@ def robot_spec(name: str) -> PlanarChainSpec:
     except KeyError:
         raise UnknownNameError("robot", name, ROBOTS) from None
 
+
+
+#: Kinematic trees (:class:`~ocskills.robots.tree_spec.TreeSpec`); not thesis robots yet.
+TREE_ROBOTS = {
+    "small_biped": small_biped,
+}
+
+
+def tree_robot_names() -> tuple[str, ...]:
+    """Names of the built-in kinematic trees."""
+    return tuple(TREE_ROBOTS)
+
+
+def tree_robot_spec(name: str) -> TreeSpec:
+    """The spec of a built-in kinematic tree.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``name`` is not one of :func:`tree_robot_names`.
+    """
+    try:
+        return TREE_ROBOTS[name]()
+    except KeyError:
+        raise UnknownNameError("tree robot", name, TREE_ROBOTS) from None

@@ -47,11 +47,15 @@ def joint_permutation(source: Sequence[str], target: Sequence[str]) -> np.ndarra
     Raises
     ------
     UnknownNameError
-        If the two name lists are not permutations of each other.
+        For a target name that is not in ``source``.
+    ConfigError
+        If the two lists are not permutations of each other (duplicates, extra names).
     """
-    if sorted(source) != sorted(target) or len(set(source)) != len(source):
-        missing = sorted(set(target) ^ set(source)) or ["(duplicates)"]
-        raise UnknownNameError("joint", missing[0], source)
+    for name in target:
+        if name not in source:
+            raise UnknownNameError("joint", name, source)
+    if sorted(source) != sorted(target):
+        raise ConfigError(f"joint lists {list(source)} and {list(target)} are not permutations")
     index = {name: i for i, name in enumerate(source)}
     return np.array([index[name] for name in target], dtype=int)
 

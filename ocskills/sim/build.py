@@ -72,6 +72,71 @@ def _urdf_and_gravity(
     )
 
 
+def load_urdf_mjspec(urdf: str, dt: float, integrator: str, gravity: float) -> mujoco.MjSpec:
+    """``MjSpec`` of URDF text with the time step, gravity ``(0, 0, -g)`` and integrator set.
+
+    Raises
+    ------
+    ConfigError
+        Bad ``dt`` or integrator name.
+    ModelError
+        Malformed URDF, or MuJoCo cannot load it.
+    """
+    if not (np.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt must be a positive finite time step [s], got {dt}")
+    if integrator not in INTEGRATORS:
+        raise ConfigError(f"unknown integrator {integrator!r}; valid: {', '.join(INTEGRATORS)}")
+    try:
+        spec = mujoco.MjSpec.from_string(mujoco_urdf_text(urdf))
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo cannot load the URDF: {exc}") from exc
+    # The URDF's own visuals were discarded on loading; keep the geoms added in code
+    # (MuJoCo would discard contact-free display geoms as "visual").
+    spec.compiler.discardvisual = False
+    spec.option.timestep = float(dt)
+    spec.option.gravity = np.array([0.0, 0.0, -gravity])
+    spec.option.integrator = INTEGRATORS[integrator]
+    return spec
+
+
+def prepare_joints(spec: mujoco.MjSpec, joint_limits: bool) -> None:
+    """Check that no joint has armature, damping or friction loss; set the limit flags.
+
+    Actuator force limits come from the actuators, not from the joints; ``joint_limits=False``
+    marks every joint unlimited (its range is kept for reference).
+
+    Raises
+    ------
+    ModelError
+        For a joint with non-zero armature, damping or friction loss.
+    """
+    for joint in spec.joints:
+        extra = [np.asarray(joint.armature), np.asarray(joint.damping),
+                 np.asarray(joint.frictionloss)]
+        if any(np.any(v != 0.0) for v in extra):
+            raise ModelError(
+                f"joint {joint.name!r}: armature, damping and frictionloss must be zero"
+            )
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if not joint_limits:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def add_motor(spec: mujoco.MjSpec, joint: str, effort: float) -> mujoco.MjsActuator:
+    """A torque motor on ``joint`` (``tau = u``, gear 1), ``ctrlrange = forcerange = +-effort``."""
+    act = spec.add_actuator()
+    act.set_to_motor()
+    act.name = joint
+    act.target = joint
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    act.gear = np.array([1.0, 0, 0, 0, 0, 0])
+    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.ctrlrange = np.array([-effort, effort])
+    act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.forcerange = np.array([-effort, effort])
+    return act
+
+
 def _add_visuals(spec: mujoco.MjSpec) -> None:
     """Capsules from each moving body's origin to its child bodies, and a floor plane."""
     floor = spec.worldbody.add_geom()
@@ -144,37 +209,13 @@ def build_mjspec(
     ConfigError
         Bad ``dt`` or integrator name.
     """
-    if not (np.isfinite(dt) and dt > 0):
-        raise ConfigError(f"dt must be a positive finite time step [s], got {dt}")
-    if integrator not in INTEGRATORS:
-        raise ConfigError(f"unknown integrator {integrator!r}; valid: {', '.join(INTEGRATORS)}")
     urdf, g = _urdf_and_gravity(spec_or_urdf, gravity)
-    try:
-        spec = mujoco.MjSpec.from_string(mujoco_urdf_text(urdf))
-    except ValueError as exc:
-        raise ModelError(f"MuJoCo cannot load the URDF: {exc}") from exc
-    # The URDF's own visuals were discarded on loading; keep the display geoms added below
-    # (MuJoCo would discard them as "visual": they have no contacts).
-    spec.compiler.discardvisual = False
-    spec.option.timestep = float(dt)
-    spec.option.gravity = np.array([0.0, 0.0, -g])
-    spec.option.integrator = INTEGRATORS[integrator]
-
+    spec = load_urdf_mjspec(urdf, dt, integrator, g)
     efforts = urdf_joint_efforts(urdf)
     joint_names = [j.name for j in spec.joints]
     if actuated is None:
         actuated = [j for j in joint_names if efforts.get(j, 0.0) > 0.0]
-    for joint in spec.joints:
-        extra = [np.asarray(joint.armature), np.asarray(joint.damping),
-                 np.asarray(joint.frictionloss)]
-        if any(np.any(v != 0.0) for v in extra):
-            raise ModelError(
-                f"joint {joint.name!r}: armature, damping and frictionloss must be zero"
-            )
-        # Actuator force limits come from the motors below, not from the joint.
-        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
-        if not joint_limits:
-            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    prepare_joints(spec, joint_limits)
 
     _add_visuals(spec)
 
@@ -184,16 +225,7 @@ def build_mjspec(
         effort = efforts.get(name, 0.0)
         if effort <= 0:
             raise ModelError(f"actuated joint {name!r} needs a positive URDF effort limit")
-        act = spec.add_actuator()
-        act.set_to_motor()
-        act.name = name
-        act.target = name
-        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.gear = np.array([1.0, 0, 0, 0, 0, 0])
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.ctrlrange = np.array([-effort, effort])
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = np.array([-effort, effort])
+        add_motor(spec, name, effort)
 
     for name in joint_names:
         for stype, suffix in ((mujoco.mjtSensor.mjSENS_JOINTPOS, "pos"),

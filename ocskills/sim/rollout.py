@@ -47,6 +47,17 @@ def check_step(data: mujoco.MjData, before: tuple[int, ...], step: int) -> None:
         raise DivergenceError(f"MuJoCo state became non-finite at step {step}")
 
 
+def sensor_readings(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, FloatArray]:
+    """Every sensor's reading at the state of ``data`` (after ``mj_forward``), by sensor name."""
+    mujoco.mj_forward(model, data)
+    out = {}
+    for i in range(model.nsensor):
+        sensor = model.sensor(i)
+        adr, dim = int(sensor.adr[0]), int(sensor.dim[0])
+        out[sensor.name] = np.array(data.sensordata[adr: adr + dim])
+    return out
+
+
 def set_state(model: mujoco.MjModel, data: mujoco.MjData, x: FloatArray) -> None:
     """Reset ``data`` to ``x = [q, qd]`` (time 0, no controls, no applied forces)."""
     mujoco.mj_resetData(model, data)

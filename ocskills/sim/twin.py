@@ -204,13 +204,7 @@ class MujocoTwin:
 
     def sensors(self) -> dict[str, FloatArray]:
         """Sensor readings at the current state (after ``mj_forward``), by sensor name."""
-        mujoco.mj_forward(self.model, self.data)
-        out = {}
-        for i in range(self.model.nsensor):
-            sensor = self.model.sensor(i)
-            adr, dim = int(sensor.adr[0]), int(sensor.dim[0])
-            out[sensor.name] = np.array(self.data.sensordata[adr: adr + dim])
-        return out
+        return _rollout.sensor_readings(self.model, self.data)
 
     # -- model queries (scratch data) -----------------------------------------------------
     def _forward(self, q: Any, qd: Any | None = None, tau: Any | None = None) -> mujoco.MjData:

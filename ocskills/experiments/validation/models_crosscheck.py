@@ -11,7 +11,14 @@ nominal parameters, trial ``i > 0`` with random link lengths in [0.3, 1.5] m and
 * one semi-implicit Euler step of length ``dt`` (MuJoCo's ``Euler`` integrator).
 
 The metrics are the largest absolute disagreements over all robots, states and model pairs.
-The thesis has no such numbers: this is the foundation every reproduction stands on.
+
+The kinematic trees (:func:`~ocskills.robots.catalog.tree_robot_names`, floating base) are
+compared between Pinocchio (free-flyer) and MuJoCo (free joint) at random configurations (base
+position in [-1, 1]^3 m, a uniformly random orientation, joints inside their ranges): the mass
+matrix and the CoM Jacobian in MuJoCo's velocity coordinates (``M_mj = T^T M_pin T``,
+``J_mj = J_pin T``, :mod:`ocskills.robots.floating_base`), the CoM and the pose (4, 4) of every
+frame; metrics ``tree_{quantity}_err`` and their maximum ``tree_max_err`` (``max_err`` covers the
+chains). The thesis has no such numbers: this is the foundation every reproduction stands on.
 """
 
 from __future__ import annotations
@@ -23,18 +30,30 @@ from typing import Any
 
 import numpy as np
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import make_rng
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.experiments.framework.registry import register
 from ocskills.numeric.pinocchio_model import PinocchioModel
-from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
+from ocskills.robots.catalog import (
+    random_parameters,
+    robot_names,
+    robot_spec,
+    tree_robot_names,
+    tree_robot_spec,
+)
 from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.robots.floating_base import joint_permutation, pinocchio_from_mujoco_q, velocity_map
+from ocskills.robots.tree_spec import TreeSpec
+from ocskills.sim.tree_twin import TreeTwin
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
 
 #: Quantities compared, in the order of the metrics.
 QUANTITIES = ("mass_matrix", "bias", "forward_dynamics", "com", "com_jacobian", "step")
+#: Quantities compared on the kinematic trees (Pinocchio against MuJoCo).
+TREE_QUANTITIES = ("mass_matrix", "com", "com_jacobian", "frame_pose")
 #: Time step of the compared integration step [s].
 STEP_DT = 0.01
 
@@ -96,6 +115,48 @@ def compare_robot(
     return errors
 
 
+def random_tree_qpos(spec: TreeSpec, rng: np.random.Generator) -> np.ndarray:
+    """Random MuJoCo ``qpos``: base in [-1, 1]^3 m, uniform orientation, joints inside ranges.
+
+    Continuous joints are drawn in [-pi, pi]; a fixed base has no free-joint part.
+    """
+    lo, hi = spec.joint_limits
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    margin = 0.02 * (hi - lo)
+    base: list[np.ndarray] = []
+    if spec.floating_base:
+        quat = rng.normal(size=4)
+        base = [rng.uniform(-1.0, 1.0, size=3), quat / np.linalg.norm(quat)]
+    return np.concatenate([*base, rng.uniform(lo + margin, hi - margin)])
+
+
+def compare_tree(spec: TreeSpec, rng: np.random.Generator, n_states: int) -> dict[str, float]:
+    """Largest Pinocchio-MuJoCo disagreement of every tree quantity over ``n_states`` states."""
+    if not spec.floating_base:
+        raise ConfigError(f"compare_tree expects a floating-base tree; {spec.name!r} is fixed")
+    pino = PinocchioModel.from_spec(spec)
+    twin = TreeTwin.from_spec(spec)
+    perm = joint_permutation(twin.joint_names, pino.joint_names)
+    errors = dict.fromkeys(TREE_QUANTITIES, 0.0)
+    for _ in range(n_states):
+        qpos = random_tree_qpos(spec, rng)
+        q = pinocchio_from_mujoco_q(qpos, perm)
+        t = velocity_map(qpos, perm)
+        pairs = {
+            "mass_matrix": (t.T @ pino.mass_matrix(q) @ t, twin.mass_matrix(qpos)),
+            "com": (pino.com(q), twin.com(qpos)),
+            "com_jacobian": (pino.com_jacobian(q) @ t, twin.com_jacobian(qpos)),
+            "frame_pose": (
+                np.stack([pino.frame_placement(f, q) for f in spec.frame_names]),
+                np.stack([twin.frame_placement(f, qpos) for f in spec.frame_names]),
+            ),
+        }
+        for key, (a, b) in pairs.items():
+            errors[key] = max(errors[key], float(np.max(np.abs(a - b))))
+    return errors
+
+
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """Compare all robots; trial 0 uses the nominal parameters, later trials random ones."""
     rng = make_rng(seed)
@@ -108,7 +169,14 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     metrics = {
         f"{key}_err": max(errs[key] for errs in per_robot.values()) for key in QUANTITIES
     }
-    return {"metrics": metrics, "per_robot": per_robot, "nominal": trial_index == 0}
+    per_tree = {
+        name: compare_tree(tree_robot_spec(name), rng, int(config["states"]))
+        for name in tree_robot_names()
+    }
+    for key in TREE_QUANTITIES:
+        metrics[f"tree_{key}_err"] = max(errs[key] for errs in per_tree.values())
+    return {"metrics": metrics, "per_robot": per_robot, "per_tree": per_tree,
+            "nominal": trial_index == 0}
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
@@ -118,35 +186,53 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     }
     metrics["max_err"] = max(metrics.values())
     metrics["robots"] = float(len(robot_names()))
+    for key in TREE_QUANTITIES:
+        metrics[f"tree_{key}_err"] = max(float(r["metrics"][f"tree_{key}_err"]) for r in records)
+    metrics["tree_max_err"] = max(metrics[f"tree_{key}_err"] for key in TREE_QUANTITIES)
+    metrics["trees"] = float(len(tree_robot_names()))
     return metrics
+
+
+def _bars(ax: Any, records: Sequence[Mapping[str, Any]], group: str,
+          names: Sequence[str], quantities: Sequence[str]) -> None:
+    """Grouped bars (log scale) of the largest disagreement per robot and quantity."""
+    width = 0.8 / len(quantities)
+    floor = 1e-17
+    for k, key in enumerate(quantities):
+        vals = [max(max(float(r[group][n][key]) for r in records), floor) for n in names]
+        ax.bar(np.arange(len(names)) + (k - len(quantities) / 2 + 0.5) * width, vals, width,
+               label=key)
+    ax.axhline(1e-9, color="k", ls="--", lw=1, label="1e-9 tolerance")
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(names)), names)
+    ax.legend(fontsize=7, ncol=4, loc="upper left")
 
 
 def make_figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
 ) -> list[Path]:
-    """Bar chart: largest disagreement per robot and quantity (log scale), with the 1e-9 line."""
-    names = list(robot_names())
-    fig = new_figure(figsize=(9, 4))
-    ax = fig.add_subplot(1, 1, 1)
-    width = 0.8 / len(QUANTITIES)
-    floor = 1e-17
-    for k, key in enumerate(QUANTITIES):
-        vals = [max(max(float(r["per_robot"][n][key]) for r in records), floor) for n in names]
-        ax.bar(np.arange(len(names)) + (k - len(QUANTITIES) / 2 + 0.5) * width, vals, width,
-               label=key)
-    ax.axhline(1e-9, color="k", ls="--", lw=1, label="1e-9 tolerance")
-    ax.set_yscale("log")
-    ax.set_xticks(np.arange(len(names)), names)
+    """Bar charts: largest disagreement per robot and quantity (log scale), with the 1e-9 line.
+
+    Left the planar chains (CasADi, Pinocchio, MuJoCo), right the floating-base trees
+    (Pinocchio, MuJoCo).
+    """
+    fig = new_figure(figsize=(12, 4))
+    grid = fig.add_gridspec(1, 2, width_ratios=(3, 1))
+    ax = fig.add_subplot(grid[0, 0])
+    _bars(ax, records, "per_robot", robot_names(), QUANTITIES)
     ax.set_ylabel("max |difference| (CasADi, Pinocchio, MuJoCo)")
     ax.set_title(f"models-crosscheck over {len(records)} parameter set(s)")
-    ax.legend(fontsize=7, ncol=4, loc="upper left")
+    ax_tree = fig.add_subplot(grid[0, 1])
+    _bars(ax_tree, records, "per_tree", tree_robot_names(), TREE_QUANTITIES)
+    ax_tree.set_title("floating-base trees (Pinocchio, MuJoCo)")
     return [save_figure(fig, out_dir / "models_crosscheck.png")]
 
 
 register(
     Experiment(
         name="models-crosscheck",
-        description="CasADi, Pinocchio and MuJoCo models of every robot agree (M, b, qdd, c, J_c)",
+        description="CasADi, Pinocchio and MuJoCo models of every robot agree (M, b, qdd, c, J_c;"
+                    " trees: M, c, J_c, frame poses)",
         budgets={
             "smoke": {"trials": 2, "states": 4},
             "default": {"trials": 6, "states": 40},
