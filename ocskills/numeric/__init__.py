@@ -1,1 +1,1 @@
-"""Numeric rigid-body models of the robot descriptions (Pinocchio)."""
+"""Numeric rigid-body models of the robot descriptions (Pinocchio, placo)."""

@@ -7,6 +7,7 @@ from pathlib import Path
 from ocskills.experiments import read_results, run_experiment
 
 QUANTITIES = ("mass_matrix", "bias", "forward_dynamics", "com", "com_jacobian", "step")
+TREE_QUANTITIES = ("mass_matrix", "com", "com_jacobian", "frame_pose")
 
 
 def test_models_crosscheck_smoke(tmp_path: Path) -> None:
@@ -15,9 +16,17 @@ def test_models_crosscheck_smoke(tmp_path: Path) -> None:
     for key in QUANTITIES:
         # tolerance 1e-9 absolute (issue 2); values are typically 1e-16 .. 1e-11
         assert 0.0 <= result.metrics[f"{key}_err"] < 1e-9, key
+    for key in TREE_QUANTITIES:
+        # Pinocchio (free-flyer) vs MuJoCo (free joint) on the floating-base trees: 1e-9 absolute
+        assert 0.0 <= result.metrics[f"tree_{key}_err"] < 1e-9, key
+    assert result.metrics["tree_max_err"] == max(
+        result.metrics[f"tree_{key}_err"] for key in TREE_QUANTITIES)
+    assert result.metrics["trees"] == 1.0
+    assert result.metrics["max_err"] == max(result.metrics[f"{key}_err"] for key in QUANTITIES)
     saved = read_results(result.results_path)
     assert saved["metrics"]["max_err"] == result.metrics["max_err"]
     assert (tmp_path / "models-crosscheck" / "models_crosscheck.png").is_file()
     # trial 0 nominal, trial 1 random parameters: both compared for every robot
     assert [r["nominal"] for r in result.records] == [True, False]
     assert len(result.records[1]["per_robot"]) == 6
+    assert list(result.records[1]["per_tree"]) == ["small_biped"]
