@@ -265,10 +265,7 @@ class PinocchioModel:
         UnknownNameError
             For a frame name the model does not have; the message lists the frames.
         """
-        fid = self._frame_id(name)
-        qv = self._q(q)
-        pin.framesForwardKinematics(self.model, self.data, qv)
-        return np.array(self.data.oMf[fid].translation)
+        return self.frame_placement(name, q)[:3, 3]
 
     def frame_placement(self, name: str, q: Any) -> FloatArray:
         """World pose of a frame as a homogeneous transform ``[[R, p], [0, 1]]`` (4, 4) [m].

@@ -6,6 +6,9 @@ Parameters the thesis gives are used verbatim; the others are documented choices
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from typing import TypeVar
+
 import numpy as np
 
 from ocskills.core.exceptions import UnknownNameError
@@ -90,6 +93,8 @@ def balancer2() -> PlanarChainSpec:
     )
 
 
+SpecT = TypeVar("SpecT", PlanarChainSpec, TreeSpec)
+
 #: Body height [m] and mass [kg] of the 4-link humanoid of ch. 8.3.2.
 HUMANOID_HEIGHT = 2.0
 HUMANOID_MASS = 70.0
@@ -167,6 +172,15 @@ def random_parameters(spec: PlanarChainSpec, rng: np.random.Generator) -> Planar
     )
 
 
+def _build(table: Mapping[str, Callable[[], SpecT]], kind: str, name: str) -> SpecT:
+    """The spec ``table[name]()``; :class:`UnknownNameError` naming ``kind`` if there is none."""
+    try:
+        factory = table[name]
+    except KeyError:
+        raise UnknownNameError(kind, name, table) from None
+    return factory()
+
+
 def robot_names() -> tuple[str, ...]:
     """Names of the built-in robots."""
     return tuple(ROBOTS)
@@ -180,10 +194,7 @@ def robot_spec(name: str) -> PlanarChainSpec:
     UnknownNameError
         If ``name`` is not one of :func:`robot_names`.
     """
-    try:
-        return ROBOTS[name]()
-    except KeyError:
-        raise UnknownNameError("robot", name, ROBOTS) from None
+    return _build(ROBOTS, "robot", name)
 
 
 
@@ -206,7 +217,4 @@ def tree_robot_spec(name: str) -> TreeSpec:
     UnknownNameError
         If ``name`` is not one of :func:`tree_robot_names`.
     """
-    try:
-        return TREE_ROBOTS[name]()
-    except KeyError:
-        raise UnknownNameError("tree robot", name, TREE_ROBOTS) from None
+    return _build(TREE_ROBOTS, "tree robot", name)

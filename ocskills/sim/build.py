@@ -137,13 +137,19 @@ def add_motor(spec: mujoco.MjSpec, joint: str, effort: float) -> mujoco.MjsActua
     return act
 
 
-def _add_visuals(spec: mujoco.MjSpec) -> None:
-    """Capsules from each moving body's origin to its child bodies, and a floor plane."""
+def add_floor(spec: mujoco.MjSpec) -> mujoco.MjsGeom:
+    """A floor plane ``floor`` at z = 0 (10 m x 10 m); its contact flags are left to the caller."""
     floor = spec.worldbody.add_geom()
     floor.name = "floor"
     floor.type = mujoco.mjtGeom.mjGEOM_PLANE
     floor.size = np.array([5.0, 5.0, 0.1])
     floor.rgba = np.array([0.8, 0.8, 0.8, 1.0])
+    return floor
+
+
+def _add_visuals(spec: mujoco.MjSpec) -> None:
+    """Capsules from each moving body's origin to its child bodies, and a floor plane."""
+    add_floor(spec)
     for geom_body in spec.bodies:
         if not geom_body.joints:
             continue

@@ -28,7 +28,7 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.robots.tree_spec import TreeSpec, Vec3
 from ocskills.robots.urdf import rpy_matrix
-from ocskills.sim.build import add_motor, load_urdf_mjspec, prepare_joints
+from ocskills.sim.build import add_floor, add_motor, load_urdf_mjspec, prepare_joints
 
 #: Name of the free joint of a floating base.
 FREE_JOINT = "root"
@@ -61,11 +61,7 @@ def anchor(spec: TreeSpec, name: str, xyz: Vec3 = (0, 0, 0),
 
 
 def _add_contacts(mjspec: mujoco.MjSpec, spec: TreeSpec) -> None:
-    floor = mjspec.worldbody.add_geom()
-    floor.name = "floor"
-    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
-    floor.size = np.array([5.0, 5.0, 0.1])
-    floor.rgba = np.array([0.8, 0.8, 0.8, 1.0])
+    add_floor(mjspec)
     for contact in spec.contacts:
         body, pos, rot = anchor(spec, contact.frame, contact.xyz, contact.rpy)
         geom = mjspec.body(body).add_geom()
