@@ -16,16 +16,16 @@ from ocskills.robots.floating_base import (
     velocity_map,
 )
 from ocskills.robots.model_files import load_urdf_text, validate_urdf_text, write_models
-from ocskills.robots.tree_spec import (
+from ocskills.robots.tree_elements import (
     BodySpec,
     ContactBoxSpec,
     FrameSpec,
     InertialSpec,
     JointSpec,
     SensorSpec,
-    TreeSpec,
     box_inertial,
 )
+from ocskills.robots.tree_spec import TreeSpec
 from ocskills.robots.urdf import UrdfJoint, UrdfLink, UrdfTree, parse_urdf
 from ocskills.robots.urdf_writer import tree_to_urdf
 

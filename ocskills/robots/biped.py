@@ -9,15 +9,15 @@ placo and MuJoCo on a tree with a floating base and rotated frames.
 
 from __future__ import annotations
 
-from ocskills.robots.tree_spec import (
+from ocskills.robots.tree_elements import (
     BodySpec,
     ContactBoxSpec,
     FrameSpec,
     JointSpec,
     SensorSpec,
-    TreeSpec,
     box_inertial,
 )
+from ocskills.robots.tree_spec import TreeSpec
 
 #: Sole size (forward x sideways) [m] and the height of the sole below the ankle [m].
 SOLE_SIZE = (0.095, 0.065)

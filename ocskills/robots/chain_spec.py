@@ -18,7 +18,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ocskills.core.exceptions import ModelError
-from ocskills.robots.tree_spec import BodySpec, FrameSpec, InertialSpec, JointSpec, TreeSpec
+from ocskills.robots.tree_elements import BodySpec, FrameSpec, InertialSpec, JointSpec
+from ocskills.robots.tree_spec import TreeSpec
 from ocskills.robots.urdf_writer import tree_to_urdf
 
 #: Rotational inertia [kg m^2] given to point masses: MuJoCo rejects exactly zero inertia.

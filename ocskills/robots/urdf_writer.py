@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 from xml.sax.saxutils import escape
 
 if TYPE_CHECKING:
-    from ocskills.robots.tree_spec import BodySpec, FrameSpec, TreeSpec
+    from ocskills.robots.tree_elements import BodySpec, FrameSpec
+    from ocskills.robots.tree_spec import TreeSpec
 
 
 def xml_comment(text: str) -> str:

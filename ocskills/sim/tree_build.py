@@ -26,7 +26,8 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
-from ocskills.robots.tree_spec import TreeSpec, Vec3
+from ocskills.robots.tree_elements import Vec3
+from ocskills.robots.tree_spec import TreeSpec
 from ocskills.robots.urdf import rpy_matrix
 from ocskills.sim.build import add_floor, add_motor, load_urdf_mjspec, prepare_joints
 

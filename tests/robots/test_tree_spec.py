@@ -11,16 +11,16 @@ import pytest
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.robots.biped import small_biped
 from ocskills.robots.catalog import robot_names, robot_spec, tree_robot_names, tree_robot_spec
-from ocskills.robots.tree_spec import (
+from ocskills.robots.tree_elements import (
     BodySpec,
     ContactBoxSpec,
     FrameSpec,
     InertialSpec,
     JointSpec,
     SensorSpec,
-    TreeSpec,
     box_inertial,
 )
+from ocskills.robots.tree_spec import TreeSpec
 from ocskills.robots.urdf import parse_urdf, rpy_matrix
 
 BOX = box_inertial(1.0, (0.1, 0.2, 0.3))
