@@ -148,10 +148,15 @@ class PinocchioModel:
 
     @classmethod
     def from_urdf(
-        cls, text: str, actuated: Sequence[str] | None = None, gravity: float = 9.81
+        cls,
+        text: str,
+        actuated: Sequence[str] | None = None,
+        gravity: float = 9.81,
+        *,
+        floating_base: bool = False,
     ) -> PinocchioModel:
         """Model from URDF text; ``actuated`` defaults to joints with a positive effort."""
-        return cls(text, gravity=gravity, actuated=actuated)
+        return cls(text, gravity=gravity, actuated=actuated, floating_base=floating_base)
 
     # -- sizes ----------------------------------------------------------------------------
     @property

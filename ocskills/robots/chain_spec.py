@@ -243,4 +243,5 @@ def chain_to_urdf(spec: PlanarChainSpec) -> str:
     The rotational inertia about the axis ``I`` fills ``ixx = iyy = I``; ``izz`` is tiny, which
     keeps the inertia physically valid (triangle inequality) for MuJoCo.
     """
-    return tree_to_urdf(spec.to_tree(), generator="ocskills.robots.chain_spec")
+    return tree_to_urdf(spec.to_tree(), generator="ocskills.robots.chain_spec",
+                        regenerate="ocskills.robots.model_files.write_models()")
