@@ -1,4 +1,4 @@
-"""The robots of the thesis, each defined once as a :class:`PlanarChainSpec`.
+"""The robots of the thesis, each defined once as a :class:`PlanarChainSpec`, and the test trees.
 
 Parameters the thesis gives are used verbatim; the others are documented choices (see
 ``models/README.md``). ``robot_spec(name)`` returns the spec; its URDF is ``models/{name}.urdf``.
@@ -6,10 +6,15 @@ Parameters the thesis gives are used verbatim; the others are documented choices
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from typing import TypeVar
+
 import numpy as np
 
 from ocskills.core.exceptions import UnknownNameError
+from ocskills.robots.biped import small_biped
 from ocskills.robots.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
+from ocskills.robots.tree_spec import TreeSpec
 
 
 def _rod(mass: float, length: float) -> float:
@@ -88,6 +93,8 @@ def balancer2() -> PlanarChainSpec:
     )
 
 
+SpecT = TypeVar("SpecT", PlanarChainSpec, TreeSpec)
+
 #: Body height [m] and mass [kg] of the 4-link humanoid of ch. 8.3.2.
 HUMANOID_HEIGHT = 2.0
 HUMANOID_MASS = 70.0
@@ -165,6 +172,15 @@ def random_parameters(spec: PlanarChainSpec, rng: np.random.Generator) -> Planar
     )
 
 
+def _build(table: Mapping[str, Callable[[], SpecT]], kind: str, name: str) -> SpecT:
+    """The spec ``table[name]()``; :class:`UnknownNameError` naming ``kind`` if there is none."""
+    try:
+        factory = table[name]
+    except KeyError:
+        raise UnknownNameError(kind, name, table) from None
+    return factory()
+
+
 def robot_names() -> tuple[str, ...]:
     """Names of the built-in robots."""
     return tuple(ROBOTS)
@@ -178,8 +194,27 @@ def robot_spec(name: str) -> PlanarChainSpec:
     UnknownNameError
         If ``name`` is not one of :func:`robot_names`.
     """
-    try:
-        return ROBOTS[name]()
-    except KeyError:
-        raise UnknownNameError("robot", name, ROBOTS) from None
+    return _build(ROBOTS, "robot", name)
 
+
+
+#: Kinematic trees (:class:`~ocskills.robots.tree_spec.TreeSpec`); not thesis robots yet.
+TREE_ROBOTS = {
+    "small_biped": small_biped,
+}
+
+
+def tree_robot_names() -> tuple[str, ...]:
+    """Names of the built-in kinematic trees."""
+    return tuple(TREE_ROBOTS)
+
+
+def tree_robot_spec(name: str) -> TreeSpec:
+    """The spec of a built-in kinematic tree.
+
+    Raises
+    ------
+    UnknownNameError
+        If ``name`` is not one of :func:`tree_robot_names`.
+    """
+    return _build(TREE_ROBOTS, "tree robot", name)
