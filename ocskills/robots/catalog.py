@@ -6,12 +6,11 @@ Parameters the thesis gives are used verbatim; the others are documented choices
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import TypeVar
+from collections.abc import Callable
 
 import numpy as np
 
-from ocskills.core.exceptions import UnknownNameError
+from ocskills.core.registry import Registry
 from ocskills.robots.biped import small_biped
 from ocskills.robots.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
 from ocskills.robots.tree_spec import TreeSpec
@@ -93,7 +92,6 @@ def balancer2() -> PlanarChainSpec:
     )
 
 
-SpecT = TypeVar("SpecT", PlanarChainSpec, TreeSpec)
 
 #: Body height [m] and mass [kg] of the 4-link humanoid of ch. 8.3.2.
 HUMANOID_HEIGHT = 2.0
@@ -151,14 +149,10 @@ def arm3() -> PlanarChainSpec:
     )
 
 
-ROBOTS = {
-    "pendulum": pendulum,
-    "acrobot": acrobot,
-    "double_pendulum": double_pendulum,
-    "balancer2": balancer2,
-    "balancer4": balancer4,
-    "arm3": arm3,
-}
+#: The planar robots of the thesis, in the order of its chapters.
+ROBOTS: Registry[Callable[[], PlanarChainSpec]] = Registry("robot", sort=False)
+for _factory in (pendulum, acrobot, double_pendulum, balancer2, balancer4, arm3):
+    ROBOTS.add(_factory.__name__, _factory)
 
 
 def random_parameters(spec: PlanarChainSpec, rng: np.random.Generator) -> PlanarChainSpec:
@@ -172,18 +166,9 @@ def random_parameters(spec: PlanarChainSpec, rng: np.random.Generator) -> Planar
     )
 
 
-def _build(table: Mapping[str, Callable[[], SpecT]], kind: str, name: str) -> SpecT:
-    """The spec ``table[name]()``; :class:`UnknownNameError` naming ``kind`` if there is none."""
-    try:
-        factory = table[name]
-    except KeyError:
-        raise UnknownNameError(kind, name, table) from None
-    return factory()
-
-
 def robot_names() -> tuple[str, ...]:
     """Names of the built-in robots."""
-    return tuple(ROBOTS)
+    return ROBOTS.names()
 
 
 def robot_spec(name: str) -> PlanarChainSpec:
@@ -194,19 +179,17 @@ def robot_spec(name: str) -> PlanarChainSpec:
     UnknownNameError
         If ``name`` is not one of :func:`robot_names`.
     """
-    return _build(ROBOTS, "robot", name)
-
+    return ROBOTS.get(name)()
 
 
 #: Kinematic trees (:class:`~ocskills.robots.tree_spec.TreeSpec`); not thesis robots yet.
-TREE_ROBOTS = {
-    "small_biped": small_biped,
-}
+TREE_ROBOTS: Registry[Callable[[], TreeSpec]] = Registry("tree robot", sort=False)
+TREE_ROBOTS.add("small_biped", small_biped)
 
 
 def tree_robot_names() -> tuple[str, ...]:
     """Names of the built-in kinematic trees."""
-    return tuple(TREE_ROBOTS)
+    return TREE_ROBOTS.names()
 
 
 def tree_robot_spec(name: str) -> TreeSpec:
@@ -217,4 +200,4 @@ def tree_robot_spec(name: str) -> TreeSpec:
     UnknownNameError
         If ``name`` is not one of :func:`tree_robot_names`.
     """
-    return _build(TREE_ROBOTS, "tree robot", name)
+    return TREE_ROBOTS.get(name)()

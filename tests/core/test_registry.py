@@ -75,3 +75,16 @@ def test_tasks_and_experiments_use_the_registry() -> None:
         TASKS.remove("viapoint-short")
     with pytest.raises(UnknownNameError, match="pendulum-swingup"):
         make_task("viapoint-short")
+
+
+def test_robot_catalogues_use_the_registry() -> None:
+    from ocskills.robots.catalog import ROBOTS, robot_names, robot_spec, tree_robot_spec
+
+    assert robot_names() == ROBOTS.names() == ("pendulum", "acrobot", "double_pendulum",
+                                                "balancer2", "balancer4", "arm3")
+    assert robot_spec("balancer4").name == "balancer4"
+    assert tree_robot_spec("small_biped").floating_base
+    with pytest.raises(UnknownNameError, match="valid robot names: acrobot, arm3"):
+        robot_spec("hoap2")
+    with pytest.raises(UnknownNameError, match="tree robot"):
+        tree_robot_spec("pendulum")
