@@ -8,7 +8,7 @@ describe a bad argument also derive from the matching builtin (``ValueError``, `
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 
@@ -51,6 +51,30 @@ class NonFiniteError(OcskillsError, ValueError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.name, self.indices))
+
+
+class NonFiniteCostError(NonFiniteError):
+    """Costs told to a search are NaN or infinite.
+
+    Parameters
+    ----------
+    values : mapping of int to float
+        The offending candidates' indices and costs.
+    """
+
+    def __init__(self, values: Mapping[int, float]) -> None:
+        self.values = dict(values)
+        self.name = "costs"
+        self.indices = tuple(self.values)
+        kinds = ", ".join(f"costs[{i}] = {v}" for i, v in list(self.values.items())[:5])
+        Exception.__init__(
+            self,
+            f"costs must be finite, one per candidate, got {kinds}; evaluate those candidates "
+            "again or assign them a finite penalty cost",
+        )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.values,))
 
 
 class BoundsError(OcskillsError, ValueError):

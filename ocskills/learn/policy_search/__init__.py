@@ -5,13 +5,19 @@ Notation: parameters ``theta`` (dim,) of a movement primitive inside a box ``[lo
 *exploration rate* fits all parameters; the episode cost ``C(tau)`` is always minimized,
 ``J(theta) = E[C(tau) | theta]`` (eq. (9.1)), estimated from ``K`` noisy roll-outs.
 
-- :class:`EpisodicSearch`: ask/tell interface (episode-based exploration);
-  :class:`StepBasedSearch` adds ``ask_steps`` / ``tell_rollouts`` with per-step records
-  :class:`StepRollout` (step-based exploration, eq. (9.3)).
-- :class:`AveragedEvaluator` (``K``-roll-out averages, episode counter) and
-  :class:`RolloutEvaluator` (per-step roll-outs).
+- :class:`PolicySearch`: the base of the single-situation searches (bookkeeping: iterations,
+  best so far, bounds, seeding, checkpoints); :class:`EpisodeBasedSearch` adds ``ask`` /
+  ``tell`` (episode-based exploration), :class:`StepBasedSearch` adds ``ask_steps`` /
+  ``tell_rollouts`` with per-step records :class:`StepRollout` (step-based exploration,
+  eq. (9.3)).
+- The :class:`Evaluator` protocols: :class:`EpisodeEvaluator` (costs per parameter vector,
+  e.g. :class:`AveragedEvaluator`, ``K``-roll-out averages) and :class:`StepEvaluator`
+  (per-step roll-outs, e.g. :class:`RolloutEvaluator`).
 - :func:`optimize`: the one loop, with the learning curve.
 - :class:`CMAES` (pycma) and :class:`PI2` (Theodorou et al. 2010).
+- :mod:`~ocskills.learn.policy_search.contextual`: searches over a conditional policy
+  ``pi(w | s)`` for changing situations (ch. 9.4, 10): :class:`ContextualPolicySearch`,
+  :func:`optimize_contextual`, :class:`RWR`.
 
 Example (episode-based; a noisy task evaluated over ``K = 20`` roll-outs as in ch. 8.3.1)::
 
@@ -26,11 +32,25 @@ Step-based (PI2): ``rollout_fn(step_params (T, dim), rng) -> StepOutcome(step_co
 final_cost, basis)`` runs step ``t`` with ``step_params[t]`` and reports the activations ``g_t``
 (for a DMP its normalized Gaussian features times the phase); then
 ``optimize(PI2(space, T, ...), RolloutEvaluator(rollout_fn, seed=1), n_iterations=100)``.
-New methods (FD, PGPE, REINFORCE, eNAC, PoWER, RWR, ...) subclass :class:`EpisodicSearch` or
-:class:`StepBasedSearch` and implement only their update.
+New methods subclass :class:`EpisodeBasedSearch` (FD, PGPE, CEM), :class:`StepBasedSearch`
+(REINFORCE, eNAC, PoWER) or :class:`ContextualPolicySearch` (CRKR, VIP) and implement only
+their update.
 """
 
+from ocskills.learn.policy_search.base import PolicySearch, SearchBase, check_costs
 from ocskills.learn.policy_search.cmaes import CMAES
+from ocskills.learn.policy_search.contextual import (
+    RWR,
+    CallableContextualEvaluator,
+    ContextualCurve,
+    ContextualEvaluator,
+    ContextualIterationInfo,
+    ContextualPolicySearch,
+    ContextualResult,
+    LinearGaussianPolicy,
+    optimize_contextual,
+)
+from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.evaluation import (
     AveragedEvaluator,
     BatchEpisodeCost,
@@ -39,13 +59,16 @@ from ocskills.learn.policy_search.evaluation import (
     StepOutcome,
     task_episode_cost,
 )
-from ocskills.learn.policy_search.interface import (
-    EpisodicSearch,
-    StepBasedSearch,
-    StepRollout,
-    check_costs,
+from ocskills.learn.policy_search.evaluator import (
+    CallableEvaluator,
+    EpisodeEvaluator,
+    EpisodeRollouts,
+    Evaluator,
+    StepEvaluator,
+    as_evaluator,
 )
 from ocskills.learn.policy_search.loop import (
+    Budget,
     IterationInfo,
     LearningCurve,
     SearchResult,
@@ -53,24 +76,43 @@ from ocskills.learn.policy_search.loop import (
 )
 from ocskills.learn.policy_search.pi2 import PI2, pi2_delta, pi2_probabilities, project_noise
 from ocskills.learn.policy_search.search_space import BoxSpace
+from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
 
 __all__ = [
     "CMAES",
     "PI2",
+    "RWR",
     "AveragedEvaluator",
     "BatchEpisodeCost",
     "BoxSpace",
+    "Budget",
+    "CallableContextualEvaluator",
+    "CallableEvaluator",
+    "ContextualCurve",
+    "ContextualEvaluator",
+    "ContextualIterationInfo",
+    "ContextualPolicySearch",
+    "ContextualResult",
+    "EpisodeBasedSearch",
     "EpisodeCost",
-    "EpisodicSearch",
+    "EpisodeEvaluator",
+    "EpisodeRollouts",
+    "Evaluator",
     "IterationInfo",
     "LearningCurve",
+    "LinearGaussianPolicy",
+    "PolicySearch",
     "RolloutEvaluator",
+    "SearchBase",
     "SearchResult",
     "StepBasedSearch",
+    "StepEvaluator",
     "StepOutcome",
     "StepRollout",
+    "as_evaluator",
     "check_costs",
     "optimize",
+    "optimize_contextual",
     "pi2_delta",
     "pi2_probabilities",
     "project_noise",

@@ -23,7 +23,6 @@ and independent of NumPy's global random state.
 from __future__ import annotations
 
 import pickle
-import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -33,7 +32,7 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.seeding import SeedLike
 from ocskills.core.types import FloatArray
-from ocskills.learn.policy_search.interface import EpisodicSearch
+from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.search_space import BoxSpace
 
 __all__ = ["CMAES"]
@@ -52,7 +51,7 @@ class _Randn:
         return self.rng.standard_normal(shape)
 
 
-class CMAES(EpisodicSearch):
+class CMAES(EpisodeBasedSearch):
     """CMA-ES over a bounded parameter vector, scaled to the unit cube.
 
     Parameters
@@ -103,11 +102,9 @@ class CMAES(EpisodicSearch):
             opts["popsize"] = int(popsize)
         self.exploration_rate = float(exploration_rate)
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                self._es = cma.CMAEvolutionStrategy(
-                    space.to_unit(m0).tolist(), self.exploration_rate, opts
-                )
+            self._es = cma.CMAEvolutionStrategy(
+                space.to_unit(m0).tolist(), self.exploration_rate, opts
+            )
         except (ValueError, TypeError, KeyError) as exc:
             raise ConfigError(f"pycma rejected the CMA-ES configuration: {exc}") from exc
 
@@ -137,9 +134,7 @@ class CMAES(EpisodicSearch):
     def _tell(self, params: FloatArray, costs: FloatArray) -> None:
         u = np.clip(self.space.to_unit(params), 0.0, 1.0)
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # e.g. pycma's flat-fitness notice
-                self._es.tell(list(u), costs.tolist())
+            self._es.tell(list(u), costs.tolist())
         except Exception as exc:
             raise SolverError(f"pycma tell failed: {exc}") from exc
 

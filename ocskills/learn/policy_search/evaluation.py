@@ -26,8 +26,8 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
-from ocskills.learn.policy_search.interface import StepRollout
 from ocskills.learn.policy_search.search_space import BoxSpace
+from ocskills.learn.policy_search.step_based import StepRollout
 
 #: ``episode_cost(theta, rng) -> C(tau)`` for one noisy episode with parameters ``theta``.
 EpisodeCost = Callable[[FloatArray, np.random.Generator], float]
@@ -106,6 +106,9 @@ class _SeedTree:
 class AveragedEvaluator:
     """Average the cost of ``K`` noisy episodes per candidate, ``hat J_K(theta)``.
 
+    An :class:`~ocskills.learn.policy_search.evaluator.EpisodeEvaluator`; calling it is
+    :meth:`costs`.
+
     Parameters
     ----------
     episode_cost : callable, optional
@@ -127,8 +130,6 @@ class AveragedEvaluator:
     evaluations : int
         Candidates evaluated so far.
     """
-
-    step_based = False
 
     def __init__(
         self,
@@ -180,9 +181,11 @@ class AveragedEvaluator:
         self.evaluations += n
         return out
 
-    def __call__(self, params: Any) -> FloatArray:
+    def costs(self, params: Any) -> FloatArray:
         """Averaged costs ``hat J_K``, shape (n,), for ``params`` of shape (n, dim)."""
         return np.mean(self.episode_costs(params), axis=1)
+
+    __call__ = costs
 
     def evaluate_one(self, theta: Any) -> float:
         """``hat J_K(theta)`` of one parameter vector, shape (dim,)."""
@@ -225,6 +228,9 @@ StepRolloutFn = Callable[[FloatArray, np.random.Generator], StepOutcome]
 class RolloutEvaluator:
     """Run per-step perturbed roll-outs for step-based methods (PI2, PoWER, ...).
 
+    A :class:`~ocskills.learn.policy_search.evaluator.StepEvaluator`; calling it is
+    :meth:`rollouts`.
+
     Parameters
     ----------
     rollout_fn : callable
@@ -239,8 +245,6 @@ class RolloutEvaluator:
         Roll-outs executed so far.
     """
 
-    step_based = True
-
     def __init__(
         self, rollout_fn: StepRolloutFn, *, seed: int | np.random.SeedSequence | None = None
     ) -> None:
@@ -249,7 +253,7 @@ class RolloutEvaluator:
         self._calls = 0
         self.episodes = 0
 
-    def __call__(self, params: Any, noise: Any) -> list[StepRollout]:
+    def rollouts(self, params: Any, noise: Any) -> list[StepRollout]:
         """Execute roll-out ``i`` with ``params[i] + noise[i, t]`` at step ``t``.
 
         Parameters
@@ -280,6 +284,8 @@ class RolloutEvaluator:
             ))
         self.episodes += x.shape[0]
         return out
+
+    __call__ = rollouts
 
     def state_dict(self) -> dict[str, int]:
         """Counter and call index."""

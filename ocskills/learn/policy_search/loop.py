@@ -5,9 +5,13 @@ method, as in Stable-Baselines3): an algorithm only supplies its update. An iter
 
 * episode-based: ``params = search.ask()``; ``costs = evaluate(params)``;
   ``search.tell(params, costs)``;
-* step-based (``evaluate`` is a :class:`RolloutEvaluator` and ``search`` a
-  :class:`StepBasedSearch`): ``params, noise = search.ask_steps()``;
-  ``rollouts = evaluate(params, noise)``; ``search.tell_rollouts(params, rollouts)``.
+* step-based (``search`` a :class:`StepBasedSearch`): ``params, noise = search.ask_steps()``;
+  ``rollouts = evaluate.rollouts(params, noise)``; ``search.tell_rollouts(params, rollouts)``.
+
+Which one runs is decided by the kind of search; the evaluator must match it (an
+:class:`EpisodeEvaluator` for an :class:`EpisodeBasedSearch`, a :class:`StepEvaluator` for a
+:class:`StepBasedSearch`, or an episode evaluator through :class:`EpisodeRollouts` when the
+step-based search holds its noise over each roll-out), else :class:`ConfigError`.
 
 The learning curve records, after each iteration, the episodes used so far (the x-axis of
 Figs. 8.4, 8.9), the best and the mean cost of the iteration's candidates, the best cost so
@@ -17,17 +21,90 @@ whose episodes are *not* counted (monitoring only).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.types import FloatArray, IntArray
-from ocskills.learn.policy_search.interface import EpisodicSearch, StepBasedSearch
+from ocskills.learn.policy_search.base import PolicySearch, SearchBase
+from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
+from ocskills.learn.policy_search.evaluator import (
+    EpisodeEvaluator,
+    EpisodeRollouts,
+    StepEvaluator,
+    as_evaluator,
+)
+from ocskills.learn.policy_search.step_based import StepBasedSearch
 
-__all__ = ["IterationInfo", "LearningCurve", "SearchResult", "optimize"]
+__all__ = ["Budget", "IterationInfo", "LearningCurve", "SearchResult", "optimize"]
+
+
+@dataclass(frozen=True)
+class Budget:
+    """When a search loop stops: after ``n_iterations`` updates and/or ``n_episodes`` episodes.
+
+    Attributes
+    ----------
+    n_iterations : int, optional
+        Maximum number of iterations (positive).
+    n_episodes : int, optional
+        Episode budget (positive); no iteration starts once it is reached (the last may
+        overshoot by less than one iteration). At least one of the two is required.
+
+    Raises
+    ------
+    ConfigError
+        Neither budget given, or one that is not a positive integer (a zero budget would return
+        a result without any candidate, ``best_cost = inf``).
+    """
+
+    n_iterations: int | None = None
+    n_episodes: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_iterations is None and self.n_episodes is None:
+            raise ConfigError("give n_iterations and/or n_episodes as the search budget")
+        for name in ("n_iterations", "n_episodes"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            try:
+                whole = not isinstance(v, bool) and int(v) == v and v >= 1
+            except (TypeError, ValueError, OverflowError):
+                whole = False
+            if not whole:
+                raise ConfigError(f"{name} must be a positive integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+
+    def stop(self, iterations: int, episodes: int, search: SearchBase) -> str | None:
+        """Why no further iteration starts, or ``None``.
+
+        ``"n_iterations"``, ``"n_episodes"`` or the search's own criterion.
+        """
+        if self.n_iterations is not None and iterations >= self.n_iterations:
+            return "n_iterations"
+        if self.n_episodes is not None and episodes >= self.n_episodes:
+            return "n_episodes"
+        return search.stop_reason
+
+
+@contextmanager
+def progress_bar(enabled: bool, total: int | None, name: str) -> Iterator[Any]:
+    """A tqdm bar on stderr while the loop runs (``None`` when disabled)."""
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=name, unit="it", leave=False)
+    try:
+        yield bar
+    finally:
+        bar.close()
 
 
 @dataclass(frozen=True)
@@ -48,7 +125,7 @@ class IterationInfo:
         Lowest cost told so far.
     mean_cost : float
         Cost of the search mean (NaN without ``mean_evaluate``).
-    search : EpisodicSearch
+    search : PolicySearch
         The search itself (read its ``mean``, ``best``, ``state_dict()``).
     """
 
@@ -58,7 +135,7 @@ class IterationInfo:
     costs: FloatArray
     best_cost: float
     mean_cost: float
-    search: EpisodicSearch
+    search: PolicySearch
 
 
 @dataclass(frozen=True)
@@ -82,6 +159,14 @@ class LearningCurve:
     batch_mean: FloatArray
     best_so_far: FloatArray
     mean_cost: FloatArray
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.episodes)
+        if len(n) != 1:
+            raise ShapeError("episodes", (None,), n)
+        for name in ("batch_best", "batch_mean", "best_so_far", "mean_cost"):
+            if np.shape(getattr(self, name)) != n:
+                raise ShapeError(name, n, np.shape(getattr(self, name)))
 
     def episodes_to(self, threshold: float, which: str = "best_so_far") -> int | None:
         """Episodes used when the curve ``which`` first reached ``cost <= threshold``.
@@ -135,13 +220,57 @@ class SearchResult:
     stop_reason: str
 
 
-def _episodes(evaluate: Any) -> int:
-    return int(evaluate.episodes)
+def _iteration_of(
+    search: PolicySearch, evaluate: Any
+) -> tuple[EpisodeEvaluator | StepEvaluator, Callable[[], tuple[FloatArray, FloatArray]]]:
+    """The evaluator (counting episodes) and one ask-evaluate-tell step for this pair.
+
+    Raises
+    ------
+    ConfigError
+        The evaluator does not fit the kind of search, or ``search`` is not a single-situation
+        search.
+    """
+    evaluator = as_evaluator(evaluate)
+    name = type(search).__name__
+    if isinstance(search, StepBasedSearch):
+        step_ev: StepEvaluator = (
+            evaluator if isinstance(evaluator, StepEvaluator)
+            else EpisodeRollouts(evaluator, name)
+        )
+
+        def step_iteration() -> tuple[FloatArray, FloatArray]:
+            params, noise = search.ask_steps()
+            rollouts = step_ev.rollouts(params, noise)
+            search.tell_rollouts(params, rollouts)
+            return params, np.array([r.cost for r in rollouts], dtype=np.float64)
+
+        return step_ev, step_iteration
+    if isinstance(search, EpisodeBasedSearch):
+        if not isinstance(evaluator, EpisodeEvaluator):
+            raise ConfigError(
+                f"{name} explores episode-wise; evaluate it with costs per candidate (an "
+                f"EpisodeEvaluator such as AveragedEvaluator), not with the StepEvaluator "
+                f"{type(evaluator).__name__}"
+            )
+        episode_ev = evaluator
+
+        def episode_iteration() -> tuple[FloatArray, FloatArray]:
+            params = search.ask()
+            costs = np.asarray(episode_ev.costs(params), dtype=np.float64)
+            search.tell(params, costs)
+            return params, costs
+
+        return episode_ev, episode_iteration
+    raise ConfigError(
+        f"optimize runs an EpisodeBasedSearch or a StepBasedSearch, got {name}; a contextual "
+        "search runs with optimize_contextual"
+    )
 
 
 def optimize(
-    search: EpisodicSearch,
-    evaluate: Callable[..., Any],
+    search: PolicySearch,
+    evaluate: EpisodeEvaluator | StepEvaluator | Callable[[FloatArray], Any],
     *,
     n_iterations: int | None = None,
     n_episodes: int | None = None,
@@ -153,17 +282,16 @@ def optimize(
 
     Parameters
     ----------
-    search : EpisodicSearch
-        Any search (CMAES, PI2, ...), fresh or restored from a ``state_dict``.
-    evaluate : callable
-        Episode-based: ``evaluate(params (n, dim)) -> costs (n,)`` (e.g. an
-        :class:`AveragedEvaluator`); step-based: a :class:`RolloutEvaluator`. Its ``episodes``
-        attribute, if present, is the episode count; else each candidate counts one episode.
-    n_iterations : int, optional
-        Maximum number of iterations.
-    n_episodes : int, optional
-        Episode budget; no iteration starts once it is reached (the last may overshoot by
-        less than one iteration). At least one of the two budgets is required.
+    search : PolicySearch
+        An episode-based (CMAES, ...) or step-based (PI2, ...) search, fresh or restored from a
+        ``state_dict``.
+    evaluate : EpisodeEvaluator, StepEvaluator or callable
+        Episode-based search: an :class:`EpisodeEvaluator` (e.g. :class:`AveragedEvaluator`) or
+        a plain ``evaluate(params (n, dim)) -> costs (n,)`` (one episode per candidate).
+        Step-based search: a :class:`StepEvaluator` (e.g. :class:`RolloutEvaluator`), or an
+        episode evaluator if the search holds its noise over each roll-out.
+    n_iterations, n_episodes : int, optional
+        The :class:`Budget` (at least one, each positive).
     mean_evaluate : callable, optional
         ``mean_evaluate(params (1, dim)) -> (1,)``: cost of the search mean after each
         iteration, for the learning curve (its episodes are not counted).
@@ -175,52 +303,23 @@ def optimize(
     Returns
     -------
     SearchResult
+
+    Raises
+    ------
+    ConfigError
+        A bad budget, or an evaluator that does not fit the kind of search (e.g. a
+        :class:`RolloutEvaluator` for CMA-ES, or per-step noise with one cost per candidate).
     """
-    if n_iterations is None and n_episodes is None:
-        raise ConfigError("give n_iterations and/or n_episodes as the search budget")
-    for name, v in (("n_iterations", n_iterations), ("n_episodes", n_episodes)):
-        if v is not None and (int(v) != v or v < 0):
-            raise ConfigError(f"{name} must be a non-negative integer, got {v!r}")
-    step_based = bool(getattr(evaluate, "step_based", False))
-    if step_based and not isinstance(search, StepBasedSearch):
-        raise ConfigError(
-            f"{type(search).__name__} explores episode-wise; evaluate it with costs per "
-            "candidate (e.g. AveragedEvaluator), not with a RolloutEvaluator"
-        )
-    step_search = search if step_based and isinstance(search, StepBasedSearch) else None
-    counted = hasattr(evaluate, "episodes")
-    start = _episodes(evaluate) if counted else 0
+    budget = Budget(n_iterations, n_episodes)
+    evaluator, iteration = _iteration_of(search, evaluate)
+    start = int(evaluator.episodes)
     used = 0
     rows: list[tuple[int, float, float, float, float]] = []
-    stop = "n_iterations"
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_iterations, desc=type(search).__name__, unit="it", leave=False)
-    try:
-        it = 0
-        while True:
-            if n_iterations is not None and it >= n_iterations:
-                stop = "n_iterations"
-                break
-            if n_episodes is not None and used >= n_episodes:
-                stop = "n_episodes"
-                break
-            if search.stop_reason is not None:
-                stop = search.stop_reason
-                break
-            if step_search is not None:
-                params, noise = step_search.ask_steps()
-                rollouts = evaluate(params, noise)
-                step_search.tell_rollouts(params, rollouts)
-                costs = np.array([r.cost for r in rollouts], dtype=np.float64)
-            else:
-                params = search.ask()
-                costs = np.asarray(evaluate(params), dtype=np.float64)
-                search.tell(params, costs)
-            it += 1
-            used = _episodes(evaluate) - start if counted else used + params.shape[0]
+    stop: str | None = None
+    with progress_bar(progress, n_iterations, type(search).__name__) as bar:
+        while (stop := budget.stop(len(rows), used, search)) is None:
+            params, costs = iteration()
+            used = int(evaluator.episodes) - start
             mean_cost = (
                 float(np.asarray(mean_evaluate(search.mean[None, :])).reshape(-1)[0])
                 if mean_evaluate is not None else float("nan")
@@ -231,13 +330,10 @@ def optimize(
                 bar.update(1)
                 bar.set_postfix(best=f"{best_cost:.4g}", episodes=used)
             if callback is not None:
-                info = IterationInfo(it, used, params, costs, best_cost, mean_cost, search)
+                info = IterationInfo(len(rows), used, params, costs, best_cost, mean_cost, search)
                 if callback(info) is False:
                     stop = "callback"
                     break
-    finally:
-        if bar is not None:
-            bar.close()
     arr = np.array(rows, dtype=np.float64).reshape(-1, 5)
     curve = LearningCurve(
         episodes=arr[:, 0].astype(np.int64),
@@ -254,5 +350,5 @@ def optimize(
         curve=curve,
         iterations=len(rows),
         episodes=used,
-        stop_reason=stop,
+        stop_reason=str(stop),
     )

@@ -37,9 +37,9 @@ activations ``g_{k,t}`` (dim,) through which ``theta`` acts on the controls,
 
 The exploration standard deviation ``sigma`` is given in unit-cube coordinates of the
 :class:`BoxSpace` (like CMA-ES' exploration rate), i.e. ``eps ~ N(0, diag((sigma * width)^2))``.
-Per-step parameters are clipped into the box and the *effective* noise is recorded. Without
-per-step information (:meth:`PI2.tell`) the method degenerates to the episode-based version:
-one noise vector per roll-out, ``T = 1``, ``S_k = C(tau_k)``, ``M = I``.
+Per-step parameters are clipped into the box and the *effective* noise is recorded. With noise
+held over the episode (``noise="episode"`` or ``T = 1``) an episode evaluator can drive PI2:
+then ``S_{k,t} = C(tau_k)`` and, without a basis, ``M = I`` (the episode-based version).
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ from numpy.typing import NDArray
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike
 from ocskills.core.types import FloatArray
-from ocskills.learn.policy_search.interface import StepBasedSearch, StepRollout
 from ocskills.learn.policy_search.search_space import BoxSpace
+from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
 
 IntArray = NDArray[np.intp]
 
@@ -224,11 +224,10 @@ class PI2(StepBasedSearch):
 
     Notes
     -----
-    Step-based use: ``ask_steps()`` returns ``K`` copies of the mean and the noise ``(K, T,
-    dim)``; ``tell_rollouts(params, rollouts)`` applies steps 1-6 with ``eps_{k,t} = params_k +
-    noise_{k,t} - theta``. Episode-based (degenerate) use: ``ask()`` returns ``K`` perturbed
-    vectors and ``tell(params, costs)`` applies the update with ``T = 1``, ``M = I``. The
-    projection and the control cost use ``R = r I`` in parameter units.
+    ``ask_steps()`` returns ``K`` copies of the mean and the noise ``(K, T, dim)``;
+    ``tell_rollouts(params, rollouts)`` applies steps 1-6 with ``eps_{k,t} = params_k +
+    noise_{k,t} - theta``. The projection and the control cost use ``R = r I`` in parameter
+    units.
     """
 
     def __init__(
@@ -305,17 +304,6 @@ class PI2(StepBasedSearch):
     def _decay(self) -> None:
         self._sigma = np.maximum(self._sigma * self.decay, self.min_exploration)
 
-    # -- episode-based (degenerate) version ---------------------------------------------------
-    def _ask(self) -> FloatArray:
-        return self.space.clip(self._theta + self._draw(self._popsize, 1)[:, 0, :])
-
-    def _tell(self, params: FloatArray, costs: FloatArray) -> None:
-        eps = (params - self._theta)[:, None, :]
-        delta = pi2_delta(self._theta, eps, costs[:, None], np.zeros(costs.shape[0]), h=self.h)
-        self._theta = self.space.clip(self._theta + delta)
-        self._decay()
-
-    # -- step-based version --------------------------------------------------------------------
     def _ask_steps(self) -> tuple[FloatArray, FloatArray]:
         params = np.repeat(self._theta[None, :], self._popsize, axis=0)
         return params, self._draw(self._popsize, self.n_steps)
