@@ -29,6 +29,7 @@ from ocskills.learn.policy_search.step_based import StepRollout
 
 __all__ = [
     "CallableEvaluator",
+    "CountedCallable",
     "EpisodeEvaluator",
     "EpisodeRollouts",
     "Evaluator",
@@ -65,16 +66,16 @@ class StepEvaluator(Evaluator, Protocol):
         ...
 
 
-class CallableEvaluator:
-    """An :class:`EpisodeEvaluator` over a plain ``costs = fn(params)``; one episode per row.
+class CountedCallable:
+    """A wrapped cost function that counts one episode per evaluated row.
 
     Parameters
     ----------
     fn : callable
-        ``fn(params (n, dim)) -> costs (n,)``.
+        The cost function.
     """
 
-    def __init__(self, fn: Callable[[FloatArray], Any]) -> None:
+    def __init__(self, fn: Callable[..., Any]) -> None:
         if not callable(fn):
             raise ConfigError(f"an evaluator must be callable, got {type(fn).__name__}")
         self._fn = fn
@@ -84,6 +85,16 @@ class CallableEvaluator:
     def episodes(self) -> int:
         """Rows evaluated so far."""
         return self._episodes
+
+
+class CallableEvaluator(CountedCallable):
+    """An :class:`EpisodeEvaluator` over a plain ``costs = fn(params)``; one episode per row.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(params (n, dim)) -> costs (n,)``.
+    """
 
     def costs(self, params: FloatArray) -> FloatArray:
         """``fn(params)`` as a float array (validated by the search it is told to)."""

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -40,7 +40,15 @@ from ocskills.learn.policy_search.evaluator import (
 )
 from ocskills.learn.policy_search.step_based import StepBasedSearch
 
-__all__ = ["Budget", "IterationInfo", "LearningCurve", "SearchResult", "optimize"]
+__all__ = [
+    "Budget",
+    "CurveRecord",
+    "IterationInfo",
+    "LearningCurve",
+    "SearchResult",
+    "optimize",
+    "run_iterations",
+]
 
 
 @dataclass(frozen=True)
@@ -93,7 +101,7 @@ class Budget:
 
 
 @contextmanager
-def progress_bar(enabled: bool, total: int | None, name: str) -> Iterator[Any]:
+def _progress_bar(enabled: bool, total: int | None, name: str) -> Iterator[Any]:
     """A tqdm bar on stderr while the loop runs (``None`` when disabled)."""
     if not enabled:
         yield None
@@ -105,6 +113,36 @@ def progress_bar(enabled: bool, total: int | None, name: str) -> Iterator[Any]:
         yield bar
     finally:
         bar.close()
+
+
+#: One iteration of a loop: runs it and returns ``(episodes used so far, go on?, progress
+#: note)``; ``go on = False`` when the callback asked to stop.
+Iteration = Callable[[], tuple[int, bool, str]]
+
+
+def run_iterations(
+    budget: Budget, search: SearchBase, iteration: Iteration, *, progress: bool = False
+) -> tuple[int, str]:
+    """Run ``iteration`` until the budget, the search or the callback stops it.
+
+    Returns
+    -------
+    iterations : int
+        Iterations run.
+    stop_reason : str
+        ``"n_iterations"``, ``"n_episodes"``, ``"callback"`` or the search's own criterion.
+    """
+    n, used = 0, 0
+    with _progress_bar(progress, budget.n_iterations, type(search).__name__) as bar:
+        while (stop := budget.stop(n, used, search)) is None:
+            used, go_on, note = iteration()
+            n += 1
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"{note}, episodes={used}")
+            if not go_on:
+                return n, "callback"
+    return n, stop
 
 
 @dataclass(frozen=True)
@@ -138,8 +176,31 @@ class IterationInfo:
     search: PolicySearch
 
 
+class CurveRecord:
+    """Shared behaviour of the learning-curve dataclasses: one value per iteration.
+
+    The first field is ``episodes`` (int, shape (n_iter,)); every other field has its shape.
+    """
+
+    def __post_init__(self) -> None:
+        names = [f.name for f in fields(self)]  # type: ignore[arg-type]
+        n = np.shape(getattr(self, names[0]))
+        if len(n) != 1:
+            raise ShapeError(names[0], (None,), n)
+        for name in names[1:]:
+            if np.shape(getattr(self, name)) != n:
+                raise ShapeError(name, n, np.shape(getattr(self, name)))
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """Plain lists, for JSON results (NaN kept as ``nan``; episodes as int)."""
+        names = [f.name for f in fields(self)]  # type: ignore[arg-type]
+        out: dict[str, list[float]] = {names[0]: [int(e) for e in getattr(self, names[0])]}
+        out.update({name: np.asarray(getattr(self, name)).tolist() for name in names[1:]})
+        return out
+
+
 @dataclass(frozen=True)
-class LearningCurve:
+class LearningCurve(CurveRecord):
     """Per-iteration learning curve.
 
     Attributes
@@ -160,13 +221,6 @@ class LearningCurve:
     best_so_far: FloatArray
     mean_cost: FloatArray
 
-    def __post_init__(self) -> None:
-        n = np.shape(self.episodes)
-        if len(n) != 1:
-            raise ShapeError("episodes", (None,), n)
-        for name in ("batch_best", "batch_mean", "best_so_far", "mean_cost"):
-            if np.shape(getattr(self, name)) != n:
-                raise ShapeError(name, n, np.shape(getattr(self, name)))
 
     def episodes_to(self, threshold: float, which: str = "best_so_far") -> int | None:
         """Episodes used when the curve ``which`` first reached ``cost <= threshold``.
@@ -179,15 +233,6 @@ class LearningCurve:
         hit = np.flatnonzero(values <= threshold)
         return None if hit.size == 0 else int(self.episodes[hit[0]])
 
-    def as_dict(self) -> dict[str, list[float]]:
-        """Plain lists, for JSON results (NaN kept as ``nan``)."""
-        return {
-            "episodes": [int(e) for e in self.episodes],
-            "batch_best": self.batch_best.tolist(),
-            "batch_mean": self.batch_mean.tolist(),
-            "best_so_far": self.best_so_far.tolist(),
-            "mean_cost": self.mean_cost.tolist(),
-        }
 
 
 @dataclass(frozen=True)
@@ -313,27 +358,23 @@ def optimize(
     budget = Budget(n_iterations, n_episodes)
     evaluator, iteration = _iteration_of(search, evaluate)
     start = int(evaluator.episodes)
-    used = 0
     rows: list[tuple[int, float, float, float, float]] = []
-    stop: str | None = None
-    with progress_bar(progress, n_iterations, type(search).__name__) as bar:
-        while (stop := budget.stop(len(rows), used, search)) is None:
-            params, costs = iteration()
-            used = int(evaluator.episodes) - start
-            mean_cost = (
-                float(np.asarray(mean_evaluate(search.mean[None, :])).reshape(-1)[0])
-                if mean_evaluate is not None else float("nan")
-            )
-            best_cost = search.best[1]
-            rows.append((used, float(costs.min()), float(costs.mean()), best_cost, mean_cost))
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(best=f"{best_cost:.4g}", episodes=used)
-            if callback is not None:
-                info = IterationInfo(len(rows), used, params, costs, best_cost, mean_cost, search)
-                if callback(info) is False:
-                    stop = "callback"
-                    break
+
+    def one_iteration() -> tuple[int, bool, str]:
+        params, costs = iteration()
+        used = int(evaluator.episodes) - start
+        mean_cost = (
+            float(np.asarray(mean_evaluate(search.mean[None, :])).reshape(-1)[0])
+            if mean_evaluate is not None else float("nan")
+        )
+        best_cost = search.best[1]
+        rows.append((used, float(costs.min()), float(costs.mean()), best_cost, mean_cost))
+        go_on = callback is None or callback(
+            IterationInfo(len(rows), used, params, costs, best_cost, mean_cost, search)
+        ) is not False
+        return used, go_on, f"best={best_cost:.4g}"
+
+    n_iter, stop = run_iterations(budget, search, one_iteration, progress=progress)
     arr = np.array(rows, dtype=np.float64).reshape(-1, 5)
     curve = LearningCurve(
         episodes=arr[:, 0].astype(np.int64),
@@ -348,7 +389,7 @@ def optimize(
         best_params=search.mean if best_params is None else best_params,
         best_cost=best_cost,
         curve=curve,
-        iterations=len(rows),
-        episodes=used,
-        stop_reason=str(stop),
+        iterations=n_iter,
+        episodes=int(curve.episodes[-1]) if n_iter else 0,
+        stop_reason=stop,
     )

@@ -20,7 +20,6 @@ proposes one parameter vector per context, the episodes are run and
 from __future__ import annotations
 
 from abc import abstractmethod
-from collections.abc import Callable
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -31,6 +30,7 @@ from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.base import SearchBase, check_costs
 from ocskills.learn.policy_search.contextual.policy import ConditionalPolicy
+from ocskills.learn.policy_search.evaluator import CountedCallable
 from ocskills.learn.policy_search.search_space import BoxSpace
 
 __all__ = [
@@ -55,7 +55,7 @@ class ContextualEvaluator(Protocol):
         ...
 
 
-class CallableContextualEvaluator:
+class CallableContextualEvaluator(CountedCallable):
     """A :class:`ContextualEvaluator` over ``fn(contexts, params) -> costs``; one episode a row.
 
     Parameters
@@ -64,17 +64,6 @@ class CallableContextualEvaluator:
         ``fn(contexts (n, context_dim), params (n, dim)) -> costs (n,)``, e.g.
         :meth:`ocskills.tasks.cannon.CannonTask.cost`.
     """
-
-    def __init__(self, fn: Callable[[FloatArray, FloatArray], Any]) -> None:
-        if not callable(fn):
-            raise ConfigError(f"a contextual evaluator must be callable, got {type(fn).__name__}")
-        self._fn = fn
-        self._episodes = 0
-
-    @property
-    def episodes(self) -> int:
-        """Rows evaluated so far."""
-        return self._episodes
 
     def context_costs(self, contexts: FloatArray, params: FloatArray) -> FloatArray:
         """``fn(contexts, params)`` as a float array of shape (n,)."""

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.policy_search.contextual.interface import (
@@ -29,7 +29,7 @@ from ocskills.learn.policy_search.contextual.interface import (
     ContextualPolicySearch,
 )
 from ocskills.learn.policy_search.contextual.policy import ConditionalPolicy
-from ocskills.learn.policy_search.loop import Budget, progress_bar
+from ocskills.learn.policy_search.loop import Budget, CurveRecord, run_iterations
 
 __all__ = [
     "ContextualCurve",
@@ -72,7 +72,7 @@ class ContextualIterationInfo:
 
 
 @dataclass(frozen=True)
-class ContextualCurve:
+class ContextualCurve(CurveRecord):
     """Per-iteration learning curve of a contextual search.
 
     Attributes
@@ -89,21 +89,6 @@ class ContextualCurve:
     batch_mean: FloatArray
     test_cost: FloatArray
 
-    def __post_init__(self) -> None:
-        n = np.shape(self.episodes)
-        if len(n) != 1:
-            raise ShapeError("episodes", (None,), n)
-        for name in ("batch_mean", "test_cost"):
-            if np.shape(getattr(self, name)) != n:
-                raise ShapeError(name, n, np.shape(getattr(self, name)))
-
-    def as_dict(self) -> dict[str, list[float]]:
-        """Plain lists, for JSON results (NaN kept as ``nan``)."""
-        return {
-            "episodes": [int(e) for e in self.episodes],
-            "batch_mean": self.batch_mean.tolist(),
-            "test_cost": self.test_cost.tolist(),
-        }
 
 
 @dataclass(frozen=True)
@@ -200,32 +185,28 @@ def optimize_contextual(
     evaluator = _as_contextual_evaluator(evaluate)
     rng = make_rng(seed)
     start = int(evaluator.episodes)
-    used = 0
     rows: list[tuple[int, float, float]] = []
-    stop: str | None = None
-    with progress_bar(progress, n_iterations, type(search).__name__) as bar:
-        while (stop := budget.stop(len(rows), used, search)) is None:
-            contexts = search.check_contexts(sample_contexts(rng, search.popsize))
-            params = search.ask(contexts)
-            costs = np.asarray(evaluator.context_costs(contexts, params), dtype=np.float64)
-            search.tell(contexts, params, costs)
-            used = int(evaluator.episodes) - start
-            test = float("nan")
-            if tests is not None and test_cost is not None:
-                test = float(np.mean(np.asarray(test_cost(tests, search.mean(tests)),
-                                                dtype=np.float64)))
-            rows.append((used, float(costs.mean()), test))
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(test=f"{test:.4g}", episodes=used)
-            if callback is not None:
-                info = ContextualIterationInfo(len(rows), used, contexts, params, costs, test,
-                                               search)
-                if callback(info) is False:
-                    stop = "callback"
-                    break
+
+    def one_iteration() -> tuple[int, bool, str]:
+        contexts = search.check_contexts(sample_contexts(rng, search.popsize))
+        params = search.ask(contexts)
+        costs = np.asarray(evaluator.context_costs(contexts, params), dtype=np.float64)
+        search.tell(contexts, params, costs)
+        used = int(evaluator.episodes) - start
+        test = float("nan")
+        if tests is not None and test_cost is not None:
+            test = float(np.mean(np.asarray(test_cost(tests, search.mean(tests)),
+                                            dtype=np.float64)))
+        rows.append((used, float(costs.mean()), test))
+        go_on = callback is None or callback(
+            ContextualIterationInfo(len(rows), used, contexts, params, costs, test, search)
+        ) is not False
+        return used, go_on, f"test={test:.4g}"
+
+    n_iter, stop = run_iterations(budget, search, one_iteration, progress=progress)
     arr = np.array(rows, dtype=np.float64).reshape(-1, 3)
     curve = ContextualCurve(episodes=arr[:, 0].astype(np.int64), batch_mean=arr[:, 1].copy(),
                             test_cost=arr[:, 2].copy())
-    return ContextualResult(policy=search.policy, curve=curve, iterations=len(rows),
-                            episodes=used, stop_reason=str(stop))
+    return ContextualResult(policy=search.policy, curve=curve, iterations=n_iter,
+                            episodes=int(curve.episodes[-1]) if n_iter else 0,
+                            stop_reason=stop)
