@@ -38,6 +38,7 @@ their update.
 """
 
 from ocskills.learn.policy_search.base import PolicySearch, SearchBase, check_costs
+from ocskills.learn.policy_search.budget import Budget
 from ocskills.learn.policy_search.cmaes import CMAES
 from ocskills.learn.policy_search.contextual import (
     RWR,
@@ -68,7 +69,6 @@ from ocskills.learn.policy_search.evaluator import (
     as_evaluator,
 )
 from ocskills.learn.policy_search.loop import (
-    Budget,
     IterationInfo,
     LearningCurve,
     SearchResult,

@@ -23,13 +23,14 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.types import FloatArray, IntArray
+from ocskills.learn.policy_search.budget import Budget, run_iterations
 from ocskills.learn.policy_search.contextual.interface import (
     CallableContextualEvaluator,
     ContextualEvaluator,
     ContextualPolicySearch,
 )
 from ocskills.learn.policy_search.contextual.policy import ConditionalPolicy
-from ocskills.learn.policy_search.loop import Budget, CurveRecord, run_iterations
+from ocskills.learn.policy_search.loop import CurveRecord
 
 __all__ = [
     "ContextualCurve",
@@ -150,7 +151,7 @@ def optimize_contextual(
         ``sample_contexts(rng, n) -> (n, context_dim)``, the task's context distribution
         (e.g. ``task.sample_context``); ``search.popsize`` contexts per iteration.
     n_iterations, n_episodes : int, optional
-        The :class:`~ocskills.learn.policy_search.loop.Budget`.
+        The :class:`~ocskills.learn.policy_search.budget.Budget`.
     seed : int, Generator, SeedSequence or None
         Source of the contexts.
     test_contexts : array_like, shape (m, context_dim), optional
