@@ -77,14 +77,14 @@ Runner = Callable[[BenchProblem], Run]
 
 
 def run_ilqg(problem: BenchProblem) -> Run:
-    """iLQG with box limits; phases from ``plan.info["timings"]``."""
+    """iLQG with box limits; phases from ``plan.info.timings``."""
     lim = problem.u_limit
     options = ILQGOptions(max_iter=problem.config.max_iter)
     start = time.perf_counter()
     plan = ilqg(problem.dynamics, problem.cost, problem.x0, problem.U0, -lim, lim,
                 options=options)
     wall = time.perf_counter() - start
-    tm = plan.info["timings"]
+    tm = plan.info.timings
     phases = {"linearize": tm["linearize"] + tm["quadratize"], "backward": tm["backward"],
               "forward": tm["forward"]}
     return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.cost,
@@ -147,7 +147,7 @@ def run_aico(problem: BenchProblem) -> Run:
                     U_init=problem.U0, u_low=-lim, u_high=lim,
                     max_iter=problem.config.max_iter, compute_beliefs=False)
         wall = time.perf_counter() - start
-    return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.info["task_cost"],
+    return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.info.task_cost,
                list(plan.cost_history), wall, phases)
 
 

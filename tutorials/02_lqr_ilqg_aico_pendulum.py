@@ -179,7 +179,7 @@ swing_cost = QuadraticCost(Q, R, T, Q_final=np.diag([100.0, 10.0]))
 start = time.perf_counter()
 plan_ilqg = ilqg(dyn, swing_cost, x0, np.full((T, 1), 1.0), -U_MAX, U_MAX,
                  options=ILQGOptions(max_iter=150))
-print(f"iLQG: converged {plan_ilqg.converged} ({plan_ilqg.info['stop_reason']}) after "
+print(f"iLQG: converged {plan_ilqg.converged} ({plan_ilqg.info.stop_reason}) after "
       f"{plan_ilqg.iterations} iterations, {time.perf_counter() - start:.2f} s; "
       f"cost {plan_ilqg.cost:.6f}, final state {plan_ilqg.x[-1].round(5).tolist()}, "
       f"max |u| = {np.abs(plan_ilqg.u).max():.4f} Nm")
@@ -221,11 +221,11 @@ plan_aico = aico(dyn, swing_cost, x0, u_low=[-U_MAX], u_high=[U_MAX], eta=1.0, m
                  compute_beliefs=False)
 print(f"AICO: converged {plan_aico.converged} after {plan_aico.iterations} sweeps, "
       f"{time.perf_counter() - start:.2f} s; intrinsic cost L = {plan_aico.cost:.6f}, task cost "
-      f"{plan_aico.info['task_cost']:.6f}, final state {plan_aico.x[-1].round(5).tolist()}, "
+      f"{plan_aico.info.task_cost:.6f}, final state {plan_aico.x[-1].round(5).tolist()}, "
       f"max |u| = {np.abs(plan_aico.u).max():.6f} Nm")
 # compare like with like: the prediction is the task cost without the limit penalty
 rep_aico = execute(plan_aico, dyn, swing_cost, twin=twin,
-                   predicted_cost=plan_aico.info["task_cost"])
+                   predicted_cost=plan_aico.info.task_cost)
 print(f"AICO executed with its feedback law: predicted {rep_aico.predicted_cost:.8f}, "
       f"model {rep_aico.model_cost:.8f}, MuJoCo {rep_aico.mujoco_cost:.8f} "
       f"(MuJoCo vs model {rep_aico.cost_gap:.1e}, model vs prediction "

@@ -228,7 +228,7 @@ lq = lq_model(Q_t, setup.cost.control_weights[:, :, None], T,
               q=-2.0 * W * G, const=np.sum(W * G**2, axis=1))
 ref = solve_tvlqr(setup.A, setup.B, setup.c, lq, setup.x0,
                   control_cov=np.full((1, 1), setup.sigma**2))
-print(f"  Riccati (LQG) optimal expected cost {ref.info['expected_cost']:.4f} vs AICO's law "
+print(f"  Riccati (LQG) optimal expected cost {ref.info.expected_cost:.4f} vs AICO's law "
       f"{exact:.4f}; max |K_AICO - K_Riccati| = {np.abs(K_opt - ref.K).max():.1e}")
 K_hs, k_hs = core.pmp_law(setup, viapoint_handset_theta(task))
 literal = core.make_setup(dmp=setup.dmp, running_state_cost=True)

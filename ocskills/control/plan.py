@@ -9,10 +9,11 @@ clipped to the control bounds when executed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from ocskills.control.info import SolveInfo
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
@@ -55,8 +56,16 @@ class TimeVaryingLinearPolicy:
         return np.clip(self.k[i] + self.K[i] @ xv, self.u_low, self.u_high)
 
 
+#: The type of a plan's ``info`` record (:class:`~ocskills.control.info.SolveInfo` or a subclass).
+InfoT = TypeVar("InfoT", bound=SolveInfo, covariant=True)
+
+
+def _no_info() -> Any:
+    return SolveInfo()
+
+
 @dataclass(frozen=True)
-class Plan:
+class Plan(Generic[InfoT]):
     """Result of a planner.
 
     Attributes
@@ -79,8 +88,11 @@ class Plan:
         Number of iterations run.
     u_low, u_high : ndarray, shape (n_u,)
         Control bounds the plan respects.
-    info : dict
-        Planner-specific extras (regularization history, timings, messages, ...).
+    info : SolveInfo
+        The planner's typed record (:class:`~ocskills.control.lq.info.RiccatiInfo`,
+        :class:`~ocskills.control.ilqg.info.ILQGInfo`,
+        :class:`~ocskills.control.aico.info.AicoInfo`): stop reason, per-phase timings, and
+        the solver's own extras (regularization history, messages, ...).
     """
 
     x: FloatArray
@@ -93,7 +105,7 @@ class Plan:
     iterations: int
     u_low: FloatArray
     u_high: FloatArray
-    info: dict[str, Any] = field(default_factory=dict)
+    info: InfoT = field(default_factory=_no_info)
 
     def __post_init__(self) -> None:
         T, n_u = self.u.shape

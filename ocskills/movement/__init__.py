@@ -60,7 +60,12 @@ from ocskills.movement.pmp.parameters import (
     pmp_theta_size,
     to_unit_cube,
 )
-from ocskills.movement.pmp.primitive import PlanningMovementPrimitive, shift_via_points
+from ocskills.movement.pmp.primitive import (
+    PMP_AICO_OPTIONS,
+    PlanningMovementPrimitive,
+    pmp_aico_options,
+    shift_via_points,
+)
 from ocskills.movement.pmp.viapoint import (
     viapoint_control_cost,
     viapoint_handset_theta,
@@ -96,6 +101,7 @@ from ocskills.movement.synergies.time_varying_fit import (
 )
 
 __all__ = [
+    "PMP_AICO_OPTIONS",
     "AccelerationPD",
     "BALANCE_DMP_CONFIG",
     "BALANCE_PMP_BOUNDS",
@@ -109,6 +115,7 @@ __all__ = [
     "INTEGRATION_METHODS",
     "ImitationResult",
     "PlanningMovementPrimitive",
+    "pmp_aico_options",
     "PmpBounds",
     "SplinePrimitive",
     "SynergyFit",

@@ -122,7 +122,7 @@ def test_lq_problem_reproduces_riccati(unstable: bool, noise: float) -> None:
     assert rel(plan.x, ref.x) < 1e-6
     assert rel(plan.u, ref.u) < 1e-6
     assert abs(plan.cost - ref.cost) < 1e-6 * abs(ref.cost)
-    assert plan.info["dynamics_defect"] < 1e-9 * np.abs(plan.x).max()
+    assert plan.info.dynamics_defect < 1e-9 * np.abs(plan.x).max()
 
 
 def test_lq_trajectory_equals_the_dense_least_squares_optimum() -> None:
@@ -163,7 +163,7 @@ def test_beliefs_concentrate_on_the_plan() -> None:
     """
     dyn, cost, x0 = lq_problem(2, True)
     plan = aico(dyn, cost, x0, process_noise=1e-9)
-    sweep = plan.info["sweep"]
+    sweep = plan.info.sweep
     assert rel(sweep.belief_mean, plan.x) < 1e-5
     assert np.all(np.linalg.eigvalsh(sweep.belief_cov) > 0)
 
@@ -211,7 +211,7 @@ def test_torque_limits_give_the_penalised_lq_optimum() -> None:
                 process_noise=0.0)
     assert plan.converged
     assert np.abs(plan.u).max() <= 1.0 + 1e-3
-    assert plan.info["u_limit_active"] > 0
+    assert plan.info.u_limit_active > 0
     # executing the policy from perturbed starts never leaves the limits (the policy clips)
     rng = np.random.default_rng(0)
     pol = plan.policy()
@@ -295,7 +295,7 @@ def test_pendulum_swing_up_in_mujoco(simulate: str) -> None:
     assert np.abs(U).max() <= 5.0
     assert np.abs(X[-1]).max() < 0.05
     mj_cost = cost.total(X, U)
-    assert abs(mj_cost - plan.info["task_cost"]) <= 0.02 * plan.info["task_cost"]
+    assert abs(mj_cost - plan.info.task_cost) <= 0.02 * plan.info.task_cost
 
 
 def test_balancer4_push_recovery_in_mujoco() -> None:
@@ -328,7 +328,7 @@ def test_balancer4_push_recovery_in_mujoco() -> None:
     assert np.all(X[:, :4] >= q_lo) and np.all(X[:, :4] <= q_hi)
     assert np.abs(X[-1, :4]).max() < 1e-3
     mj_cost = cost.total(X, U)
-    assert abs(mj_cost - plan.info["task_cost"]) <= 0.02 * plan.info["task_cost"]
+    assert abs(mj_cost - plan.info.task_cost) <= 0.02 * plan.info.task_cost
 
 
 # -- initialization -------------------------------------------------------------------------
@@ -436,7 +436,7 @@ def test_torque_limit_cost_term_gives_the_same_plan() -> None:
                     process_noise=0.0)
     as_cost = aico(dyn, SumCost(cost, TorqueLimitCost([-1.0], [1.0], 1e3, T, 2)), x0,
                    process_noise=0.0)
-    assert built_in.info["u_limit_active"] > 0
+    assert built_in.info.u_limit_active > 0
     assert rel(as_cost.K, built_in.K) < 1e-10
     assert rel(as_cost.u, built_in.u) < 1e-10
     assert abs(as_cost.cost - built_in.cost) < 1e-10 * built_in.cost

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 import numpy as np
 import pytest
 
@@ -24,24 +21,13 @@ from ocskills.core.exceptions import DivergenceError, ShapeError, SolverError
 from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
 
-aico_module = importlib.import_module("ocskills.control.aico.driver")
 
-
-def test_driver_looks_up_its_helpers_in_the_aico_module(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The planner benchmark times AICO's phases by wrapping these names in the aico module."""
+def test_driver_times_each_phase_once_per_sweep() -> None:
+    """AICO's phase record: one linearization, cost expansion, sweep and simulation per sweep."""
     dyn, cost, x0 = random_lq_problem(1, T=10)
-    calls: dict[str, int] = {}
-    for name in ("linearize_trajectory", "local_model", "message_sweep", "_simulate"):
-        original = getattr(aico_module, name)
-
-        def counted(*args: Any, _name: str = name, _fn: Any = original, **kw: Any) -> Any:
-            calls[_name] = calls.get(_name, 0) + 1
-            return _fn(*args, **kw)
-
-        monkeypatch.setattr(aico_module, name, counted)
     plan = aico(dyn, cost, x0, max_iter=5)
-    assert set(calls) == {"linearize_trajectory", "local_model", "message_sweep", "_simulate"}
-    assert all(n == plan.iterations for n in calls.values())  # one call per sweep
+    assert tuple(plan.info.calls) == (plan.iterations,) * 4
+    assert all(seconds > 0 for seconds in plan.info.timings)
 
 
 def _iterate(L: float) -> Iterate:

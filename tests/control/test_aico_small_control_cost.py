@@ -55,7 +55,7 @@ def test_tiny_control_cost_lq_reproduces_riccati(unstable: bool, beliefs: bool) 
     assert rel(plan.u, ref.u) < 1e-6
     assert abs(plan.cost - ref.cost) < 1e-6 * abs(ref.cost)
     if beliefs:  # forward messages stay finite and the beliefs are proper Gaussians
-        sweep = plan.info["sweep"]
+        sweep = plan.info.sweep
         assert np.all(np.isfinite(sweep.S)) and np.all(np.isfinite(sweep.belief_mean))
         assert np.all(np.linalg.eigvalsh(sweep.belief_cov) > 0)
 
@@ -178,7 +178,7 @@ def test_guard_keeps_the_riccati_optimum(guard: str) -> None:
     assert rel(plan.u, ref.u) < 1e-6 and rel(plan.x, ref.x) < 1e-6
     assert abs(plan.cost - ref.cost) < 1e-6 * abs(ref.cost)
     if guard == "on_failure":  # nothing failed: the same iterates as without the guard
-        assert not plan.info["guard"]["restarted"]
+        assert not plan.info.guard.restarted
         np.testing.assert_array_equal(plan.K, plain.K)
         assert plan.cost_history == plain.cost_history[:len(plan.cost_history)]
     else:
@@ -198,10 +198,11 @@ def test_guard_recovers_a_diverging_iteration() -> None:
     with pytest.raises(DivergenceError):
         aico(dyn, cost, np.zeros(2), simulate="nonlinear")
     plan = aico(dyn, cost, np.zeros(2), simulate="nonlinear", guard="on_failure")
-    g = plan.info["guard"]
-    assert g["restarted"] and g["rejected"] >= 1 and "DivergenceError" in g["reason"]
+    g = plan.info.guard
+    assert g.restarted and g.rejected >= 1
+    assert g.reason is not None and "DivergenceError" in g.reason
     assert np.all(np.isfinite(plan.x)) and np.abs(plan.x).max() <= 2.0
-    assert plan.info["dynamics_defect"] < 1e-12  # a real trajectory of the (nonlinear) model
+    assert plan.info.dynamics_defect < 1e-12  # a real trajectory of the (nonlinear) model
     assert np.all(np.diff(plan.cost_history[1:]) <= 0)
 
 

@@ -252,7 +252,7 @@ def _closed_loop_problem(seed: int, T: int, gain: float) -> tuple[np.ndarray, ..
 
 def test_aico_linear_simulation_equals_the_step_by_step_loop() -> None:
     x0, o, O, A, a, B = _closed_loop_problem(0, 200, 2.0)  # noqa: E741
-    X, U = aico_module._simulate(LinearDynamics(np.eye(4), np.ones((4, 2))), x0, o, O, A, a, B,
+    X, U = aico_module.simulate_mode(LinearDynamics(np.eye(4), np.ones((4, 2))), x0, o, O, A, a, B,
                                  True)
     Xr, Ur = _simulate_reference(x0, o, O, A, a, B)
     assert rel(X, Xr) < RTOL and rel(U, Ur) < RTOL  # 1e-12 relative
@@ -265,7 +265,7 @@ def test_aico_linear_simulation_reports_the_first_diverging_step() -> None:
     first = int(np.argmax(np.abs(Xr).max(axis=1) > aico_module.BLOWUP))
     dyn = LinearDynamics(np.eye(4), np.ones((4, 2)))
     with pytest.raises(DivergenceError, match=f"at step {first} "):
-        aico_module._simulate(dyn, x0, o, O, A, a, B, True)
+        aico_module.simulate_mode(dyn, x0, o, O, A, a, B, True)
 
 
 @pytest.mark.parametrize("noise", [0.0, 1e-2])

@@ -52,7 +52,9 @@ def test_lq_problem_matches_riccati(seed: int, n_x: int, n_u: int, unstable: boo
                                atol=1e-10)  # 1e-10 absolute
     assert len(plan.cost_history) == plan.iterations + 1
     assert plan.cost_history[-1] == plan.cost
-    assert set(plan.info["timings"]) == {"linearize", "quadratize", "backward", "forward"}
+    # every phase ran: one expansion and backward pass per iteration plus the final one
+    assert all(n >= plan.iterations for n in plan.info.calls)
+    assert all(seconds > 0 for seconds in plan.info.timings)
 
 
 def test_parallel_line_search_gives_same_plan() -> None:
@@ -62,7 +64,7 @@ def test_parallel_line_search_gives_same_plan() -> None:
                   options=ILQGOptions(parallel_line_search=False))
     par = ilqg(dyn, cost, x0, np.zeros((20, 2)), lo, hi,
                options=ILQGOptions(parallel_line_search=True))
-    assert serial.info["counts"]["forward"] >= par.info["counts"]["forward"]
+    assert serial.info.calls.forward >= par.info.calls.forward
     np.testing.assert_allclose(par.u, serial.u, atol=1e-9)  # same iterates up to round-off
 
 
@@ -84,7 +86,7 @@ def test_backward_pass_alone_is_the_exact_newton_step() -> None:
     # expected improvement of the full step equals the true one (quadratic problem)
     assert abs(-(bp.dV[0] + bp.dV[1]) - (cost.total(X, U) - ref.cost)) < 1e-8 * ref.cost
     # Riccati value Hessians: V_xx (1/2 convention) equals P of the reference
-    np.testing.assert_allclose(bp.Vxx, ref.info["P"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(bp.Vxx, ref.info.P, rtol=1e-9, atol=1e-9)
 
 
 def test_backward_pass_regularization_and_failure() -> None:
@@ -152,7 +154,7 @@ def test_box_limits_constrained_optimum_and_policy_within_limits(seed: int) -> N
     np.testing.assert_allclose(law, plan.u, atol=1e-10)
     assert np.all(law >= lo - 1e-12) and np.all(law <= hi + 1e-12)
     # clamped controls get zero feedback
-    free = plan.info["free"]
+    free = plan.info.free
     assert np.all(plan.K[~free] == 0.0) and np.any(~free)
     # executing the policy from perturbed states never commands a control outside the limits
     policy = plan.policy()
@@ -196,7 +198,7 @@ def test_additive_noise_changes_only_the_expected_cost() -> None:
     X0, U0 = np.zeros((T + 1, 4)), np.zeros((T, 2))
     sol = riccati_backward(*linearize_trajectory(dyn, X0, U0), cost.quadratize(X0, U0), X0, U0)
     expected = expected_cost(sol, x0, W_tot)
-    assert abs(plan.info["expected_cost"] - expected) < 1e-6 * expected  # 1e-6 relative
+    assert abs(plan.info.expected_cost - expected) < 1e-6 * expected  # 1e-6 relative
 
 
 def test_multiplicative_noise_law_is_optimal_for_the_expected_cost() -> None:
@@ -208,7 +210,7 @@ def test_multiplicative_noise_law_is_optimal_for_the_expected_cost() -> None:
         W, control_multiplicative_std=sig_m), options=ILQGOptions(tol_fun=1e-12))
     assert plan.converged
     exact = _moment_expected_cost(dyn, cost, x0, plan.K, plan.k, W, sig_m)
-    assert abs(plan.info["expected_cost"] - exact) < 1e-6 * exact  # prediction, 1e-6 relative
+    assert abs(plan.info.expected_cost - exact) < 1e-6 * exact  # prediction, 1e-6 relative
     det = _riccati_reference(dyn, cost, x0)
     det_cost = _moment_expected_cost(dyn, cost, x0, det.K, det.k, W, sig_m)
     assert exact < det_cost * (1 - 1e-3)  # the noise-aware law is better under this noise
@@ -260,7 +262,7 @@ def test_divergence_and_regularization_overflow() -> None:
         with np.errstate(over="ignore", invalid="ignore"):
             ilqg(blow_up, cost, x0, U0)
     plan = ilqg(dyn, _ConcaveCost(cost, calls=0), x0, U0)
-    assert not plan.converged and plan.info["stop_reason"] == "regularization_overflow"
+    assert not plan.converged and plan.info.stop_reason == "regularization_overflow"
 
 
 def test_bad_inputs_raise_package_errors() -> None:
@@ -347,7 +349,7 @@ def test_noise_model_with_box_limits() -> None:
                        control_multiplicative_std=[0.3, 0.3])
     plan = ilqg(dyn, cost, 3.0 * x0, np.zeros((20, 2)), lo, hi, noise=noise)
     assert plan.converged and np.all(plan.u >= lo) and np.all(plan.u <= hi)
-    assert plan.info["expected_cost"] > plan.cost  # noise only adds expected cost
+    assert plan.info.expected_cost > plan.cost  # noise only adds expected cost
     det = ilqg(dyn, cost, 3.0 * x0, np.zeros((20, 2)), lo, hi)
     assert det.cost <= plan.cost + 1e-9  # the deterministic plan is best without noise
 
@@ -393,9 +395,9 @@ def test_growing_line_search_batches_give_the_serial_plan_on_compiled_dynamics()
     args = (dyn, cost, np.array([np.pi, 0.0]), np.full((T, 1), 0.5), -lim, lim)  # swing-up
     staged = ilqg(*args, options=ILQGOptions(max_iter=40))
     serial = ilqg(*args, options=ILQGOptions(max_iter=40, parallel_line_search=False))
-    assert any(a < 1.0 for a in staged.info["alpha_history"])  # later batches were used
-    assert staged.info["alpha_history"] == serial.info["alpha_history"]
+    assert any(a < 1.0 for a in staged.info.alpha_history)  # later batches were used
+    assert staged.info.alpha_history == serial.info.alpha_history
     # each rollout is the same computation alone or in a batch: equal up to 1e-12 relative
     np.testing.assert_allclose(staged.u, serial.u, rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(staged.K, serial.K, rtol=1e-12, atol=1e-12)
-    assert staged.info["counts"]["forward"] <= serial.info["counts"]["forward"]
+    assert staged.info.calls.forward <= serial.info.calls.forward

@@ -58,7 +58,7 @@ def swingup(request: pytest.FixtureRequest) -> tuple[str, Plan, QuadraticCost, n
 def test_swingup_plan_reaches_upright_within_limits(swingup) -> None:  # type: ignore[no-untyped-def]
     robot, plan, _, _ = swingup
     limit = CASES[robot][0]
-    assert plan.converged, plan.info["stop_reason"]
+    assert plan.converged, plan.info.stop_reason
     assert np.all(np.abs(plan.u) <= limit)  # limits hold exactly
     assert np.max(np.abs(plan.u)) == pytest.approx(limit)  # and are used: a real swing-up
     n = plan.x.shape[1] // 2
@@ -67,8 +67,8 @@ def test_swingup_plan_reaches_upright_within_limits(swingup) -> None:  # type: i
     assert np.all(np.abs(plan.x[-1, n:]) < 0.05)
     # the cost decreases monotonically over the iterations (accepted steps only)
     assert np.all(np.diff(plan.cost_history) <= 1e-12 * plan.cost_history[0])
-    timings = plan.info["timings"]
-    assert timings["backward"] > 0 and timings["linearize"] > 0
+    timings = plan.info.timings
+    assert timings.backward > 0 and timings.linearize > 0
 
 
 def test_swingup_executed_in_mujoco(swingup) -> None:  # type: ignore[no-untyped-def]
@@ -108,7 +108,7 @@ def test_swingup_with_a_non_quadratic_casadi_cost() -> None:
     # U0 = 0 would start on the saddle at the hanging equilibrium (zero gradient)
     plan = ilqg(dyn, cost, x0, np.full((T, 1), 1.0), -limit, limit,
                 options=ILQGOptions(max_iter=150))
-    assert plan.converged and max(plan.info["mu_history"]) > 0
+    assert plan.converged and max(plan.info.mu_history) > 0
     assert np.all(np.abs(plan.u) <= limit)
     assert abs(_wrap(plan.x[-1, :1])[0]) < 0.02 and abs(plan.x[-1, 1]) < 0.05  # upright
     X, U, n_clamped = _run_mujoco("pendulum", plan, x0)

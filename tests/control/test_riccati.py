@@ -106,7 +106,7 @@ def test_riccati_equals_dense_kkt(unstable: bool, seed: int) -> None:
     assert _rel(plan.x, X) < 1e-9
     assert _rel(plan.u, U) < 1e-9
     assert abs(plan.cost - cost) < 1e-9 * abs(cost)
-    assert abs(plan.info["optimal_cost"] - cost) < 1e-9 * abs(cost)
+    assert abs(plan.info.optimal_cost - cost) < 1e-9 * abs(cost)
     # gains: the tail problem from step t is affine in x_t, u_t = k_t + K_t x_t
     for t in (0, T // 2, T - 1):
         _, U0, _ = _kkt_solve(A, B, c, model, Xn, Un, np.zeros(n_x), t0=t)
@@ -157,7 +157,7 @@ def test_expected_cost_matches_monte_carlo() -> None:
     x0 = np.array([0.5, -0.3])
     plan = solve_tvlqr(A, B, c, model, x0, W=W)
     sol = riccati_backward(A, B, c, model)
-    assert plan.info["expected_cost"] == pytest.approx(expected_cost(sol, x0, W), rel=1e-12)
+    assert plan.info.expected_cost == pytest.approx(expected_cost(sol, x0, W), rel=1e-12)
     # Monte Carlo, all N rollouts batched
     L = np.linalg.cholesky(W)
     X = np.tile(x0, (N, 1))
@@ -171,9 +171,9 @@ def test_expected_cost_matches_monte_carlo() -> None:
         X = X @ A[t].T + Ut @ B[t].T + c[t] + rng.standard_normal((N, n_x)) @ L.T
     total += 0.5 * np.einsum("ni,ij,nj->n", X, Q2[T], X) + X @ model.lx[T]
     se = total.std(ddof=1) / np.sqrt(N)
-    assert abs(total.mean() - plan.info["expected_cost"]) < 3 * se  # 3 standard errors
+    assert abs(total.mean() - plan.info.expected_cost) < 3 * se  # 3 standard errors
     # the noise term is a real contribution, not lost in the error bars
-    assert plan.info["expected_cost"] - plan.cost > 5 * se
+    assert plan.info.expected_cost - plan.cost > 5 * se
 
 
 def test_initial_state_covariance_term() -> None:
@@ -273,7 +273,7 @@ def test_expected_cost_under_control_noise_matches_monte_carlo() -> None:
     J = (np.sum(cost.state_weights * (X - cost.x_ref) ** 2, axis=(1, 2))
          + np.sum(cost.control_weights * Ua**2, axis=(1, 2)))
     se = J.std(ddof=1) / np.sqrt(N)
-    assert abs(J.mean() - plan.info["expected_cost"]) < 3 * se  # 3 standard errors
-    assert plan.info["expected_cost"] - plan.cost > 5 * se
+    assert abs(J.mean() - plan.info.expected_cost) < 3 * se  # 3 standard errors
+    assert plan.info.expected_cost - plan.cost > 5 * se
     with pytest.raises(ConfigError, match="control_cov needs"):
         expected_cost(riccati_backward(A, B, None, model), np.zeros(2), control_cov=[[1.0]])

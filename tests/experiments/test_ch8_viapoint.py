@@ -38,7 +38,7 @@ def _riccati_expected_cost(setup: core.ViaPointSetup) -> float:
                      const=np.einsum("ti,tij,tj->t", g, Q, g))
     plan = solve_tvlqr(setup.A, setup.B, None, model, setup.x0,
                        control_cov=np.full((1, 1), task.noise_std**2))
-    return float(plan.info["expected_cost"])
+    return float(plan.info.expected_cost)
 
 
 def test_smoke_budget_end_to_end(tmp_path: Path) -> None:

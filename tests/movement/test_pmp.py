@@ -98,7 +98,7 @@ def test_optimal_pmp_is_the_lqg_optimum(task, pmp) -> None:  # type: ignore[no-u
     expected = expected_affine_policy_cost(A, B, None, plan.K, plan.k, task.initial_state(None),
                                            lq.state_weights, lq.x_ref, lq.control_weights, SIGMA)
     # AICO's law evaluated exactly under sigma = 20 equals the optimal expected cost (1e-6 rel.)
-    assert expected == pytest.approx(ref.info["expected_cost"], rel=1e-6)
+    assert expected == pytest.approx(ref.info.expected_cost, rel=1e-6)
     # and Monte Carlo through the task's own roll-out loop agrees (1000 runs, 4 standard errors)
     costs = np.array([rollout(task, plan.policy(), seed).cost for seed in range(1000)])
     assert abs(costs.mean() - expected) < 4 * costs.std() / np.sqrt(costs.size)

@@ -22,7 +22,8 @@ appendix of ch. 8 (eqs. (8.7)-(8.26), Algorithm 2). One iteration ("sweep"):
    and simulation of ``u_t = o_hat_t + O_hat_t x_t`` from ``x_0`` to get the new mode.
 
 Iterations stop when the relative change of the intrinsic cost ``L`` (the trajectory cost plus
-the active limit penalties, ch. 8.2.5) falls below ``tol``.
+the active limit penalties, ch. 8.2.5) falls below ``tol``, after ``max_iter`` sweeps, or when
+the callback asks to.
 
 Divergence guard (not in the thesis; ``guard="off"`` by default, i.e. Algorithm 2 as printed):
 ``guard="on_failure"`` runs Algorithm 2 unchanged and, only if it fails (``SolverError`` /
@@ -31,13 +32,6 @@ of :mod:`ocskills.control.aico.guard` (the proximal control term of :func:`proxi
 ``guard="always"`` uses that iteration from the start. Plans that succeed without the guard
 are identical with ``guard="on_failure"``.
 
-Modules: the local model and the message sweep of one linearization (steps 2-4) are in
-:mod:`ocskills.control.aico.sweep`, the rollout of the new mode (step 5) in
-:mod:`ocskills.control.aico.rollout`, the guard in :mod:`ocskills.control.aico.guard`; the
-message functions and the documented corrections of the printed equations are in
-:mod:`ocskills.control.aico.gaussian_messages`. This module holds the driver :func:`aico` and
-re-exports the names that used to live here.
-
 Reading of Algorithm 2 where the listing is ambiguous:
 
 - iteration ``k = 0`` applies ``u_t = o_t + O_t x_t`` and *sets* ``o_hat = o``, ``O_hat = O``
@@ -45,37 +39,27 @@ Reading of Algorithm 2 where the listing is ambiguous:
   the new controller with the zero controller), and the new mode is simulated in every
   iteration, ``k = 0`` included (the listing shows the simulation only in the ``else`` branch);
 - the thesis simulates the linearized model (``simulate="linear"``, the default); at a fixed
-  point that trajectory satisfies the nonlinear dynamics (``info["dynamics_defect"]``
+  point that trajectory satisfies the nonlinear dynamics (``plan.info.dynamics_defect``
   measures the remaining defect). ``simulate="nonlinear"`` rolls out ``dynamics.step``.
 
-Practical notes: on linear-quadratic problems one sweep is exact (``Q -> 0`` gives the
-Riccati/LQR controller). On the 1-link pendulum swing-up with the torque limit 5 Nm < m g l
-(dt = 0.05 s, T = 100) AICO converges from ``x_0`` held constant (no initial trajectory
-needed) with the default ``eta = 1``, in about 60 sweeps, with either simulation. With
-``eta = 0.5`` it did not converge within 200 sweeps there (blending controllers of different
-torque-limit active sets keeps the active set oscillating; without limits ``eta = 0.5``
-converges); ``eta = 0.8`` converged with ``simulate="nonlinear"``. Use ``eta = 1`` when
-torque limits become active. On the 4-link balancer (dt = 10-20 ms, quadratic regulation
-cost, Table 8.6 limits) pushes up to F = 12 Ns converge in 7-10 sweeps from ``x_0`` held
-constant. With the same plain regulation cost (and no via-points, unlike the thesis' PMPs)
-F = 15 and 20 Ns diverged with ``simulate="nonlinear"``, ``eta = 1``, and F = 25 Ns with
-both simulations and ``eta`` in {0.5, 1}: the 70 Nm ankle limit cannot absorb the push, and
-the torques demanded at the steps outside the current active set grow from sweep to sweep.
-The ch8-balance4 PMP (Table 8.7 bounds, control costs down to 1e-9, 10 sweeps, T = 250,
-100 uniformly random ``theta``, seeded) failed for 69 % of the candidates at F = 25 Ns and
-51 % at F = 10 Ns, with either form of the messages (the ``Q_bar`` form raised "I + Q_bar
-V_bar is singular" where the Riccati form reports the divergence itself); with
-``guard="on_failure"`` or ``"always"`` none failed.
+A warm start from a :class:`~ocskills.control.plan.Plan` also takes its feedback law as
+``o_hat = k``, ``O_hat = K``: the first sweep is then blended like any later one, and the
+convergence test applies from that sweep on.
+
+Modules: the local model and the message sweep of one linearization (steps 2-4) are in
+:mod:`ocskills.control.aico.sweep`, the rollout of the new mode (step 5) in
+:mod:`ocskills.control.aico.rollout`, the guard in :mod:`ocskills.control.aico.guard`, the
+settings in :mod:`ocskills.control.aico.options`; the message functions and the documented
+corrections of the printed equations are in :mod:`ocskills.control.aico.gaussian_messages`.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any, Literal
 
 import numpy as np
 
-# The driver looks these helpers up in this module's namespace at call time (the planner
-# benchmark wraps linearize_trajectory, local_model, message_sweep and _simulate here).
 from ocskills.control.aico.guard import (
     MAX_PROXIMAL_WEIGHT,
     MIN_PROXIMAL_RATIO,
@@ -85,8 +69,9 @@ from ocskills.control.aico.guard import (
     proximal_prior,
     settled,
 )
-from ocskills.control.aico.rollout import BLOWUP
-from ocskills.control.aico.rollout import simulate_mode as _simulate
+from ocskills.control.aico.info import AicoInfo, GuardInfo
+from ocskills.control.aico.options import AicoOptions
+from ocskills.control.aico.rollout import BLOWUP, simulate_mode
 from ocskills.control.aico.sweep import (
     Limits,
     Sweep,
@@ -97,7 +82,17 @@ from ocskills.control.aico.sweep import (
 )
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.dynamics.linearize import linearize_trajectory
+from ocskills.control.info import (
+    IterationCallback,
+    IterationRecord,
+    PhaseTimer,
+    PhaseTimings,
+    stop_requested,
+    timings_since,
+)
 from ocskills.control.plan import Plan
+from ocskills.control.problem import OptimalControlProblem
+from ocskills.control.warm_start import Init, warm_start
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError, SolverError
 from ocskills.core.protocols import Dynamics
 from ocskills.core.shapes import check_array
@@ -108,15 +103,191 @@ __all__ = [
     "MAX_PROXIMAL_WEIGHT",
     "MIN_PROXIMAL_RATIO",
     "PROXIMAL_FACTOR",
+    "AicoOptions",
     "Limits",
     "Sweep",
     "aico",
     "local_model",
     "message_sweep",
     "proximal_prior",
+    "solve_aico",
     "straight_path",
 ]
 
+
+def solve_aico(
+    problem: OptimalControlProblem,
+    options: AicoOptions | None = None,
+    init: Init = None,
+    callback: IterationCallback | None = None,
+) -> Plan[AicoInfo]:
+    r"""Plan ``problem`` with AICO for constrained systems (Algorithm 2 of the ch. 8 appendix).
+
+    The problem's control bounds are the torque limits ``u_min``, ``u_max`` of eq. (8.17), its
+    state bounds the joint limits; both enter as penalty messages with the options' weights.
+
+    Parameters
+    ----------
+    problem : OptimalControlProblem
+        Dynamics ``x_{t+1} = f(x_t, u_t)`` with Jacobians; the intrinsic cost ``L`` (no
+        state-control cross terms, ``l_uu > 0``); ``x0``; bounds.
+    options : AicoOptions, optional
+        Settings (default :class:`~ocskills.control.aico.options.AicoOptions`).
+    init : Plan, array_like (T, n_u) or (X, U), optional
+        Initial trajectory ``x_hat_{0:T}`` and controls of the first linearization: a pair
+        ``(X, U)`` (e.g. the straight path through the via-points, :func:`straight_path`),
+        controls ``U`` (with ``x_0`` held constant), or a plan (its trajectory and its
+        feedback law, module docstring). Default: ``x_0`` held constant, ``U = 0``. The first
+        state is replaced by ``x0``.
+    callback : IterationCallback, optional
+        Called after every sweep with an :class:`~ocskills.control.info.IterationRecord`
+        (``cost = L``, ``regularization`` the guard's ``lambda``, ``step = eta``); returning
+        ``True`` stops.
+
+    Returns
+    -------
+    Plan[AicoInfo]
+        ``x, u`` the final mode, ``K = O_hat``, ``k = o_hat``; ``cost`` the intrinsic cost
+        ``L`` (trajectory cost plus active limit penalties), ``cost_history`` ``L`` of the
+        initial trajectory and after every sweep (after a guard restart: the initial and the
+        accepted iterates of the guarded run; ``iterations`` then counts all sweeps), and the
+        :class:`~ocskills.control.aico.info.AicoInfo` record.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        Bad ``init``, ``control_noise_std`` or ``process_noise`` shapes.
+    ConfigError
+        Non-PSD process noise, limit weights of the wrong size, cross terms or a
+        non-positive control cost.
+    DivergenceError
+        Non-finite or exploding messages or trajectories (with a guard: no accepted sweep,
+        or ``lambda`` beyond ``max_proximal_weight`` before any accepted sweep).
+    SolverError
+        A singular system in a message update (e.g. singular ``A_t`` with beliefs on).
+    """
+    opts = AicoOptions() if options is None else options
+    dynamics, cost, x0v = problem.dynamics, problem.cost, problem.x0
+    n_x, n_u, T = problem.n_x, problem.n_u, problem.T
+    limits = limit_terms(problem.u_low, problem.u_high, opts.torque_limit_weight,
+                         problem.x_low, problem.x_high, opts.state_limit_weight, n_u, n_x)
+    ul, uh = limits.u_low, limits.u_high
+    Q0 = process_noise_covariance(opts.process_noise, T, n_x)
+    noisy = opts.control_noise_std is not None
+    sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2 if noisy
+            else np.zeros(n_u))
+    start = warm_start(problem, init)
+    X = np.repeat(x0v[None], T + 1, axis=0) if start.X is None else start.X
+    X[0] = x0v
+    U = np.zeros((T, n_u)) if start.U is None else start.U
+    X_start, U_start = X.copy(), U.copy()
+    eta, linear = float(opts.eta), opts.simulate == "linear"
+    timer = PhaseTimer()
+
+    def intrinsic(Xk: FloatArray, Uk: FloatArray) -> float:
+        return float(cost.total(Xk, Uk)) + limits.penalty(Xk, Uk)
+
+    def initial(Xk: FloatArray, Uk: FloatArray) -> Iterate:
+        return Iterate(Xk, Uk, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)), intrinsic(Xk, Uk),
+                       None, Q0)
+
+    def step(state: Iterate, first: bool, lam: float, it: int) -> Iterate:
+        """One iteration of Algorithm 2 from ``state``, proximal weight ``lam``."""
+        Xk, Uk = state.X, state.U
+        t0 = time.perf_counter()
+        A, B, a = linearize_trajectory(dynamics, Xk, Uk)
+        timer.add("linearize", t0)
+        Qk = Q0 if not noisy else Q0 + np.einsum("tiu,u,tju->tij", B, sig2, B)
+        t0 = time.perf_counter()
+        R, r, prior = local_model(cost, Xk, Uk, limits)
+        timer.add("cost_expansion", t0)
+        H_hat, h = prior.H_hat, prior.h
+        if lam > 0.0:
+            H_hat, h = proximal_prior(H_hat, h, Uk, lam)
+        t0 = time.perf_counter()
+        with np.errstate(all="ignore"):
+            sw = message_sweep(A, a, B, R, r, H_hat, h, Qk, x0v, opts.prior_precision,
+                               opts.compute_beliefs)
+        timer.add("backward", t0)
+        if not (np.all(np.isfinite(sw.o)) and np.all(np.isfinite(sw.O))):
+            raise DivergenceError(
+                f"AICO messages became non-finite in iteration {it}; the cost or dynamics "
+                "produce an ill-posed local problem"
+            )
+        if first:  # first iteration: o_hat = o, O_hat = O
+            o_new, O_new = sw.o.copy(), sw.O.copy()
+        else:
+            o_new = (1.0 - eta) * state.o + eta * sw.o
+            O_new = (1.0 - eta) * state.O + eta * sw.O
+        t0 = time.perf_counter()
+        Xn, Un = simulate_mode(dynamics, x0v, o_new, O_new, A, a, B, linear)
+        timer.add("forward", t0)
+        L = intrinsic(Xn, Un)
+        if not np.isfinite(L):
+            raise DivergenceError(f"AICO intrinsic cost became non-finite in iteration {it}")
+        return Iterate(Xn, Un, o_new, O_new, L, sw, Qk)
+
+    before = [PhaseTimings()]
+
+    def report(index: int, L: float, lam: float, accepted: bool) -> bool:
+        record = IterationRecord(index, L, lam, eta, accepted, timings_since(timer, before[0]))
+        before[0] = timer.timings()
+        return stop_requested(callback, record)
+
+    warm = start.plan
+    if warm is None:
+        state = initial(X, U)
+    else:
+        state = Iterate(X, U, warm.k.copy(), warm.K.copy(), intrinsic(X, U), None, Q0)
+    history = [state.L]
+    converged, stop, iterations = False, "max_iterations", 0
+    guard = GuardInfo(mode=opts.guard)
+    plain = opts.guard != "always"
+    if plain:
+        try:
+            for k in range(opts.max_iter):
+                iterations = k + 1
+                state = step(state, k == 0 and warm is None, 0.0, k)
+                prev = history[-1]
+                history.append(state.L)
+                if (k >= 1 or warm is not None) and settled(state.L, prev, opts.tol):
+                    converged, stop = True, "relative_change"
+                if report(iterations, state.L, 0.0, True) and not converged:
+                    stop = "callback"
+                if stop != "max_iterations":
+                    break
+        except (SolverError, DivergenceError) as exc:
+            if opts.guard == "off":
+                raise
+            guard = GuardInfo(mode=opts.guard, restarted=True,
+                              reason=f"{type(exc).__name__}: {exc}",
+                              unguarded_history=tuple(history),
+                              unguarded_iterations=iterations)
+            plain = False
+    if not plain:
+        run = proximal_iterations(step, initial(X_start, U_start), opts.max_iter,
+                                  opts.proximal_weight, opts.tol, iterations,
+                                  factor=opts.proximal_factor,
+                                  max_weight=opts.max_proximal_weight,
+                                  min_ratio=opts.min_proximal_ratio, hook=report)
+        state, history, converged, iterations = run.state, run.history, run.converged, run.sweeps
+        stop = run.stop_reason
+        guard = GuardInfo(mode=guard.mode, restarted=guard.restarted,
+                          proximal_weight=run.lam, reason=guard.reason,
+                          unguarded_history=guard.unguarded_history,
+                          unguarded_iterations=guard.unguarded_iterations,
+                          accepted=run.accepted, rejected=run.rejected)
+    X, U, o_hat, O_hat, sweep, Q = state.X, state.U, state.o, state.O, state.sweep, state.Q
+    F = np.asarray(dynamics.step(X[:-1], U), dtype=np.float64).reshape(T, n_x)
+    info = AicoInfo(
+        stop_reason=stop, timings=timer.timings(), calls=timer.calls(),
+        task_cost=float(cost.total(X, U)), penalty=limits.penalty(X, U),
+        dynamics_defect=float(np.abs(F - X[1:]).max()), sweep=sweep,
+        u_limit_active=int(np.sum(np.any((U > uh) | (U < ul), axis=1))),
+        process_noise=Q, simulate=opts.simulate, eta=eta, guard=guard,
+    )
+    return Plan(x=X, u=U, K=O_hat, k=o_hat, cost=history[-1], cost_history=tuple(history),
+                converged=converged, iterations=iterations, u_low=ul, u_high=uh, info=info)
 
 
 def aico(
@@ -142,72 +313,20 @@ def aico(
     compute_beliefs: bool = True,
     guard: Literal["off", "on_failure", "always"] = "off",
     proximal_weight: float = 1.0,
-) -> Plan:
-    r"""Plan with AICO for constrained systems (Algorithm 2 of the ch. 8 appendix).
+) -> Plan[AicoInfo]:
+    """Plan with AICO from keyword arguments: :func:`solve_aico` of the problem they describe.
 
-    Parameters
-    ----------
-    dynamics : Dynamics
-        Discrete dynamics ``x_{t+1} = f(x_t, u_t)`` with Jacobians.
-    cost : TrajectoryCost
-        Intrinsic cost ``L``; must have no state-control cross terms and ``l_uu > 0``.
-    x0 : array_like, shape (n_x,)
-        Initial state.
-    X_init : array_like, shape (T + 1, n_x), optional
-        Initial trajectory ``x_hat_{0:T}`` (e.g. the straight path through the via-points,
-        :func:`straight_path`); default ``x_0`` held constant. ``X_init[0]`` is replaced by ``x0``.
-    U_init : array_like, shape (T, n_u), optional
-        Controls of the first linearization (default 0).
-    u_low, u_high : array_like, shape (n_u,), optional
-        Torque limits ``u_min``, ``u_max`` of eq. (8.17) (default none).
-    torque_limit_weight : float or array_like (n_u,)
-        Diagonal of ``H^U``, ``H^L`` where a limit is active [cost / unit(u)^2]. The penalty
-        lets the nominal controls exceed a bound by about ``|d cost / d u| / (2 w)``; the
-        plan's policy clips to the bounds.
-    x_low, x_high : array_like, shape (n_x,), optional
-        Joint (state) limits, ``-inf``/``inf`` where none.
-    state_limit_weight : float or array_like (n_x,)
-        Penalty weight of the joint limits.
-    process_noise : float, array_like (n_x,), (n_x, n_x) or (T, n_x, n_x)
-        ``Q_t`` of eq. (8.12) (a scalar means ``q I``); ``Q -> 0`` gives the deterministic
-        optimal (LQR) controller.
-    control_noise_std : array_like, shape (n_u,), optional
-        Standard deviation of additive control noise (e.g. ``task.control_noise_std``); adds
-        ``B_t diag(std^2) B_t^T`` to ``Q_t`` at every linearization.
-    eta : float
-        Learning rate on the feedback controller, ``0 < eta <= 1``.
-    max_iter : int
-        Maximum number of sweeps.
-    tol : float
-        Convergence: ``|L_k - L_{k-1}| <= tol * max(|L_{k-1}|, 1e-12)``.
-    simulate : {"linear", "nonlinear"}
-        Model used to simulate the new mode: the linearized system (the thesis) or
-        ``dynamics.step``.
-    prior_precision : float
-        ``S_0`` of Algorithm 2.
-    compute_beliefs : bool
-        Compute forward messages and beliefs (needs invertible ``A_t``).
-    guard : {"off", "on_failure", "always"}
-        Divergence guard (module docstring): ``"off"`` is Algorithm 2; ``"on_failure"``
-        restarts a failed run (``SolverError``/``DivergenceError``) as a Levenberg-Marquardt
-        iteration with the proximal control term; ``"always"`` iterates that way from the
-        start. A restart gets a fresh budget of ``max_iter`` sweeps (rejected ones included).
-    proximal_weight : float
-        Initial ``lambda`` of the guard [cost / unit(u)^2], in ``(0, MAX_PROXIMAL_WEIGHT)``.
+    ``aico(dynamics, cost, x0, X_init=X, U_init=U, u_low=lo, u_high=hi, x_low=xl, x_high=xh,
+    **settings)`` is ``solve(OptimalControlProblem(dynamics, cost, x0, u_bounds=(lo, hi),
+    x_bounds=(xl, xh)), AicoOptions(**settings), init=(X, U))``; the settings are the fields of
+    :class:`~ocskills.control.aico.options.AicoOptions` (their meaning and valid ranges are
+    documented there). ``X_init`` alone pairs with zero controls, ``U_init`` alone with ``x0``
+    held constant.
 
     Returns
     -------
-    Plan
-        ``x, u`` the final mode, ``K = O_hat``, ``k = o_hat``; ``cost`` the intrinsic cost
-        ``L`` (trajectory cost plus active limit penalties), ``cost_history`` ``L`` of the
-        initial trajectory and after every sweep. ``info``: ``"task_cost"`` (cost without
-        penalties), ``"penalty"``, ``"dynamics_defect"`` (max ``|x_{t+1} - f(x_t, u_t)|``),
-        ``"sweep"`` (the last :class:`Sweep`: messages, beliefs, controller), ``"u_limit_active"``
-        (steps with an active torque limit), ``"process_noise"``, ``"guard"`` (``mode``,
-        ``restarted``, final ``lambda``; after a restart also ``reason``,
-        ``unguarded_history``, ``unguarded_iterations``, ``accepted``, ``rejected``; then
-        ``cost_history`` holds the initial and the accepted iterates of the guarded run and
-        ``iterations`` counts all sweeps).
+    Plan[AicoInfo]
+        As :func:`solve_aico`.
 
     Raises
     ------
@@ -216,122 +335,24 @@ def aico(
     BoundsError
         A lower bound above its upper bound.
     ConfigError
-        Bad options, non-PSD process noise, cross terms or a non-positive control cost.
-    DivergenceError
-        Non-finite or exploding messages or trajectories (with a guard: no accepted sweep,
-        or ``lambda`` beyond :data:`MAX_PROXIMAL_WEIGHT` before any accepted sweep).
-    SolverError
-        A singular system in a message update (e.g. singular ``A_t`` with beliefs on).
+        Bad settings (naming the field and its valid range), and as :func:`solve_aico`.
+    DivergenceError, SolverError
+        As :func:`solve_aico`.
     """
-    n_x, n_u = int(dynamics.n_x), int(dynamics.n_u)
-    T = int(cost.horizon)
-    x0v = check_array("x0", x0, (n_x,))
-    if not (isinstance(eta, float | int) and 0.0 < float(eta) <= 1.0):
-        raise ConfigError(f"learning rate eta must lie in (0, 1], got {eta!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-        raise ConfigError(f"max_iter must be a positive integer, got {max_iter!r}")
-    if not (np.isfinite(tol) and tol >= 0):
-        raise ConfigError(f"tol must be a non-negative number, got {tol!r}")
-    if simulate not in ("linear", "nonlinear"):
-        raise ConfigError(f"simulate must be 'linear' or 'nonlinear', got {simulate!r}")
-    if guard not in ("off", "on_failure", "always"):
-        raise ConfigError(f"guard must be 'off', 'on_failure' or 'always', got {guard!r}")
-    if not (np.isfinite(proximal_weight) and 0.0 < proximal_weight < MAX_PROXIMAL_WEIGHT):
-        raise ConfigError(
-            f"proximal_weight must lie in (0, {MAX_PROXIMAL_WEIGHT:.0e}), got {proximal_weight!r}"
-        )
-    if not (np.isfinite(prior_precision) and prior_precision > 0):
-        raise ConfigError(f"prior_precision must be positive, got {prior_precision!r}")
-    limits = limit_terms(u_low, u_high, torque_limit_weight, x_low, x_high, state_limit_weight,
-                         n_u, n_x)
-    ul, uh = limits.u_low, limits.u_high
-    Q0 = process_noise_covariance(process_noise, T, n_x)
-    sig2 = (np.zeros(n_u) if control_noise_std is None
-            else check_array("control_noise_std", control_noise_std, (n_u,)) ** 2)
-    X = (np.repeat(x0v[None], T + 1, axis=0) if X_init is None
-         else check_array("X_init", X_init, (T + 1, n_x)).copy())
-    X[0] = x0v
-    U = np.zeros((T, n_u)) if U_init is None else check_array("U_init", U_init, (T, n_u)).copy()
-    X_start, U_start = X.copy(), U.copy()
-
-    def intrinsic(Xk: FloatArray, Uk: FloatArray) -> float:
-        return float(cost.total(Xk, Uk)) + limits.penalty(Xk, Uk)
-
-    def initial(Xk: FloatArray, Uk: FloatArray) -> Iterate:
-        return Iterate(Xk, Uk, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)), intrinsic(Xk, Uk),
-                       None, Q0)
-
-    def step(state: Iterate, first: bool, lam: float, it: int) -> Iterate:
-        """One iteration of Algorithm 2 from ``state``, proximal weight ``lam``."""
-        Xk, Uk = state.X, state.U
-        A, B, a = linearize_trajectory(dynamics, Xk, Uk)
-        Qk = Q0 if control_noise_std is None else Q0 + np.einsum("tiu,u,tju->tij", B, sig2, B)
-        R, r, prior = local_model(cost, Xk, Uk, limits)
-        H_hat, h = prior.H_hat, prior.h
-        if lam > 0.0:
-            H_hat, h = proximal_prior(H_hat, h, Uk, lam)
-        with np.errstate(all="ignore"):
-            sw = message_sweep(A, a, B, R, r, H_hat, h, Qk, x0v, prior_precision,
-                               compute_beliefs)
-        if not (np.all(np.isfinite(sw.o)) and np.all(np.isfinite(sw.O))):
-            raise DivergenceError(
-                f"AICO messages became non-finite in iteration {it}; the cost or dynamics "
-                "produce an ill-posed local problem"
-            )
-        if first:  # first iteration: o_hat = o, O_hat = O
-            o_new, O_new = sw.o.copy(), sw.O.copy()
-        else:
-            o_new = (1.0 - eta) * state.o + eta * sw.o
-            O_new = (1.0 - eta) * state.O + eta * sw.O
-        Xn, Un = _simulate(dynamics, x0v, o_new, O_new, A, a, B, simulate == "linear")
-        L = intrinsic(Xn, Un)
-        if not np.isfinite(L):
-            raise DivergenceError(f"AICO intrinsic cost became non-finite in iteration {it}")
-        return Iterate(Xn, Un, o_new, O_new, L, sw, Qk)
-
-    state = initial(X, U)
-    history = [state.L]
-    converged = False
-    iterations = 0
-    guard_info: dict[str, Any] = {"mode": guard, "restarted": False, "lambda": 0.0}
-    plain = guard != "always"
-    if plain:
-        try:
-            for k in range(max_iter):
-                iterations = k + 1
-                state = step(state, k == 0, 0.0, k)
-                prev = history[-1]
-                history.append(state.L)
-                if k >= 1 and settled(state.L, prev, tol):
-                    converged = True
-                    break
-        except (SolverError, DivergenceError) as exc:
-            if guard == "off":
-                raise
-            guard_info.update(restarted=True, reason=f"{type(exc).__name__}: {exc}",
-                              unguarded_history=tuple(history), unguarded_iterations=iterations)
-            plain = False
-    if not plain:
-        run = proximal_iterations(step, initial(X_start, U_start), max_iter, proximal_weight,
-                                  tol, iterations)
-        state, history, converged, iterations = run.state, run.history, run.converged, run.sweeps
-        guard_info.update(**{"lambda": run.lam, "rejected": run.rejected,
-                             "accepted": run.accepted})
-    X, U, o_hat, O_hat, sweep, Q = state.X, state.U, state.o, state.O, state.sweep, state.Q
-    F = np.asarray(dynamics.step(X[:-1], U), dtype=np.float64).reshape(T, n_x)
-    info: dict[str, Any] = {
-        "task_cost": float(cost.total(X, U)),
-        "penalty": limits.penalty(X, U),
-        "dynamics_defect": float(np.abs(F - X[1:]).max()),
-        "sweep": sweep,
-        "u_limit_active": int(np.sum(np.any((U > uh) | (U < ul), axis=1))),
-        "process_noise": Q,
-        "simulate": simulate,
-        "eta": float(eta),
-        "guard": guard_info,
-    }
-    return Plan(x=X, u=U, K=O_hat, k=o_hat, cost=history[-1], cost_history=tuple(history),
-                converged=converged, iterations=iterations, u_low=ul, u_high=uh, info=info)
+    problem = OptimalControlProblem(dynamics, cost, x0, u_bounds=(u_low, u_high),
+                                    x_bounds=(x_low, x_high))
+    options = AicoOptions(
+        eta=eta, max_iter=max_iter, tol=tol, simulate=simulate, process_noise=process_noise,
+        control_noise_std=control_noise_std, torque_limit_weight=torque_limit_weight,
+        state_limit_weight=state_limit_weight, prior_precision=prior_precision,
+        compute_beliefs=compute_beliefs, guard=guard, proximal_weight=proximal_weight)
+    init: Init = None
+    if X_init is not None:
+        U = np.zeros((problem.T, problem.n_u)) if U_init is None else U_init
+        init = (X_init, U)
+    elif U_init is not None:
+        init = U_init
+    return solve_aico(problem, options, init)
 
 
 def straight_path(x0: Any, via_states: Any, via_steps: Any, horizon: int) -> FloatArray:

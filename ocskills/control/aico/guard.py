@@ -83,6 +83,10 @@ class Iterate(NamedTuple):
     Q: FloatArray
 
 
+#: ``hook(index, L, lam, accepted)`` after every sweep of the guard (``L`` NaN for a failed
+#: sweep); returning ``True`` stops the iteration.
+SweepHook = Callable[[int, float, float, bool], bool]
+
 #: ``step(state, first, lam, index)``: one iteration of Algorithm 2 from ``state`` with the
 #: proximal weight ``lam`` (``first``: take the sweep's controller instead of blending).
 StepFunction = Callable[[Iterate, bool, float, int], Iterate]
@@ -104,6 +108,9 @@ class GuardedRun(NamedTuple):
         The final proximal weight.
     accepted, rejected : int
         Accepted and rejected sweeps of the guarded run.
+    stop_reason : str
+        ``"relative_change"`` (converged), ``"max_iterations"``, ``"proximal_weight_overflow"``
+        or ``"callback"`` (the hook asked to stop).
     """
 
     state: Iterate
@@ -113,6 +120,7 @@ class GuardedRun(NamedTuple):
     lam: float
     accepted: int
     rejected: int
+    stop_reason: str = "max_iterations"
 
 
 def settled(L: float, prev: float, tol: float) -> bool:
@@ -127,6 +135,11 @@ def proximal_iterations(
     proximal_weight: float,
     tol: float,
     sweeps_before: int = 0,
+    *,
+    factor: float = PROXIMAL_FACTOR,
+    max_weight: float = MAX_PROXIMAL_WEIGHT,
+    min_ratio: float = MIN_PROXIMAL_RATIO,
+    hook: SweepHook | None = None,
 ) -> GuardedRun:
     """The Levenberg-Marquardt iteration of the guard (module docstring) from ``start``.
 
@@ -145,6 +158,10 @@ def proximal_iterations(
         Convergence tolerance of :func:`settled`.
     sweeps_before : int
         Sweeps already spent (by an unguarded run); sweep indices continue from there.
+    factor, max_weight, min_ratio : float
+        :data:`PROXIMAL_FACTOR`, :data:`MAX_PROXIMAL_WEIGHT`, :data:`MIN_PROXIMAL_RATIO`.
+    hook : SweepHook, optional
+        Called after every sweep; returning ``True`` stops.
 
     Returns
     -------
@@ -154,13 +171,13 @@ def proximal_iterations(
     ------
     DivergenceError
         No sweep was accepted (within the budget, or before ``lambda`` exceeded
-        :data:`MAX_PROXIMAL_WEIGHT`); chained from the last failure.
+        ``max_weight``); chained from the last failure.
     """
     history = [start.L]
     state = start
     lam, rejected, accepted = float(proximal_weight), 0, 0
     iterations = sweeps_before
-    converged = False
+    converged, stop = False, "max_iterations"
     last: Exception | None = None
     for _ in range(max_iter):
         iterations += 1
@@ -170,24 +187,33 @@ def proximal_iterations(
             last, ok = err, False
         else:
             ok = accepted == 0 or new.L <= history[-1]
+        used = lam
         if not ok:
             rejected += 1
-            lam = max(lam * PROXIMAL_FACTOR, float(proximal_weight))
-            if lam > MAX_PROXIMAL_WEIGHT:
+            lam = max(lam * factor, float(proximal_weight))
+            asked = hook is not None and hook(iterations, float("nan"), used, False)
+            if lam > max_weight:
+                stop = "proximal_weight_overflow"
+                break
+            if asked:
+                stop = "callback"
                 break
             continue
         done = accepted >= 1 and lam <= proximal_weight and settled(new.L, history[-1], tol)
         state = new
         history.append(new.L)
         accepted += 1
-        lam = 0.0 if lam / PROXIMAL_FACTOR < MIN_PROXIMAL_RATIO * proximal_weight \
-            else lam / PROXIMAL_FACTOR
+        lam = 0.0 if lam / factor < min_ratio * proximal_weight else lam / factor
         if done:
-            converged = True
+            converged, stop = True, "relative_change"
+        if hook is not None and hook(iterations, new.L, used, True) and not done:
+            stop = "callback"
+            break
+        if done:
             break
     if accepted == 0:
         raise DivergenceError(
             f"AICO diverged and no sweep of the Levenberg-Marquardt guard was accepted "
             f"({iterations} sweeps, last proximal weight {lam:.1e}); last failure: {last}"
         ) from last
-    return GuardedRun(state, history, converged, iterations, lam, accepted, rejected)
+    return GuardedRun(state, history, converged, iterations, lam, accepted, rejected, stop)

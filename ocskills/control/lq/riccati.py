@@ -57,6 +57,7 @@ from ocskills.control.aico.batched_linalg import sym as _sym
 from ocskills.control.costs.lq_model import absolute_terms, lq_model, model_values, nominal_or_zero
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.dynamics.linearize import Linearization
+from ocskills.control.lq.info import RiccatiInfo
 from ocskills.control.plan import Plan
 from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.shapes import check_array, per_step_matrices
@@ -294,7 +295,7 @@ def solve_tvlqr(
     U_nom: Any = None,
     W: Any = None,
     control_cov: Any = None,
-) -> Plan:
+) -> Plan[RiccatiInfo]:
     """Solve the finite-horizon LQ problem: backward recursion, then forward pass.
 
     Parameters
@@ -307,11 +308,11 @@ def solve_tvlqr(
         Process-noise covariance.
     control_cov : array_like, shape (n_u, n_u) or (T, n_u, n_u), optional
         Covariance of additive noise on the applied controls. If ``W`` or ``control_cov`` is
-        given, ``plan.info["expected_cost"]`` holds :func:`expected_cost`.
+        given, ``plan.info.expected_cost`` holds :func:`expected_cost`.
 
     Returns
     -------
-    Plan
+    Plan[RiccatiInfo]
         ``x, u`` the optimal noise-free trajectory, ``K, k`` the optimal law, ``cost`` the
         model's value along it; ``info`` holds ``P, p, s`` (value function),
         ``optimal_cost`` (``V_0(x_0)``, equal to ``cost`` up to round-off) and possibly
@@ -321,11 +322,13 @@ def solve_tvlqr(
     X, U = forward_pass(A, B, c, sol.K, sol.k, x0)
     cost = float(np.sum(model_values(model, X, U, X_nom, U_nom)))
     n_u = U.shape[1]
-    info: dict[str, Any] = {"P": sol.P, "p": sol.p, "s": sol.s, "optimal_cost": sol.value(x0)}
+    expected = None
     if W is not None or control_cov is not None:
-        info["expected_cost"] = expected_cost(
+        expected = expected_cost(
             sol, x0, W, control_cov=control_cov, B=B, luu=_sym(np.asarray(model.luu, float))
         )
+    info = RiccatiInfo(stop_reason="solved", expected_cost=expected, P=sol.P, p=sol.p, s=sol.s,
+                       optimal_cost=sol.value(x0))
     return Plan(
         x=X,
         u=U,
@@ -349,7 +352,7 @@ def solve_lq(
     U_nom: Any = None,
     W: Any = None,
     control_cov: Any = None,
-) -> Plan:
+) -> Plan[RiccatiInfo]:
     """:func:`solve_tvlqr` taking ``(A, B)`` or ``(A, B, c)``.
 
     ``dynamics_linearization`` is typically the

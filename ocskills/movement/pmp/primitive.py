@@ -9,10 +9,11 @@ policy in three steps:
    precisions ``R^{[i]} = diag(exp r^{[i]})`` (times ``1/dt`` at the via-point) and the control
    costs ``H^{[i]} = diag(exp h^{[i]})``. The final via-point ``g^{[N]}`` is the given target,
    ``d^{[N]}`` the rest of the horizon.
-2. AICO (:func:`~ocskills.control.aico.driver.aico`, Algorithm 2 of the ch. 8 appendix) minimizes
-   ``L`` on the given :class:`~ocskills.core.protocols.Dynamics` - the known model or a
-   learned one (e.g. the LWR model of ch. 8.2.3; this module does not depend on it) - starting
-   from the direct path through the via-points (ch. 8.2.5,
+2. AICO (:func:`~ocskills.control.solve.solve` with
+   :class:`~ocskills.control.aico.options.AicoOptions`, Algorithm 2 of the ch. 8 appendix)
+   minimizes ``L`` on the given :class:`~ocskills.core.protocols.Dynamics` - the known model or
+   a learned one (e.g. the LWR model of ch. 8.2.3; this module does not depend on it) -
+   starting from the direct path through the via-points (ch. 8.2.5,
    :func:`~ocskills.movement.pmp.viapoint_cost.straight_line_initialization`).
 3. The plan's time-varying linear feedback law is the policy (eq. (8.5)),
    ``u_t = O_t x_t + o_t`` (:class:`~ocskills.control.plan.TimeVaryingLinearPolicy`, clipped to
@@ -22,16 +23,11 @@ Generalization (ch. 8.3.1, Fig. 8.5): the same ``theta`` is re-planned for anoth
 (:meth:`PlanningMovementPrimitive.with_target`); the via-points may be moved with the target
 (:func:`shift_via_points`, the "adapted via-point" variant).
 
-AICO's planning noise: the PMP plans with process noise ``Q = 0`` (:data:`PMP_PROCESS_NOISE`)
-and *not* with the task's control noise. On a linear system with the quadratic ``L`` one sweep
-then gives the deterministic Riccati (LQR) controller, which by certainty equivalence is also
-the optimal controller under additive Gaussian control noise (LQG). AICO's default
-``Q = 1e-6 I`` is not negligible next to the via-point precisions of the via-point task
-(``1e5 * Q = 0.1``): the gains then differ from Riccati's by up to 20 % (expected cost
-1207.4 instead of 1205.8). Including the control noise in the messages
-(``aico_options={"control_noise_std": sigma}``) is far worse for ``sigma = 20``: inference
-treats the noise as if the planner could use it, and the law's expected cost on the task rose
-to about 1.9e5. Override with ``aico_options={"process_noise": ...}``.
+AICO's planning noise: the PMP plans with process noise ``Q = 0`` (:data:`PMP_PROCESS_NOISE`,
+the default of :data:`PMP_AICO_OPTIONS`) and not with the task's control noise: on a linear
+system with the quadratic ``L`` one sweep then gives the deterministic Riccati (LQR) controller,
+which by certainty equivalence is also the optimal controller under additive Gaussian control
+noise (LQG). Other settings: ``options=pmp_aico_options(process_noise=..., ...)``.
 """
 
 from __future__ import annotations
@@ -41,9 +37,13 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.control.aico.driver import aico
+from ocskills.control.aico.info import AicoInfo
+from ocskills.control.aico.options import AicoOptions
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
+from ocskills.control.problem import OptimalControlProblem
+from ocskills.control.solve import solve
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.options import replace_options
 from ocskills.core.protocols import Dynamics
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement.pmp.parameters import (
@@ -61,8 +61,26 @@ from ocskills.movement.pmp.viapoint_cost import ViaPointCost, straight_line_init
 
 #: AICO process noise of the PMP's planning (see the module docstring).
 PMP_PROCESS_NOISE = 0.0
-#: AICO options the PMP sets itself (they follow from the primitive).
-_RESERVED = frozenset({"X_init", "u_low", "u_high"})
+#: AICO settings of a PMP unless given: the defaults with ``process_noise = 0``.
+PMP_AICO_OPTIONS = AicoOptions(process_noise=PMP_PROCESS_NOISE)
+#: Keys of the keyword form ``aico_options`` that the PMP sets itself.
+_RESERVED = frozenset({"X_init", "U_init", "u_low", "u_high"})
+#: Keys of the keyword form that are the problem's state bounds.
+_STATE_BOUNDS = ("x_low", "x_high")
+
+
+def pmp_aico_options(**changes: Any) -> AicoOptions:
+    """:data:`PMP_AICO_OPTIONS` with some fields changed (e.g. ``compute_beliefs=False``).
+
+    Raises
+    ------
+    UnknownNameError
+        A key that is not a field of :class:`~ocskills.control.aico.options.AicoOptions`
+        (a :class:`~ocskills.core.exceptions.ConfigError`).
+    ConfigError
+        A value out of range.
+    """
+    return replace_options(PMP_AICO_OPTIONS, changes)
 
 
 class PlanningMovementPrimitive:
@@ -86,10 +104,15 @@ class PlanningMovementPrimitive:
         Parameter bounds as factors (default Table 8.4; Table 8.7: ``BALANCE_PMP_BOUNDS``).
     u_low, u_high : array_like, shape (n_u,), optional
         Control limits (AICO's torque-limit terms and the policy's clipping).
+    x_low, x_high : array_like, shape (n_x,), optional
+        State (joint) limits of AICO's joint-limit messages (``-inf``/``inf`` where none).
+    options : AicoOptions, optional
+        AICO's settings (default :data:`PMP_AICO_OPTIONS`; change fields with
+        :func:`pmp_aico_options`).
     aico_options : mapping, optional
-        Further keyword arguments of :func:`~ocskills.control.aico.driver.aico` (``eta``,
-        ``max_iter``, ``tol``, ``simulate``, ``process_noise``, ``control_noise_std``, joint
-        limits, ...). ``X_init``, ``u_low`` and ``u_high`` are set by the primitive.
+        The keyword form: fields of :class:`~ocskills.control.aico.options.AicoOptions` to
+        change in :data:`PMP_AICO_OPTIONS`, plus ``x_low``/``x_high``; not with ``options``.
+        ``X_init``, ``U_init``, ``u_low`` and ``u_high`` are set by the primitive.
     check_bounds : bool
         Reject parameters outside ``bounds`` (NaN and wrong lengths are always rejected).
     running_state_cost : bool
@@ -102,7 +125,9 @@ class PlanningMovementPrimitive:
         Bad ``x0``/``target`` shapes or a dynamics whose state is not ``[q, qd]`` of the
         bounds' size.
     ConfigError
-        Bad horizon, ``dt``, ``n_phases`` or reserved AICO options.
+        Bad horizon, ``dt``, ``n_phases``, both ``options`` and ``aico_options``, reserved or
+        unknown keys of ``aico_options`` (:class:`~ocskills.core.exceptions.UnknownNameError`
+        names the valid ones), or bad AICO settings.
     """
 
     def __init__(
@@ -117,6 +142,9 @@ class PlanningMovementPrimitive:
         bounds: PmpBounds = VIAPOINT_PMP_BOUNDS,
         u_low: Any = None,
         u_high: Any = None,
+        x_low: Any = None,
+        x_high: Any = None,
+        options: AicoOptions | None = None,
         aico_options: Mapping[str, Any] | None = None,
         check_bounds: bool = True,
         running_state_cost: bool = True,
@@ -133,10 +161,19 @@ class PlanningMovementPrimitive:
         if not (np.isfinite(step) and step > 0):
             raise ConfigError(f"dt must be a positive time step [s], got {dt!r}")
         pmp_theta_size(n_phases, bounds.n_q, n_u)
-        opts: dict[str, Any] = {"process_noise": PMP_PROCESS_NOISE, **(aico_options or {})}
-        clash = sorted(_RESERVED & set(opts))
-        if clash:
-            raise ConfigError(f"AICO options {clash} are set by the PMP; pass x0/target/limits")
+        if options is not None and aico_options is not None:
+            raise ConfigError("pass AICO's settings either as options or as aico_options")
+        if options is not None and not isinstance(options, AicoOptions):
+            raise ConfigError(f"options must be AicoOptions, got {type(options).__name__}")
+        if aico_options is not None:
+            changes = dict(aico_options)
+            clash = sorted(_RESERVED & set(changes))
+            if clash:
+                raise ConfigError(f"AICO options {clash} are set by the PMP; pass "
+                                  "x0/target/limits")
+            x_low = changes.pop("x_low", x_low)
+            x_high = changes.pop("x_high", x_high)
+            options = pmp_aico_options(**changes)
         self.dynamics = dynamics
         self.x0 = check_array("x0", x0, (n_x,))
         self.target = check_array("target", target, (bounds.n_q,))
@@ -144,7 +181,8 @@ class PlanningMovementPrimitive:
         self.bounds = bounds
         self.n_q, self.n_x, self.n_u = bounds.n_q, n_x, n_u
         self.u_low, self.u_high = u_low, u_high
-        self.aico_options = opts
+        self.x_low, self.x_high = x_low, x_high
+        self.options = PMP_AICO_OPTIONS if options is None else options
         self.check_bounds = bool(check_bounds)
         self.running_state_cost = running_state_cost
         self.lower, self.upper = pmp_parameter_bounds(bounds, self.n_phases)
@@ -188,10 +226,16 @@ class PlanningMovementPrimitive:
             final_goal=self.target, running_state_cost=self.running_state_cost,
         )
 
-    def plan_cost(self, cost: ViaPointCost) -> Plan:
+    def problem(self, cost: ViaPointCost) -> OptimalControlProblem:
+        """The optimal-control problem of an intrinsic cost: dynamics, ``x0`` and limits."""
+        return OptimalControlProblem(self.dynamics, cost, self.x0,
+                                     u_bounds=(self.u_low, self.u_high),
+                                     x_bounds=(self.x_low, self.x_high))
+
+    def plan_cost(self, cost: ViaPointCost) -> Plan[AicoInfo]:
         """Plan with AICO for a given intrinsic cost (also one outside the parametrization).
 
-        AICO starts from the direct path through the via-points (ch. 8.2.5).
+        AICO starts from the direct path through the via-points (ch. 8.2.5) with zero controls.
         """
         if cost.horizon != self.horizon or cost.n_x != self.n_x or cost.n_u != self.n_u:
             raise ConfigError(
@@ -199,10 +243,10 @@ class PlanningMovementPrimitive:
                 f"PMP plans T = {self.horizon}, n_x = {self.n_x}, n_u = {self.n_u}"
             )
         X_init = straight_line_initialization(self.x0, cost)
-        return aico(self.dynamics, cost, self.x0, X_init=X_init, u_low=self.u_low,
-                    u_high=self.u_high, **self.aico_options)
+        return solve(self.problem(cost), self.options,
+                     init=(X_init, np.zeros((self.horizon, self.n_u))))
 
-    def plan(self, theta: Any) -> Plan:
+    def plan(self, theta: Any) -> Plan[AicoInfo]:
         """AICO's plan for ``theta``: nominal trajectory and the feedback law of eq. (8.5)."""
         return self.plan_cost(self.cost(theta))
 
@@ -229,7 +273,8 @@ class PlanningMovementPrimitive:
         return PlanningMovementPrimitive(
             args["dynamics"], args["x0"], args["target"], horizon=self.horizon, dt=self.dt,
             n_phases=self.n_phases, bounds=self.bounds, u_low=self.u_low, u_high=self.u_high,
-            aico_options=self.aico_options, check_bounds=self.check_bounds,
+            x_low=self.x_low, x_high=self.x_high, options=self.options,
+            check_bounds=self.check_bounds,
             running_state_cost=self.running_state_cost,
         )
 

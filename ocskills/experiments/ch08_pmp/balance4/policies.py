@@ -48,6 +48,7 @@ from ocskills.movement import (
     DmpPolicy,
     PlanningMovementPrimitive,
     PmpBounds,
+    pmp_aico_options,
 )
 from ocskills.tasks import make_task
 from ocskills.tasks.balance4 import (
@@ -178,15 +179,16 @@ class Balance4Pmp:
         # Table 8.7's smallest control costs) is re-run with the proximal damping of
         # ocskills.control.aico.driver instead of counting as "no controller"; working plans are
         # bit-identical to the unguarded ones.
-        opts: dict[str, Any] = {"max_iter": int(aico_iterations), "tol": 1e-4,
-                                "compute_beliefs": False, "guard": "on_failure"}
+        opts = pmp_aico_options(max_iter=int(aico_iterations), tol=1e-4,
+                                compute_beliefs=False, guard="on_failure")
+        x_low = x_high = None
         if joint_limits:
-            opts["x_low"] = np.concatenate([TABLE_8_6_LOWER, np.full(N_Q, -np.inf)])
-            opts["x_high"] = np.concatenate([TABLE_8_6_UPPER, np.full(N_Q, np.inf)])
+            x_low = np.concatenate([TABLE_8_6_LOWER, np.full(N_Q, -np.inf)])
+            x_high = np.concatenate([TABLE_8_6_UPPER, np.full(N_Q, np.inf)])
         self.x0 = task.initial_state(np.random.default_rng(0))  # deterministic (table push)
         self.primitive = PlanningMovementPrimitive(
             dyn, self.x0, target_posture(task.arm_target), horizon=self.horizon, dt=plan_dt,
-            bounds=self.bounds, u_low=lo, u_high=hi, aico_options=opts,
+            bounds=self.bounds, u_low=lo, u_high=hi, x_low=x_low, x_high=x_high, options=opts,
             running_state_cost=running_state_cost)
 
     @property

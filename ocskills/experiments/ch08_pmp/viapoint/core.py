@@ -53,6 +53,7 @@ from ocskills.movement import (
     forcing_features,
     imitate,
     phase,
+    pmp_aico_options,
     simulate_affine_policy,
     viapoint_lqg_cost,
 )
@@ -157,7 +158,7 @@ def make_setup(target: float = 1.0, via_point: float = -0.2,
     T = task.horizon
     A, B, c = linearize_trajectory(task.dynamics, np.zeros((T + 1, 2)), np.zeros((T, 1)))
     pmp = PlanningMovementPrimitive(task.dynamics, np.array(task.x0), [task.target], horizon=T,
-                                    aico_options={"compute_beliefs": False},
+                                    options=pmp_aico_options(compute_beliefs=False),
                                     running_state_cost=running_state_cost)
     return ViaPointSetup(task, A, B, c, viapoint_lqg_cost(task), pmp,
                          DmpReading() if dmp is None else dmp)

@@ -53,7 +53,7 @@ from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.learn.policy_search import SearchResult
-from ocskills.movement import shift_via_points, viapoint_handset_theta
+from ocskills.movement import pmp_aico_options, shift_via_points, viapoint_handset_theta
 
 TARGETS = (1.5, 1.25, 1.0, 0.75, 0.5)
 #: A learner "reached" the DMP's level when its curve came within 5 % of the final cost of the
@@ -179,7 +179,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         X = pmp.plan(theta_pmp).x[:, 0]
         moved = shift_via_points(theta_pmp, [target - 1.0], 2, 1, 1)
         free = pmp.__class__(s.task.dynamics, s.x0, [target], horizon=s.task.horizon,
-                             check_bounds=False, aico_options={"compute_beliefs": False},
+                             check_bounds=False, options=pmp_aico_options(compute_beliefs=False),
                              running_state_cost=running)
         Xa = free.plan(moved).x[:, 0]
         Kd, kd = core.dmp_law(s, theta_dmp)
