@@ -22,25 +22,27 @@ from __future__ import annotations
 
 import argparse
 import functools
-import importlib
 import os
 import platform
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
-from types import ModuleType
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from bench_problem import QUICK, ROBOT, BenchConfig, BenchProblem, Run, build_problem, evaluate
 from crocoddyl_peer import load_crocoddyl, run_crocoddyl
 
-from ocskills.control.aico.driver import aico
-from ocskills.control.ilqg.driver import ILQGOptions, ilqg
+from ocskills.control import (
+    AicoOptions,
+    ILQGOptions,
+    OptimalControlProblem,
+    PhaseTimings,
+    solve,
+)
 from ocskills.core.exceptions import MissingDependencyError
 from ocskills.core.io import atomic_write_json
 
@@ -76,79 +78,38 @@ Runner = Callable[[BenchProblem], Run]
 # -- our planners ----------------------------------------------------------------------------
 
 
+def phases_of(timings: PhaseTimings) -> dict[str, float]:
+    """Benchmark phases of a plan's timings: linearization includes the cost expansion."""
+    return {"linearize": timings.linearize + timings.cost_expansion,
+            "backward": timings.backward, "forward": timings.forward}
+
+
 def run_ilqg(problem: BenchProblem) -> Run:
     """iLQG with box limits; phases from ``plan.info.timings``."""
     lim = problem.u_limit
-    options = ILQGOptions(max_iter=problem.config.max_iter)
+    ocp = OptimalControlProblem(problem.dynamics, problem.cost, problem.x0, u_bounds=(-lim, lim))
     start = time.perf_counter()
-    plan = ilqg(problem.dynamics, problem.cost, problem.x0, problem.U0, -lim, lim,
-                options=options)
+    plan = solve(ocp, ILQGOptions(max_iter=problem.config.max_iter), init=problem.U0)
     wall = time.perf_counter() - start
-    tm = plan.info.timings
-    phases = {"linearize": tm["linearize"] + tm["quadratize"], "backward": tm["backward"],
-              "forward": tm["forward"]}
     return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.cost,
-               list(plan.cost_history), wall, phases)
-
-
-@contextmanager
-def timed_functions(module: ModuleType, groups: dict[str, Sequence[str]],
-                    seconds: dict[str, float]) -> Iterator[None]:
-    """Temporarily wrap module-level functions to add their wall time to ``seconds[group]``.
-
-    Used to attribute AICO's time to its phases without changing the planner: ``aico`` looks
-    its helpers up in its module's namespace at call time. Missing names are skipped (their
-    group then reads NaN).
-    """
-    originals: dict[str, Any] = {}
-
-    def wrap(group: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        @functools.wraps(fn)
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            start = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                seconds[group] += time.perf_counter() - start
-        return timed
-
-    for group, names in groups.items():
-        present = [n for n in names if callable(getattr(module, n, None))]
-        seconds[group] = 0.0 if present else float("nan")
-        for name in present:
-            originals[name] = getattr(module, name)
-            setattr(module, name, wrap(group, originals[name]))
-    try:
-        yield
-    finally:
-        for name, fn in originals.items():
-            setattr(module, name, fn)
-
-
-#: AICO helpers per phase: linearization of the dynamics, the local cost model (task messages
-#: and control priors), the message sweep (backward messages and controller) and the
-#: simulation of the new mode.
-AICO_PHASES: dict[str, Sequence[str]] = {
-    "linearize": ("linearize_trajectory", "local_model"),
-    "backward": ("message_sweep",),
-    "forward": ("_simulate",),
-}
+               list(plan.cost_history), wall, phases_of(plan.info.timings))
 
 
 def run_aico(problem: BenchProblem) -> Run:
-    """AICO with the torque-limit extension (beliefs off: the controller does not need them)."""
+    """AICO with the torque-limit extension (beliefs off: the controller does not need them).
+
+    Phases from ``plan.info.timings``: the dynamics' linearization and the local cost model
+    (task messages and control priors), the message sweep (backward messages and controller)
+    and the simulation of the new mode.
+    """
     lim = problem.u_limit
-    phases: dict[str, float] = {}
-    # the module itself: `ocskills.control.aico.driver` as an attribute is the re-exported function
-    module = importlib.import_module("ocskills.control.aico.driver")
-    with timed_functions(module, AICO_PHASES, phases):
-        start = time.perf_counter()
-        plan = aico(problem.dynamics, problem.cost, problem.x0, X_init=problem.X0,
-                    U_init=problem.U0, u_low=-lim, u_high=lim,
-                    max_iter=problem.config.max_iter, compute_beliefs=False)
-        wall = time.perf_counter() - start
+    ocp = OptimalControlProblem(problem.dynamics, problem.cost, problem.x0, u_bounds=(-lim, lim))
+    options = AicoOptions(max_iter=problem.config.max_iter, compute_beliefs=False)
+    start = time.perf_counter()
+    plan = solve(ocp, options, init=(problem.X0, problem.U0))
+    wall = time.perf_counter() - start
     return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.info.task_cost,
-               list(plan.cost_history), wall, phases)
+               list(plan.cost_history), wall, phases_of(plan.info.timings))
 
 
 # -- measurement -----------------------------------------------------------------------------

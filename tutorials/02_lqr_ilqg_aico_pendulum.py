@@ -34,14 +34,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ocskills.control import (
+    AicoOptions,
     ILQGOptions,
+    OptimalControlProblem,
     QuadraticCost,
     TimeVaryingLinearPolicy,
-    aico,
     dlqr,
     execute,
-    ilqg,
     linearize,
+    solve,
     solve_tvlqr,
 )
 from ocskills.control.lq.riccati import lq_model
@@ -174,11 +175,15 @@ swing_cost = QuadraticCost(Q, R, T, Q_final=np.diag([100.0, 10.0]))
 # (the cost gradient at the hanging state is not zero), but with a periodic cost such as
 # `1 - cos(th)` the hanging equilibrium with `U0 = 0` is a saddle with zero gradient. Starting
 # from a constant 1 Nm avoids it in either case.
+#
+# The problem (dynamics, cost, initial state, torque limits) is built once as an
+# `OptimalControlProblem`; `solve(problem, options)` plans it with the planner the options
+# belong to (`ILQGOptions` here, `AicoOptions` below), optionally from an initial guess `init`.
 
 # %%
+swing = OptimalControlProblem(dyn, swing_cost, x0, u_bounds=(-U_MAX, U_MAX))
 start = time.perf_counter()
-plan_ilqg = ilqg(dyn, swing_cost, x0, np.full((T, 1), 1.0), -U_MAX, U_MAX,
-                 options=ILQGOptions(max_iter=150))
+plan_ilqg = solve(swing, ILQGOptions(max_iter=150), init=np.full((T, 1), 1.0))
 print(f"iLQG: converged {plan_ilqg.converged} ({plan_ilqg.info.stop_reason}) after "
       f"{plan_ilqg.iterations} iterations, {time.perf_counter() - start:.2f} s; "
       f"cost {plan_ilqg.cost:.6f}, final state {plan_ilqg.x[-1].round(5).tolist()}, "
@@ -217,8 +222,7 @@ print(f"iLQG executed with its feedback law: predicted {rep_ilqg.predicted_cost:
 
 # %%
 start = time.perf_counter()
-plan_aico = aico(dyn, swing_cost, x0, u_low=[-U_MAX], u_high=[U_MAX], eta=1.0, max_iter=200,
-                 compute_beliefs=False)
+plan_aico = solve(swing, AicoOptions(eta=1.0, max_iter=200, compute_beliefs=False))
 print(f"AICO: converged {plan_aico.converged} after {plan_aico.iterations} sweeps, "
       f"{time.perf_counter() - start:.2f} s; intrinsic cost L = {plan_aico.cost:.6f}, task cost "
       f"{plan_aico.info.task_cost:.6f}, final state {plan_aico.x[-1].round(5).tolist()}, "

@@ -12,9 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocskills.control.costs.quadratic_cost import QuadraticCost
-from ocskills.control.ilqg.driver import ILQGOptions, ilqg
+from ocskills.control.ilqg.info import ILQGInfo
+from ocskills.control.ilqg.options import ILQGOptions
 from ocskills.control.lq.lqr import dlqr
 from ocskills.control.plan import Plan
+from ocskills.control.problem import OptimalControlProblem
+from ocskills.control.solve import solve
 from ocskills.core.types import FloatArray
 from ocskills.robots.catalog import robot_spec
 from ocskills.robots.chain_spec import PlanarChainSpec
@@ -46,6 +49,16 @@ class ControlProblem:
     def horizon(self) -> int:
         """Number of control steps."""
         return self.cost.horizon
+
+    def optimal_control_problem(self, joint_limits: bool = False) -> OptimalControlProblem:
+        """The problem with its torque limits and, if asked and known, its joint ranges."""
+        x_bounds = None
+        if joint_limits and self.q_low is not None and self.q_high is not None:
+            n = self.spec.n_joints
+            x_bounds = (np.r_[self.q_low, [-np.inf] * n], np.r_[self.q_high, [np.inf] * n])
+        return OptimalControlProblem(self.dynamics, self.cost, self.x0,
+                                     u_bounds=(self.u_low, self.u_high),
+                                     x_bounds=(None, None) if x_bounds is None else x_bounds)
 
 
 def swingup_problem(
@@ -103,11 +116,11 @@ def clipped_lqr_controls(problem: ControlProblem) -> FloatArray:
     return U
 
 
-def plan_ilqg(problem: ControlProblem, U0: FloatArray | None = None, max_iter: int = 400) -> Plan:
+def plan_ilqg(problem: ControlProblem, U0: FloatArray | None = None,
+              max_iter: int = 400) -> Plan[ILQGInfo]:
     """Plan with iLQG within the problem's box limits (``U0`` default: 0.5 on every control)."""
     start = np.full((problem.horizon, problem.dynamics.n_u), 0.5) if U0 is None else U0
-    return ilqg(problem.dynamics, problem.cost, problem.x0, start, problem.u_low,
-                problem.u_high, options=ILQGOptions(max_iter=max_iter))
+    return solve(problem.optimal_control_problem(), ILQGOptions(max_iter=max_iter), init=start)
 
 
 def fallen(states: FloatArray, problem: ControlProblem) -> bool:

@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.control.aico.driver import aico
+from ocskills.control.aico.options import AicoOptions
 from ocskills.control.dynamics.linear_dynamics import random_lq_problem
-from ocskills.control.dynamics.linearize import linearize_trajectory
-from ocskills.control.ilqg.driver import ilqg
-from ocskills.control.lq.riccati import solve_lq
+from ocskills.control.ilqg.options import ILQGOptions
+from ocskills.control.lq.options import RiccatiOptions
 from ocskills.control.plan import Plan
+from ocskills.control.problem import OptimalControlProblem
+from ocskills.control.solve import solve
 from ocskills.control.validation.execute import ExecutionReport, execute
 from ocskills.core.exceptions import SolverError
 from ocskills.core.seeding import make_rng
@@ -54,9 +55,10 @@ def lq_errors(seed: int, horizon: int, unstable: bool) -> dict[str, float]:
     """Relative errors of iLQG and AICO against Riccati on one random LQ problem."""
     dyn, cost, x0 = random_lq_problem(seed, T=horizon, unstable=unstable)
     X0, U0 = np.zeros((horizon + 1, dyn.n_x)), np.zeros((horizon, dyn.n_u))
-    ref = solve_lq(linearize_trajectory(dyn, X0, U0), cost.quadratize(X0, U0), x0)
-    plans = {"ilqg": ilqg(dyn, cost, x0, U0),
-             "aico": aico(dyn, cost, x0, process_noise=0.0, compute_beliefs=False)}
+    problem = OptimalControlProblem(dyn, cost, x0)
+    ref = solve(problem, RiccatiOptions(), init=(X0, U0))
+    plans = {"ilqg": solve(problem, ILQGOptions(), init=U0),
+             "aico": solve(problem, AicoOptions(process_noise=0.0, compute_beliefs=False))}
     out: dict[str, float] = {}
     for name, plan in plans.items():
         out[f"{name}_gain_err"] = _rel(plan.K, ref.K)
@@ -71,13 +73,8 @@ def plan_problem(problem: ControlProblem, planner: str) -> Plan:
     if planner == "ilqg":
         start = clipped_lqr_controls(problem) if problem.q_low is not None else None
         return plan_ilqg(problem, start)
-    x_low = x_high = None
-    if problem.q_low is not None and problem.q_high is not None:
-        n = problem.spec.n_joints
-        x_low, x_high = np.r_[problem.q_low, [-np.inf] * n], np.r_[problem.q_high, [np.inf] * n]
-    return aico(problem.dynamics, problem.cost, problem.x0, u_low=problem.u_low,
-                u_high=problem.u_high, x_low=x_low, x_high=x_high, max_iter=300,
-                compute_beliefs=False)
+    return solve(problem.optimal_control_problem(joint_limits=True),
+                 AicoOptions(max_iter=300, compute_beliefs=False))
 
 
 def validate(problem: ControlProblem, plan: Plan) -> ExecutionReport:
