@@ -5,14 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ocskills.control import AicoInfo, AicoOptions
 from ocskills.control.costs.lq_model import lq_model
 from ocskills.control.lq.riccati import solve_tvlqr
-from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, UnknownNameError
 from ocskills.movement import (
     BALANCE_PMP_BOUNDS,
+    PMP_AICO_OPTIONS,
     VIAPOINT_PMP_BOUNDS,
     PlanningMovementPrimitive,
     expected_affine_policy_cost,
+    pmp_aico_options,
     pmp_factors,
     pmp_parameter_bounds,
     pmp_theta,
@@ -209,3 +212,44 @@ def test_balance_bounds_follow_our_joint_order() -> None:
     assert BALANCE_PMP_BOUNDS.goal_low == tuple(TABLE_8_6_LOWER)
     assert BALANCE_PMP_BOUNDS.goal_high == tuple(TABLE_8_6_UPPER)
     assert pmp_theta_size(2, 4, 4) == 29
+
+
+def test_pmp_plans_through_solve_with_typed_options(task) -> None:  # type: ignore[no-untyped-def]
+    """The keyword form aico_options and the typed options give the same plan (bitwise); the
+    PMP's default AICO settings plan with Q = 0; unknown or clashing keys are ConfigErrors."""
+    x0, theta = task.initial_state(None), viapoint_handset_theta(task)
+    args = (task.dynamics, x0, [task.target])
+    typed = PlanningMovementPrimitive(*args, horizon=task.horizon,
+                                      options=pmp_aico_options(compute_beliefs=False, tol=1e-8))
+    keyword = PlanningMovementPrimitive(*args, horizon=task.horizon,
+                                        aico_options={"compute_beliefs": False, "tol": 1e-8})
+    a, b = typed.plan(theta), keyword.plan(theta)
+    assert isinstance(a.info, AicoInfo) and a.info.process_noise.max() == 0.0
+    np.testing.assert_array_equal(a.K, b.K)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert PMP_AICO_OPTIONS.process_noise == 0.0
+    assert typed.with_target([0.5]).options is typed.options  # copies keep the settings
+    with pytest.raises(UnknownNameError, match="'learning_rate'.*eta"):
+        PlanningMovementPrimitive(*args, horizon=task.horizon, aico_options={"learning_rate": 1})
+    with pytest.raises(ConfigError, match="either as options or as aico_options"):
+        PlanningMovementPrimitive(*args, horizon=task.horizon, options=AicoOptions(),
+                                  aico_options={})
+    with pytest.raises(ConfigError, match="must be AicoOptions"):
+        PlanningMovementPrimitive(*args, horizon=task.horizon,
+                                  options={"eta": 1.0})  # type: ignore[arg-type]
+
+
+def test_pmp_state_limits_from_either_form(task) -> None:  # type: ignore[no-untyped-def]
+    """x_low/x_high as arguments or as keys of aico_options are the problem's state bounds."""
+    x0, theta = task.initial_state(None), viapoint_handset_theta(task)
+    args = (task.dynamics, x0, [task.target])
+    high = [0.5, np.inf]  # the plan reaches 0.75 m without the limit
+    direct = PlanningMovementPrimitive(*args, horizon=task.horizon, x_high=high)
+    keyed = PlanningMovementPrimitive(*args, horizon=task.horizon, aico_options={"x_high": high})
+    free = PlanningMovementPrimitive(*args, horizon=task.horizon)
+    c = direct.cost(theta)
+    np.testing.assert_array_equal(direct.problem(c).x_high, high)
+    a, b, f = direct.plan(theta), keyed.plan(theta), free.plan(theta)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert f.info.penalty == 0.0 and a.info.penalty > 0.0  # the joint-limit messages act
+    assert a.x[:, 0].max() < f.x[:, 0].max()
