@@ -111,6 +111,44 @@ def check_choice(owner: object, name: str, valid: tuple[str, ...]) -> None:
         raise ConfigError(f"{_label(owner, name)} must be one of {valid}, got {value!r}")
 
 
+def check_numbers(owner: object, name: str, sign: str | None = None, min_ndim: int = 0) -> None:
+    """Check a field that is a number or an array of numbers; arrays are stored as float64.
+
+    Parameters
+    ----------
+    owner : object
+        The (frozen) options instance; an array value is replaced by its float64 copy.
+    name : str
+        Field name.
+    sign : {">", ">="} or None
+        Entries must be ``> 0`` or ``>= 0``; None: finite only (e.g. a covariance matrix, whose
+        definiteness the solver checks).
+    min_ndim : int
+        Smallest number of dimensions (0 accepts a number, 2 asks for a matrix).
+
+    Raises
+    ------
+    ConfigError
+        ``"{Class}.{name} must be ... finite ..., got {value!r}"``.
+    """
+    value = getattr(owner, name)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.array(np.nan)
+    scalar = is_real(value) and min_ndim == 0
+    ok = (scalar or arr.ndim >= max(min_ndim, 1)) and bool(np.all(np.isfinite(arr)))
+    if ok and sign is not None:
+        ok = bool(np.all(arr > 0)) if sign == ">" else bool(np.all(arr >= 0))
+    if not ok:
+        kind = "a number or an array of numbers" if min_ndim == 0 else (
+            f"an array of at least {min_ndim} dimensions")
+        what = "finite" if sign is None else f"finite and {sign} 0"
+        raise ConfigError(f"{_label(owner, name)} must be {kind}, {what}, got {value!r}")
+    if not scalar:
+        object.__setattr__(owner, name, arr)
+
+
 def replace_options(options: OptionsT, changes: Mapping[str, Any]) -> OptionsT:
     """``dataclasses.replace(options, **changes)``, naming an unknown field instead of TypeError.
 

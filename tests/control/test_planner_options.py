@@ -40,7 +40,8 @@ BAD_AICO = [
     ("process_noise", -1e-3, r"process_noise must be a finite number in \[0, inf\)"),
     ("process_noise", [[np.nan]], r"process_noise must be a number or an array"),
     ("control_noise_std", [-1.0], r"control_noise_std must be .* finite and >= 0"),
-    ("torque_limit_weight", 0.0, r"torque_limit_weight must be a finite number in \(0, inf\)"),
+    ("torque_limit_weight", 0.0, r"torque_limit_weight must be a number or an array of numbers, "
+                                 r"finite and > 0"),
     ("state_limit_weight", [1.0, 0.0], r"state_limit_weight must be .* finite and > 0"),
     ("prior_precision", np.inf, r"prior_precision must be a finite number in \(0, inf\)"),
     ("compute_beliefs", "yes", r"compute_beliefs must be True or False"),
@@ -73,8 +74,10 @@ def test_valid_options_keep_their_values() -> None:
     np.testing.assert_array_equal(opts.torque_limit_weight, [1.0, 2.0])
     assert ILQGOptions(gradient_mu_max=0.0, z_min=-1.0).gradient_mu_max == 0.0
     assert RiccatiOptions(process_noise=np.eye(2)).process_noise.shape == (2, 2)
-    with pytest.raises(ConfigError, match=r"RiccatiOptions\.control_noise must be a finite"):
-        RiccatiOptions(control_noise=[1.0])
+    for bad in ([1.0], 1.0, [[np.nan]]):
+        with pytest.raises(ConfigError, match=r"RiccatiOptions\.control_noise must be an array "
+                                              r"of at least 2 dimensions, finite"):
+            RiccatiOptions(control_noise=bad)
 
 
 def test_replace_options_names_unknown_fields() -> None:

@@ -11,38 +11,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import numpy as np
-
 from ocskills.control.aico.guard import MAX_PROXIMAL_WEIGHT, MIN_PROXIMAL_RATIO, PROXIMAL_FACTOR
-from ocskills.core.exceptions import ConfigError
-from ocskills.core.options import check_choice, check_flag, check_integer, check_real, is_real
+from ocskills.core.options import (
+    check_choice,
+    check_flag,
+    check_integer,
+    check_numbers,
+    check_real,
+    is_real,
+)
 
 SIMULATE = ("linear", "nonlinear")
 GUARDS = ("off", "on_failure", "always")
-
-
-def _number_or_array(owner: object, name: str, sign: str | None) -> None:
-    """Check a field that is a number or an array of numbers; arrays are stored as float64.
-
-    ``sign`` is ``">"`` (entries ``> 0``), ``">="`` (``>= 0``) or None (finite only, for a
-    covariance matrix, whose definiteness the solver checks).
-    """
-    value = getattr(owner, name)
-    if is_real(value):
-        check_real(owner, name, 0.0 if sign else -np.inf, low_open=sign == ">")
-        return
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        arr = np.array(np.nan)
-    ok = arr.ndim >= 1 and bool(np.all(np.isfinite(arr)))
-    if ok and sign is not None:
-        ok = bool(np.all(arr > 0)) if sign == ">" else bool(np.all(arr >= 0))
-    if not ok:
-        what = "finite" if sign is None else f"finite and {sign} 0"
-        raise ConfigError(f"{type(owner).__name__}.{name} must be a number or an array of "
-                          f"numbers, {what}, got {value!r}")
-    object.__setattr__(owner, name, arr)
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,11 +100,11 @@ class AicoOptions:
         if is_real(self.process_noise):
             check_real(self, "process_noise", 0.0)
         else:
-            _number_or_array(self, "process_noise", None)
+            check_numbers(self, "process_noise")
         if self.control_noise_std is not None:
-            _number_or_array(self, "control_noise_std", ">=")
-        _number_or_array(self, "torque_limit_weight", ">")
-        _number_or_array(self, "state_limit_weight", ">")
+            check_numbers(self, "control_noise_std", ">=")
+        check_numbers(self, "torque_limit_weight", ">")
+        check_numbers(self, "state_limit_weight", ">")
         check_real(self, "prior_precision", 0.0, low_open=True)
         check_flag(self, "compute_beliefs")
         check_choice(self, "guard", GUARDS)

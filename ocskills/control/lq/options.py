@@ -5,23 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from ocskills.core.exceptions import ConfigError
-
-
-def _finite_or_none(owner: object, name: str) -> None:
-    value = getattr(owner, name)
-    if value is None:
-        return
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        arr = np.array(np.nan)
-    if arr.ndim < 2 or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{type(owner).__name__}.{name} must be a finite covariance matrix "
-                          f"(or a stack of them, one per step) or None, got {value!r}")
-    object.__setattr__(owner, name, arr)
+from ocskills.core.options import check_numbers
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,5 +28,6 @@ class RiccatiOptions:
     control_noise: Any = None
 
     def __post_init__(self) -> None:
-        _finite_or_none(self, "process_noise")
-        _finite_or_none(self, "control_noise")
+        for name in ("process_noise", "control_noise"):
+            if getattr(self, name) is not None:
+                check_numbers(self, name, min_ndim=2)
