@@ -1,4 +1,4 @@
-"""AICO module split: the driver's look-ups, the guard's lambda schedule, tracking setup."""
+"""AICO module split: per-phase timings, the guard's lambda schedule, tracking setup."""
 
 from __future__ import annotations
 

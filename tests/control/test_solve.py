@@ -122,6 +122,9 @@ def test_callback_sees_every_iteration(options: Any, rejections: bool) -> None:
         np.testing.assert_array_equal([r.step for r in records], plan.info.alpha_history)
     else:
         assert all(r.step == options.eta for r in records)
+        lams = [r.regularization for r in records]
+        assert lams[0] == (options.proximal_weight if options.guard == "always" else 0.0)
+        assert (max(lams) > 0.0) == (options.guard == "always")
 
 
 @pytest.mark.parametrize("options", [ILQGOptions(), AicoOptions(),
