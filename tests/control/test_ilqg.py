@@ -10,6 +10,7 @@ from ilqg_lq_problems import AffineDynamics, random_lq_problem
 from qpsolvers import solve_qp
 from scipy import sparse
 
+from ocskills.control import OptimalControlProblem, solve
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.dynamics.linearize import linearize_trajectory
@@ -263,6 +264,12 @@ def test_divergence_and_regularization_overflow() -> None:
             ilqg(blow_up, cost, x0, U0)
     plan = ilqg(dyn, _ConcaveCost(cost, calls=0), x0, U0)
     assert not plan.converged and plan.info.stop_reason == "regularization_overflow"
+    # the callback also sees the iteration whose backward pass overflowed
+    records: list[Any] = []
+    again = solve(OptimalControlProblem(dyn, _ConcaveCost(cost, calls=0), x0), ILQGOptions(),
+                  init=U0, callback=records.append)
+    assert [r.iteration for r in records] == list(range(1, again.iterations + 1))
+    assert not records[-1].accepted and again.info.stop_reason == "regularization_overflow"
 
 
 def test_bad_inputs_raise_package_errors() -> None:

@@ -251,6 +251,8 @@ def solve_ilqg(
                                     None if bp is None else bp.k, timer)
         if new_bp is None:
             stop = "regularization_overflow"
+            stop_requested(callback, IterationRecord(it, J, mu, float("nan"), False,
+                                                     timings_since(timer, before)))
             break
         bp = new_bp
         mus.append(mu)
