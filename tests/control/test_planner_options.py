@@ -51,6 +51,7 @@ BAD_AICO = [
     ("proximal_factor", 1.0, r"proximal_factor must be a finite number in \(1, inf\)"),
     ("max_proximal_weight", -1.0, r"max_proximal_weight must be a finite number in \(0, inf\)"),
     ("min_proximal_ratio", 1.0, r"min_proximal_ratio must be a finite number in \[0, 1\)"),
+    ("max_state", 0.0, r"max_state must be a finite number in \(0, inf\)"),
 ]
 
 

@@ -27,7 +27,7 @@ from ocskills.control import (
 from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.control.ilqg.driver import lower_regularization, raise_regularization
 from ocskills.control.lq.riccati import solve_lq
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import ConfigError, DivergenceError
 
 LQ_CASES = [(0, False), (1, True), (2, True)]
 OPTIONS = {"riccati": RiccatiOptions(), "ilqg": ILQGOptions(),
@@ -211,3 +211,13 @@ def test_solve_rejects_unknown_options_and_problems() -> None:
         solve(limited, ILQGOptions())
     with pytest.raises(ConfigError, match="a pair"):
         solve(problem, ILQGOptions(), init=(np.zeros(3),))  # type: ignore[arg-type]
+
+
+def test_aico_divergence_threshold_is_an_option() -> None:
+    """AicoOptions.max_state bounds the simulated mode: a tiny one turns the plan into an error."""
+    problem = _box_problem()
+    assert solve(problem, AicoOptions()).converged
+    with pytest.raises(DivergenceError, match="exceeds 1e-03"):
+        solve(problem, AicoOptions(max_state=1e-3))
+    with pytest.raises(DivergenceError, match="exceeds 1e-03"):
+        solve(problem, AicoOptions(max_state=1e-3, simulate="nonlinear"))

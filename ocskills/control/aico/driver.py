@@ -220,7 +220,7 @@ def solve_aico(
             o_new = (1.0 - eta) * state.o + eta * sw.o
             O_new = (1.0 - eta) * state.O + eta * sw.O
         t0 = time.perf_counter()
-        Xn, Un = simulate_mode(dynamics, x0v, o_new, O_new, A, a, B, linear)
+        Xn, Un = simulate_mode(dynamics, x0v, o_new, O_new, A, a, B, linear, opts.max_state)
         timer.add("forward", t0)
         L = intrinsic(Xn, Un)
         if not np.isfinite(L):

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from ocskills.control.aico.guard import MAX_PROXIMAL_WEIGHT, MIN_PROXIMAL_RATIO, PROXIMAL_FACTOR
+from ocskills.control.aico.rollout import BLOWUP
 from ocskills.core.options import (
     check_choice,
     check_flag,
@@ -74,6 +75,9 @@ class AicoOptions:
     min_proximal_ratio : float
         ``lambda`` falls to 0 (the plain sweep) below this fraction of ``proximal_weight``,
         in ``[0, 1)`` (ours: 1e-4).
+    max_state : float
+        A simulated mode whose state exceeds this magnitude counts as diverged, ``> 0``
+        (ours: 1e10).
     """
 
     eta: float = 1.0
@@ -91,6 +95,7 @@ class AicoOptions:
     proximal_factor: float = PROXIMAL_FACTOR
     max_proximal_weight: float = MAX_PROXIMAL_WEIGHT
     min_proximal_ratio: float = MIN_PROXIMAL_RATIO
+    max_state: float = BLOWUP
 
     def __post_init__(self) -> None:
         check_real(self, "eta", 0.0, 1.0, low_open=True)
@@ -113,3 +118,4 @@ class AicoOptions:
                    low_open=True, high_open=True)
         check_real(self, "proximal_factor", 1.0, low_open=True)
         check_real(self, "min_proximal_ratio", 0.0, 1.0, high_open=True)
+        check_real(self, "max_state", 0.0, low_open=True)

@@ -28,6 +28,7 @@ def simulate_mode(
     a: FloatArray,
     B: FloatArray,
     linear: bool,
+    blowup: float = BLOWUP,
 ) -> tuple[FloatArray, FloatArray]:
     """Roll out ``u_t = o_t + O_t x_t`` on the linearized model or on ``dynamics``.
 
@@ -42,6 +43,8 @@ def simulate_mode(
         Linearized dynamics ``x_{t+1} = A_t x_t + a_t + B_t u_t`` (eq. (8.12)).
     linear : bool
         Simulate the linearized model (else ``dynamics``).
+    blowup : float
+        States beyond this magnitude count as diverged (default :data:`BLOWUP`).
 
     Returns
     -------
@@ -51,7 +54,7 @@ def simulate_mode(
     Raises
     ------
     DivergenceError
-        A simulated state is non-finite or exceeds :data:`BLOWUP`.
+        A simulated state is non-finite or exceeds ``blowup``.
 
     Notes
     -----
@@ -73,7 +76,7 @@ def simulate_mode(
             for t in range(T):
                 X[t + 1] = A_cl[t] @ X[t] + a_cl[t]
             U = o + (O @ X[:-1, :, None])[:, :, 0]
-        check_blowup(X)
+        check_blowup(X, blowup)
         return X, U
     fast = compiled_dynamics(dynamics) if T > 0 else None
     if fast is not None and np.all(np.isfinite(o)) and np.all(np.isfinite(O)):
@@ -82,30 +85,31 @@ def simulate_mode(
         Xn, Un = fast.rollout_feedback(np.zeros((T + 1, x0.shape[0])), o, np.zeros_like(o), O,
                                        np.zeros(1), np.full(n_u, -np.inf), np.full(n_u, np.inf),
                                        x0=x0)
-        if np.all(np.isfinite(Xn)) and np.abs(Xn).max() <= BLOWUP:
+        if np.all(np.isfinite(Xn)) and np.abs(Xn).max() <= blowup:
             return Xn[0], Un[0]
-    return simulate_steps(dynamics, x0, o, O)
+    return simulate_steps(dynamics, x0, o, O, blowup)
 
 
-def blowup_error(t: int) -> DivergenceError:
+def blowup_error(t: int, blowup: float = BLOWUP) -> DivergenceError:
     """The :class:`DivergenceError` of a simulated state diverging at step ``t``."""
     return DivergenceError(
         f"AICO iteration diverged: the simulated state at step {t} is non-finite or "
-        f"exceeds {BLOWUP:.0e}; try a learning rate eta < 1, a better initial trajectory "
+        f"exceeds {blowup:.0e}; try a learning rate eta < 1, a better initial trajectory "
         "or larger control costs"
     )
 
 
-def check_blowup(X: FloatArray) -> None:
+def check_blowup(X: FloatArray, blowup: float = BLOWUP) -> None:
     """Raise :func:`blowup_error` at the first diverged state of ``X[1:]`` (T + 1, n_x)."""
     with np.errstate(invalid="ignore"):
-        bad = ~np.isfinite(X[1:]).all(axis=1) | (np.abs(X[1:]).max(axis=1) > BLOWUP)
+        bad = ~np.isfinite(X[1:]).all(axis=1) | (np.abs(X[1:]).max(axis=1) > blowup)
     if np.any(bad):
-        raise blowup_error(int(np.argmax(bad)) + 1)
+        raise blowup_error(int(np.argmax(bad)) + 1, blowup)
 
 
 def simulate_steps(
-    dynamics: Dynamics, x0: FloatArray, o: FloatArray, O: FloatArray  # noqa: E741
+    dynamics: Dynamics, x0: FloatArray, o: FloatArray, O: FloatArray,  # noqa: E741
+    blowup: float = BLOWUP,
 ) -> tuple[FloatArray, FloatArray]:
     """Roll out ``u_t = o_t + O_t x_t`` with ``dynamics.step``, checking every state."""
     T = o.shape[0]
@@ -115,7 +119,7 @@ def simulate_steps(
     for t in range(T):
         U[t] = o[t] + O[t] @ X[t]
         X[t + 1] = dynamics.step(X[t], U[t])
-        if not np.all(np.isfinite(X[t + 1])) or np.abs(X[t + 1]).max() > BLOWUP:
-            raise blowup_error(t + 1)
+        if not np.all(np.isfinite(X[t + 1])) or np.abs(X[t + 1]).max() > blowup:
+            raise blowup_error(t + 1, blowup)
     return X, U
 
