@@ -15,9 +15,9 @@ controls in the box (and has no state bounds), AICO adds penalty messages for bo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.core.exceptions import ConfigError, ShapeError
@@ -25,8 +25,8 @@ from ocskills.core.protocols import Dynamics
 from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
 
-#: Lower and upper bound, each an array (or a scalar for every entry).
-Bounds = tuple[Any, Any]
+#: Lower and upper bound, each an array, a scalar for every entry, or None (unbounded).
+Bounds = tuple[ArrayLike | None, ArrayLike | None]
 
 
 def box(name: str, bounds: Bounds | None, n: int) -> tuple[FloatArray, FloatArray]:

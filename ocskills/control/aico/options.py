@@ -9,7 +9,9 @@ their penalty messages.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
+
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico.guard import MAX_PROXIMAL_WEIGHT, MIN_PROXIMAL_RATIO, PROXIMAL_FACTOR
 from ocskills.control.aico.rollout import BLOWUP
@@ -84,10 +86,10 @@ class AicoOptions:
     max_iter: int = 100
     tol: float = 1e-6
     simulate: Literal["linear", "nonlinear"] = "linear"
-    process_noise: Any = 1e-6
-    control_noise_std: Any = None
-    torque_limit_weight: Any = 1e4
-    state_limit_weight: Any = 1e4
+    process_noise: ArrayLike = 1e-6
+    control_noise_std: ArrayLike | None = None
+    torque_limit_weight: ArrayLike = 1e4
+    state_limit_weight: ArrayLike = 1e4
     prior_precision: float = 1e10
     compute_beliefs: bool = True
     guard: Literal["off", "on_failure", "always"] = "off"

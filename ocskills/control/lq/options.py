@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+
+from numpy.typing import ArrayLike
 
 from ocskills.core.options import check_numbers
 
@@ -24,8 +25,8 @@ class RiccatiOptions:
         Covariance of additive noise on the applied controls (default none).
     """
 
-    process_noise: Any = None
-    control_noise: Any = None
+    process_noise: ArrayLike | None = None
+    control_noise: ArrayLike | None = None
 
     def __post_init__(self) -> None:
         for name in ("process_noise", "control_noise"):
