@@ -70,6 +70,47 @@ class Policy(Protocol):
 
 
 @runtime_checkable
+class AffinePolicy(Protocol):
+    """A time-varying affine law ``u_t = clip(k_t + K_t x_t, u_low, u_high)``, ``t = 0 .. T-1``.
+
+    Steps past the horizon reuse the last gains. Batched roll-outs evaluate it on many states at
+    once (:func:`~ocskills.core.rollout.simulate`).
+    """
+
+    @property
+    def K(self) -> FloatArray:
+        """Feedback gains, shape (T, n_u, n_x)."""
+        ...
+
+    @property
+    def k(self) -> FloatArray:
+        """Affine terms, shape (T, n_u)."""
+        ...
+
+    @property
+    def u_low(self) -> FloatArray:
+        """Lower control bounds (n_u,) (``-inf`` for none)."""
+        ...
+
+    @property
+    def u_high(self) -> FloatArray:
+        """Upper control bounds (n_u,) (``inf`` for none)."""
+        ...
+
+
+class Simulator(Protocol):
+    """A stateful simulator that a roll-out can drive (e.g. a MuJoCo twin)."""
+
+    def reset(self, x: FloatArray) -> None:
+        """Set the state ``x`` (n_x,)."""
+        ...
+
+    def step(self, u: FloatArray) -> FloatArray:
+        """Apply ``u`` for one control step and return the next state (n_x,)."""
+        ...
+
+
+@runtime_checkable
 class Task(Protocol):
     """An episodic task: dynamics, costs, initial state or context distribution, termination.
 

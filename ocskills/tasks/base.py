@@ -1,8 +1,9 @@
 r"""The task base class and the one episode loop of ocskills.
 
 :class:`EpisodicTask` implements the :class:`~ocskills.core.protocols.Task` protocol; a concrete
-task only states its dynamics, bounds, initial state, costs and termination. :func:`rollout` owns
-the episode loop (template method) for every task and both backends:
+task only states its dynamics, bounds, initial state, costs and termination. :func:`rollout` runs
+an episode of every task on both backends with the one loop
+:func:`~ocskills.core.rollout.simulate`:
 
 .. math:: u_t = \operatorname{clip}(\pi(x_t, t) + \varepsilon_t, u_{min}, u_{max}), \quad
           \varepsilon_t \sim \mathcal N(0, \operatorname{diag}(\sigma^2)), \quad
@@ -16,30 +17,19 @@ the symbolic and the MuJoCo backend.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
-from ocskills.core.protocols import Dynamics, Policy
+from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.protocols import Dynamics, Policy, Simulator
 from ocskills.core.records import Rollout, Trajectory
+from ocskills.core.rollout import simulate, simulator_step
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import FloatArray, check_array
 
 #: Backends of :func:`rollout`.
 BACKENDS = ("symbolic", "mujoco")
-
-
-class Simulator(Protocol):
-    """A stateful simulator that a rollout can drive (e.g. a MuJoCo twin)."""
-
-    def reset(self, x: FloatArray) -> None:
-        """Set the state ``x`` (n_x,)."""
-        ...
-
-    def step(self, u: FloatArray) -> FloatArray:
-        """Apply ``u`` for one control step and return the next state (n_x,)."""
-        ...
 
 
 def symmetric_bounds(limit: Any, n: int | None = None) -> tuple[FloatArray, FloatArray]:
@@ -291,20 +281,18 @@ def rollout(
             f"{', '.join(task.backends)}"
         )
     n_u = task.n_u
-    policy: Policy | None = None
+    run_policy: Policy | FloatArray
     if isinstance(policy_or_controls, Policy) and not isinstance(policy_or_controls, np.ndarray):
-        policy = policy_or_controls
+        run_policy = policy_or_controls
         steps = task.horizon if n_steps is None else n_steps
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
             raise ConfigError(f"n_steps must be a positive integer, got {n_steps!r}")
-        commanded = np.zeros((int(steps), n_u))
+        n_total = int(steps)
     else:
-        commanded = _open_loop(policy_or_controls, n_u)
-        if n_steps is not None and n_steps != commanded.shape[0]:
-            raise ConfigError(
-                f"n_steps={n_steps} contradicts the {commanded.shape[0]} open-loop controls"
-            )
-    n_total = commanded.shape[0]
+        run_policy = _open_loop(policy_or_controls, n_u)
+        n_total = run_policy.shape[0]
+        if n_steps is not None and n_steps != n_total:
+            raise ConfigError(f"n_steps={n_steps} contradicts the {n_total} open-loop controls")
     gen = make_rng(rng)
     ctx = task.sample_context(gen) if context is None else task.check_context(context)
     x = check_array("initial state", task.initial_state(gen, ctx), (task.n_x,))
@@ -312,42 +300,22 @@ def rollout(
     eps = gen.standard_normal((n_total, n_u)) * std if noise else np.zeros((n_total, n_u))
     lo, hi = task.control_bounds
 
-    sim: Simulator | None = None
-    if backend == "mujoco":
-        sim = task.simulator()
-        sim.reset(x)
+    step = (task.transition if backend == "symbolic"
+            else simulator_step(task.simulator(), x))
 
-    states, controls, costs = [x], [], []
-    done = task.terminated(x)
-    t = 0
-    while t < n_total and not done:
-        if policy is not None:
-            commanded[t] = check_array(
-                f"policy output at step {t}", policy.act(x.copy(), t), (n_u,)
-            )
-        u = np.clip(commanded[t] + eps[t], lo, hi)
-        try:
-            x_next = task.transition(x, u, t) if sim is None else sim.step(u)
-        except DivergenceError as exc:
-            raise DivergenceError(f"rollout of {task.name!r} diverged at step {t}: {exc}") from exc
-        x_next = np.asarray(x_next, dtype=np.float64)
-        if not np.all(np.isfinite(x_next)):
-            raise DivergenceError(
-                f"rollout of {task.name!r} ({backend}) produced a non-finite state at step {t}"
-            )
-        costs.append(task.step_cost(x, u, t) + float(task.event_cost(x, u, x_next, t)))
-        controls.append(u)
-        states.append(x_next)
-        x = x_next
-        done = task.terminated(x)
-        t += 1
+    def cost(x_t: FloatArray, u: FloatArray, x_next: FloatArray, t: int) -> float:
+        return task.step_cost(x_t, u, t) + float(task.event_cost(x_t, u, x_next, t))
+
+    run = simulate(step, run_policy, x, eps, (lo, hi), n_steps=n_total, n_u=n_u,
+                   terminated=task.terminated, stage_cost=cost,
+                   label=f"rollout of {task.name!r} ({backend})")
     traj = Trajectory(
-        states=np.array(states),
-        controls=np.array(controls).reshape(t, n_u),
+        states=run.states,
+        controls=run.controls,
         dt=task.dt,
-        step_costs=np.array(costs, dtype=np.float64),
-        terminated=bool(done),
+        step_costs=run.step_costs,
+        terminated=run.terminated,
         context=ctx,
-        info={"backend": backend, "commanded": commanded[:t].copy(), "noise": eps[:t].copy()},
+        info={"backend": backend, "commanded": run.actions, "noise": eps[:run.n_steps].copy()},
     )
     return Rollout(trajectory=traj, cost=float(task.extrinsic_cost(traj)), backend=backend)

@@ -27,6 +27,8 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.robots.chain_spec import PlanarChainSpec
+from ocskills.sim.stepping import TwinStepper
+from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
 from ocskills.tasks.base import EpisodicTask, symmetric_bounds
@@ -42,12 +44,14 @@ def wrap_angle(a: Any) -> FloatArray:
     return np.asarray(np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi))
 
 
-class TwinSimulator:
-    """A MuJoCo twin stepped ``substeps`` times per control step (the ``Simulator`` protocol)."""
+class TwinSimulator(TwinStepper):
+    """The MuJoCo twin of a robot spec, stepped ``substeps`` times per control step.
+
+    The twin has the time step ``dt / substeps`` and the MuJoCo integrator paired with the
+    symbolic ``integrator`` (``Simulator`` protocol, :class:`~ocskills.sim.stepping.TwinStepper`).
+    """
 
     def __init__(self, spec: PlanarChainSpec, dt: float, integrator: str, substeps: int) -> None:
-        from ocskills.sim.twin import MujocoTwin  # MuJoCo only when the backend is used
-
         if integrator not in MUJOCO_INTEGRATOR:
             raise ConfigError(
                 f"integrator {integrator!r} has no MuJoCo counterpart; use one of "
@@ -57,21 +61,10 @@ class TwinSimulator:
         # symbolic model has no joint-limit forces, so the twin must not have them either
         # (MuJoCo would otherwise apply limit constraints, e.g. inside the RK4 stages of the
         # step in which a balancer falls).
-        self.twin = MujocoTwin.from_spec(
+        twin = MujocoTwin.from_spec(
             spec, dt / substeps, MUJOCO_INTEGRATOR[integrator], joint_limits=False
         )
-        self.substeps = int(substeps)
-
-    def reset(self, x: FloatArray) -> None:
-        """Set the twin's state ``[q, qd]``."""
-        self.twin.set_state(x)
-
-    def step(self, u: FloatArray) -> FloatArray:
-        """One control step (``substeps`` MuJoCo steps with ``ctrl = u``)."""
-        x = self.twin.get_state()
-        for _ in range(self.substeps):
-            x = self.twin.step(u)
-        return x
+        super().__init__(twin, int(substeps))
 
 
 class RigidBodyTask(EpisodicTask):

@@ -11,17 +11,13 @@ twin, with the same noise draws on both (one seeded generator), and reports the 
 predicted, the cost on the model and the cost measured in MuJoCo (all with the same
 :class:`~ocskills.control.costs.trajectory_cost.TrajectoryCost`), the torque-limit violations of the
 commanded (``pi + eps``) and applied controls, and the largest state difference model vs
-MuJoCo. The episode loop itself is :func:`ocskills.tasks.base.rollout` (the one loop of
-ocskills): :func:`execute` wraps dynamics, bounds, noise and ``x0`` in a small task.
+MuJoCo. Both runs are roll-outs of the one loop :func:`~ocskills.core.rollout.simulate`.
 """
 
 from __future__ import annotations
 
-import copy
-import dataclasses
-import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -29,11 +25,12 @@ from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan
 from ocskills.control.tracking.gains import control_bounds
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.protocols import Dynamics, Policy
+from ocskills.core.protocols import Dynamics, Policy, Simulator
 from ocskills.core.records import Trajectory
+from ocskills.core.rollout import Simulation, simulate, simulator_step
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import FloatArray, check_array
-from ocskills.tasks.base import EpisodicTask, Simulator, rollout
+from ocskills.sim.stepping import TwinStepper, control_substeps
 
 
 @dataclass(frozen=True)
@@ -98,34 +95,10 @@ def bound_violation(u: Any, u_low: FloatArray, u_high: FloatArray) -> float:
     return float(max(np.max(u_low - ua), np.max(ua - u_high), 0.0))
 
 
-class _TwinStepper:
-    """A :class:`MujocoTwin` as a ``Simulator``: ``substeps`` MuJoCo steps per control step."""
-
-    def __init__(self, twin: Any, substeps: int) -> None:
-        self.twin = twin
-        self.substeps = substeps
-
-    def reset(self, x: FloatArray) -> None:
-        self.twin.set_state(x)
-
-    def step(self, u: FloatArray) -> FloatArray:
-        x: FloatArray = self.twin.get_state()
-        for _ in range(self.substeps):
-            x = self.twin.step(u)
-        return x
-
-
 def _simulator(twin: Any, dt: float) -> tuple[Simulator, Any]:
     """The simulator to drive and the MuJoCo twin inside it (or ``None``)."""
     if hasattr(twin, "set_state") and hasattr(twin, "get_state") and hasattr(twin, "step"):
-        ratio = dt / float(twin.dt)
-        substeps = int(round(ratio))
-        if substeps < 1 or not math.isclose(ratio, substeps, rel_tol=1e-9):
-            raise ConfigError(
-                f"the model's dt = {dt:g} s must be a whole multiple of the twin's time step "
-                f"{float(twin.dt):g} s"
-            )
-        return _TwinStepper(twin, substeps), twin
+        return TwinStepper(twin, control_substeps(dt, float(twin.dt))), twin
     if hasattr(twin, "reset") and hasattr(twin, "step"):
         return twin, getattr(twin, "twin", None)
     raise ConfigError(
@@ -134,56 +107,14 @@ def _simulator(twin: Any, dt: float) -> tuple[Simulator, Any]:
     )
 
 
-class _ExecutionTask(EpisodicTask):
-    """Dynamics, bounds, noise and ``x0`` as a task, so that ``rollout`` runs the loop."""
-
-    backends: ClassVar[tuple[str, ...]] = ("symbolic", "mujoco")
-
-    def __init__(
-        self, dynamics: Dynamics, x0: FloatArray, n_steps: int, lo: FloatArray, hi: FloatArray,
-        std: FloatArray, sim: Simulator | None,
-    ) -> None:
-        self.name = "execution"
-        self._dynamics, self._x0, self._n_steps = dynamics, x0, n_steps
-        self._lo, self._hi, self._std, self._simulator = lo, hi, std, sim
-
-    @property
-    def dynamics(self) -> Dynamics:
-        return self._dynamics
-
-    @property
-    def horizon(self) -> int:
-        return self._n_steps
-
-    @property
-    def control_bounds(self) -> tuple[FloatArray, FloatArray]:
-        return self._lo, self._hi
-
-    @property
-    def control_noise_std(self) -> FloatArray:
-        return self._std
-
-    def initial_state(
-        self, rng: np.random.Generator, context: FloatArray | None = None
-    ) -> FloatArray:
-        return self._x0.copy()
-
-    def step_cost(self, x: FloatArray, u: FloatArray, t: int) -> float:
-        return 0.0  # the trajectory cost is evaluated on the whole run afterwards
-
-    def simulator(self) -> Simulator:
-        if self._simulator is None:
-            raise ConfigError("no MuJoCo twin given")
-        return self._simulator
-
-
-def _with_cost(traj: Trajectory, cost: TrajectoryCost, controls: FloatArray) -> Trajectory:
-    values = cost.values(traj.states, controls)
-    info = dict(traj.info)
-    info["commanded"] = info["commanded"] + info["noise"]
-    info["final_cost"] = float(values[-1])
-    return dataclasses.replace(traj, controls=controls, step_costs=np.asarray(values[:-1]),
-                               info=info)
+def _trajectory(run: Simulation, noise: FloatArray, cost: TrajectoryCost, dt: float,
+                backend: str, controls: FloatArray) -> Trajectory:
+    """The run with the cost's stage values as step costs (``controls``: those charged)."""
+    values = cost.values(run.states, controls)
+    info = {"backend": backend, "commanded": run.actions + noise, "noise": noise.copy(),
+            "final_cost": float(values[-1])}
+    return Trajectory(states=run.states, controls=controls, dt=dt,
+                      step_costs=np.asarray(values[:-1]), info=info)
 
 
 def execute(
@@ -268,27 +199,26 @@ def execute(
         raise ConfigError(f"noise_std must be >= 0, got {std}")
     n_steps = int(cost.horizon)
     sim, mj_twin = (None, None) if twin is None else _simulator(twin, float(dynamics.dt))
-    lo_run, hi_run = (lo, hi) if clip else (np.full(n_u, -np.inf), np.full(n_u, np.inf))
-    task = _ExecutionTask(dynamics, x_init, n_steps, lo_run, hi_run, std, sim)
-    gen = make_rng(seed)
-    gen_mujoco = copy.deepcopy(gen)  # the same noise draws on both runs
-    use_noise = bool(np.any(std > 0))
+    bounds = (lo, hi) if clip else None
+    gen = make_rng(seed)  # one set of noise draws for both runs
+    eps = (gen.standard_normal((n_steps, n_u)) * std if np.any(std > 0)
+           else np.zeros((n_steps, n_u)))
+    dt = float(dynamics.dt)
 
-    model_run = rollout(task, policy, gen, "symbolic",
-                        noise=use_noise, n_steps=n_steps).trajectory
-    model_run = _with_cost(model_run, cost, model_run.controls)
+    model = simulate(dynamics, policy, x_init, eps, bounds, label="execution on the model")
+    model_run = _trajectory(model, eps, cost, dt, "symbolic", model.controls)
     commanded = [model_run.info["commanded"]]
     applied = [model_run.controls]
     mj_run: Trajectory | None = None
     mj_cost: float | None = None
     diff: float | None = None
     if sim is not None:
-        mj_raw = rollout(task, policy, gen_mujoco, "mujoco",
-                         noise=use_noise, n_steps=n_steps).trajectory
-        mj_u = mj_raw.controls
+        mj = simulate(simulator_step(sim, x_init), policy, x_init, eps, bounds, n_u=n_u,
+                      label="execution in MuJoCo")
+        mj_u = mj.controls
         if mj_twin is not None:  # the torques MuJoCo really applies (ctrlrange clamp)
             mj_u = np.array([mj_twin.clamp_control(u)[0] for u in mj_u]).reshape(mj_u.shape)
-        mj_run = _with_cost(mj_raw, cost, mj_u)
+        mj_run = _trajectory(mj, eps, cost, dt, "mujoco", mj_u)
         mj_cost = float(np.sum(mj_run.step_costs) + mj_run.info["final_cost"])
         diff = float(np.max(np.abs(mj_run.states - model_run.states)))
         commanded.append(mj_run.info["commanded"])

@@ -4,7 +4,8 @@ For a plan's law ``u_t = clip(k_t + K_t x_t)`` (:class:`~ocskills.control.plan.P
 :class:`~ocskills.control.plan.TimeVaryingLinearPolicy`) the ``B`` noisy executions of
 :func:`~ocskills.control.validation.execute.execute` can run side by side: one batched model step
 ``X_{t+1} = f(X_t, U_t)`` (B, n_x) per control step, and one batched MuJoCo step
-(``MujocoTwin.batch_rollout`` over the ``B`` states). The noise of seed ``s`` is the one
+(:func:`~ocskills.sim.stepping.batch_step` over the ``B`` states), both in the one loop
+:func:`~ocskills.core.rollout.simulate`. The noise of seed ``s`` is the one
 :func:`execute` draws for ``seed=s`` (``make_rng(s).standard_normal((T, n_u)) * sigma``), so
 each row equals the corresponding single execution. Policies of any other kind are executed one
 seed after the other with :func:`execute`.
@@ -27,10 +28,12 @@ from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.tracking.gains import control_bounds
 from ocskills.control.validation.execute import bound_violation, execute
-from ocskills.core.exceptions import ConfigError, DivergenceError
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Dynamics, Policy
+from ocskills.core.rollout import simulate
 from ocskills.core.seeding import make_rng
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.sim.stepping import batch_step, control_substeps
 
 
 @dataclass(frozen=True)
@@ -167,7 +170,7 @@ def execute_batch(
     if not isinstance(policy, TimeVaryingLinearPolicy) or not batchable_twin:
         return _looped(policy, dynamics, cost, x0, seed_list, twin, kwargs)
 
-    n_x, n_u, T, B = int(dynamics.n_x), int(dynamics.n_u), int(cost.horizon), len(seed_list)
+    n_x, n_u, T = int(dynamics.n_x), int(dynamics.n_u), int(cost.horizon)
     if x0 is None:
         raise ConfigError("x0 is required unless a Plan is executed")
     x_init = check_array("x0", x0, (n_x,))
@@ -183,45 +186,20 @@ def execute_batch(
     noisy = bool(np.any(std > 0))
     eps = np.stack([make_rng(s).standard_normal((T, n_u)) * std if noisy else np.zeros((T, n_u))
                     for s in seed_list])
-    lo_run, hi_run = (lo, hi) if clip else (np.full(n_u, -np.inf), np.full(n_u, np.inf))
-    substeps = 1
-    if twin is not None:
-        substeps = int(round(float(dynamics.dt) / float(twin.dt)))
-        if substeps < 1 or not np.isclose(substeps * float(twin.dt), float(dynamics.dt),
-                                          rtol=1e-9, atol=0.0):
-            raise ConfigError(
-                f"the model's dt = {float(dynamics.dt):g} s must be a whole multiple of the "
-                f"twin's time step {float(twin.dt):g} s"
-            )
-
-    def run(step: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
-        X = np.empty((B, T + 1, n_x))
-        U = np.empty((B, T, n_u))
-        C = np.empty((B, T, n_u))
-        X[:, 0] = x_init
-        for t in range(T):
-            i = min(t, policy.horizon - 1)
-            u_pol = np.clip(policy.k[i] + X[:, t] @ policy.K[i].T, policy.u_low, policy.u_high)
-            C[:, t] = u_pol + eps[:, t]
-            U[:, t] = np.clip(C[:, t], lo_run, hi_run)
-            X[:, t + 1] = step(X[:, t], U[:, t])
-            if not np.all(np.isfinite(X[:, t + 1])):
-                raise DivergenceError(f"batched execution produced a non-finite state at step {t}")
-        return X, U, C
-
-    Xm, Um, Cm = run(lambda x, u: np.asarray(dynamics.step(x, u)).reshape(B, n_x))
+    bounds = (lo, hi) if clip else None
+    substeps = 1 if twin is None else control_substeps(float(dynamics.dt), float(twin.dt))
+    model = simulate(dynamics, policy, x_init, eps, bounds, label="batched execution")
+    Xm, Um, Cm = model.states, model.controls, model.actions + eps
     commanded_viol = bound_violation(Cm, lo, hi)
     applied_viol = bound_violation(Um, lo, hi)
     Xj = Uj = Jj = None
     diff = None
     if twin is not None:
-        def mj_step(x: FloatArray, u: FloatArray) -> FloatArray:
-            controls = np.repeat(u[:, None, :], substeps, axis=1)
-            return np.asarray(twin.batch_rollout(x, controls))[:, -1]
-
-        Xj, Uj_cmd, Cj = run(mj_step)
+        mj = simulate(batch_step(twin, substeps), policy, x_init, eps, bounds, n_u=n_u,
+                      label="batched execution in MuJoCo")
+        Xj, Cj = mj.states, mj.actions + eps
         c_lo, c_hi = twin.ctrl_range
-        Uj = np.clip(Uj_cmd, c_lo, c_hi)  # the torques MuJoCo applies
+        Uj = np.clip(mj.controls, c_lo, c_hi)  # the torques MuJoCo applies
         Jj = _costs(cost, Xj, Uj)
         diff = float(np.max(np.abs(Xj - Xm)))
         commanded_viol = max(commanded_viol, bound_violation(Cj, lo, hi))

@@ -14,7 +14,8 @@ import numpy as np
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.ilqg.driver import ILQGOptions, ilqg
 from ocskills.control.lq.lqr import dlqr
-from ocskills.control.plan import Plan
+from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
+from ocskills.core.rollout import simulate
 from ocskills.core.types import FloatArray
 from ocskills.robots.catalog import robot_spec
 from ocskills.robots.chain_spec import PlanarChainSpec
@@ -95,12 +96,11 @@ def clipped_lqr_controls(problem: ControlProblem) -> FloatArray:
     dyn, cost = problem.dynamics, problem.cost
     a, b = dyn.jacobians(np.zeros(dyn.n_x), np.zeros(dyn.n_u))
     gain = dlqr(a, b, cost.Q[0], cost.R[0]).feedback
-    x = problem.x0.copy()
-    U = np.zeros((problem.horizon, dyn.n_u))
-    for t in range(problem.horizon):
-        U[t] = np.clip(gain @ x, problem.u_low, problem.u_high)
-        x = dyn.step(x, U[t])
-    return U
+    unbounded = np.full(dyn.n_u, np.inf)
+    law = TimeVaryingLinearPolicy(gain[None], np.zeros((1, dyn.n_u)), -unbounded, unbounded)
+    run = simulate(dyn, law, problem.x0, bounds=(problem.u_low, problem.u_high),
+                   n_steps=problem.horizon, label="clipped LQR roll-out")
+    return run.controls
 
 
 def plan_ilqg(problem: ControlProblem, U0: FloatArray | None = None, max_iter: int = 400) -> Plan:

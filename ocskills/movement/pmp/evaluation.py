@@ -19,7 +19,8 @@ u_t^T H_t u_t`` (charged on the applied control; e.g. a
           + \operatorname{diag}(\sigma^2)))\big], \quad \bar u_t = k_t + K_t \mu_t .
 
 :func:`simulate_affine_policy` runs many noisy roll-outs of the same law side by side (one
-vectorised step per time step), without control limits.
+vectorized step per time step of :func:`~ocskills.core.rollout.simulate`), without control
+limits.
 """
 
 from __future__ import annotations
@@ -28,7 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import ShapeError
+from ocskills.core.rollout import simulate
 from ocskills.core.shapes import FloatArray, check_array
 
 
@@ -127,14 +130,15 @@ def simulate_affine_policy(
     """
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
     T, n_x = ca.shape
+    n_u = Ba.shape[2]
     eps = check_array("noise", noise, ndim=3)
-    if eps.shape[1:] != (T, Ba.shape[2]):
-        raise ShapeError("noise", (None, T, Ba.shape[2]), eps.shape)
-    n = eps.shape[0]
-    X = np.zeros((n, T + 1, n_x))
-    U = np.zeros_like(eps)
-    X[:, 0] = check_array("x0", x0, (n_x,))
-    for t in range(T):
-        U[:, t] = ka[t] + X[:, t] @ Ka[t].T + eps[:, t]
-        X[:, t + 1] = X[:, t] @ Aa[t].T + U[:, t] @ Ba[t].T + ca[t]
-    return X, U
+    if eps.shape[1:] != (T, n_u):
+        raise ShapeError("noise", (None, T, n_u), eps.shape)
+    law = TimeVaryingLinearPolicy(Ka, ka, np.full(n_u, -np.inf), np.full(n_u, np.inf))
+
+    def step(x: FloatArray, u: FloatArray, t: int) -> FloatArray:
+        return x @ Aa[t].T + u @ Ba[t].T + ca[t]
+
+    run = simulate(step, law, check_array("x0", x0, (n_x,)), eps, check_finite=False,
+                   label="affine-policy roll-outs")
+    return run.states, run.controls
