@@ -7,14 +7,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ocskills.control.policies import HeldPolicy, ZeroPolicy
 from ocskills.control.tracking.controllers import InverseDynamicsPolicy
-from ocskills.core.exceptions import BoundsError, UnknownNameError
+from ocskills.core.exceptions import (
+    BoundsError,
+    ConfigError,
+    DivergenceError,
+    NonFiniteError,
+    ShapeError,
+    SolverError,
+    UnknownNameError,
+)
 from ocskills.experiments import read_results, run_experiment
 from ocskills.experiments.ch08_pmp.balance4.learning import dmp_initial_mean, pi2_basis
 from ocskills.experiments.ch08_pmp.balance4.policies import (
     DMP_DIM,
     Balance4Pmp,
-    HeldPolicy,
     balance4_pmp_bounds,
     make_balance_task,
     make_dmp_policy,
@@ -82,6 +90,33 @@ def test_pmp_rejects_bad_theta_and_holds_its_law() -> None:
     x = np.linspace(-0.1, 0.1, 8)
     for t in (0, 1, 2, 3, 39):  # task step t uses planning step t // 2 (exactly)
         np.testing.assert_array_equal(held.act(x, t), law.act(x, t // 2))
+
+
+def test_only_numerical_plan_failures_count_as_no_controller(monkeypatch) -> None:
+    # a failed plan (AICO singular or diverging, or the NaN law it leaves) is executed as no
+    # controller; a bug in theta or the configuration propagates instead of scoring a fall
+    task = make_balance_task({"duration": 0.4})
+    pmp = Balance4Pmp(task, plan_dt=0.02, aico_iterations=2)
+    theta = 0.5 * (pmp.lower + pmp.upper)
+    with pytest.raises(ShapeError):
+        pmp.plan(theta[:-1])  # one entry short
+    with pytest.raises(BoundsError):
+        pmp.policy(np.where(np.arange(pmp.dim) == 0, pmp.upper + 1.0, theta))
+
+    def raising(exc: Exception):
+        def plan(theta: np.ndarray) -> None:
+            raise exc
+        return plan
+
+    for failure in (SolverError("AICO: singular"), DivergenceError("diverged"),
+                    NonFiniteError("u"), np.linalg.LinAlgError("singular")):
+        monkeypatch.setattr(pmp.primitive, "plan", raising(failure))
+        policy, planned = pmp.policy(theta)
+        assert not planned and isinstance(policy, ZeroPolicy), failure
+    for bug in (ConfigError("bad option"), ShapeError("x0", (8,), (7,))):
+        monkeypatch.setattr(pmp.primitive, "plan", raising(bug))
+        with pytest.raises(type(bug)):
+            pmp.policy(theta)
 
 
 def test_pmp_running_state_cost_option_reaches_the_cost() -> None:

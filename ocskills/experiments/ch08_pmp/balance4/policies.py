@@ -9,7 +9,8 @@ PMP (ch. 8.2, Table 8.7)
     entries) within :func:`balance4_pmp_bounds`. AICO plans on a model with the planning step
     ``plan_dt`` (default 20 ms, i.e. ``T = 250`` planning steps for 5 s) with the torque limits
     and the joint ranges of Table 8.6 as AICO's limit terms; the plan's law ``u = k_i + K_i x``
-    is held over ``plan_dt / dt`` control steps of the 10 ms task (:class:`HeldPolicy`). A
+    is held over ``plan_dt / dt`` control steps of the 10 ms task
+    (:class:`~ocskills.control.policies.HeldPolicy`). A
     parameter vector whose plan fails (AICO's messages singular or diverging, which happens for
     the smallest control costs ``h`` of Table 8.7) is executed as *no* controller (zero torque
     commands plus the control noise): the robot falls within a few steps, and the search gets
@@ -22,8 +23,9 @@ DMP (Pastor form, Table 8.5; parameters of Table 8.3)
     the
     torque-constrained QP (``tracker="qp"``,
     :class:`~ocskills.control.tracking.id_qp.ConstrainedInverseDynamicsPolicy`; about 10x slower).
-    PI2 perturbs weights *and* gains at every step; :class:`ScheduledInverseDynamics` is the
-    same inverse dynamics law with per-step gains.
+    PI2 perturbs weights *and* gains at every step;
+    :class:`~ocskills.control.policies.ScheduledInverseDynamics` is the same inverse dynamics law
+    with per-step gains.
 """
 
 from __future__ import annotations
@@ -35,9 +37,10 @@ from typing import Any
 import numpy as np
 
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
+from ocskills.control.policies import HeldPolicy, ScheduledInverseDynamics, ZeroPolicy
 from ocskills.control.tracking.controllers import DesiredTrajectory, InverseDynamicsPolicy
 from ocskills.control.tracking.id_qp import ConstrainedInverseDynamicsPolicy
-from ocskills.core.exceptions import ConfigError, OcskillsError, UnknownNameError
+from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.protocols import Dynamics, Policy
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement import (
@@ -49,6 +52,7 @@ from ocskills.movement import (
     PlanningMovementPrimitive,
     PmpBounds,
 )
+from ocskills.movement.pmp.failures import PLAN_FAILURES
 from ocskills.tasks import make_task
 from ocskills.tasks.balance4 import (
     SCALAR_PUSH_MODELS,
@@ -63,8 +67,6 @@ N_BASIS = BALANCE_DMP_CONFIG.n_basis
 DMP_DIM = N_Q * (N_BASIS + 2)
 #: DMP trackers: inverse dynamics clipped to the torque limits, or the torque-constrained QP.
 DMP_TRACKERS = ("id", "qp")
-#: Planner failures that count as "no controller" (AICO raises these; see the module docstring).
-PLAN_ERRORS = (OcskillsError, np.linalg.LinAlgError, FloatingPointError)
 
 
 def balance4_pmp_bounds(duration: float = 5.0, plan_dt: float = 0.02) -> PmpBounds:
@@ -108,38 +110,6 @@ def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
 def target_posture(arm_target: float = 0.0) -> FloatArray:
     """Upright posture ``[0, 0, 0, arm]`` (our order)."""
     return np.array([0.0, 0.0, 0.0, float(arm_target)])
-
-
-class HeldPolicy:
-    """A planner's law at step ``plan_dt`` applied at the finer task step: ``u_t = pi(x, t // r)``.
-
-    Parameters
-    ----------
-    policy : Policy
-        Law on the planning grid (e.g. :class:`~ocskills.control.plan.TimeVaryingLinearPolicy`).
-    ratio : int
-        ``plan_dt / dt`` (>= 1).
-    """
-
-    def __init__(self, policy: Policy, ratio: int) -> None:
-        if int(ratio) != ratio or ratio < 1:
-            raise ConfigError(f"ratio plan_dt / dt must be a positive integer, got {ratio}")
-        self.policy, self.ratio = policy, int(ratio)
-
-    def act(self, x: FloatArray, t: int) -> FloatArray:
-        """Control at task step ``t``."""
-        return self.policy.act(x, int(t) // self.ratio)
-
-
-class ZeroPolicy:
-    """No controller: zero torque commands (the executed controls are the noise only)."""
-
-    def __init__(self, n_u: int) -> None:
-        self.n_u = int(n_u)
-
-    def act(self, x: FloatArray, t: int) -> FloatArray:
-        """Zeros (n_u,)."""
-        return np.zeros(self.n_u)
 
 
 class Balance4Pmp:
@@ -205,11 +175,18 @@ class Balance4Pmp:
         return self.primitive.upper
 
     def plan(self, theta: Any) -> Plan | None:
-        """AICO's plan, or ``None`` when the planner fails."""
+        """AICO's plan, or ``None`` when the planner fails numerically.
+
+        Raises
+        ------
+        ShapeError, BoundsError, ConfigError
+            A bad ``theta`` or configuration (only the failures of
+            :data:`~ocskills.movement.pmp.failures.PLAN_FAILURES` give ``None``).
+        """
         try:
             with np.errstate(all="ignore"):
                 return self.primitive.plan(theta)
-        except PLAN_ERRORS:
+        except PLAN_FAILURES:
             return None
 
     def policy(self, theta: Any) -> tuple[Policy, bool]:
@@ -239,46 +216,6 @@ class Balance4Pmp:
         """``(d^{[1]} [s], g^{[1]} (4,))`` of ``theta``."""
         f = self.primitive.factors(theta)
         return float(f["durations"][0]), np.asarray(f["goals"][0])
-
-
-class ScheduledInverseDynamics:
-    """Inverse dynamics tracking eq. (5.1) with per-step gains, clipped to the torque limits.
-
-    ``u_t = clip(M(q) (k_pos,t (y_t - q) + k_vel,t (yd_t - qd)) + n(q, qd), u_min, u_max)``;
-    with constant gains this is
-    :class:`~ocskills.control.tracking.controllers.InverseDynamicsPolicy`
-    (clipped, no feed-forward). Steps past the schedules reuse the last entry.
-
-    Parameters
-    ----------
-    model
-        ``mass_matrix(q)``, ``bias(q, qd)`` (fully actuated).
-    trajectory : DesiredTrajectory
-        Desired ``y``, ``yd`` (T + 1, n_q).
-    k_pos, k_vel : array_like, shape (T, n_q)
-        Gain schedules [1/s^2], [1/s].
-    u_low, u_high : array_like, shape (n_q,)
-        Torque limits [Nm].
-    """
-
-    def __init__(self, model: Any, trajectory: DesiredTrajectory, k_pos: Any, k_vel: Any,
-                 u_low: Any, u_high: Any) -> None:
-        n = trajectory.n_q
-        self.model, self.trajectory = model, trajectory
-        self.k_pos = check_array("k_pos", k_pos, (None, n))
-        self.k_vel = check_array("k_vel", k_vel, (self.k_pos.shape[0], n))
-        self.u_low = check_array("u_low", u_low, (n,))
-        self.u_high = check_array("u_high", u_high, (n,))
-
-    def act(self, x: FloatArray, t: int) -> FloatArray:
-        """Torques (n_q,) at ``x = [q, qd]`` and step ``t``."""
-        n = self.trajectory.n_q
-        q, qd = x[:n], x[n:]
-        y, yd, _ = self.trajectory.at(t)
-        i = min(int(t), self.k_pos.shape[0] - 1)
-        z = self.k_pos[i] * (y - q) + self.k_vel[i] * (yd - qd)
-        u = self.model.mass_matrix(q) @ z + self.model.bias(q, qd)
-        return np.asarray(np.clip(u, self.u_low, self.u_high))
 
 
 def dmp_tracker_factory(task: Balance4Push, tracker: str = "id") -> Callable[..., Policy]:

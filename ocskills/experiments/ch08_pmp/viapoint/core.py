@@ -57,6 +57,7 @@ from ocskills.movement import (
     viapoint_lqg_cost,
 )
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
+from ocskills.movement.pmp.failures import PLAN_FAILURES
 from ocskills.movement.pmp.viapoint_cost import ViaPointCost
 from ocskills.tasks import make_task
 from ocskills.tasks.viapoint import ViaPointTask
@@ -243,7 +244,7 @@ def evaluate_law(setup: ViaPointSetup, K: FloatArray, k: FloatArray, n: int,
 def _safe_law(law: Any, setup: ViaPointSetup, theta: FloatArray) -> tuple[Any, Any] | None:
     try:
         return law(setup, theta)
-    except OcskillsError:
+    except PLAN_FAILURES:
         return None
 
 
