@@ -5,6 +5,7 @@ muscle synergies (ch. 5.1, 5.2.4) and Planning Movement Primitives (ch. 8.2: a v
 cost planned by AICO). This module only re-exports.
 """
 
+from ocskills.movement.dmp.affine_law import dmp_affine_law, pd_affine_law
 from ocskills.movement.dmp.imitation import (
     ImitationResult,
     demonstration_derivatives,
@@ -125,6 +126,7 @@ __all__ = [
     "choose_n_synergies",
     "cross_correlation",
     "demonstration_derivatives",
+    "dmp_affine_law",
     "dmp_parameter_bounds",
     "dmp_rollout",
     "dmp_step",
@@ -143,6 +145,7 @@ __all__ = [
     "imitate",
     "match_synergies",
     "parameter_size",
+    "pd_affine_law",
     "phase",
     "pmp_factors",
     "pmp_parameter_bounds",

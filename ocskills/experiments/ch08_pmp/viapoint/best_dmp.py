@@ -31,6 +31,7 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.experiments.ch08_pmp.viapoint import core
 from ocskills.movement import dmp_parameter_bounds
+from ocskills.movement.dmp.affine_law import pd_affine_law
 
 N_BASIS = core.N_BASIS
 
@@ -116,7 +117,7 @@ def mean_cost_residual(setup: core.ViaPointSetup, response: WeightResponse, k_po
 def noise_cost(setup: core.ViaPointSetup, k_pos: float, k_vel: float) -> float:
     """``C_noise``: expected cost under noise minus the noise-free cost of the same law."""
     zero = np.zeros(setup.task.horizon + 1)
-    K, k = core.pd_law(zero, zero, k_pos, k_vel, setup.task.horizon)
+    K, k = pd_affine_law(zero, zero, k_pos, k_vel, setup.task.horizon)
     return core.expected_cost(setup, K, k, True) - core.expected_cost(setup, K, k, False)
 
 

@@ -10,7 +10,7 @@ curves use instead of a noisy estimate:
 - PMP: AICO's feedback law of the intrinsic cost of ``theta`` (eq. (8.5));
 - DMP (Pastor form, Table 8.2) tracked by the PD law of the ch. 8 appendix,
   ``u_t = k_pos (y_t - phi_t) + k_vel (yd_t - phi_dot_t)``: ``K_t = -[k_pos, k_vel]``,
-  ``k_t = k_pos y_t + k_vel yd_t``.
+  ``k_t = k_pos y_t + k_vel yd_t`` (:mod:`ocskills.movement.dmp.affine_law`).
 
 How the DMP is read is a :class:`DmpReading` held by the setup: the default is the thesis'
 literal reading (centers equally spaced in phase, no feed-forward); ``spacing="time"`` puts the
@@ -56,6 +56,7 @@ from ocskills.movement import (
     simulate_affine_policy,
     viapoint_lqg_cost,
 )
+from ocskills.movement.dmp.affine_law import dmp_affine_law, pd_affine_law
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
 from ocskills.movement.pmp.failures import PLAN_FAILURES
 from ocskills.movement.pmp.viapoint_cost import ViaPointCost
@@ -181,27 +182,14 @@ def dmp_desired(
     return traj.y[:, 0], traj.yd[:, 0], traj.ydd[:, 0]
 
 
-def pd_law(y: FloatArray, yd: FloatArray, k_pos: Any, k_vel: Any, T: int,
-           ydd: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
-    """``(K, k)`` of ``u_t = [ydd_t +] k_pos (y_t - phi_t) + k_vel (yd_t - phid_t)``.
-
-    Gains scalar or (T,); with ``ydd`` (T + 1,) the feed-forward ``ydd_t`` is added to ``k_t``.
-    """
-    kp = np.broadcast_to(np.asarray(k_pos, dtype=float), (T,))
-    kv = np.broadcast_to(np.asarray(k_vel, dtype=float), (T,))
-    K = -np.stack([kp, kv], axis=1)[:, None, :]
-    k = kp * y[:T] + kv * yd[:T]
-    if ydd is not None:
-        k = k + ydd[:T]
-    return K, k[:, None]
-
-
 def dmp_law(setup: ViaPointSetup, theta: Any) -> tuple[FloatArray, FloatArray]:
-    """``(K, k)`` of the DMP of ``theta = [w_1..w_10, k_pos, k_vel]`` (Table 8.3)."""
-    th = np.asarray(theta, dtype=float)
-    y, yd, ydd = dmp_desired(th[:N_BASIS], setup)
-    return pd_law(y, yd, th[N_BASIS], th[N_BASIS + 1], setup.task.horizon,
-                  ydd if setup.dmp.feedforward else None)
+    """``(K, k)`` of the DMP of ``theta = [w_1..w_10, k_pos, k_vel]`` (Table 8.3).
+
+    :func:`~ocskills.movement.dmp.affine_law.dmp_affine_law` from the task's start to its
+    target, read as ``setup.dmp``.
+    """
+    return dmp_affine_law(theta, setup.dmp.config, setup.x0[0], setup.task.target,
+                          setup.task.dt, setup.task.horizon, setup.dmp.feedforward)
 
 
 # -- costs -----------------------------------------------------------------------------------
@@ -317,8 +305,8 @@ def learn_pi2(setup: ViaPointSetup, noisy: bool, n_iterations: int, seed: int,
         # step t integrates the DMP with the weights theta_w + eps_t (zero base + per-step noise)
         y, yd, ydd = dmp_desired(np.zeros(N_BASIS), setup,
                                  weight_noise=step_params[:, None, :N_BASIS])
-        K, k = pd_law(y, yd, step_params[:, N_BASIS], step_params[:, N_BASIS + 1], T,
-                      ydd if setup.dmp.feedforward else None)
+        K, k = pd_affine_law(y, yd, step_params[:, N_BASIS], step_params[:, N_BASIS + 1], T,
+                             ydd if setup.dmp.feedforward else None)
         noise = rng.standard_normal((T, 1)) * setup.sigma * float(noisy)
         q, final = step_costs(setup, K, k, noise)
         return StepOutcome(q, final, basis)
