@@ -81,10 +81,8 @@ def simulator_step(simulator: Simulator, x0: FloatArray) -> StepFunction:
     return step
 
 
-def _step_function(step: StepFunction | Dynamics) -> StepFunction:
-    if isinstance(step, Dynamics):
-        dynamics = step
-
+def _step_function(step: StepFunction | Dynamics, dynamics: Dynamics | None) -> StepFunction:
+    if dynamics is not None:
         def model_step(x: FloatArray, u: FloatArray, t: int) -> FloatArray:
             return dynamics.step(x, u)
 
@@ -101,25 +99,28 @@ def _box(bounds: tuple[FloatArray, FloatArray] | None,
     """The bounds as arrays (n_u,), or ``None`` when they clip nothing (all infinite)."""
     if bounds is None:
         return None
-    lo = np.broadcast_to(np.asarray(bounds[0], dtype=np.float64), (n_u,))
-    hi = np.broadcast_to(np.asarray(bounds[1], dtype=np.float64), (n_u,))
-    if np.all(lo == -np.inf) and np.all(hi == np.inf):
+    lo = np.asarray(bounds[0], dtype=np.float64)
+    hi = np.asarray(bounds[1], dtype=np.float64)
+    if lo.shape != (n_u,) or hi.shape != (n_u,):
+        lo, hi = np.broadcast_to(lo, (n_u,)), np.broadcast_to(hi, (n_u,))
+    if (lo == -np.inf).all() and (hi == np.inf).all():
         return None
     return lo, hi
 
 
-def _n_u(step: StepFunction | Dynamics, policy: PolicyLike, noise: FloatArray | None,
-         bounds: tuple[FloatArray, FloatArray] | None, n_u: int | None) -> int:
+def _n_u(dynamics: Dynamics | None, law: AffinePolicy | None, controls: FloatArray | None,
+         noise: FloatArray | None, bounds: tuple[FloatArray, FloatArray] | None,
+         n_u: int | None) -> int:
     if n_u is not None:
         return int(n_u)
-    if isinstance(step, Dynamics):
-        return int(step.n_u)
+    if dynamics is not None:
+        return int(dynamics.n_u)
     if noise is not None:
         return int(noise.shape[-1])
-    if isinstance(policy, np.ndarray):
-        return int(policy.shape[-1])
-    if isinstance(policy, AffinePolicy):
-        return int(policy.k.shape[-1])
+    if controls is not None:
+        return int(controls.shape[-1])
+    if law is not None:
+        return int(law.k.shape[-1])
     if bounds is not None:
         return int(np.size(bounds[0]))
     raise ConfigError("simulate cannot tell the control dimension: pass n_u")
@@ -186,21 +187,25 @@ def simulate(
         The step raised it or produced a non-finite state; the message names ``label`` and
         the step.
     """
-    f = _step_function(step)
+    # hasattr first: a runtime protocol check is slow, and most steps are plain functions
+    dynamics = step if hasattr(step, "jacobians") and isinstance(step, Dynamics) else None
+    f = _step_function(step, dynamics)
     x = check_array("x0", x0)
     eps = None if noise is None else check_array("noise", noise)
     controls = (check_array("controls", policy) if isinstance(policy, np.ndarray | list)
                 else None)
+    law = (policy if controls is None and hasattr(policy, "K") and isinstance(policy, AffinePolicy)
+           else None)
     batched = x.ndim == 2 or (eps is not None and eps.ndim == 3) or (
         controls is not None and controls.ndim == 3)
-    nu = _n_u(step, policy if controls is None else controls, eps, bounds, n_u)
+    nu = _n_u(dynamics, law, controls, eps, bounds, n_u)
     if n_steps is None:
         if controls is not None:
             n_steps = int(controls.shape[-2])
         elif eps is not None:
             n_steps = int(eps.shape[-2])
-        elif isinstance(policy, AffinePolicy):
-            n_steps = int(policy.K.shape[0])
+        elif law is not None:
+            n_steps = int(law.K.shape[0])
         else:
             raise ConfigError(f"{label}: pass n_steps (the policy does not fix a horizon)")
     if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 0:
@@ -209,7 +214,7 @@ def simulate(
     if batched:
         if terminated is not None or stage_cost is not None:
             raise ConfigError("batched roll-outs take no termination test or stage-cost hook")
-        return _simulate_batch(f, policy, controls, x, eps, box, int(n_steps), nu,
+        return _simulate_batch(f, policy, law, controls, x, eps, box, int(n_steps), nu,
                                check_finite, label)
     return _simulate_single(f, policy, controls, x, eps, box, int(n_steps), nu, terminated,
                             stage_cost, check_finite, label)
@@ -270,9 +275,9 @@ def _simulate_single(
 
 
 def _simulate_batch(
-    f: StepFunction, policy: PolicyLike, controls: FloatArray | None, x0: FloatArray,
-    eps: FloatArray | None, box: tuple[FloatArray, FloatArray] | None, n_steps: int, nu: int,
-    check_finite: bool, label: str,
+    f: StepFunction, policy: PolicyLike, law: AffinePolicy | None, controls: FloatArray | None,
+    x0: FloatArray, eps: FloatArray | None, box: tuple[FloatArray, FloatArray] | None,
+    n_steps: int, nu: int, check_finite: bool, label: str,
 ) -> Simulation:
     sizes = {a.shape[0] for a, nd in ((x0, 2), (eps, 3), (controls, 3))
              if a is not None and a.ndim == nd}
@@ -281,23 +286,24 @@ def _simulate_batch(
     B = sizes.pop()
     n_x = x0.shape[-1]
     if eps is not None:
-        eps = np.broadcast_to(check_array("noise", eps, (*eps.shape[:-2], n_steps, nu)),
-                              (B, n_steps, nu))
-    law: AffinePolicy | None = None
+        eps = check_array("noise", eps, (*eps.shape[:-2], n_steps, nu))
+        if eps.ndim == 2:
+            eps = np.broadcast_to(eps, (B, n_steps, nu))
     open_loop = np.empty((B, 0, nu))  # replaced by the open-loop controls, if given
     if controls is not None:
         open_loop = np.broadcast_to(
             check_array("controls", controls, (*controls.shape[:-2], n_steps, nu)),
             (B, n_steps, nu))
-    elif isinstance(policy, AffinePolicy):
-        law = policy
-        if law.K.ndim != 3 or law.K.shape[1:] != (nu, n_x):
-            raise ShapeError("policy gains K", (None, nu, n_x), law.K.shape)
-    else:
+    elif law is None:
         raise ConfigError(
             f"a batched roll-out needs a time-varying affine law or open-loop controls, got "
             f"{type(policy).__name__}"
         )
+    elif law.K.ndim != 3 or law.K.shape[1:] != (nu, n_x):
+        raise ShapeError("policy gains K", (None, nu, n_x), law.K.shape)
+    gains = law.K if law is not None else np.empty((0, nu, n_x))
+    terms = law.k if law is not None else np.empty((0, nu))
+    last = gains.shape[0] - 1
     law_box = None if law is None else _box((law.u_low, law.u_high), nu)
     X = np.empty((B, n_steps + 1, n_x))
     U = np.empty((B, n_steps, nu))
@@ -305,14 +311,14 @@ def _simulate_batch(
     X[:, 0] = x0
     for t in range(n_steps):
         if law is not None:
-            i = min(t, law.K.shape[0] - 1)
-            a = law.k[i] + X[:, t] @ law.K[i].T
+            i = t if t < last else last
+            a = terms[i] + X[:, t] @ gains[i].T
             if law_box is not None:
                 a = np.clip(a, law_box[0], law_box[1])
-            actions[:, t] = a
         else:
-            actions[:, t] = open_loop[:, t]
-        u = actions[:, t] + eps[:, t] if eps is not None else actions[:, t]
+            a = open_loop[:, t]
+        actions[:, t] = a
+        u = a + eps[:, t] if eps is not None else a
         U[:, t] = np.clip(u, box[0], box[1]) if box is not None else u
         X[:, t + 1] = _checked_step(f, X[:, t], U[:, t], t, check_finite, label).reshape(B, n_x)
     return Simulation(states=X, controls=U, actions=actions, step_costs=np.zeros((B, n_steps)),
