@@ -1,4 +1,4 @@
-"""Core: exceptions, protocols, records, shape checks, seeding, atomic result files."""
+"""Core: exceptions, protocols, records, the one roll-out loop, shape checks, seeding, files."""
 
 from ocskills.core.exceptions import (
     BoundsError,
@@ -20,12 +20,14 @@ from ocskills.core.io import (
     ensure_dir,
     read_json,
 )
-from ocskills.core.protocols import Cost, Dynamics, Policy, Task
+from ocskills.core.protocols import AffinePolicy, Cost, Dynamics, Policy, Simulator, Task
 from ocskills.core.records import Rollout, Trajectory
+from ocskills.core.rollout import Simulation, simulate, simulator_step
 from ocskills.core.seeding import make_rng, spawn_seeds
 from ocskills.core.shapes import check_array, check_bounds, check_in_bounds
 
 __all__ = [
+    "AffinePolicy",
     "BoundsError",
     "ConfigError",
     "Cost",
@@ -39,6 +41,8 @@ __all__ = [
     "Policy",
     "Rollout",
     "ShapeError",
+    "Simulation",
+    "Simulator",
     "SolverError",
     "Task",
     "Trajectory",
@@ -52,5 +56,7 @@ __all__ = [
     "ensure_dir",
     "make_rng",
     "read_json",
+    "simulate",
+    "simulator_step",
     "spawn_seeds",
 ]
