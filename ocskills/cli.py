@@ -15,17 +15,23 @@ module or ``.py`` file that registers more experiments before the command runs.
 (the keys ``ocskills list`` prints); VALUE is JSON, or a plain string if it is not valid JSON.
 
 Exit codes: 0 success; 2 for a user error (unknown name, bad option value, unwritable
-``--out``, a folder holding another configuration), reported as one ``error: ...`` line on
-stderr; 1 for any other failure (a failing trial, a solver error).
+``--out``, a folder holding another configuration or locked by another run, a missing optional
+dependency, an unreachable Ray cluster), reported as one ``error: ...`` line on stderr; 1 for
+any other failure (a failing trial, a solver error); 130 after SIGINT (Ctrl-C) and 143 after
+SIGTERM, both handled alike: the workers are stopped, finished trials are kept.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from types import FrameType
 from typing import TYPE_CHECKING
 
 import ocskills
@@ -37,7 +43,30 @@ if TYPE_CHECKING:
 
 def _user_error(exc: BaseException) -> bool:
     """Whether ``exc`` is the user's mistake (exit code 2) rather than a failure (exit 1)."""
-    return isinstance(exc, OcskillsError) and isinstance(exc, ValueError | LookupError | OSError)
+    return isinstance(exc, OcskillsError) and isinstance(
+        exc, ValueError | LookupError | OSError | ImportError
+    )
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Handle SIGTERM like SIGINT while the command runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -197,7 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # headless figures, also in worker processes
     try:
-        return int(args.func(args))
+        with _sigterm_as_interrupt():
+            return int(args.func(args))
     except OcskillsError as exc:
         if _user_error(exc):
             print(f"error: {_one_line(exc)}", file=sys.stderr)
@@ -209,9 +239,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(details.rstrip(), file=sys.stderr)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("error: interrupted; finished trials are kept, run again to resume", file=sys.stderr)
-        return 130
+        return 128 + int(signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
 
 
 if __name__ == "__main__":

@@ -116,3 +116,27 @@ class MissingDependencyError(OcskillsError, ImportError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.package, self.extra))
+
+
+class FolderLockedError(OutputError):
+    """An output folder is locked by another running process.
+
+    Parameters
+    ----------
+    path : str
+        The locked folder.
+    pid : int or None
+        Process id of the holder, ``None`` if it could not be read.
+    """
+
+    def __init__(self, path: str, pid: int | None) -> None:
+        self.path = path
+        self.pid = pid
+        holder = f"process {pid}" if pid is not None else "another process"
+        super().__init__(
+            f"output folder {path!r} is in use by {holder} (another run of the same "
+            "experiment); wait for it to finish, stop it, or choose another --out"
+        )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.path, self.pid))

@@ -35,11 +35,21 @@ def ensure_dir(path: str | os.PathLike[str]) -> Path:
     return p
 
 
+def temp_prefix(name: str) -> str:
+    """Prefix ``.NAME.PID.`` of the temporary files this process writes for ``name``."""
+    return f".{name}.{os.getpid()}."
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
+    """Write ``data`` to ``path`` through a temporary file and an atomic rename.
+
+    The temporary file, ``.NAME.PID.XXXXXXXX.tmp`` beside ``path``, carries this process' id
+    (:func:`temp_prefix`), so a process cleaning up after a killed writer can tell its own
+    files from another's.
+    """
     target = Path(path)
     folder = ensure_dir(target.parent)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(target.name), suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

@@ -13,6 +13,7 @@ import logging
 import multiprocessing
 import os
 import pickle
+import socket
 import sys
 import time
 import traceback
@@ -187,6 +188,35 @@ class SerialExecutor(Executor):
                 return
 
 
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this (worker) process receive SIGKILL when its parent dies (Linux; else a no-op).
+
+    Runs as the pool's initializer in every worker: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` through
+    ctypes. The kernel then kills the worker when the main process ends in any way, SIGKILL
+    included. If the parent already died before the call, the worker exits at once.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGKILL the pool's worker processes (the run is abandoned: interrupt or error)."""
+    processes = getattr(pool, "_processes", None) or {}  # CPython's pid -> Process table
+    for process in list(processes.values()):
+        if process.is_alive():
+            process.kill()
+
+
 def _check_picklable(what: str, obj: Any) -> None:
     try:
         pickle.dumps(obj)
@@ -199,7 +229,12 @@ def _check_picklable(what: str, obj: Any) -> None:
 
 
 class ProcessExecutor(Executor):
-    """A local pool of ``workers`` processes (``spawn`` context: safe with MuJoCo/CasADi)."""
+    """A local pool of ``workers`` processes (``spawn`` context: safe with MuJoCo/CasADi).
+
+    The workers die with the main process: each one asks the kernel for SIGKILL on its
+    parent's death (:func:`die_with_parent`), and a run that is abandoned (interrupt, SIGTERM,
+    an error while storing a trial) kills them instead of waiting for their trials to end.
+    """
 
     name = "process"
 
@@ -221,7 +256,12 @@ class ProcessExecutor(Executor):
         if not tasks:
             return
         context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)), mp_context=context)
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.workers, len(tasks)),
+            mp_context=context,
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        )
         try:
             pending: dict[Future[TrialOutcome], TrialTask] = {
                 pool.submit(call_trial, fn, config, t.index, t.seed): t for t in tasks
@@ -248,6 +288,9 @@ class ProcessExecutor(Executor):
                         for other in pending:
                             other.cancel()
                     yield outcome
+        except BaseException:  # KeyboardInterrupt, SystemExit, GeneratorExit: abandon the trials
+            _kill_workers(pool)
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 
@@ -261,19 +304,90 @@ def import_ray() -> ModuleType:
     return ray
 
 
+#: Environment variable: seconds to wait for the cluster named by ``RAY_ADDRESS`` to answer.
+RAY_TIMEOUT_ENV = "OCSKILLS_RAY_TIMEOUT"
+DEFAULT_RAY_TIMEOUT_S = 5.0
+
+
+def ray_timeout(value: float | None = None) -> float:
+    """The connection timeout [s]: ``value``, else ``$OCSKILLS_RAY_TIMEOUT``, else 5 s.
+
+    Raises
+    ------
+    ConfigError
+        If the timeout is not a positive finite number.
+    """
+    raw: Any = value
+    if raw is None:
+        raw = os.environ.get(RAY_TIMEOUT_ENV, DEFAULT_RAY_TIMEOUT_S)
+    try:
+        timeout = float(raw)
+    except (TypeError, ValueError):
+        timeout = float("nan")
+    if isinstance(raw, bool) or not 0.0 < timeout < float("inf"):
+        raise ConfigError(
+            f"the Ray connection timeout ({RAY_TIMEOUT_ENV}) must be a positive number of "
+            f"seconds, got {raw!r}"
+        )
+    return timeout
+
+
+def probe_ray_address(address: str, timeout_s: float) -> None:
+    """Check that ``address`` (``host:port`` or ``ray://host:port``) accepts connections.
+
+    ``auto`` and ``local`` (Ray's own lookups) are not probed.
+
+    Raises
+    ------
+    ConfigError
+        If the address is malformed or nothing answers on it within ``timeout_s`` [s].
+    """
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise ConfigError(
+            f"RAY_ADDRESS must be host:port, ray://host:port, auto or local, got {address!r}"
+        )
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot reach the Ray cluster at RAY_ADDRESS={address} within {timeout_s:g} s "
+            f"({exc.strerror or exc}); start the cluster, fix or unset RAY_ADDRESS, or set "
+            f"{RAY_TIMEOUT_ENV}"
+        ) from exc
+
+
 class RayExecutor(Executor):
     """Ray tasks, one CPU each.
 
     Starts a local Ray instance with ``num_cpus=workers`` (no dashboard), or connects to the
     cluster named by the ``RAY_ADDRESS`` environment variable; a Ray instance started here is
     shut down when the run ends. An instance the caller initialized is left running.
+
+    Parameters
+    ----------
+    workers : int, optional
+        CPUs of a local instance.
+    connect_timeout_s : float, optional
+        How long [s] :meth:`check` waits for ``RAY_ADDRESS`` to answer (default
+        ``$OCSKILLS_RAY_TIMEOUT`` or 5 s).
     """
 
     name = "ray"
 
+    def __init__(self, workers: int | None = None, connect_timeout_s: float | None = None) -> None:
+        super().__init__(workers)
+        self.connect_timeout_s = ray_timeout(connect_timeout_s)
+
     def check(self, fn: TrialFunction, config: Mapping[str, Any]) -> None:
-        """Check that ray is installed."""
-        import_ray()
+        """Check that ray is installed and that the cluster of ``RAY_ADDRESS`` answers."""
+        ray = import_ray()
+        address = os.environ.get("RAY_ADDRESS")
+        if address and not ray.is_initialized():
+            probe_ray_address(address, self.connect_timeout_s)
 
     def _init(self, ray: ModuleType) -> None:
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")

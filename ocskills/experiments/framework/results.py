@@ -2,6 +2,7 @@
 
 Layout of ``OUT/NAME/``::
 
+    .lock                    held by the running process (see :mod:`.lock`), removed at its end
     trials/trial_0000.json   one file per finished trial (written atomically as it finishes)
     results.json             written atomically once, at the end of a successful run
     *.png                    figures, moved in place just before results.json is written
@@ -14,9 +15,11 @@ that holds another configuration.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
+import shutil
 import tempfile
 import warnings
 from collections.abc import Mapping
@@ -27,11 +30,18 @@ from typing import Any
 from ocskills.core.exceptions import ConfigError, OutputError, SolverError
 from ocskills.core.io import atomic_write_json, ensure_dir, plain_json, read_json
 from ocskills.experiments.framework.budget import RunConfig
+from ocskills.experiments.framework.lock import FolderLock
 
 TRIAL_FORMAT = 1
 RESULTS_NAME = "results.json"
 TRIALS_DIR = "trials"
 _TRIAL_RE = re.compile(r"^trial_(\d+)\.json$")
+FIGURES_PREFIX = ".figures-"
+
+
+def figures_prefix() -> str:
+    """Prefix ``.figures-PID-`` of the temporary figure folders of this process."""
+    return f"{FIGURES_PREFIX}{os.getpid()}-"
 
 
 @dataclass(frozen=True)
@@ -136,16 +146,26 @@ class ResultsFolder:
         self.path = Path(out_dir) / name
         self.trials_dir = self.path / TRIALS_DIR
         self.results_path = self.path / RESULTS_NAME
+        self._created: list[Path] = []
 
     def prepare(self) -> None:
-        """Create the folders, prove they are writable, drop stale temporary files.
+        """Create the folders and prove they are writable.
+
+        The folders this call creates are remembered: :meth:`remove_if_empty` removes them
+        again after a run that stored nothing.
 
         Raises
         ------
         OutputError
             If the folder cannot be created or written (checked with a probe file).
         """
+        missing = []
+        for folder in (self.trials_dir, *self.trials_dir.parents):
+            if folder.exists():
+                break
+            missing.append(folder)
         ensure_dir(self.trials_dir)
+        self._created = missing  # deepest first
         try:
             fd, probe = tempfile.mkstemp(prefix=".probe.", dir=self.trials_dir)
             os.close(fd)
@@ -155,9 +175,36 @@ class ResultsFolder:
                 f"output folder {str(self.path)!r} is not writable ({exc.strerror or exc}); "
                 "choose another with --out"
             ) from exc
+
+    def lock(self) -> FolderLock:
+        """The exclusive lock of this folder (a context manager; see :class:`FolderLock`)."""
+        return FolderLock(self.path)
+
+    def remove_stale(self) -> list[Path]:
+        """Remove what killed runs left: temporary files and figure folders; return them.
+
+        Call it while holding :meth:`lock`: then no other run writes here, and every temporary
+        file not named with this process' id (``.NAME.PID.XXXXXXXX.tmp``) or figure folder
+        (``.figures-PID-XXXXXXXX``) is a leftover.
+        """
+        ours = str(os.getpid())
+        removed: list[Path] = []
         for folder in (self.path, self.trials_dir):
-            for stale in folder.glob(".*.tmp"):  # left by an atomic write that was killed
-                stale.unlink(missing_ok=True)
+            for stale in folder.glob(".*.tmp"):
+                if stale.name.split(".")[-3:-2] != [ours]:
+                    stale.unlink(missing_ok=True)
+                    removed.append(stale)
+        for stale in self.path.glob(f"{FIGURES_PREFIX}*"):
+            if stale.is_dir() and not stale.name.startswith(figures_prefix()):
+                shutil.rmtree(stale, ignore_errors=True)
+                removed.append(stale)
+        return removed
+
+    def remove_if_empty(self) -> None:
+        """Remove the folders :meth:`prepare` created if they are still empty."""
+        for folder in self._created:
+            with contextlib.suppress(OSError):  # not empty (or gone): keep it
+                folder.rmdir()
 
     def trial_path(self, index: int) -> Path:
         """Path of trial ``index``'s file."""
@@ -201,10 +248,16 @@ class ResultsFolder:
         if self.results_path.is_file():
             try:
                 stored = read_json(self.results_path)
-            except (OSError, ValueError):
-                stored = {}
-            if stored.get("config_hash") != config.hash:
-                raise self._mismatch(config, stored.get("config"), RESULTS_NAME)
+            except (OSError, ValueError) as exc:
+                warnings.warn(
+                    f"ignoring the damaged {RESULTS_NAME} in {str(self.path)!r} ({exc}); it "
+                    "is written again from the trial files at the end of this run",
+                    stacklevel=2,
+                )
+                stored = {"config_hash": config.hash}
+            if not isinstance(stored, dict) or stored.get("config_hash") != config.hash:
+                old = stored.get("config") if isinstance(stored, dict) else None
+                raise self._mismatch(config, old, RESULTS_NAME)
         found: dict[int, TrialEntry] = {}
         if not self.trials_dir.is_dir():
             return found

@@ -4,13 +4,16 @@
 
 1. validate everything the user chose (experiment, budget, overrides, trials, seed, executor,
    workers);
-2. create ``OUT/NAME/trials`` and prove it writable - before any computation;
+2. create ``OUT/NAME/trials``, prove it writable and lock ``OUT/NAME`` for the whole run (a
+   second run into the same folder is refused at once, :mod:`.lock`); remove the temporary
+   files and figure folders of killed runs - before any computation;
 3. load the finished trials of the same configuration (refusing a different one);
 4. run the other trials through the executor, writing each trial file as soon as it finishes;
 5. aggregate, draw the figures (in a temporary folder, moved in place on success) and write
    ``results.json`` atomically.
 
-A failure at any step leaves only complete trial files (and no new ``results.json``).
+A failure at any step leaves only complete trial files (and no new ``results.json``); a run
+that stored no trial removes the folders it created.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from ocskills.experiments.framework.results import (
     ResultsFolder,
     TrialEntry,
     check_metrics,
+    figures_prefix,
     normalize_record,
 )
 
@@ -127,19 +131,19 @@ def _run_pending(
 def _make_figures(
     exp: Experiment, records: list[dict[str, Any]], metrics: dict[str, Any], folder: Path
 ) -> list[Path]:
-    """Draw the figures into a temporary folder, then move the PNGs into ``folder``."""
+    """Draw the figures into a temporary folder, then move the PNGs into ``folder``.
+
+    An exception of ``make_figures`` propagates unchanged (a bug in a figure is not a solver
+    failure), with a note naming the experiment.
+    """
     moved: list[Path] = []
-    with tempfile.TemporaryDirectory(prefix=".figures-", dir=folder) as tmp:
+    with tempfile.TemporaryDirectory(prefix=figures_prefix(), dir=folder) as tmp:
         tmp_dir = Path(tmp)
         try:
             paths = list(exp.make_figures(records, metrics, tmp_dir))
-        except OcskillsError:
-            raise
         except Exception as exc:
-            raise SolverError(
-                f"drawing the figures of experiment {exp.name!r} failed: "
-                f"{type(exc).__name__}: {exc}"
-            ) from exc
+            exc.add_note(f"while drawing the figures of experiment {exp.name!r}")
+            raise
         for path in paths:
             src = Path(path)
             if src.resolve().parent != tmp_dir.resolve() or not src.is_file():
@@ -157,14 +161,58 @@ def _make_figures(
 def _aggregate(
     exp: Experiment, records: list[dict[str, Any]], config: RunConfig
 ) -> dict[str, float | None]:
+    """``exp.aggregate`` checked; its own exceptions propagate unchanged with a note."""
     where = f"aggregate of experiment {exp.name!r}"
     try:
         metrics = exp.aggregate(records, config.trial_config)
-    except OcskillsError:
-        raise
     except Exception as exc:
-        raise SolverError(f"{where} failed: {type(exc).__name__}: {exc}") from exc
+        exc.add_note(f"in the {where}")
+        raise
     return check_metrics(normalize_record({"metrics": metrics}, where)["metrics"], where)
+
+
+def _run_locked(
+    exp: Experiment,
+    config: RunConfig,
+    runner: Executor,
+    folder: ResultsFolder,
+    progress: bool | None,
+    start: float,
+) -> tuple[Path, list[dict[str, Any]], dict[str, float | None], list[Path], int, float]:
+    """Steps 3-5 of the module docstring, inside the folder's lock."""
+    finished = folder.load_finished(config)
+    n_resumed = len(finished)
+    _run_pending(exp, config, runner, folder, finished, progress)
+
+    records = [finished[i].record for i in range(config.n_trials)]
+    metrics = _aggregate(exp, records, config)
+    figures = _make_figures(exp, records, metrics, folder.path)
+    wall = time.perf_counter() - start
+    results = {
+        "experiment": exp.name,
+        "description": exp.description,
+        "budget": config.budget,
+        "seed": config.seed,
+        "n_trials": config.n_trials,
+        "overrides": dict(config.overrides),
+        "config": config.as_dict(),
+        "config_hash": config.hash,
+        "version": ocskills.__version__,
+        "executor": runner.name,
+        "workers": runner.workers,
+        "wall_time_s": wall,
+        "trial_time_s": sum(finished[i].wall_time_s for i in range(config.n_trials)),
+        "n_resumed": n_resumed,
+        "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "metrics": metrics,
+        "reference": dict(exp.reference),
+        "thesis_location": exp.thesis_location,
+        "figures": [p.name for p in figures],
+        "trials": [finished[i].as_result() for i in range(config.n_trials)],
+    }
+    return folder.write_results(results), records, metrics, figures, n_resumed, wall
 
 
 def run_experiment(
@@ -223,11 +271,16 @@ def run_experiment(
         configuration.
     OutputError
         The output folder cannot be created or written (raised before any trial runs).
+    FolderLockedError
+        Another process is running into the same folder (names its PID).
     MissingDependencyError
         ``executor="ray"`` without ray installed.
     OcskillsError
         A trial failed: its own :class:`OcskillsError` (noted with trial index and seed) or a
         :class:`~ocskills.experiments.framework.executors.TrialError`. Finished trials stay on disk.
+    Exception
+        Whatever ``aggregate`` or ``make_figures`` raised, unchanged, with a note naming the
+        experiment (a bug there is not disguised as a solver failure).
     """
     start = time.perf_counter()
     exp = experiment if isinstance(experiment, Experiment) else get_experiment(experiment)
@@ -236,39 +289,14 @@ def run_experiment(
     runner.check(exp.run_trial, config.trial_config)
     folder = ResultsFolder(out_dir, exp.name)
     folder.prepare()
-    finished = folder.load_finished(config)
-    n_resumed = len(finished)
-    _run_pending(exp, config, runner, folder, finished, progress)
-
-    records = [finished[i].record for i in range(config.n_trials)]
-    metrics = _aggregate(exp, records, config)
-    figures = _make_figures(exp, records, metrics, folder.path)
-    wall = time.perf_counter() - start
-    results = {
-        "experiment": exp.name,
-        "description": exp.description,
-        "budget": config.budget,
-        "seed": config.seed,
-        "n_trials": config.n_trials,
-        "overrides": dict(config.overrides),
-        "config": config.as_dict(),
-        "config_hash": config.hash,
-        "version": ocskills.__version__,
-        "executor": runner.name,
-        "workers": runner.workers,
-        "wall_time_s": wall,
-        "trial_time_s": sum(finished[i].wall_time_s for i in range(config.n_trials)),
-        "n_resumed": n_resumed,
-        "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "python": sys.version.split()[0],
-        "platform": platform.platform(),
-        "metrics": metrics,
-        "reference": dict(exp.reference),
-        "thesis_location": exp.thesis_location,
-        "figures": [p.name for p in figures],
-        "trials": [finished[i].as_result() for i in range(config.n_trials)],
-    }
-    path = folder.write_results(results)
+    try:
+        with folder.lock():
+            folder.remove_stale()
+            path, records, metrics, figures, n_resumed, wall = _run_locked(
+                exp, config, runner, folder, progress, start
+            )
+    finally:
+        folder.remove_if_empty()  # a run that stored nothing leaves no folders behind
     return RunResult(
         exp, config, metrics, dict(exp.reference), records, figures, path, wall, n_resumed
     )
