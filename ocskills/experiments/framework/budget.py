@@ -21,6 +21,7 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import spawn_seeds
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.overrides import apply_overrides, format_assignments
+from ocskills.experiments.framework.schema import check_schema, machine_limit
 
 
 def config_flag(config: Mapping[str, Any], key: str, default: bool) -> bool:
@@ -37,12 +38,23 @@ def config_flag(config: Mapping[str, Any], key: str, default: bool) -> bool:
     return value
 
 
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    """``value`` as an int >= ``minimum`` or a :class:`ConfigError` naming ``name``."""
+#: Memory one trial may need in the runner [bytes]: its seed, record and file (for the bound).
+TRIAL_BYTES = 2**20
+#: Largest root seed (numpy's ``SeedSequence`` takes any; 63 bits are plenty).
+MAX_SEED = 2**63 - 1
+
+
+def max_trials() -> int:
+    """The largest trial count this machine can hold (``TRIAL_BYTES`` per trial)."""
+    return machine_limit(TRIAL_BYTES)
+
+
+def _check_int(name: str, value: Any, minimum: int, maximum: int) -> int:
+    """``value`` as an int in ``[minimum, maximum]`` or a :class:`ConfigError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value}")
+        raise ConfigError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
+    if not minimum <= value <= maximum:
+        raise ConfigError(f"{name} must be an integer in [{minimum}, {maximum}], got {value}")
     return int(value)
 
 
@@ -97,7 +109,8 @@ class RunConfig:
             For a budget that is not ``smoke``, ``default`` or ``paper``, or an override key
             the budget does not hold.
         ConfigError
-            For a trial count < 1, a seed that is not a non-negative integer, an override
+            For a trial count outside ``[1, max_trials()]``, a seed outside
+            ``[0, MAX_SEED]``, a value the experiment's ``schema`` refuses, an override
             whose type does not fit the budget's value, ``trials`` and ``overrides["trials"]``
             that disagree, budget sizes that are not JSON-able, or a configuration the
             experiment's ``check_config`` refuses.
@@ -105,18 +118,23 @@ class RunConfig:
         base = experiment.sizes(budget)
         where = f"experiment {experiment.name!r}, budget {budget!r}"
         changed = apply_overrides(base, overrides or {}, where)
+        n_max = max_trials()
         if "trials" in changed:
-            set_trials = _check_int("trials", changed["trials"], 1)
-            if trials is not None and _check_int("trials", trials, 1) != set_trials:
+            set_trials = _check_int("trials", changed["trials"], 1, n_max)
+            if trials is not None and _check_int("trials", trials, 1, n_max) != set_trials:
                 raise ConfigError(
                     f"trials is given twice, as {trials} (--trials) and {set_trials} "
                     "(--set trials=...); give one"
                 )
             trials = set_trials
         sizes = {**base, **{k: v for k, v in changed.items() if k != "trials"}}
-        n = experiment.default_trials(budget) if trials is None else _check_int("trials", trials, 1)
-        config = cls(experiment.name, budget, _check_int("seed", seed, 0), n, sizes, changed)
+        n = (experiment.default_trials(budget) if trials is None
+             else _check_int("trials", trials, 1, n_max))
+        seed = _check_int("seed", seed, 0, MAX_SEED)
+        config = cls(experiment.name, budget, seed, n, sizes, changed)
         config.hash  # noqa: B018 - fails early on sizes that are not JSON-able
+        if experiment.schema is not None:
+            check_schema(experiment.schema, sizes, where)
         if experiment.check_config is not None:
             experiment.check_config(config.trial_config)
         return config

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.experiments.framework.schema import Schema, check_schema
 
 #: Names of the budgets every experiment declares, from cheapest to most expensive.
 BUDGET_NAMES: tuple[str, ...] = ("smoke", "default", "paper")
@@ -83,6 +84,10 @@ class Experiment:
         configuration (budget sizes with the user's overrides) the trials cannot run; the
         runner calls it before any work, so a bad ``--set`` value fails at once with a clear
         message instead of inside a worker.
+    schema : mapping, optional
+        Budget key -> :class:`~ocskills.experiments.framework.schema.Spec` (ranges, list
+        lengths, dict keys); if given it must name every budget key but ``trials``, and the
+        runner checks the sizes against it before ``check_config``.
     """
 
     name: str
@@ -94,6 +99,7 @@ class Experiment:
     reference: Mapping[str, float | str] = field(default_factory=dict)
     thesis_location: str = ""
     check_config: ConfigCheck | None = None
+    schema: Schema | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
@@ -132,6 +138,15 @@ class Experiment:
                 raise ConfigError(f"experiment {self.name!r}: {attr} must be callable")
         if self.check_config is not None and not callable(self.check_config):
             raise ConfigError(f"experiment {self.name!r}: check_config must be callable")
+        if self.schema is not None:
+            for budget, sizes in self.budgets.items():
+                unchecked = [k for k in sizes if k != "trials" and k not in self.schema]
+                if unchecked:
+                    raise ConfigError(
+                        f"experiment {self.name!r}: budget {budget!r} keys {unchecked} have no "
+                        "entry in the schema"
+                    )
+                check_schema(self.schema, sizes, f"experiment {self.name!r}, budget {budget!r}")
         if self.check_config is not None:
             for sizes in self.budgets.values():  # the declared budgets must be valid themselves
                 self.check_config(sizes)

@@ -16,7 +16,8 @@ dict               dict
 ``None``           any JSON value
 =================  ==========================================================
 
-Numbers must be finite. On the command line VALUE is read as JSON (``10``, ``0.01``, ``true``,
+Numbers must be finite, values nest at most :data:`MAX_DEPTH` lists/dicts deep. On the command
+line VALUE is read as JSON (``10``, ``0.01``, ``true``,
 ``[10, 15]``, ``{"a": 1}``, ``"text"``); text that is not valid JSON is taken as a plain string
 (``push_model=shoulder``).
 """
@@ -31,17 +32,49 @@ from typing import Any
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.io import plain_json
 
+#: How deeply lists and dicts may nest in an override value.
+MAX_DEPTH = 8
+
 
 def parse_value(text: str) -> Any:
     """The JSON value of ``text``, or ``text`` itself if it is not valid JSON.
 
     ``NaN`` and ``Infinity`` (which Python's JSON reader accepts) stay numbers here and are
     refused by :func:`apply_overrides`.
+
+    Raises
+    ------
+    ConfigError
+        For JSON nested too deeply for Python's reader (far beyond :data:`MAX_DEPTH`, which
+        :func:`apply_overrides` enforces).
     """
     try:
         return json.loads(text)
+    except RecursionError:
+        raise ConfigError(
+            f"--set value {text[:40]!r}... nests lists/dicts more than {MAX_DEPTH} deep"
+        ) from None
     except ValueError:
         return text
+
+
+def value_depth(value: Any) -> int:
+    """How deeply lists/tuples/dicts nest in ``value`` (0 for a scalar), without recursion."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, Mapping):
+            children: Iterable[Any] = item.values()
+        elif isinstance(item, list | tuple):
+            children = item
+        else:
+            continue
+        deepest = max(deepest, depth + 1)
+        if deepest > MAX_DEPTH:
+            return deepest
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
 
 
 def parse_assignments(items: Iterable[str]) -> dict[str, Any]:
@@ -152,7 +185,8 @@ def apply_overrides(
         For a key the budget does not hold; the message lists the valid keys.
     ConfigError
         For ``overrides`` that is not a mapping, a value whose type does not fit the budget's
-        value, a non-finite number or a value that is not JSON-able.
+        value, a non-finite number, a value nested deeper than :data:`MAX_DEPTH` or a value
+        that is not JSON-able.
     """
     if not isinstance(overrides, Mapping):
         raise ConfigError(
@@ -167,6 +201,10 @@ def apply_overrides(
                     "seed": " (choose the seed with --seed)"}.get(str(key), "")
             unknown.add_note(f"{where} has these keys; see `ocskills list`{hint}")
             raise unknown
+        if value_depth(raw) > MAX_DEPTH:
+            raise ConfigError(
+                f"{where}: config key {key!r} nests lists/dicts more than {MAX_DEPTH} deep"
+            )
         value = plain_json(raw, encode_special=False)
         try:
             json.dumps(value, allow_nan=False)

@@ -28,10 +28,11 @@ from ocskills.control.ilqg.driver import ilqg
 from ocskills.control.lq.riccati import solve_lq
 from ocskills.control.plan import Plan
 from ocskills.control.validation.execute import ExecutionReport, execute
-from ocskills.core.exceptions import SolverError
+from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.seeding import make_rng
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import Choice, Count, ListOf, Schema
 from ocskills.experiments.validation.control_problems import (
     ControlProblem,
     balance4_push_problem,
@@ -156,6 +157,27 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     return out
 
 
+#: Memory of one planning step (states, controls, gains and their derivatives) [bytes].
+_STEP_BYTES = 64 * 1024
+#: The robots with a swing-up problem (:func:`.swingup_problem`).
+SWINGUP_ROBOTS = ("pendulum", "double_pendulum")
+
+SCHEMA: Schema = {
+    "lq_problems": Count(1, item_bytes=1024),
+    "lq_horizon": Count(2, item_bytes=_STEP_BYTES),
+    "swingup": ListOf(Choice(SWINGUP_ROBOTS), 1, 10),
+    "swingup_horizon": Count(2, item_bytes=_STEP_BYTES),
+    "push_horizon": Count(2, item_bytes=_STEP_BYTES),
+}
+
+
+def check_config(config: Mapping[str, Any]) -> None:
+    """Refuse a swing-up list without the pendulum (its costs are headline metrics)."""
+    if "pendulum" not in config.get("swingup", ["pendulum"]):
+        raise ConfigError(f"swingup must include 'pendulum' (the headline swing-up metrics come "
+                          f"from it), got {config['swingup']!r}")
+
+
 register(
     Experiment(
         name="control-validation",
@@ -173,6 +195,8 @@ register(
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=make_figures,
+        check_config=check_config,
+        schema=SCHEMA,
         thesis_location="ch. 8 appendix (AICO, Algorithm 2); no thesis values",
     )
 )

@@ -27,6 +27,7 @@ from ocskills.core.seeding import make_rng
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import Count, Schema
 from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
 from ocskills.robots.chain_spec import PlanarChainSpec
@@ -143,6 +144,9 @@ def make_figures(
     return [save_figure(fig, out_dir / "models_crosscheck.png")]
 
 
+#: ``states`` >= 1: a cross-check that compares nothing must not report agreement.
+SCHEMA: Schema = {"states": Count(1, item_bytes=64 * 1024)}
+
 register(
     Experiment(
         name="models-crosscheck",
@@ -155,6 +159,7 @@ register(
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=make_figures,
+        schema=SCHEMA,
         thesis_location="DESIGN.md 'One source of truth' (no thesis values)",
     )
 )

@@ -59,7 +59,19 @@ from ocskills.experiments.ch08_pmp.balance4.policies import (
 from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import (
+    Choice,
+    Count,
+    Flag,
+    ListOf,
+    Nullable,
+    Number,
+    Schema,
+    machine_limit,
+)
+from ocskills.movement.dmp.primitive import BASIS_SPACINGS
 from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS
+from ocskills.tasks.options import duration_steps
 
 #: Final arm targets of Fig. 8.10 [rad].
 ARM_TARGETS = [3.0, 2.5, 2.0, 1.5, 1.0, 0.5, 0.0, -0.2, -0.4, -0.6]
@@ -223,8 +235,50 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     }
 
 
+#: Memory of one simulated time step of a roll-out (state, control, cost) [bytes].
+_STEP_BYTES = 256
+#: Memory of one stored 5 s roll-out [bytes].
+_ROLLOUT_BYTES = 500 * _STEP_BYTES
+_PUSH = Number(0.0, 1e3)  # [N s]
+_ITERATIONS = Count(1, 10**6)
+
+SCHEMA: Schema = {
+    "push": _PUSH,
+    "noise_std": Number(0.0, 1e4),
+    "dt": Number(positive=True, maximum=0.1),
+    "plan_dt": Number(positive=True, maximum=1.0),
+    "duration": Number(positive=True, maximum=3600.0),
+    "aico_joint_limits": Flag(),
+    "dmp_tracker": Choice(DMP_TRACKERS),
+    "pi2_popsize": Count(2, 10**4),
+    "model_seed_rollouts": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "push_sweep": ListOf(_PUSH, 0, 100),
+    "sweep_eval_rollouts": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "push_model": Choice(SCALAR_PUSH_MODELS),
+    "compare_push_models": ListOf(Choice(SCALAR_PUSH_MODELS), 0, 10),
+    "dmp_spacing": Choice(BASIS_SPACINGS),
+    "pmp_running_state_cost": Flag(),
+    "aico_iterations": Count(1, 10**4),
+    "pmp_iterations": _ITERATIONS,
+    "pmp_popsize": Nullable(Count(2, 10**4)),
+    "dmp_iterations": _ITERATIONS,
+    "dmp_popsize": Nullable(Count(2, 10**4)),
+    "pi2_iterations": _ITERATIONS,
+    "rollouts_per_eval": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "eval_rollouts": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "plot_rollouts": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "mujoco_rollouts": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "arm_targets": ListOf(Number(-np.pi, np.pi), 1, 100),  # [rad]
+}
+
+
 def check_config(config: Mapping[str, Any]) -> None:
-    """Refuse, before any work, the option values the trials cannot run (names and types)."""
+    """Refuse, before any work, the option values the trials cannot run.
+
+    Each value is checked by :data:`SCHEMA` (before this); here the names and what ties the
+    values together: ``plan_dt`` and ``duration`` multiples of ``dt``, ``duration`` a multiple
+    of ``plan_dt`` with at most as many steps as the machine's memory holds.
+    """
     for model in [config.get("push_model", "table"), *config.get("compare_push_models", [])]:
         check_name("push model", model, SCALAR_PUSH_MODELS)
     push = config.get("push", 25.0)
@@ -233,6 +287,17 @@ def check_config(config: Mapping[str, Any]) -> None:
     check_name("DMP tracker", config.get("dmp_tracker", "id"), DMP_TRACKERS)
     balance_dmp_config(config)
     config_flag(config, "pmp_running_state_cost", True)
+    dt, plan_dt = config.get("dt", 0.01), config.get("plan_dt", 0.02)
+    duration = config.get("duration", 5.0)
+    duration_steps("plan_dt", plan_dt, dt)
+    steps = duration_steps("duration", duration, dt)
+    duration_steps("duration", duration, plan_dt)
+    if steps > machine_limit(_STEP_BYTES):
+        raise ConfigError(f"duration ({duration} s) has {steps} steps of dt, more than this "
+                          f"machine's memory holds ({machine_limit(_STEP_BYTES)})")
+    n_eval, n_plot = config.get("eval_rollouts"), config.get("plot_rollouts")
+    if isinstance(n_eval, int) and isinstance(n_plot, int) and n_plot > n_eval:
+        raise ConfigError(f"plot_rollouts ({n_plot}) must not exceed eval_rollouts ({n_eval})")
 
 
 def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
@@ -282,5 +347,6 @@ register(
         },
         thesis_location="ch. 8.3.2, Figs. 8.6-8.11, Tables 8.5-8.7",
         check_config=check_config,
+        schema=SCHEMA,
     )
 )

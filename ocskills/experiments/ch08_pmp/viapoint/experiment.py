@@ -46,14 +46,17 @@ from typing import Any
 
 import numpy as np
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.experiments.ch08_pmp.viapoint import core
 from ocskills.experiments.ch08_pmp.viapoint.best_dmp import best_dmp_global
 from ocskills.experiments.ch08_pmp.viapoint.figures import make_figures
 from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import Choice, Count, Flag, Record, Schema
 from ocskills.learn.policy_search import SearchResult
 from ocskills.movement import shift_via_points, viapoint_handset_theta
+from ocskills.movement.dmp.primitive import BASIS_SPACINGS
 
 TARGETS = (1.5, 1.25, 1.0, 0.75, 0.5)
 #: A learner "reached" the DMP's level when its curve came within 5 % of the final cost of the
@@ -99,10 +102,38 @@ def _table_row(theta: Any) -> dict[str, float]:
             "log10_r1_vel": float(th[3] / ln10), "log10_h1": float(th[4] / ln10)}
 
 
+#: Memory of one stored roll-out of the via-point task (its path and cost) [bytes].
+_ROLLOUT_BYTES = 4096
+#: Fewest episodes a CMA-ES run of the trial needs: two generations of its population.
+_MIN_EPISODES = 20
+
+SCHEMA: Schema = {
+    "n_eval": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "n_plot": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "n_average": Count(1, item_bytes=_ROLLOUT_BYTES),
+    "gain_episodes": Count(_MIN_EPISODES, item_bytes=_ROLLOUT_BYTES),
+    "refine_evaluations": Count(_MIN_EPISODES, item_bytes=_ROLLOUT_BYTES),
+    **{key: Record({"pmp": Count(_MIN_EPISODES, item_bytes=_ROLLOUT_BYTES),
+                    "dmp": Count(_MIN_EPISODES, item_bytes=_ROLLOUT_BYTES),
+                    "pi2_iterations": Count(1, item_bytes=10 * _ROLLOUT_BYTES)})
+       for key in ("episodes_nonoise", "episodes_noise")},
+    "dmp_spacing": Choice(BASIS_SPACINGS),
+    "dmp_feedforward": Flag(),
+    "pmp_running_state_cost": Flag(),
+}
+
+
 def check_config(config: Mapping[str, Any]) -> None:
-    """Refuse, before any work, a DMP or PMP reading the trials cannot run."""
+    """Refuse, before any work, a DMP or PMP reading the trials cannot run.
+
+    The values themselves are checked by :data:`SCHEMA`; here what ties them together.
+    """
     core.DmpReading.from_budget(config)
     config_flag(config, "pmp_running_state_cost", True)
+    n_eval, n_plot = config.get("n_eval"), config.get("n_plot")
+    if isinstance(n_eval, int) and isinstance(n_plot, int) and n_plot > n_eval:
+        raise ConfigError(f"n_plot ({n_plot}) must not exceed n_eval ({n_eval}): the plotted "
+                          "roll-outs are the first n_plot of the n_eval evaluated")
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
@@ -315,6 +346,7 @@ register(
             "table_8_1_nonoise_log10_h1_mean": -3.05,
         },
         check_config=check_config,
+        schema=SCHEMA,
         thesis_location="ch. 8.3.1 text, Figs. 8.3-8.5, Table 8.1; appendix Tables 8.2-8.4",
     )
 )
