@@ -50,6 +50,7 @@ from ocskills.experiments.ch08_pmp.balance4.learning import (
 )
 from ocskills.experiments.ch08_pmp.balance4.policies import (
     DMP_TRACKERS,
+    balance4_pmp_bounds,
     balance_dmp_config,
     check_name,
     make_balance_task,
@@ -277,7 +278,8 @@ def check_config(config: Mapping[str, Any]) -> None:
 
     Each value is checked by :data:`SCHEMA` (before this); here the names and what ties the
     values together: ``plan_dt`` and ``duration`` multiples of ``dt``, ``duration`` a multiple
-    of ``plan_dt`` with at most as many steps as the machine's memory holds.
+    of ``plan_dt``, long enough for the PMP's first phase and with at most as many steps as
+    the machine's memory holds.
     """
     for model in [config.get("push_model", "table"), *config.get("compare_push_models", [])]:
         check_name("push model", model, SCALAR_PUSH_MODELS)
@@ -292,6 +294,7 @@ def check_config(config: Mapping[str, Any]) -> None:
     duration_steps("plan_dt", plan_dt, dt)
     steps = duration_steps("duration", duration, dt)
     duration_steps("duration", duration, plan_dt)
+    balance4_pmp_bounds(float(duration), float(plan_dt))  # room for the first phase
     if steps > machine_limit(_STEP_BYTES):
         raise ConfigError(f"duration ({duration} s) has {steps} steps of dt, more than this "
                           f"machine's memory holds ({machine_limit(_STEP_BYTES)})")
