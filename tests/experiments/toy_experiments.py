@@ -4,6 +4,8 @@ toy-mean: each trial estimates the mean of N(1.5, 1) from `samples` seeded draws
 aggregate is the mean of the trial estimates and its error, the reference is the true mean.
 toy-sleep: toy-mean whose trials sleep and append their index to $OCSKILLS_TOY_LOG.
 toy-fail: toy-mean whose trial `fail_at` raises.
+toy-gate: toy-mean whose trials from `free_trials` on wait (up to 120 s) until the file
+$OCSKILLS_TOY_GATE exists: a run that is still busy for as long as a test needs.
 """
 
 from __future__ import annotations
@@ -40,6 +42,15 @@ def sleep_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[
 def fail_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     if trial_index == config["fail_at"]:
         raise ZeroDivisionError("toy failure")
+    return mean_trial(config, trial_index, seed)
+
+
+def gate_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
+    gate = os.environ.get("OCSKILLS_TOY_GATE")
+    if gate and trial_index >= config["free_trials"]:
+        deadline = time.monotonic() + 120.0
+        while not os.path.exists(gate) and time.monotonic() < deadline:
+            time.sleep(0.02)
     return mean_trial(config, trial_index, seed)
 
 
@@ -96,6 +107,16 @@ TOY_FAIL = register(
         description="toy-mean whose trial 2 raises",
         budgets=_budgets((5, 5, 5), fail_at=2),
         run_trial=fail_trial,
+        aggregate=aggregate,
+    ),
+    replace=True,
+)
+TOY_GATE = register(
+    Experiment(
+        name="toy-gate",
+        description="toy-mean whose later trials wait for a gate file",
+        budgets=_budgets((4, 4, 4), free_trials=1),
+        run_trial=gate_trial,
         aggregate=aggregate,
     ),
     replace=True,
