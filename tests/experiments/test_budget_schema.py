@@ -27,6 +27,7 @@ from ocskills.experiments.framework.schema import (
     Nullable,
     Number,
     Record,
+    check_at_most,
     check_schema,
     machine_limit,
     machine_memory_bytes,
@@ -141,6 +142,7 @@ REFUSED = [
     ("ch8-balance4", ["--set", "duration=1e9"], "duration must be a positive number <= 3600"),
     ("ch8-balance4", ["--set", "duration=0.2"], "too short for a first phase"),
     ("ch8-balance4", ["--set", "eval_rollouts=0"], "eval_rollouts must be an integer in [1,"),
+    ("ch8-balance4", ["--set", "plot_rollouts=5"], "plot_rollouts (5) must not exceed"),
     ("ch8-balance4", ["--set", "pmp_popsize=1"], "pmp_popsize must be null or an integer"),
     ("models-crosscheck", ["--trials", "1000000000000"], "trials must be an integer in [1,"),
     ("models-crosscheck", ["--seed", str(2**64)], "seed must be an integer in [0,"),
@@ -245,3 +247,10 @@ def test_random_set_values_are_accepted_or_refused_as_user_errors(name: str) -> 
         json.dumps(config.trial_config, allow_nan=False)  # finite, plain JSON
 
     check()
+
+
+def test_check_at_most() -> None:
+    check_at_most({"a": 3, "b": 3}, "a", "b")
+    check_at_most({"a": 3}, "a", "b")  # absent: checked elsewhere
+    with pytest.raises(ConfigError, match=r"^a \(4\) must not exceed b \(3\)$"):
+        check_at_most({"a": 4, "b": 3}, "a", "b")

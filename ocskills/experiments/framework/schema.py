@@ -253,3 +253,17 @@ def check_schema(schema: Schema, config: Mapping[str, Any], where: str = "") -> 
                 if where:
                     raise ConfigError(f"{where}: {exc}") from None
                 raise
+
+
+def check_at_most(config: Mapping[str, Any], key: str, limit_key: str) -> None:
+    """Refuse ``config[key] > config[limit_key]`` (both counts; absent keys are not checked).
+
+    Raises
+    ------
+    ConfigError
+        Naming both keys and values, e.g. ``n_plot (60) must not exceed n_eval (50)``.
+    """
+    value: Any = config.get(key)
+    limit: Any = config.get(limit_key)
+    if _number(value) and _number(limit) and value > limit:
+        raise ConfigError(f"{key} ({value}) must not exceed {limit_key} ({limit})")

@@ -68,6 +68,7 @@ from ocskills.experiments.framework.schema import (
     Nullable,
     Number,
     Schema,
+    check_at_most,
     machine_limit,
 )
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
@@ -298,9 +299,7 @@ def check_config(config: Mapping[str, Any]) -> None:
     if steps > machine_limit(_STEP_BYTES):
         raise ConfigError(f"duration ({duration} s) has {steps} steps of dt, more than this "
                           f"machine's memory holds ({machine_limit(_STEP_BYTES)})")
-    n_eval, n_plot = config.get("eval_rollouts"), config.get("plot_rollouts")
-    if isinstance(n_eval, int) and isinstance(n_plot, int) and n_plot > n_eval:
-        raise ConfigError(f"plot_rollouts ({n_plot}) must not exceed eval_rollouts ({n_eval})")
+    check_at_most(config, "plot_rollouts", "eval_rollouts")
 
 
 def _figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],

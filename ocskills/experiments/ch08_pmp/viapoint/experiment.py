@@ -46,14 +46,20 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
 from ocskills.experiments.ch08_pmp.viapoint import core
 from ocskills.experiments.ch08_pmp.viapoint.best_dmp import best_dmp_global
 from ocskills.experiments.ch08_pmp.viapoint.figures import make_figures
 from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Choice, Count, Flag, Record, Schema
+from ocskills.experiments.framework.schema import (
+    Choice,
+    Count,
+    Flag,
+    Record,
+    Schema,
+    check_at_most,
+)
 from ocskills.learn.policy_search import SearchResult
 from ocskills.movement import shift_via_points, viapoint_handset_theta
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
@@ -130,10 +136,7 @@ def check_config(config: Mapping[str, Any]) -> None:
     """
     core.DmpReading.from_budget(config)
     config_flag(config, "pmp_running_state_cost", True)
-    n_eval, n_plot = config.get("n_eval"), config.get("n_plot")
-    if isinstance(n_eval, int) and isinstance(n_plot, int) and n_plot > n_eval:
-        raise ConfigError(f"n_plot ({n_plot}) must not exceed n_eval ({n_eval}): the plotted "
-                          "roll-outs are the first n_plot of the n_eval evaluated")
+    check_at_most(config, "n_plot", "n_eval")  # the plotted roll-outs are the first n_plot
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
