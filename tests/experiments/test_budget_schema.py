@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ocskills import cli
-from ocskills.core.exceptions import ConfigError, OcskillsError
+from ocskills.core.exceptions import ConfigError, OcskillsError, UnknownNameError
 from ocskills.experiments import Experiment, RunConfig, all_experiments, get_experiment
 from ocskills.experiments.framework.budget import max_trials
 from ocskills.experiments.framework.overrides import parse_assignments
@@ -86,8 +86,17 @@ def test_list_record_choice_flag_nullable() -> None:
 def test_check_schema_names_where_and_skips_unknown_keys() -> None:
     schema = {"n": Count(1, 3)}
     check_schema(schema, {"other": "anything"})
-    with pytest.raises(ConfigError, match=r"^exp 'x': n must be"):
+    with pytest.raises(ConfigError, match=r"^n must be") as info:
         check_schema(schema, {"n": 0}, "exp 'x'")
+    assert info.value.__notes__ == ["in exp 'x'"]
+
+
+def test_choice_with_a_kind_is_an_unknown_name() -> None:
+    with pytest.raises(UnknownNameError, match="unknown push model 'hip'; valid push model "
+                       "names: shoulder, table"):
+        Choice(("table", "shoulder"), "push model").check("push_model", "hip")
+    with pytest.raises(ConfigError, match="push_model must be one of 'table', 'shoulder'"):
+        Choice(("table", "shoulder"), "push model").check("push_model", 3)
 
 
 def _trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
@@ -109,7 +118,9 @@ def test_experiment_schema_must_cover_and_accept_its_budgets() -> None:
 
 def test_every_builtin_experiment_but_the_demo_declares_a_schema() -> None:
     """The demo's check_config belongs to its own layer (issue 9 is split across branches)."""
-    missing = {e.name for e in all_experiments() if e.schema is None}
+    builtin = [e for e in all_experiments() if e.run_trial.__module__.startswith("ocskills.")]
+    assert len(builtin) >= 5
+    missing = {e.name for e in builtin if e.schema is None}
     assert missing <= {"demo"}, missing
 
 
@@ -144,8 +155,8 @@ REFUSED = [
     ("ch8-balance4", ["--set", "eval_rollouts=0"], "eval_rollouts must be an integer in [1,"),
     ("ch8-balance4", ["--set", "plot_rollouts=5"], "plot_rollouts (5) must not exceed"),
     ("ch8-balance4", ["--set", "pmp_popsize=1"], "pmp_popsize must be null or an integer"),
-    ("models-crosscheck", ["--trials", "1000000000000"], "trials must be an integer in [1,"),
-    ("models-crosscheck", ["--seed", str(2**64)], "seed must be an integer in [0,"),
+    ("models-crosscheck", ["--trials", "1000000000000"], "trials must be an integer <= "),
+    ("models-crosscheck", ["--seed", str(2**64)], f"seed must be an integer <= {2**63 - 1}"),
     ("models-crosscheck", ["--set", "states=" + "[" * 5000 + "]" * 5000], "nests lists/dicts"),
     ("ch8-balance4", ["--set", "push_sweep=" + "[" * 20 + "]" * 20], "nests lists/dicts"),
 ]
@@ -167,7 +178,7 @@ def test_bad_values_are_one_line_exit_2_before_any_work(
 def test_trial_bound_is_what_memory_holds() -> None:
     exp = get_experiment("models-crosscheck")
     assert RunConfig.create(exp, "smoke", max_trials(), 0).n_trials == max_trials()
-    with pytest.raises(ConfigError, match=f"in \\[1, {max_trials()}\\]"):
+    with pytest.raises(ConfigError, match=f"trials must be an integer <= {max_trials()}, got"):
         RunConfig.create(exp, "smoke", max_trials() + 1, 0)
 
 
@@ -222,7 +233,8 @@ def _assignment(exp: Experiment) -> st.SearchStrategy[str]:
     return keys.flatmap(text) | st.text(max_size=12)
 
 
-SCHEMA_EXPERIMENTS = [e.name for e in all_experiments() if e.schema is not None]
+SCHEMA_EXPERIMENTS = [e.name for e in all_experiments()
+                      if e.schema is not None and e.run_trial.__module__.startswith("ocskills.")]
 
 
 @pytest.mark.parametrize("name", SCHEMA_EXPERIMENTS)

@@ -52,9 +52,11 @@ def max_trials() -> int:
 def _check_int(name: str, value: Any, minimum: int, maximum: int) -> int:
     """``value`` as an int in ``[minimum, maximum]`` or a :class:`ConfigError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ConfigError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
-    if not minimum <= value <= maximum:
-        raise ConfigError(f"{name} must be an integer in [{minimum}, {maximum}], got {value}")
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value}")
+    if value > maximum:
+        raise ConfigError(f"{name} must be an integer <= {maximum}, got {value}")
     return int(value)
 
 

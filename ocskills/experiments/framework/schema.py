@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import ConfigError, UnknownNameError
 
 _FALLBACK_MEMORY = 8 * 2**30  # [bytes] when the OS does not say
 
@@ -146,9 +146,21 @@ class Flag(Spec):
 
 @dataclass(frozen=True)
 class Choice(Spec):
-    """One of the strings ``options``."""
+    """One of the strings ``options``.
+
+    With ``kind`` (e.g. ``"push model"``) an unknown string at the top level of a budget key
+    raises :class:`~ocskills.core.exceptions.UnknownNameError` (``unknown push model 'x';
+    valid push model names: ...``).
+    """
 
     options: tuple[str, ...]
+    kind: str = ""
+
+    def check(self, name: str, value: Any) -> None:
+        """As :meth:`Spec.check`; an unknown string is an ``UnknownNameError`` if ``kind``."""
+        if self.kind and isinstance(value, str) and value not in self.options:
+            raise UnknownNameError(self.kind, str(value), self.options)
+        super().check(name, value)
 
     def describe(self) -> str:
         """``"one of 'a', 'b'"``."""
@@ -238,7 +250,7 @@ def check_schema(schema: Schema, config: Mapping[str, Any], where: str = "") -> 
     config : mapping
         Budget sizes (with overrides); keys the schema does not name are not checked here.
     where : str
-        Prefix of the error message, e.g. ``"experiment 'x', budget 'smoke'"``.
+        Added as a note to the error, e.g. ``"experiment 'x', budget 'smoke'"``.
 
     Raises
     ------
@@ -251,7 +263,7 @@ def check_schema(schema: Schema, config: Mapping[str, Any], where: str = "") -> 
                 spec.check(key, config[key])
             except ConfigError as exc:
                 if where:
-                    raise ConfigError(f"{where}: {exc}") from None
+                    exc.add_note(f"in {where}")
                 raise
 
 
