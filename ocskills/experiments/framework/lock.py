@@ -43,7 +43,7 @@ class FolderLock:
     FolderLockedError
         On :meth:`acquire`, if another live process holds the lock (names its PID).
     OutputError
-        If the lock file cannot be created.
+        If the lock file cannot be created or the file system does not support locks.
     """
 
     def __init__(self, folder: str | os.PathLike[str]) -> None:
@@ -70,6 +70,12 @@ class FolderLock:
                 pid = _holder(fd)
                 os.close(fd)
                 raise FolderLockedError(str(self.path.parent), pid) from None
+            except OSError as exc:  # e.g. ENOLCK on a file system without locks
+                os.close(fd)
+                raise OutputError(
+                    f"cannot lock {str(self.path)!r}: {exc.strerror or exc}; choose an --out on "
+                    "a local file system"
+                ) from exc
             try:
                 same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
             except FileNotFoundError:
