@@ -173,6 +173,17 @@ def test_refusal_names_each_difference_once(tmp_path: Path) -> None:
     assert text.count("trials 2 here") == 1 and text.count("belongs to another") == 1
 
 
+def test_refusal_for_another_budget_lists_the_trial_count_once(tmp_path: Path) -> None:
+    """Another budget changes the trial count twice over (run and budget default)."""
+    _run(tmp_path)
+    with pytest.raises(ConfigError) as info:
+        _run(tmp_path, budget="default")
+    text = str(info.value)
+    assert "budget 'smoke' here, 'default' in this run" in text
+    assert text.count("trials 4 here, 6 in this run") == 1
+    assert "samples 200 here, 400 in this run" in text
+
+
 def test_the_other_runs_trial_files_are_not_touched(tmp_path: Path) -> None:
     """A refused run deletes nothing: the folder's trial files stay as they were."""
     _run(tmp_path, trials=2)

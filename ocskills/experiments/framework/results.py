@@ -110,7 +110,8 @@ def _differences(stored: Any, ours: Mapping[str, Any]) -> list[str]:
     """What differs between a stored configuration and this run's, entry by entry.
 
     Budget sizes are compared key by key (``samples 200 here, 300 in this run``); the
-    ``overrides`` record is skipped, its effect shows in the sizes.
+    ``overrides`` record is skipped, its effect shows in the sizes. Each difference is listed
+    once.
     """
     if not isinstance(stored, dict):
         return []
@@ -128,7 +129,8 @@ def _differences(stored: Any, ours: Mapping[str, Any]) -> list[str]:
                 diff.append(f"{name} {here} here, {now} in this run")
         else:
             diff.append(f"{key} {old!r} here, {value!r} in this run")
-    return diff or ["different configuration hash"]
+    # the budget's default trial count (sizes) repeats the run's when only the budget differs
+    return list(dict.fromkeys(diff)) or ["different configuration hash"]
 
 
 class ResultsFolder:
