@@ -116,3 +116,7 @@ class MissingDependencyError(OcskillsError, ImportError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.package, self.extra))
+
+
+class RenderError(OcskillsError, RuntimeError):
+    """MuJoCo's off-screen renderer is unavailable (no OpenGL context) or failed."""

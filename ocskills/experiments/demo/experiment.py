@@ -1,167 +1,175 @@
-"""``demo``: 4-link push recovery planned with AICO, verified in MuJoCo, next to LQR.
+r"""``demo``: a PMP learned with CMA-ES balances a push that LQR and plain AICO cannot.
 
-The main job of ``ocskills demo``. The 4-link humanoid of ch. 8.3.2 is pushed at the shoulder
-(initial joint velocities of Table 8.6). AICO (Algorithm 2 of the ch. 8 appendix, with the
-torque-limit extension eq. (8.17) and the joint ranges of Table 8.6 as limit costs) plans a
-recovery on the symbolic CasADi model with a quadratic regulation cost; its time-varying
-feedback law ``u_t = o_t + O_t x_t`` (eqs. (8.25), (8.26)) then runs on the model and on the
-MuJoCo twin, and both episodes are scored with the extrinsic cost eq. (8.6). A discrete LQR
-(python-control) on the exact linearization at the upright posture is the baseline. The thesis
-notes (ch. 8.3.2) that linear control and AICO with a plain regulation cost fail for the 25 Ns
-push; the demo shows where that happens on our model (a planner that does not converge is
-reported, not hidden).
+The main job of ``ocskills demo`` (thesis ch. 8.2, 8.3.2). The 4-link humanoid (``balancer4``)
+is pushed by a horizontal impulse ``F`` at the shoulder (``push_model="shoulder"``,
+:mod:`ocskills.tasks.balance4`), has the torque limits 70/500/500/250 Nm, the joint ranges of
+Table 8.6 as fall conditions, control noise ``sigma = 10 Nm`` and the extrinsic cost eq. (8.6).
+Three controllers recover from the push:
+
+- LQR on the exact linearization at upright (:mod:`ocskills.experiments.demo.baselines`);
+- plain AICO: the planner with a hand-set regulation cost to upright;
+- the PMP (ch. 8.2; two via-points, the second the upright target; the 29 parameters of
+  eq. (8.4) within Table 8.7) whose parameters CMA-ES learns *within the demo* (exploration 0.1
+  of the unit cube, each candidate planned once by AICO and scored by ``rollouts_per_eval``
+  noisy roll-outs; :func:`~ocskills.experiments.ch08_pmp.balance4.learning.learn_pmp`).
+
+Each final policy runs ``eval_rollouts`` noisy episodes on the symbolic CasADi model and the
+same episodes (same noise draws) in the MuJoCo twin. Metrics per controller ``c`` in
+``lqr``, ``aico``, ``pmp``: ``c_cost_model`` / ``c_cost_mujoco`` (mean eq. (8.6) cost),
+``c_cost_gap`` (``|C_mujoco - C_model| / C_model``), ``c_success_rate`` (fraction of MuJoCo
+episodes standing for the whole ``duration``); ``aico_converged``, ``pmp_planned`` (the final
+parameters planned), ``pmp_plan_failure_rate`` (during learning), ``pmp_episodes`` (learning
+episodes) and ``max_cost_gap``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
-import control
 import numpy as np
 
-from ocskills.core.exceptions import OcskillsError
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Policy
+from ocskills.core.seeding import spawn_seeds
+from ocskills.experiments.ch08_pmp.balance4.learning import evaluate_policy, learn_pmp
+from ocskills.experiments.ch08_pmp.balance4.policies import check_name, make_balance_task
+from ocskills.experiments.demo.baselines import lqr_policy, plain_aico_policy
+from ocskills.experiments.demo.figures import make_figures
 from ocskills.experiments.framework.experiment import Experiment
-from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.validation.control_problems import balance4_push_problem
-from ocskills.experiments.validation.control_validation import plan_problem
-from ocskills.tasks.balance4 import Balance4Push
-from ocskills.tasks.base import rollout
+from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS, Balance4Push
 
-#: Planning / control step [s] and AICO horizon [steps] (2 s; the last gains are held after).
-DT, PLAN_STEPS = 0.02, 100
+#: Controllers in the order of the tables and figures.
+CONTROLLERS = ("lqr", "aico", "pmp")
 
 
-class LinearFeedback:
-    """Time-invariant linear state feedback ``u = -K (x - x_ref)``."""
-
-    def __init__(self, gain: np.ndarray, x_ref: np.ndarray) -> None:
-        self.gain = gain
-        self.x_ref = x_ref
-
-    def act(self, x: np.ndarray, t: int) -> np.ndarray:
-        """Control for state ``x`` (the rollout clips it to the torque limits)."""
-        return -self.gain @ (x - self.x_ref)
-
-
-#: LQR weights: angles [1/rad^2], velocities [s^2/rad^2]; controls are weighted by 1/u_max^2.
-ANGLE_WEIGHT, VELOCITY_WEIGHT = 1e5, 10.0
-
-
-def lqr_policy(task: Balance4Push) -> LinearFeedback:
-    """Discrete LQR at the upright posture, ``Q = diag(1e5, 10)``, ``R = diag(1 / u_max^2)``.
-
-    ``A, B`` are the exact Jacobians of the symbolic model's discrete step at ``x_r``.
-    """
-    x_ref = task.reference_state
-    a, b = task.dynamics.jacobians(x_ref, np.zeros(task.n_u))
-    n_q = task.n_x // 2
-    q = np.diag(np.r_[np.full(n_q, ANGLE_WEIGHT), np.full(n_q, VELOCITY_WEIGHT)])
-    r = np.diag(1.0 / task.control_bounds[1] ** 2)
-    gain, _, _ = control.dlqr(a, b, q, r)
-    return LinearFeedback(np.asarray(gain), x_ref)
-
-
-def _episode(task: Balance4Push, policy: Any, seed: int) -> dict[str, Any]:
-    runs = {b: rollout(task, policy, rng=seed, backend=b, noise=False)
-            for b in ("symbolic", "mujoco")}
-    sym, mj = runs["symbolic"].trajectory, runs["mujoco"].trajectory
-    n = min(sym.n_steps, mj.n_steps) + 1
+def _evaluate(task: Balance4Push, policy: Policy, n: int, seed: int) -> dict[str, Any]:
+    """``n`` noisy episodes on the model and in MuJoCo (same draws); MuJoCo's first one kept."""
+    sym = evaluate_policy(task, policy, n, seed)
+    mj = evaluate_policy(task, policy, n, seed, backend="mujoco", keep=1, stride=1)
+    c_sym, c_mj = float(np.mean(sym["costs"])), float(np.mean(mj["costs"]))
     return {
-        "cost_model": runs["symbolic"].cost,
-        "cost_mujoco": runs["mujoco"].cost,
-        "fallen": float(mj.terminated),
-        "state_gap": float(np.max(np.abs(sym.states[:n] - mj.states[:n]))),
-        "model_states": sym.states.tolist(),
-        "mujoco_states": mj.states.tolist(),
-        "mujoco_controls": mj.controls.tolist(),
+        "metrics": {"cost_model": c_sym, "cost_mujoco": c_mj,
+                    "cost_gap": abs(c_mj - c_sym) / c_sym,
+                    "success_rate": 1.0 - float(np.mean(mj["fallen"]))},
+        "model_costs": sym["costs"], "mujoco_costs": mj["costs"], "fallen": mj["fallen"],
+        "t": mj["t"], "q": mj["q"][0], "u": mj["u"][0],
     }
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
-    """For every push force: AICO plan and LQR, each run on the model and in MuJoCo."""
-    record: dict[str, Any] = {"metrics": {}, "runs": []}
-    for force in config["forces"]:
-        task = Balance4Push(push=float(force), integrator="semi_implicit_euler", dt=DT,
-                            duration=float(config["duration"]))
-        tag = f"F{force:g}"
-        run: dict[str, Any] = {"force": float(force), "dt": DT,
-                               "limits": task.control_bounds[1].tolist(),
-                               "joints": list(task.spec.joint_names)}
-        try:
-            plan = plan_problem(balance4_push_problem(float(force), PLAN_STEPS, DT), "aico")
-            converged = plan.converged
-        except OcskillsError as exc:  # a diverging plan is a finding, reported below
-            plan, converged = None, False
-            run["aico_error"] = str(exc)
-        record["metrics"][f"aico_converged_{tag}"] = float(converged)
-        policies: dict[str, Policy] = {"lqr": lqr_policy(task)}
-        if plan is not None and converged:
-            policies["aico"] = plan.policy()
-        for name, policy in policies.items():
-            ep = _episode(task, policy, seed)
-            run[name] = ep
-            for key in ("cost_model", "cost_mujoco", "fallen", "state_gap"):
-                record["metrics"][f"{name}_{key}_{tag}"] = ep[key]
-        record["runs"].append(run)
-    return record
+    """LQR, plain AICO and the PMP learned here, each on the model and in MuJoCo."""
+    cfg = dict(config)
+    task = make_balance_task(cfg)
+    s_learn, s_eval = spawn_seeds(seed, 2)
+    n_eval = int(cfg["eval_rollouts"])
+    plain = plain_aico_policy(task, float(cfg["plan_dt"]), int(cfg["aico_max_iter"]))
+    learned, pmp = learn_pmp(task, cfg, s_learn)
+    pmp_law, planned = pmp.policy(np.asarray(learned["theta"]))
+    policies: dict[str, Policy] = {"lqr": lqr_policy(task), "aico": plain.policy,
+                                   "pmp": pmp_law}
+    runs = {name: _evaluate(task, policies[name], n_eval, s_eval) for name in CONTROLLERS}
+    metrics = {f"{name}_{key}": value for name in CONTROLLERS
+               for key, value in runs[name]["metrics"].items()}
+    d1, g1 = pmp.via_point(np.asarray(learned["theta"]))
+    metrics.update({
+        "aico_converged": float(plain.converged),
+        "pmp_planned": float(planned),
+        "pmp_plan_failure_rate": learned["plan_failures"] / max(1, learned["plans"]),
+        "pmp_episodes": float(learned["curve"]["episodes"][-1]),
+    })
+    return {
+        "metrics": metrics, "runs": runs, "curve": learned["curve"], "theta": learned["theta"],
+        "via_point": {"d1": d1, "g1": g1.tolist()}, "aico_error": plain.error,
+        "limits": task.control_bounds[1].tolist(), "joints": list(task.spec.joint_names),
+        "push": float(cfg["push"]), "duration": task.duration, "dt": task.dt,
+        "filmstrip_times": [float(t) for t in cfg["filmstrip_times"]],
+    }
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
-    """The single trial's metrics, plus the largest model-vs-MuJoCo state gap."""
+    """The trial's metrics (the demo has one trial), plus the largest model-vs-MuJoCo gap."""
     metrics = {k: float(v) for k, v in records[0]["metrics"].items()}
-    metrics["max_state_gap"] = max(v for k, v in metrics.items() if "state_gap" in k)
+    metrics["max_cost_gap"] = max(metrics[f"{c}_cost_gap"] for c in CONTROLLERS)
     return metrics
 
 
-def make_figures(
-    records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
-) -> list[Path]:
-    """Joint angles and torques per push: AICO (solid) and LQR (dotted); MuJoCo runs."""
-    runs = records[0]["runs"]
-    fig = new_figure(figsize=(4.6 * len(runs), 7))
-    for col, run in enumerate(runs):
-        ax_q = fig.add_subplot(2, len(runs), col + 1)
-        ax_u = fig.add_subplot(2, len(runs), len(runs) + col + 1)
-        for name, style in (("aico", "-"), ("lqr", ":")):
-            if name not in run:
-                continue
-            xs = np.asarray(run[name]["mujoco_states"])
-            us = np.asarray(run[name]["mujoco_controls"])
-            t = np.arange(xs.shape[0]) * run["dt"]
-            for j, joint in enumerate(run["joints"]):
-                ax_q.plot(t, xs[:, j], style, color=f"C{j}",
-                          label=f"{joint} ({name.upper()})" if col == 0 else None)
-                if us.size:
-                    ax_u.plot(t[:-1], us[:, j] / run["limits"][j], style, color=f"C{j}")
-        status = "" if "aico" in run else " (AICO did not converge)"
-        ax_q.set_title(f"push F = {run['force']:g} Ns{status}", fontsize=9)
-        ax_q.set_ylabel("joint angle [rad]")
-        ax_u.set_ylabel("torque / torque limit")
-        ax_u.set_xlabel("time [s]")
-        for bound in (-1.0, 1.0):
-            ax_u.axhline(bound, color="k", lw=0.8, ls="--")
-        if col == 0:
-            ax_q.legend(fontsize=6, ncol=2)
-    fig.suptitle("4-link push recovery in MuJoCo: AICO plan (solid) vs LQR (dotted)")
-    return [save_figure(fig, out_dir / "demo_balance4_push.png")]
+def _positive(config: Mapping[str, Any], key: str, upper: float) -> float:
+    value = config.get(key)
+    if (isinstance(value, bool) or not isinstance(value, int | float)
+            or not np.isfinite(value) or not 0.0 < value <= upper):
+        raise ConfigError(f"{key} must be a finite number in (0, {upper:g}], got {value!r}")
+    return float(value)
 
+
+def _count(config: Mapping[str, Any], key: str, lower: int, upper: int) -> int:
+    value = config.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or not lower <= value <= upper:
+        raise ConfigError(f"{key} must be an integer in [{lower}, {upper}], got {value!r}")
+    return value
+
+
+def check_config(config: Mapping[str, Any]) -> None:
+    """Refuse, before any work, budget values the demo cannot run (names, ranges, lists)."""
+    check_name("push model", config.get("push_model"), SCALAR_PUSH_MODELS)
+    _positive(config, "push", 100.0)  # [N s]
+    duration = _positive(config, "duration", 20.0)  # [s]
+    dt = _positive(config, "dt", 0.1)  # [s]
+    plan_dt = _positive(config, "plan_dt", 0.5)  # [s]
+    _positive(config, "noise_std", 100.0)  # [Nm]
+    ratio = plan_dt / dt
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ConfigError(f"plan_dt ({plan_dt} s) must be a multiple of dt ({dt} s)")
+    if duration < 0.2 + 5.0 * plan_dt:  # room for the PMP's first phase, Table 8.7
+        raise ConfigError(f"duration must be >= {0.2 + 5.0 * plan_dt:g} s, got {duration}")
+    if config.get("trials", 1) != 1:
+        raise ConfigError(f"the demo runs one trial, got trials = {config.get('trials')!r}")
+    for key, upper in (("aico_iterations", 1000), ("aico_max_iter", 1000),
+                       ("pmp_iterations", 1000), ("rollouts_per_eval", 100),
+                       ("eval_rollouts", 1000)):
+        _count(config, key, 1, upper)
+    if config.get("pmp_popsize") is not None:
+        _count(config, "pmp_popsize", 2, 1000)
+    frames = config.get("filmstrip_times")
+    if not isinstance(frames, list) or not frames:
+        raise ConfigError(f"filmstrip_times must be a non-empty list of times [s], got {frames!r}")
+    for t in frames:
+        if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 <= t <= duration:
+            raise ConfigError(f"filmstrip_times must lie in [0, duration = {duration:g}] s, "
+                              f"got {t!r}")
+
+
+_COMMON = {"trials": 1, "push_model": "shoulder", "push": 18.0, "noise_std": 10.0, "dt": 0.01,
+           "plan_dt": 0.02, "aico_joint_limits": True, "pmp_running_state_cost": True}
 
 register(
     Experiment(
         name="demo",
-        description="4-link humanoid push recovery: AICO plan vs LQR, verified in MuJoCo",
+        description="4-link push recovery: a PMP learned with CMA-ES stands where LQR and "
+                    "plain AICO fall, verified in MuJoCo",
         budgets={
-            "smoke": {"trials": 1, "forces": [10.0], "duration": 1.0},
-            "default": {"trials": 1, "forces": [5.0, 10.0, 25.0], "duration": 5.0},
-            "paper": {"trials": 1, "forces": [5.0, 10.0, 15.0, 20.0, 25.0], "duration": 5.0},
+            "smoke": {**_COMMON, "duration": 0.5, "aico_iterations": 3, "aico_max_iter": 10,
+                      "pmp_iterations": 2, "pmp_popsize": 4, "rollouts_per_eval": 1,
+                      "eval_rollouts": 2, "filmstrip_times": [0.0, 0.25, 0.5]},
+            "default": {**_COMMON, "duration": 3.0, "aico_iterations": 10, "aico_max_iter": 100,
+                        "pmp_iterations": 15, "pmp_popsize": None, "rollouts_per_eval": 2,
+                        "eval_rollouts": 20,
+                        "filmstrip_times": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0]},
+            "paper": {**_COMMON, "duration": 5.0, "aico_iterations": 10, "aico_max_iter": 300,
+                      "pmp_iterations": 30, "pmp_popsize": None, "rollouts_per_eval": 3,
+                      "eval_rollouts": 100,
+                      "filmstrip_times": [0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0]},
         },
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=make_figures,
-        thesis_location="ch. 8.3.2 (Table 8.6 push, eq. (8.6) cost)",
+        reference={
+            "lqr_success_rate": "linear control fails (ch. 8.3.2, Table 8.6 push of 25 Ns)",
+            "aico_success_rate": "AICO with a plain regulation cost fails (ch. 8.3.2)",
+            "pmp_success_rate": "the learned PMP balances (ch. 8.3.2, Figs. 8.7, 8.8)",
+        },
+        thesis_location="ch. 8.2, 8.3.2 (eqs. (8.4), (8.6), Tables 8.6, 8.7)",
+        check_config=check_config,
     )
 )
