@@ -165,9 +165,10 @@ register(
         aggregate=aggregate,
         make_figures=make_figures,
         reference={
-            "lqr_success_rate": "linear control fails (ch. 8.3.2, Table 8.6 push of 25 Ns)",
-            "aico_success_rate": "AICO with a plain regulation cost fails (ch. 8.3.2)",
+            "lqr_success_rate": "(linear) balancing control fails (ch. 8.3.2, 25 Ns push)",
+            "aico_success_rate": "AICO with the extrinsic cost fails (ch. 8.3.2)",
             "pmp_success_rate": "the learned PMP balances (ch. 8.3.2, Figs. 8.7, 8.8)",
+            "pmp_cost_model": "best 307, mean 451 +- 212 (Table 8.6 push, 5 s)",
         },
         thesis_location="ch. 8.2, 8.3.2 (eqs. (8.4), (8.6), Tables 8.6, 8.7)",
         check_config=check_config,

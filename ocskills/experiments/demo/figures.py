@@ -68,7 +68,7 @@ def learning_figure(record: Mapping[str, Any], out_dir: Path) -> Path:
                 label="PMP: best so far")
     for k, name in enumerate(("lqr", "aico")):
         ax.axhline(record["runs"][name]["metrics"]["cost_model"], color=f"C{k + 1}", ls="--",
-                   label=f"{TITLES[name]} (final)")
+                   label=f"{TITLES[name]} (evaluated)")
     ax.axhline(record["runs"]["pmp"]["metrics"]["cost_model"], color="C0", ls=":",
                label="learned PMP (final, evaluated)")
     ax.set_xlabel("episodes")
