@@ -38,7 +38,7 @@ def test_demo_smoke_metrics_and_backends_agree(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("key", "value", "match"), [
     ("push", -1.0, "push must be a finite number"),
-    ("duration", 0.1, "duration must be >="),
+    ("duration", 0.2, "too short for a first phase"),
     ("plan_dt", 0.015, "multiple of dt"),
     ("filmstrip_times", [], "non-empty list"),
     ("filmstrip_times", [0.0, 9.0], r"lie in \[0, duration"),

@@ -80,6 +80,20 @@ def regulation_cost(horizon: int, plan_dt: float) -> QuadraticCost:
     return QuadraticCost(q, w["control"] * plan_dt * np.eye(N_Q), horizon, Q_final=q_final)
 
 
+def hold_ratio(plan_dt: float, dt: float) -> int:
+    """``plan_dt / dt`` as a positive integer (control steps per planning step).
+
+    Raises
+    ------
+    ConfigError
+        If ``plan_dt`` [s] is not a positive multiple of ``dt`` [s].
+    """
+    ratio = plan_dt / dt
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ConfigError(f"plan_dt ({plan_dt} s) must be a multiple of dt ({dt} s)")
+    return int(round(ratio))
+
+
 def plain_aico_policy(task: Balance4Push, plan_dt: float, max_iter: int) -> PlainAico:
     """AICO with the plain regulation cost from the pushed state (module docstring).
 
@@ -92,9 +106,7 @@ def plain_aico_policy(task: Balance4Push, plan_dt: float, max_iter: int) -> Plai
     max_iter : int
         AICO sweeps.
     """
-    ratio = plan_dt / task.dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ConfigError(f"plan_dt ({plan_dt} s) must be a multiple of dt ({task.dt} s)")
+    ratio = hold_ratio(plan_dt, task.dt)
     if task.arm_target != 0.0:
         raise ConfigError(f"the regulation cost targets arm = 0 rad, got {task.arm_target}")
     horizon = int(round(task.duration / plan_dt))
@@ -110,4 +122,4 @@ def plain_aico_policy(task: Balance4Push, plan_dt: float, max_iter: int) -> Plai
                         guard="on_failure")
     except PLAN_ERRORS as exc:  # a failed plan is the finding: no controller is executed
         return PlainAico(ZeroPolicy(task.n_u), None, str(exc))
-    return PlainAico(HeldPolicy(plan.policy(), int(round(ratio))), plan, "")
+    return PlainAico(HeldPolicy(plan.policy(), ratio), plan, "")

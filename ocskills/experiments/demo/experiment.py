@@ -33,8 +33,12 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Policy
 from ocskills.core.seeding import spawn_seeds
 from ocskills.experiments.ch08_pmp.balance4.learning import evaluate_policy, learn_pmp
-from ocskills.experiments.ch08_pmp.balance4.policies import check_name, make_balance_task
-from ocskills.experiments.demo.baselines import lqr_policy, plain_aico_policy
+from ocskills.experiments.ch08_pmp.balance4.policies import (
+    balance4_pmp_bounds,
+    check_name,
+    make_balance_task,
+)
+from ocskills.experiments.demo.baselines import hold_ratio, lqr_policy, plain_aico_policy
 from ocskills.experiments.demo.figures import make_figures
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
@@ -118,11 +122,8 @@ def check_config(config: Mapping[str, Any]) -> None:
     dt = _positive(config, "dt", 0.1)  # [s]
     plan_dt = _positive(config, "plan_dt", 0.5)  # [s]
     _positive(config, "noise_std", 100.0)  # [Nm]
-    ratio = plan_dt / dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ConfigError(f"plan_dt ({plan_dt} s) must be a multiple of dt ({dt} s)")
-    if duration < 0.2 + 5.0 * plan_dt:  # room for the PMP's first phase, Table 8.7
-        raise ConfigError(f"duration must be >= {0.2 + 5.0 * plan_dt:g} s, got {duration}")
+    hold_ratio(plan_dt, dt)
+    balance4_pmp_bounds(duration, plan_dt)  # room for the PMP's first phase (Table 8.7)
     if config.get("trials", 1) != 1:
         raise ConfigError(f"the demo runs one trial, got trials = {config.get('trials')!r}")
     for key, upper in (("aico_iterations", 1000), ("aico_max_iter", 1000),
