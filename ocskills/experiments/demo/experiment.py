@@ -40,6 +40,7 @@ from ocskills.experiments.ch08_pmp.balance4.policies import (
 )
 from ocskills.experiments.demo.baselines import hold_ratio, lqr_policy, plain_aico_policy
 from ocskills.experiments.demo.figures import make_figures
+from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS, Balance4Push
@@ -122,6 +123,8 @@ def check_config(config: Mapping[str, Any]) -> None:
     dt = _positive(config, "dt", 0.1)  # [s]
     plan_dt = _positive(config, "plan_dt", 0.5)  # [s]
     _positive(config, "noise_std", 100.0)  # [Nm]
+    for flag in ("aico_joint_limits", "pmp_running_state_cost"):
+        config_flag(config, flag, True)
     hold_ratio(plan_dt, dt)
     balance4_pmp_bounds(duration, plan_dt)  # room for the PMP's first phase (Table 8.7)
     if config.get("trials", 1) != 1:
