@@ -26,6 +26,7 @@ def test_demo_smoke_metrics_and_backends_agree(tmp_path: Path) -> None:
         # round-off (seen: <= 2.3e-14 relative, also for the episodes that fall)
         assert m[f"{name}_cost_mujoco"] == pytest.approx(m[f"{name}_cost_model"], rel=1e-10)
     assert m["max_cost_gap"] == max(m[f"{c}_cost_gap"] for c in CONTROLLERS)
+    assert m["mujoco_agrees"] == 1.0
     # plain AICO does not converge on the 18 Ns push and its plan falls within 0.5 s (0.35 s)
     assert m["aico_converged"] == 0.0 and m["aico_success_rate"] == 0.0
     assert m["pmp_planned"] == 1.0

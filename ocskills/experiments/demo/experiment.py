@@ -19,7 +19,8 @@ same episodes (same noise draws) in the MuJoCo twin. Metrics per controller ``c`
 ``c_cost_gap`` (``|C_mujoco - C_model| / C_model``), ``c_success_rate`` (fraction of MuJoCo
 episodes standing for the whole ``duration``); ``aico_converged``, ``pmp_planned`` (the final
 parameters planned), ``pmp_plan_failure_rate`` (during learning), ``pmp_episodes`` (learning
-episodes) and ``max_cost_gap``.
+episodes), ``max_cost_gap`` and ``mujoco_agrees`` (1 if ``max_cost_gap`` is within
+:data:`COST_GAP_TOLERANCE`; a larger gap is a reported failure of the MuJoCo check).
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS, Balance4Push
 
 #: Controllers in the order of the tables and figures.
 CONTROLLERS = ("lqr", "aico", "pmp")
+#: Largest relative model-vs-MuJoCo cost gap that counts as agreement (same RK4 step on both).
+COST_GAP_TOLERANCE = 1e-9
 
 
 def _evaluate(task: Balance4Push, policy: Policy, n: int, seed: int) -> dict[str, Any]:
@@ -94,9 +97,10 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
-    """The trial's metrics (the demo has one trial), plus the largest model-vs-MuJoCo gap."""
+    """The trial's metrics (one trial), the largest model-vs-MuJoCo gap and its verdict."""
     metrics = {k: float(v) for k, v in records[0]["metrics"].items()}
     metrics["max_cost_gap"] = max(metrics[f"{c}_cost_gap"] for c in CONTROLLERS)
+    metrics["mujoco_agrees"] = float(metrics["max_cost_gap"] <= COST_GAP_TOLERANCE)
     return metrics
 
 
