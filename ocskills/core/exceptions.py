@@ -164,3 +164,7 @@ class FolderLockedError(OutputError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (type(self), (self.path, self.pid))
+
+
+class RenderError(OcskillsError, RuntimeError):
+    """MuJoCo's off-screen renderer is unavailable (no OpenGL context) or failed."""
