@@ -35,6 +35,14 @@ continuous in the query except where a point enters or leaves the neighbour set;
 is of the order of that point's weight relative to the total (``<= w_min`` at the cut-off, the
 ``k``-th neighbour's weight under the ``k``-nearest truncation).
 
+Weighted fits: with per-sample weights ``u_i >= 0`` (:func:`build_index`'s ``sample_weights``)
+each local fit weighs point ``i`` by ``w_i(q) u_i`` and the prior is the ``u``-weighted global
+fit; this is the weighted regression ``U = diag(w_i(s) u_i)`` of LAWER's value function,
+eq. (4.16). A state-action kernel ``w_i(s) w_i^a(a)`` of eq. (4.15) is the kernel on the joined
+input ``z = [s, a]`` with the block-diagonal metric ``diag(D, D_A)``; the thesis writes its
+kernels as ``exp(-dz^T D dz)`` (no factor 1/2), :func:`metric_bandwidth` converts such a metric
+into the bandwidth used here, ``h = 1 / sqrt(2 diag(D))``.
+
 Defaults: ``w_min = 1e-6``; ``k = max(50, 5 (d + 1))`` (several points per local parameter);
 ``lambda = 1e-3``, small against the weight of a supported query (one point at the query weighs
 1, so the pull towards the prior biases the fit by about ``lambda / sum_i w_i``) and large
@@ -52,7 +60,7 @@ from scipy.spatial import cKDTree
 
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
 from ocskills.core.shapes import check_array
-from ocskills.core.types import FloatArray
+from ocskills.core.types import FloatArray, IntArray
 
 #: Default kernel weight below which a data point is ignored.
 DEFAULT_WEIGHT_CUTOFF = 1e-6
@@ -115,6 +123,48 @@ def check_bandwidth(bandwidth: Any, d: int) -> FloatArray:
     return h
 
 
+def metric_bandwidth(metric: Any, d: int | None = None) -> FloatArray:
+    r"""Bandwidth ``h`` of the kernel ``exp(-dz^T D dz)`` written with a metric ``D``.
+
+    ``exp(-dz^T D dz) = exp(-1/2 |dz / h|^2)`` for ``h = 1 / sqrt(2 D_ii)`` (the thesis'
+    kernels, ch. 4.4, have no factor 1/2).
+
+    Parameters
+    ----------
+    metric : array_like, shape (d,) or (d, d)
+        Diagonal of ``D`` or ``D`` itself (diagonal, positive definite) [1 / input unit^2].
+    d : int, optional
+        Expected input dimension.
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        Bandwidth in input units.
+
+    Raises
+    ------
+    ConfigError
+        ``D`` is not diagonal, or not positive definite (an entry <= 0 or not finite).
+    ShapeError
+        ``D`` has the wrong shape.
+    """
+    D = np.asarray(metric, dtype=np.float64)
+    if D.ndim == 2:
+        if D.shape[0] != D.shape[1]:
+            raise ShapeError("metric D", (D.shape[0], D.shape[0]), D.shape)
+        if np.any(D != np.diag(np.diag(D))):
+            raise ConfigError("kernel metric D must be diagonal; pass its diagonal or diag(...)")
+        D = np.diag(D).copy()
+    if D.ndim != 1 or (d is not None and D.shape != (d,)):
+        raise ShapeError("metric D", (d,), D.shape)
+    if not np.all(np.isfinite(D) & (D > 0)):
+        raise ConfigError(
+            f"kernel metric D must be positive definite (all diagonal entries > 0 and finite), "
+            f"got diagonal {D.tolist()}"
+        )
+    return np.asarray(1.0 / np.sqrt(2.0 * D))
+
+
 def cutoff_radius(weight_cutoff: float) -> float:
     """Scaled radius ``r_c = sqrt(-2 ln w_min)``; beyond it kernel weights are below ``w_min``."""
     if not (0.0 < weight_cutoff < 1.0):
@@ -142,7 +192,9 @@ def suggest_bandwidth(inputs: Any, fraction: float = 0.2) -> FloatArray:
     return np.where(std > 0, fraction * std, 1.0)
 
 
-def global_linear_fit(inputs: FloatArray, targets: FloatArray) -> LinearModel:
+def global_linear_fit(
+    inputs: FloatArray, targets: FloatArray, weights: FloatArray | None = None
+) -> LinearModel:
     """Least-squares affine fit ``y = c + J z`` of all data (the LWR prior and fallback).
 
     Solved through the ``d x d`` normal equations of the centered and standardised inputs, with
@@ -153,9 +205,22 @@ def global_linear_fit(inputs: FloatArray, targets: FloatArray) -> LinearModel:
     ----------
     inputs : ndarray, shape (N, d)
     targets : ndarray, shape (N, m)
+    weights : ndarray, shape (N,), optional
+        Per-sample weights ``u_i >= 0`` with a positive sum (weighted least squares).
     """
     if inputs.shape[0] == 0:
         raise ConfigError("global_linear_fit needs at least one sample")
+    if weights is not None:
+        p = weights / np.sum(weights)
+        mean_zw, mean_yw = p @ inputs, p @ targets
+        scale_w = np.sqrt(p @ (inputs - mean_zw) ** 2)
+        scale_w = np.where(scale_w > 0, scale_w, 1.0)
+        zw = (inputs - mean_zw) / scale_w
+        coef_w, *_ = np.linalg.lstsq(
+            zw.T @ (p[:, None] * zw), zw.T @ (p[:, None] * (targets - mean_yw)), rcond=1e-12
+        )
+        jac_w = (coef_w / scale_w[:, None]).T
+        return LinearModel(offset=mean_yw - jac_w @ mean_zw, jacobian=jac_w)
     mean_z, mean_y = inputs.mean(axis=0), targets.mean(axis=0)
     scale = inputs.std(axis=0)
     scale = np.where(scale > 0, scale, 1.0)
@@ -240,6 +305,8 @@ class LwrIndex(NamedTuple):
         ``h``, in input units.
     prior : LinearModel
         Global linear fit in the unscaled inputs.
+    sample_weights : ndarray, shape (N + 1,) or None
+        Per-sample weights ``u_i`` with one padding row (``None``: all 1).
     """
 
     tree: cKDTree
@@ -247,6 +314,7 @@ class LwrIndex(NamedTuple):
     targets: FloatArray
     bandwidth: FloatArray
     prior: LinearModel
+    sample_weights: FloatArray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -254,7 +322,9 @@ class LwrIndex(NamedTuple):
         return int(self.scaled_inputs.shape[0] - 1)
 
 
-def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
+def build_index(
+    inputs: Any, targets: Any, bandwidth: Any, sample_weights: Any = None
+) -> LwrIndex:
     """Scale the data, build the KD-tree and the global linear prior.
 
     Parameters
@@ -265,11 +335,13 @@ def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
         Targets ``y_i`` (for dynamics ``x_dot_i``).
     bandwidth : float or array_like, shape (d,)
         Kernel bandwidth ``h`` per input dimension (input units).
+    sample_weights : array_like, shape (N,), optional
+        Per-sample weights ``u_i >= 0`` (not all 0) of a weighted fit (module docstring).
 
     Raises
     ------
     ConfigError
-        No data, or an invalid bandwidth.
+        No data, an invalid bandwidth, or negative / all-zero sample weights.
     ShapeError, NonFiniteError
         Malformed or non-finite data.
     """
@@ -281,12 +353,59 @@ def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
     s = z / h
     pad_s = np.vstack([s, np.zeros((1, s.shape[1]))])
     pad_y = np.vstack([y, np.zeros((1, y.shape[1]))])
-    return LwrIndex(cKDTree(s), pad_s, pad_y, h, global_linear_fit(z, y))
+    if sample_weights is None:
+        return LwrIndex(cKDTree(s), pad_s, pad_y, h, global_linear_fit(z, y))
+    u = check_array("sample_weights", sample_weights, (z.shape[0],))
+    if np.any(u < 0) or not np.sum(u) > 0:
+        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    prior = global_linear_fit(z, y, u)
+    return LwrIndex(cKDTree(s), pad_s, pad_y, h, prior, np.append(u, 0.0))
 
 
 def default_neighbours(d: int) -> int:
     """Default ``k``: ``max(50, 5 (d + 1))``, several times the ``d + 1`` local parameters."""
     return max(50, 5 * (d + 1))
+
+
+def neighbour_weights(
+    index: LwrIndex,
+    scaled_query: FloatArray,
+    *,
+    k: int | None = None,
+    weight_cutoff: float = DEFAULT_WEIGHT_CUTOFF,
+) -> tuple[IntArray, FloatArray]:
+    """The ``k`` nearest data points of each query within the kernel cut-off, and their weights.
+
+    Parameters
+    ----------
+    index : LwrIndex
+        From :func:`build_index`.
+    scaled_query : ndarray, shape (Q, d)
+        Queries in scaled coordinates ``q / h``.
+    k : int, optional
+        Neighbours per query (default :func:`default_neighbours`; capped at ``N``).
+    weight_cutoff : float
+        Kernel weight ``w_min`` below which points are left out.
+
+    Returns
+    -------
+    idx : ndarray of int, shape (Q, k)
+        Data indices; missing neighbours point to the padding row ``N``.
+    weight : ndarray, shape (Q, k)
+        Kernel weights ``exp(-|s_i - s_q|^2 / 2)`` (0 for padding); no sample weights.
+    """
+    n = index.n_samples
+    k_eff = default_neighbours(index.bandwidth.shape[0]) if k is None else int(k)
+    if k_eff < 1:
+        raise ConfigError(f"number of neighbours k must be >= 1, got {k}")
+    k_eff = min(k_eff, n)
+    n_q = scaled_query.shape[0]
+    dist, idx = index.tree.query(
+        scaled_query, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff)
+    )
+    dist = np.asarray(dist, dtype=np.float64).reshape(n_q, k_eff)
+    idx = np.asarray(idx, dtype=np.int64).reshape(n_q, k_eff)  # missing: idx == n
+    return idx, kernel_weights(dist**2)
 
 
 def lwr_predict(
@@ -319,16 +438,10 @@ def lwr_predict(
     """
     h = index.bandwidth
     q = check_array("query", query, (None, h.shape[0]))
-    n = index.n_samples
-    k_eff = default_neighbours(h.shape[0]) if k is None else int(k)
-    if k_eff < 1:
-        raise ConfigError(f"number of neighbours k must be >= 1, got {k}")
-    k_eff = min(k_eff, n)
     sq = q / h
-    dist, idx = index.tree.query(sq, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff))
-    dist = np.asarray(dist, dtype=np.float64).reshape(q.shape[0], k_eff)
-    idx = np.asarray(idx).reshape(q.shape[0], k_eff)  # missing neighbours have idx == n
-    w = kernel_weights(dist**2)
+    idx, w = neighbour_weights(index, sq, k=k, weight_cutoff=weight_cutoff)
+    if index.sample_weights is not None:
+        w = w * index.sample_weights[idx]
     prior_slope = index.prior.jacobian * h  # dy/ds = dy/dz diag(h)
     value, slope = local_linear_fit(
         sq, index.scaled_inputs[idx], index.targets[idx], w, index.prior(q), prior_slope, ridge
