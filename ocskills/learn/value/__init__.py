@@ -1,0 +1,58 @@
+"""Value-based RL for continuous actions (ch. 4): batch data, FQI, CE-max, AWR and LAWER.
+
+``History`` / ``Transitions`` hold ``H = {(s, a, r, s', d)}``; ``collect_transitions`` fills them
+from a task; ``FittedQIteration`` owns the collect -> fit -> improve loop; ``GreedyFqi`` with
+``CrossEntropyMax`` gives the CE baselines (``ce_tree``, ``ce_net``, ``ce_lwr``); ``AwrFqi`` is
+Algorithm 1 and ``Lawer`` its LWR version (ch. 4.4); ``GaussianPolicy`` is their policy.
+"""
+
+from ocskills.learn.value.awr import AwrFqi
+from ocskills.learn.value.awr_policy import AwrPolicyModel, fit_awr_policy
+from ocskills.learn.value.ce_fqi import GreedyFqi, ZeroFunction, ce_fqi, ce_lwr, ce_net, ce_tree
+from ocskills.learn.value.collect import (
+    WrappedAngles,
+    collect_transitions,
+    episode_transitions,
+    identity,
+    random_start_task,
+)
+from ocskills.learn.value.fqi import (
+    CycleRecord,
+    FitResult,
+    FittedQIteration,
+    bellman_targets,
+)
+from ocskills.learn.value.greedy import CrossEntropyMax, FiniteMax, GreedyOperator, GreedyResult
+from ocskills.learn.value.history import History, Transitions, concatenate
+from ocskills.learn.value.lawer import Lawer
+from ocskills.learn.value.policies import GaussianPolicy
+
+__all__ = [
+    "AwrFqi",
+    "AwrPolicyModel",
+    "CrossEntropyMax",
+    "CycleRecord",
+    "FiniteMax",
+    "FitResult",
+    "FittedQIteration",
+    "GaussianPolicy",
+    "GreedyFqi",
+    "GreedyOperator",
+    "GreedyResult",
+    "History",
+    "Lawer",
+    "Transitions",
+    "WrappedAngles",
+    "ZeroFunction",
+    "bellman_targets",
+    "ce_fqi",
+    "ce_lwr",
+    "ce_net",
+    "ce_tree",
+    "collect_transitions",
+    "concatenate",
+    "episode_transitions",
+    "fit_awr_policy",
+    "identity",
+    "random_start_task",
+]

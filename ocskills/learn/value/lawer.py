@@ -1,0 +1,98 @@
+r"""LAWER, locally-advantage-weighted regression (ch. 4.4): AWR-FQI with LWR value functions.
+
+``Q`` is the LWR of eq. (4.15) with the state-action kernel ``w_i(s) w_i^a(a)`` (metric
+``diag(D, D_A)``), ``V`` the advantage-weighted LWR of eq. (4.16) on the states (kernel ``D``,
+``U = diag(w_i(s) u_i)``), bounded by the local maximum of ``Q`` (ch. 4.4.1), and the policy is
+eq. (4.17). The LWR fits are those of :mod:`ocskills.learn.regression.lwr` (ridge towards the
+weighted global linear fit in place of the ridge ``sigma I`` of the thesis' footnote). Optional
+local forgetting (:mod:`~ocskills.learn.value.forgetting`) thins oversampled regions of the
+state-action space after every data collection.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.shapes import check_bounds
+from ocskills.learn.regression.lwr import metric_bandwidth
+from ocskills.learn.regression.lwr_regression import LwrRegression
+from ocskills.learn.value.awr import AwrFqi
+from ocskills.learn.value.forgetting import keep_mask
+
+
+def metric_diagonal(name: str, metric: Any, n: int) -> np.ndarray:
+    """The diagonal (n,) of a diagonal positive definite metric given as (n,) or (n, n)."""
+    h = metric_bandwidth(metric)
+    if h.shape != (n,):
+        raise ShapeError(name, (n,), h.shape)
+    return np.asarray(1.0 / (2.0 * h**2))
+
+
+class Lawer(AwrFqi):
+    """LAWER (module docstring).
+
+    Parameters
+    ----------
+    n_s : int
+        Observation dimension.
+    lower, upper : array_like, shape (n_a,)
+        Action bounds.
+    D : array_like, shape (n_s,) or (n_s, n_s)
+        State metric (diagonal, positive definite), e.g. ``diag(30, 3)`` for the pendulum.
+    D_A : array_like, shape (n_a,) or (n_a, n_a)
+        Action metric, e.g. ``diag(2)``.
+    tau : float
+        Greediness of eq. (4.13).
+    forget_max_newer : int, optional
+        Local forgetting: remove a sample with this many newer samples within
+        ``forget_radius`` (``None``: keep all data).
+    forget_radius : float
+        Radius of the forgetting neighbourhood in kernel bandwidths of ``diag(D, D_A)``.
+    neighbours : int, optional
+        ``k`` of all LWR fits and kernel sums.
+    **options
+        ``value_targets``, ``variance_center``, ``sigma_init``, ``alpha0``, ``gamma``,
+        ``iterations``, ``seed`` of :class:`~ocskills.learn.value.awr.AwrFqi`.
+    """
+
+    def __init__(
+        self,
+        n_s: int,
+        lower: Any,
+        upper: Any,
+        D: Any,
+        D_A: Any,
+        tau: float = 1.0,
+        *,
+        forget_max_newer: int | None = None,
+        forget_radius: float = 0.5,
+        neighbours: int | None = None,
+        **options: Any,
+    ) -> None:
+        lo, _ = check_bounds("action", lower, upper)
+        d_s = metric_diagonal("D", D, n_s)
+        d_a = metric_diagonal("D_A", D_A, lo.shape[0])
+        self.q_metric = np.concatenate([d_s, d_a])
+        super().__init__(
+            n_s, lower, upper, d_s,
+            LwrRegression(self.q_metric, neighbours), LwrRegression(d_s, neighbours), tau,
+            bound_value=True, neighbours=neighbours, **options,
+        )
+        if forget_max_newer is not None:
+            keep_mask(np.zeros((0, 1)), forget_max_newer, forget_radius)  # validates
+        self.forget_max_newer = forget_max_newer
+        self.forget_radius = float(forget_radius)
+
+    def forget(self) -> None:
+        """Thin oversampled regions of the history (local forgetting)."""
+        if self.forget_max_newer is None or len(self.history) == 0:
+            return
+        data = self.history.data
+        scaled = data.state_actions / metric_bandwidth(self.q_metric)
+        mask = keep_mask(scaled, self.forget_max_newer, self.forget_radius)
+        if not np.any(mask):
+            raise ConfigError("local forgetting would remove every sample")
+        self.history.keep(mask)

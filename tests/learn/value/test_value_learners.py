@@ -1,0 +1,60 @@
+"""Learners improve on a 1-D linear-quadratic regulator (known optimum) within a few cycles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from value_lq_task import LqTask
+
+from ocskills.core.exceptions import ConfigError
+from ocskills.core.protocols import Policy
+from ocskills.learn.value import Lawer, ce_tree
+from ocskills.tasks import rollout
+
+
+def optimal_return(task: LqTask) -> float:
+    """Finite-horizon Riccati recursion of x' = x + dt u, c = dt (x^2 + r u^2), from x0 = 1."""
+    p = 0.0
+    for _ in range(task.horizon_steps):
+        b, q, r = task.dt, task.dt, task.dt * task.r
+        p = q + p - (p * b) ** 2 / (r + b * p * b)
+    return -p
+
+
+def test_lawer_approaches_the_lq_optimum_in_three_cycles() -> None:
+    task = LqTask()
+    best = optimal_return(task)  # -0.373 (the bound |u| <= 2 is not active at the optimum)
+    zero = -rollout(task, np.zeros((task.horizon_steps, 1))).cost  # u = 0: -3.0
+    lawer = Lawer(1, [-2.0], [2.0], D=[20.0], D_A=[2.0], tau=2.0, iterations=20, seed=0)
+    records = lawer.learn(task, cycles=3, n_fixed=3, n_random=3)
+    assert [r.n_samples for r in records] == [180, 360, 540]
+    final = records[-1].greedy_return
+    # seed 0: within 10 % of the optimal cost (gamma = 0.99 and the soft-greedy policy cost a
+    # few percent), far above doing nothing
+    assert best * 1.1 < final <= best + 1e-12 and final > 0.2 * zero
+    assert isinstance(lawer.greedy_policy(lambda s: s), Policy)
+
+
+def test_ce_tree_improves_on_the_lq_task() -> None:
+    task = LqTask(horizon_steps=15)
+    best = optimal_return(task)
+    learner = ce_tree(1, [-2.0], [2.0], iterations=8, seed=0)
+    records = learner.learn(task, cycles=2, n_fixed=2, n_random=2)
+    # seed 0: the greedy CE policy over 20 trees is within 25 % of the optimal cost
+    assert best * 1.25 < records[-1].greedy_return <= best + 1e-12
+
+
+def test_forgetting_keeps_the_history_bounded() -> None:
+    task = LqTask(horizon_steps=10)
+    lawer = Lawer(1, [-2.0], [2.0], D=[20.0], D_A=[2.0], iterations=2, seed=0,
+                  forget_max_newer=5, forget_radius=0.5)
+    records = lawer.learn(task, cycles=4, n_fixed=5, n_random=0)
+    sizes = [r.n_samples for r in records]
+    assert sizes[-1] < 4 * 50  # repeated episodes from the fixed start are thinned
+    assert sizes[0] <= 50
+
+
+def test_learn_rejects_a_task_with_other_actions() -> None:
+    lawer = Lawer(1, [-2.0, -2.0], [2.0, 2.0], D=[20.0], D_A=[2.0, 2.0])
+    with pytest.raises(ConfigError, match="1-D actions"):
+        lawer.learn(LqTask(), cycles=1, n_fixed=1, n_random=0)
