@@ -58,31 +58,43 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
+from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray, IntArray
+from ocskills.learn.regression.kernels import (
+    check_bandwidth,
+    cutoff_radius,
+    kernel_weights,
+    metric_bandwidth,
+    suggest_bandwidth,
+)
+from ocskills.learn.regression.linear_model import LinearModel, global_linear_fit
+
+__all__ = [
+    "DEFAULT_RIDGE",
+    "DEFAULT_WEIGHT_CUTOFF",
+    "LinearModel",
+    "LwrIndex",
+    "LwrPrediction",
+    "build_index",
+    "check_bandwidth",
+    "cutoff_radius",
+    "default_neighbours",
+    "global_linear_fit",
+    "kernel_weights",
+    "local_linear_fit",
+    "lwr_predict",
+    "lwr_predict_on",
+    "metric_bandwidth",
+    "neighbour_weights",
+    "suggest_bandwidth",
+    "with_targets",
+]
 
 #: Default kernel weight below which a data point is ignored.
 DEFAULT_WEIGHT_CUTOFF = 1e-6
 #: Default ridge ``lambda`` (in units of kernel weight; one point at the query has weight 1).
 DEFAULT_RIDGE = 1e-3
-
-
-class LinearModel(NamedTuple):
-    """Affine model ``y = offset + jacobian @ z``.
-
-    Attributes
-    ----------
-    offset : ndarray, shape (m,)
-    jacobian : ndarray, shape (m, d)
-    """
-
-    offset: FloatArray
-    jacobian: FloatArray
-
-    def __call__(self, z: FloatArray) -> FloatArray:
-        """Evaluate at ``z`` of shape (Q, d); returns (Q, m)."""
-        return self.offset + z @ self.jacobian.T
 
 
 class LwrPrediction(NamedTuple):
@@ -101,138 +113,6 @@ class LwrPrediction(NamedTuple):
     value: FloatArray
     jacobian: FloatArray
     weight_sum: FloatArray
-
-
-def check_bandwidth(bandwidth: Any, d: int) -> FloatArray:
-    """Return the bandwidth as a positive finite vector of shape (d,).
-
-    Raises
-    ------
-    ConfigError
-        If an entry is not positive or not finite.
-    ShapeError
-        If it is neither a scalar nor of shape (d,).
-    """
-    h = np.asarray(bandwidth, dtype=np.float64)
-    if h.ndim == 0:
-        h = np.full(d, float(h))
-    if h.shape != (d,):
-        raise ShapeError("bandwidth", (d,), h.shape)
-    if not np.all(np.isfinite(h) & (h > 0)):
-        raise ConfigError(f"bandwidth entries must be positive and finite, got {h.tolist()}")
-    return h
-
-
-def metric_bandwidth(metric: Any, d: int | None = None) -> FloatArray:
-    r"""Bandwidth ``h`` of the kernel ``exp(-dz^T D dz)`` written with a metric ``D``.
-
-    ``exp(-dz^T D dz) = exp(-1/2 |dz / h|^2)`` for ``h = 1 / sqrt(2 D_ii)`` (the thesis'
-    kernels, ch. 4.4, have no factor 1/2).
-
-    Parameters
-    ----------
-    metric : array_like, shape (d,) or (d, d)
-        Diagonal of ``D`` or ``D`` itself (diagonal, positive definite) [1 / input unit^2].
-    d : int, optional
-        Expected input dimension.
-
-    Returns
-    -------
-    ndarray, shape (d,)
-        Bandwidth in input units.
-
-    Raises
-    ------
-    ConfigError
-        ``D`` is not diagonal, or not positive definite (an entry <= 0 or not finite).
-    ShapeError
-        ``D`` has the wrong shape.
-    """
-    D = np.asarray(metric, dtype=np.float64)
-    if D.ndim == 2:
-        if D.shape[0] != D.shape[1]:
-            raise ShapeError("metric D", (D.shape[0], D.shape[0]), D.shape)
-        if np.any(D != np.diag(np.diag(D))):
-            raise ConfigError("kernel metric D must be diagonal; pass its diagonal or diag(...)")
-        D = np.diag(D).copy()
-    if D.ndim != 1 or (d is not None and D.shape != (d,)):
-        raise ShapeError("metric D", (d,), D.shape)
-    if not np.all(np.isfinite(D) & (D > 0)):
-        raise ConfigError(
-            f"kernel metric D must be positive definite (all diagonal entries > 0 and finite), "
-            f"got diagonal {D.tolist()}"
-        )
-    return np.asarray(1.0 / np.sqrt(2.0 * D))
-
-
-def cutoff_radius(weight_cutoff: float) -> float:
-    """Scaled radius ``r_c = sqrt(-2 ln w_min)``; beyond it kernel weights are below ``w_min``."""
-    if not (0.0 < weight_cutoff < 1.0):
-        raise ConfigError(f"weight_cutoff must lie in (0, 1), got {weight_cutoff}")
-    return float(np.sqrt(-2.0 * np.log(weight_cutoff)))
-
-
-def suggest_bandwidth(inputs: Any, fraction: float = 0.2) -> FloatArray:
-    """A starting bandwidth: ``fraction`` times the per-dimension standard deviation of the data.
-
-    Parameters
-    ----------
-    inputs : array_like, shape (N, d)
-    fraction : float
-        Fraction of the standard deviation; dimensions without spread get bandwidth 1.
-
-    Returns
-    -------
-    ndarray, shape (d,)
-    """
-    z = check_array("inputs", inputs, (None, None))
-    if z.shape[0] == 0 or not fraction > 0:
-        raise ConfigError("suggest_bandwidth needs at least one sample and fraction > 0")
-    std = z.std(axis=0)
-    return np.where(std > 0, fraction * std, 1.0)
-
-
-def global_linear_fit(
-    inputs: FloatArray, targets: FloatArray, weights: FloatArray | None = None
-) -> LinearModel:
-    """Least-squares affine fit ``y = c + J z`` of all data (the LWR prior and fallback).
-
-    Solved through the ``d x d`` normal equations of the centered and standardised inputs, with
-    the minimum-norm (pseudo-inverse) solution where the data are rank deficient: a single
-    sample, or an input that never varies, gets slope 0 in that direction.
-
-    Parameters
-    ----------
-    inputs : ndarray, shape (N, d)
-    targets : ndarray, shape (N, m)
-    weights : ndarray, shape (N,), optional
-        Per-sample weights ``u_i >= 0`` with a positive sum (weighted least squares).
-    """
-    if inputs.shape[0] == 0:
-        raise ConfigError("global_linear_fit needs at least one sample")
-    if weights is not None:
-        p = weights / np.sum(weights)
-        mean_zw, mean_yw = p @ inputs, p @ targets
-        scale_w = np.sqrt(p @ (inputs - mean_zw) ** 2)
-        scale_w = np.where(scale_w > 0, scale_w, 1.0)
-        zw = (inputs - mean_zw) / scale_w
-        coef_w, *_ = np.linalg.lstsq(
-            zw.T @ (p[:, None] * zw), zw.T @ (p[:, None] * (targets - mean_yw)), rcond=1e-12
-        )
-        jac_w = (coef_w / scale_w[:, None]).T
-        return LinearModel(offset=mean_yw - jac_w @ mean_zw, jacobian=jac_w)
-    mean_z, mean_y = inputs.mean(axis=0), targets.mean(axis=0)
-    scale = inputs.std(axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
-    zs = (inputs - mean_z) / scale
-    coef, *_ = np.linalg.lstsq(zs.T @ zs, zs.T @ (targets - mean_y), rcond=1e-12)
-    jac = (coef / scale[:, None]).T
-    return LinearModel(offset=mean_y - jac @ mean_z, jacobian=jac)
-
-
-def kernel_weights(sq_dist: FloatArray) -> FloatArray:
-    r"""Gaussian kernel ``w = exp(-d^2 / 2)`` of squared scaled distances (inf -> 0)."""
-    return np.exp(-0.5 * sq_dist)
 
 
 def local_linear_fit(
@@ -362,6 +242,25 @@ def build_index(
     return LwrIndex(cKDTree(s), pad_s, pad_y, h, prior, np.append(u, 0.0))
 
 
+def with_targets(
+    index: LwrIndex, inputs: FloatArray, targets: FloatArray, sample_weights: Any = None
+) -> LwrIndex:
+    """The same inputs and KD-tree with new targets (N, m) and sample weights (N,) or ``None``.
+
+    ``inputs`` (N, d) must be the unscaled inputs the index was built from (for the prior).
+    """
+    y = check_array("targets", targets, (index.n_samples, None))
+    pad_y = np.vstack([y, np.zeros((1, y.shape[1]))])
+    if sample_weights is None:
+        return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y),
+                              sample_weights=None)
+    u = check_array("sample_weights", sample_weights, (index.n_samples,))
+    if np.any(u < 0) or not np.sum(u) > 0:
+        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y, u),
+                          sample_weights=np.append(u, 0.0))
+
+
 def default_neighbours(d: int) -> int:
     """Default ``k``: ``max(50, 5 (d + 1))``, several times the ``d + 1`` local parameters."""
     return max(50, 5 * (d + 1))
@@ -438,10 +337,35 @@ def lwr_predict(
     """
     h = index.bandwidth
     q = check_array("query", query, (None, h.shape[0]))
+    idx, w = neighbour_weights(index, q / h, k=k, weight_cutoff=weight_cutoff)
+    return lwr_predict_on(index, q, idx, w, ridge)
+
+
+def lwr_predict_on(
+    index: LwrIndex, query: FloatArray, idx: IntArray, weight: FloatArray, ridge: float
+) -> LwrPrediction:
+    """:func:`lwr_predict` on given neighbour sets (from :func:`neighbour_weights`).
+
+    The neighbour sets depend only on the inputs, the bandwidth and the queries, so a caller
+    that refits new targets or sample weights on the same inputs (fitted Q-iteration) finds them
+    once; ``index`` may then be the same index with other ``targets``, ``prior`` and
+    ``sample_weights`` (``LwrIndex._replace``).
+
+    Parameters
+    ----------
+    index : LwrIndex
+        Data.
+    query : ndarray, shape (Q, d)
+        Query inputs (unscaled).
+    idx, weight : ndarray, shape (Q, k)
+        Neighbour indices and kernel weights (without sample weights).
+    ridge : float
+        Ridge ``lambda``.
+    """
+    h = index.bandwidth
+    q = query
     sq = q / h
-    idx, w = neighbour_weights(index, sq, k=k, weight_cutoff=weight_cutoff)
-    if index.sample_weights is not None:
-        w = w * index.sample_weights[idx]
+    w = weight if index.sample_weights is None else weight * index.sample_weights[idx]
     prior_slope = index.prior.jacobian * h  # dy/ds = dy/dz diag(h)
     value, slope = local_linear_fit(
         sq, index.scaled_inputs[idx], index.targets[idx], w, index.prior(q), prior_slope, ridge

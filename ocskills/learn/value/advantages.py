@@ -1,7 +1,8 @@
 r"""Kernel statistics of advantage-weighted regression (ch. 4.3.2, 4.4), vectorized.
 
 All sums run over the ``k`` nearest data states of each query within the kernel cut-off
-(:func:`~ocskills.learn.regression.lwr.neighbour_weights`), with the state kernel
+(:func:`~ocskills.learn.regression.lwr.neighbour_weights`; pass them as ``near`` when the same
+queries recur, as in every FQI iteration), with the state kernel
 ``w_i(s) = exp(-(s_i - s)^T D (s_i - s))``:
 
 - :func:`kernel_mean` - ``(alpha_0 p + sum_i w_i(s) u_i y_i) / (alpha_0 + sum_i w_i(s) u_i)``, the
@@ -22,9 +23,11 @@ from __future__ import annotations
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
-from ocskills.core.types import FloatArray
+from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.regression.lwr import LwrIndex, build_index, neighbour_weights
 
+#: Neighbour indices (Q, k) and kernel weights (Q, k) of a set of queries.
+Neighbours = tuple[IntArray, FloatArray]
 #: Readings of the variance of eq. (4.14).
 VARIANCE_CENTERS = ("own", "query")
 
@@ -43,6 +46,7 @@ def kernel_mean(
     prior_value: float | FloatArray = 0.0,
     prior_weight: float = 0.0,
     neighbours: int | None = None,
+    near: Neighbours | None = None,
 ) -> FloatArray:
     """Kernel-weighted mean of ``values`` at the queries (module docstring).
 
@@ -62,13 +66,15 @@ def kernel_mean(
         ``alpha_0 >= 0``.
     neighbours : int, optional
         ``k``.
+    near : (idx, w), optional
+        Precomputed neighbour sets of the queries.
 
     Returns
     -------
     ndarray, shape (Q, m)
         The mean; where the total weight is 0, ``p`` (or 0 without a prior).
     """
-    idx, w = neighbour_weights(index, query / index.bandwidth, k=neighbours)
+    idx, w = near or neighbour_weights(index, query / index.bandwidth, k=neighbours)
     if weights is not None:
         w = w * np.append(weights, 0.0)[idx]
     pad = np.vstack([values, np.zeros((1, values.shape[1]))])
@@ -83,6 +89,7 @@ def advantage_statistics(
     advantages: FloatArray,
     center: str = "own",
     neighbours: int | None = None,
+    near: Neighbours | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """``m_A(s_i)`` and ``sigma_A(s_i)`` at the data states, eq. (4.14).
 
@@ -96,6 +103,8 @@ def advantage_statistics(
         Reading of the variance (module docstring).
     neighbours : int, optional
         ``k``.
+    near : (idx, w), optional
+        Precomputed neighbour sets of the data states.
 
     Returns
     -------
@@ -105,11 +114,12 @@ def advantage_statistics(
         raise UnknownNameError("variance center", center, VARIANCE_CENTERS)
     states = index.scaled_inputs[:-1] * index.bandwidth
     a = advantages[:, None]
-    mean = kernel_mean(index, states, a, neighbours=neighbours)[:, 0]
+    near = near or neighbour_weights(index, states / index.bandwidth, k=neighbours)
+    mean = kernel_mean(index, states, a, near=near)[:, 0]
     if center == "own":
-        var = kernel_mean(index, states, (a[:, 0] - mean)[:, None] ** 2, neighbours=neighbours)
+        var = kernel_mean(index, states, (a[:, 0] - mean)[:, None] ** 2, near=near)
         return mean, np.sqrt(var[:, 0])
-    second = kernel_mean(index, states, a**2, neighbours=neighbours)[:, 0]
+    second = kernel_mean(index, states, a**2, near=near)[:, 0]
     return mean, np.sqrt(np.maximum(second - mean**2, 0.0))
 
 
@@ -133,10 +143,15 @@ def value_bound(
     q_values: FloatArray,
     threshold: float = 1e-3,
     neighbours: int | None = None,
+    near: Neighbours | None = None,
 ) -> FloatArray:
-    """``max_{i | w_i(s) > threshold} Q(i)`` at the queries (Q,); ``max_i Q(i)`` without any."""
-    idx, w = neighbour_weights(index, query / index.bandwidth, k=neighbours,
-                               weight_cutoff=threshold)
+    """``max_{i | w_i(s) > threshold} Q(i)`` at the queries (Q,); ``max_i Q(i)`` without any.
+
+    ``near`` may be neighbour sets of a lower cut-off: the ``k`` nearest points inside the
+    smaller radius of ``threshold`` are the same.
+    """
+    idx, w = near or neighbour_weights(index, query / index.bandwidth, k=neighbours,
+                                       weight_cutoff=threshold)
     pad = np.append(q_values, -np.inf)
     local = np.where(w > threshold, pad[idx], -np.inf).max(axis=1)
     return np.asarray(np.where(np.isfinite(local), local, np.max(q_values)))

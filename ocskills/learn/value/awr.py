@@ -8,6 +8,10 @@ Each iteration ``k`` (with ``V_0 = 0``):
 3. ``V_{k+1} = WeightedRegress(D_V, U)`` on the states (eqs. (4.11), (4.12)), optionally bounded
    by ``max_{i | w_i(s) > 0.001} Q_{k+1}(i)`` (ch. 4.4.1).
 
+The regressions are the hooks ``fit_q`` and ``fit_v`` (generic regressors here; LAWER reuses the
+neighbour sets of its LWR fits across iterations); the state neighbour sets of ``s_i`` and
+``s'_i`` are found once per FQI run.
+
 ``Q_{k+1}`` is queried only at the data pairs ``(s_i, a_i)``; no maximization over actions.
 Options for the readings of the text: ``value_targets="targets"`` regresses ``V`` on the Bellman
 targets ``Q~_{k+1}(i)`` (Algorithm 1: ``WeightedRegress(D_k(V_k), U)``; eq. (4.15) names them
@@ -28,9 +32,10 @@ from ocskills.core.seeding import SeedLike
 from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
 from ocskills.learn.regression.base import Predictor, Regressor
-from ocskills.learn.regression.lwr import LwrIndex, metric_bandwidth
+from ocskills.learn.regression.lwr import LwrIndex, metric_bandwidth, neighbour_weights
 from ocskills.learn.value.advantages import (
     VARIANCE_CENTERS,
+    Neighbours,
     advantage_statistics,
     advantage_weights,
     state_index,
@@ -128,33 +133,46 @@ class AwrFqi(FittedQIteration):
         self.weights: FloatArray = np.zeros(0)
         self.policy_model = AwrPolicyModel(sig, self.alpha0, neighbours=neighbours)
         self._index: LwrIndex | None = None
+        self._near: Neighbours | None = None
+        self._queries: FloatArray = np.zeros((0, n_s))
         self._v_states: FloatArray = np.zeros(0)
 
     def start(self, data: Transitions) -> None:
-        """Index the data states; ``V_0(s_i) = 0``."""
+        """Index the data states and find the state neighbours of ``s_i``, ``s'_i``; ``V_0 = 0``."""
         if data.n_a != self.lower.shape[0]:
             raise ShapeError("actions", (None, self.lower.shape[0]), data.actions.shape)
         self._index = state_index(data.states, self.state_bandwidth)
+        self._queries = np.vstack([data.states, data.next_states])
+        self._near = neighbour_weights(
+            self._index, self._queries / self.state_bandwidth, k=self.neighbours
+        )
         self._v_states = np.zeros(data.n)
         self.weights = np.ones(data.n)
 
+    def fit_q(self, data: Transitions, targets: FloatArray) -> FloatArray:
+        """``Q_{k+1} = Regress(D_k)``; returns ``Q_{k+1}(s_i, a_i)`` (N,)."""
+        self.q = self.q_regressor.fit(data.state_actions, targets)
+        return self.q.predict(data.state_actions)
+
+    def fit_v(self, data: Transitions, values: FloatArray, weights: FloatArray) -> FloatArray:
+        """``V_{k+1} = WeightedRegress``; returns ``V_{k+1}`` at ``[s_i; s'_i]`` (2N,)."""
+        self.v = self.v_regressor.fit(data.states, values, weights)
+        return self.v.predict(self._queries)
+
     def iterate(self, data: Transitions, targets: FloatArray) -> FloatArray:
         """Steps 1-3 of the module docstring; returns ``V_{k+1}(s'_i)``."""
-        index = self._index
-        if index is None or index.n_samples != data.n:
+        index, near = self._index, self._near
+        if index is None or near is None or index.n_samples != data.n:
             raise ConfigError("AwrFqi.iterate needs start(data) first (FittedQIteration.fit)")
-        inputs = data.state_actions
-        self.q = self.q_regressor.fit(inputs, targets)
-        q_fit = self.q.predict(inputs)
+        q_fit = self.fit_q(data, targets)
         adv = q_fit - self._v_states
-        m_a, s_a = advantage_statistics(index, adv, self.variance_center, self.neighbours)
+        at_states = (near[0][: data.n], near[1][: data.n])
+        m_a, s_a = advantage_statistics(index, adv, self.variance_center, near=at_states)
         u = advantage_weights(adv, m_a, s_a, self.tau)
         y = targets if self.value_targets == "targets" else q_fit
-        self.v = self.v_regressor.fit(data.states, y, u)
-        query = np.vstack([data.states, data.next_states])
-        values = self.v.predict(query)
+        values = self.fit_v(data, y, u)
         if self.bound_value:
-            values = np.minimum(values, value_bound(index, query, y, neighbours=self.neighbours))
+            values = np.minimum(values, value_bound(index, self._queries, y, near=near))
         self.weights = u
         self._v_states = values[: data.n]
         return values[data.n:]

@@ -6,7 +6,9 @@ r"""LAWER, locally-advantage-weighted regression (ch. 4.4): AWR-FQI with LWR val
 eq. (4.17). The LWR fits are those of :mod:`ocskills.learn.regression.lwr` (ridge towards the
 weighted global linear fit in place of the ridge ``sigma I`` of the thesis' footnote). Optional
 local forgetting (:mod:`~ocskills.learn.value.forgetting`) thins oversampled regions of the
-state-action space after every data collection.
+state-action space after every data collection. The inputs of all fits stay the same during the
+``L`` iterations of a run, so the neighbour sets of ``(s_i, a_i)`` (Q-kernel) and of ``s_i``,
+``s'_i`` (state kernel) are found once per run; an iteration costs ``O(N k)`` kernel work.
 """
 
 from __future__ import annotations
@@ -17,10 +19,20 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_bounds
-from ocskills.learn.regression.lwr import metric_bandwidth
-from ocskills.learn.regression.lwr_regression import LwrRegression
+from ocskills.core.types import FloatArray
+from ocskills.learn.regression.lwr import (
+    LwrIndex,
+    build_index,
+    lwr_predict_on,
+    metric_bandwidth,
+    neighbour_weights,
+    with_targets,
+)
+from ocskills.learn.regression.lwr_regression import LwrFunction, LwrRegression
+from ocskills.learn.value.advantages import Neighbours
 from ocskills.learn.value.awr import AwrFqi
 from ocskills.learn.value.forgetting import keep_mask
+from ocskills.learn.value.history import Transitions
 
 
 def metric_diagonal(name: str, metric: Any, n: int) -> np.ndarray:
@@ -85,6 +97,34 @@ class Lawer(AwrFqi):
             keep_mask(np.zeros((0, 1)), forget_max_newer, forget_radius)  # validates
         self.forget_max_newer = forget_max_newer
         self.forget_radius = float(forget_radius)
+        self.lwr_ridge = LwrRegression(d_s).ridge
+        self._q_index: LwrIndex | None = None
+        self._q_near: Neighbours | None = None
+
+    def start(self, data: Transitions) -> None:
+        """Also index the state-action pairs and find their neighbour sets."""
+        super().start(data)
+        h_q = metric_bandwidth(self.q_metric)
+        inputs = data.state_actions
+        self._q_index = build_index(inputs, np.zeros((data.n, 1)), h_q)
+        self._q_near = neighbour_weights(self._q_index, inputs / h_q, k=self.neighbours)
+
+    def fit_q(self, data: Transitions, targets: FloatArray) -> FloatArray:
+        """LWR ``Q_{k+1}`` of eq. (4.15) at the data pairs, on the cached neighbour sets."""
+        if self._q_index is None or self._q_near is None:
+            raise ConfigError("Lawer.fit_q needs start(data) first (FittedQIteration.fit)")
+        inputs = data.state_actions
+        index = with_targets(self._q_index, inputs, targets[:, None])
+        self.q = LwrFunction(index, self.neighbours, self.lwr_ridge)
+        return lwr_predict_on(index, inputs, *self._q_near, self.lwr_ridge).value[:, 0]
+
+    def fit_v(self, data: Transitions, values: FloatArray, weights: FloatArray) -> FloatArray:
+        """Weighted LWR ``V_{k+1}`` of eq. (4.16) at ``[s_i; s'_i]``, cached neighbour sets."""
+        if self._index is None or self._near is None:
+            raise ConfigError("Lawer.fit_v needs start(data) first (FittedQIteration.fit)")
+        index = with_targets(self._index, data.states, values[:, None], weights)
+        self.v = LwrFunction(index, self.neighbours, self.lwr_ridge)
+        return lwr_predict_on(index, self._queries, *self._near, self.lwr_ridge).value[:, 0]
 
     def forget(self) -> None:
         """Thin oversampled regions of the history (local forgetting)."""
