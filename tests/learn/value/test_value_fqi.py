@@ -1,4 +1,4 @@
-"""FQI: Bellman targets with SMDP discounting, convergence to the exact Q* of a finite MDP."""
+"""FQI: SMDP discounting, convergence to the exact Q* of a finite MDP, per-option Q-functions."""
 
 from __future__ import annotations
 
@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.learn.regression import TabularRegressor
-from ocskills.learn.value import FiniteMax, GreedyFqi, Transitions, bellman_targets
+from ocskills.core.protocols import Policy
+from ocskills.learn.regression import TablePredictor, TabularRegressor
+from ocskills.learn.value import (
+    FiniteMax,
+    FittedQIteration,
+    GreedyFqi,
+    Transitions,
+    bellman_targets,
+)
 
 
 def test_bellman_targets_discount_gamma_to_the_duration() -> None:
@@ -86,3 +93,53 @@ def test_fit_errors() -> None:
         GreedyFqi(1, [0.0], [1.0], TabularRegressor(), FiniteMax(np.zeros((1, 1))), gamma=1.5)
     with pytest.raises(ConfigError, match="2-D"):
         GreedyFqi(1, [0.0], [1.0], TabularRegressor(), FiniteMax(np.zeros((1, 2))))
+
+
+class PerOptionFqi(FittedQIteration):
+    """A learner with one tabular Q^p per option and V = max_p Q^p (the design of ch. 7)."""
+
+    def __init__(self, n_options: int, gamma: float) -> None:
+        super().__init__(1, 1, gamma, iterations=300, seed=0)
+        self.n_options = n_options
+        self.q_options: dict[int, TablePredictor] = {}
+
+    def iterate(self, data: Transitions, targets: np.ndarray) -> np.ndarray:
+        for p in range(self.n_options):
+            mine = data.of_option(p)
+            self.q_options[p] = TabularRegressor(default=-1e9).fit(
+                mine.state_actions, targets[data.options == p]
+            )
+        return self.values(data.next_states)
+
+    def values(self, states: np.ndarray) -> np.ndarray:
+        z = np.hstack([states, np.zeros_like(states)])
+        return np.max([q.predict(z) for q in self.q_options.values()], axis=0)
+
+    def improve(self, data: Transitions) -> None:
+        pass
+
+    def behavior_policy(self, observe: object) -> Policy:
+        raise NotImplementedError
+
+    def greedy_policy(self, observe: object) -> Policy:
+        raise NotImplementedError
+
+
+def test_per_option_value_functions_on_a_semi_mdp() -> None:
+    """States 0, 1 -> terminal 2. Option 0: one step to s + 1, r = -1. Option 1 at state 0:
+    r = -0.5 over d = 3 steps to state 1. Exact: V(1) = -1, Q^0(0) = -1 + g V(1),
+    Q^1(0) = -0.5 + g^3 V(1)."""
+    g = 0.9
+    data = Transitions(
+        np.array([[0.0], [1.0], [0.0]]), np.zeros((3, 1)), np.array([-1.0, -1.0, -0.5]),
+        np.array([[1.0], [2.0], [1.0]]), np.array([1, 1, 3]), np.array([False, True, False]),
+        np.array([0, 0, 1]),
+    )
+    learner = PerOptionFqi(2, g)
+    learner.add(data)
+    learner.fit()
+    q0 = learner.q_options[0].predict(np.array([[0.0, 0.0], [1.0, 0.0]]))
+    q1 = learner.q_options[1].predict(np.array([[0.0, 0.0]]))
+    np.testing.assert_allclose(q0, [-1.0 - g, -1.0], rtol=1e-14)
+    np.testing.assert_allclose(q1, [-0.5 - g**3], rtol=1e-14)
+    np.testing.assert_allclose(learner.values(np.array([[0.0]])), [-0.5 - g**3], rtol=1e-14)
