@@ -29,7 +29,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError, ShapeError, UnknownNameError
 from ocskills.core.seeding import SeedLike
-from ocskills.core.shapes import check_array, check_bounds
+from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 from ocskills.learn.regression.base import Predictor, Regressor
 from ocskills.learn.regression.lwr import LwrIndex, metric_bandwidth, neighbour_weights
@@ -105,8 +105,8 @@ class AwrFqi(FittedQIteration):
         iterations: int = 50,
         seed: SeedLike = None,
     ) -> None:
-        lo, hi = check_bounds("action", lower, upper)
-        super().__init__(n_s, lo.shape[0], gamma, iterations, seed)
+        super().__init__(n_s, lower, upper, gamma, iterations, seed)
+        lo, hi = self.lower, self.upper
         if value_targets not in VALUE_TARGETS:
             raise UnknownNameError("value target", value_targets, VALUE_TARGETS)
         if variance_center not in VARIANCE_CENTERS:
@@ -114,7 +114,6 @@ class AwrFqi(FittedQIteration):
         advantage_weights(np.zeros(1), np.zeros(1), np.ones(1), tau)  # validates tau
         if not (np.isfinite(alpha0) and alpha0 >= 0):
             raise ConfigError(f"alpha0 must be >= 0, got {alpha0}")
-        self.lower, self.upper = lo, hi
         self.state_bandwidth = metric_bandwidth(state_metric, n_s)
         self.q_regressor, self.v_regressor = q_regressor, v_regressor
         self.tau = float(tau)
@@ -184,16 +183,9 @@ class AwrFqi(FittedQIteration):
             self.policy_model.sigma_init, self.alpha0, self.neighbours,
         )
 
-    def _policy(self, observe: Observation, explore: bool) -> GaussianPolicy:
+    def policy(self, observe: Observation, explore: bool) -> GaussianPolicy:
+        """``N(mu(s), sigma^2(s))`` of eq. (4.17) if ``explore``, else ``mu(s)``."""
         model = self.policy_model
         return GaussianPolicy(
             model.mean, model.std, observe, self.lower, self.upper, self.rng, explore
         )
-
-    def behavior_policy(self, observe: Observation) -> GaussianPolicy:
-        """``N(mu(s), sigma^2(s))`` of eq. (4.17)."""
-        return self._policy(observe, True)
-
-    def greedy_policy(self, observe: Observation) -> GaussianPolicy:
-        """``mu(s)``."""
-        return self._policy(observe, False)

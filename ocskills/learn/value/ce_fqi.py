@@ -16,7 +16,6 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike
-from ocskills.core.shapes import check_bounds
 from ocskills.core.types import FloatArray
 from ocskills.learn.regression.base import Predictor, Regressor
 from ocskills.learn.regression.extra_trees import ExtraTreesRegression
@@ -68,16 +67,14 @@ class GreedyFqi(FittedQIteration):
         iterations: int = 50,
         seed: SeedLike = None,
     ) -> None:
-        lo, hi = check_bounds("action", lower, upper)
-        if greedy.n_a != lo.shape[0]:
+        super().__init__(n_s, lower, upper, gamma, iterations, seed)
+        if greedy.n_a != self.lower.shape[0]:
             raise ConfigError(
                 f"greedy operator works on {greedy.n_a}-D actions, the bounds are "
-                f"{lo.shape[0]}-D"
+                f"{self.lower.shape[0]}-D"
             )
         if not (np.isfinite(exploration_std) and exploration_std >= 0):
             raise ConfigError(f"exploration_std must be >= 0, got {exploration_std}")
-        super().__init__(n_s, lo.shape[0], gamma, iterations, seed)
-        self.lower, self.upper = lo, hi
         self.regressor = regressor
         self.greedy = greedy
         self.exploration_std = float(exploration_std)
@@ -95,20 +92,13 @@ class GreedyFqi(FittedQIteration):
         """``argmax_a Q(s, a)`` for observations (N, n_s)."""
         return self.greedy.maximize(self.q, states, self.rng).actions
 
-    def _policy(self, observe: Observation, explore: bool) -> GaussianPolicy:
+    def policy(self, observe: Observation, explore: bool) -> GaussianPolicy:
+        """The greedy action, plus ``N(0, exploration_std^2)`` if ``explore``."""
         std = np.full(self.lower.shape[0], self.exploration_std)
         return GaussianPolicy(
             self.greedy_actions, lambda s: np.broadcast_to(std, (s.shape[0], std.shape[0])),
             observe, self.lower, self.upper, self.rng, explore,
         )
-
-    def behavior_policy(self, observe: Observation) -> GaussianPolicy:
-        """Greedy action plus ``N(0, exploration_std^2)``."""
-        return self._policy(observe, True)
-
-    def greedy_policy(self, observe: Observation) -> GaussianPolicy:
-        """The greedy action."""
-        return self._policy(observe, False)
 
 
 def ce_fqi(

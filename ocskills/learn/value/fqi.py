@@ -14,7 +14,9 @@ owns the loops; a learner overrides only
   ``V_{k+1}(s'_i)`` (greedy operator for the CE methods, advantage-weighted regression for
   AWR / LAWER); a learner with one Q per option (ch. 7) fits them here from ``data.options``;
 - :meth:`~FittedQIteration.improve` - the policy after the ``L`` iterations;
-- :meth:`~FittedQIteration.behavior_policy` / :meth:`~FittedQIteration.greedy_policy`;
+- :meth:`~FittedQIteration.policy` - the exploring (data collection) or the exploration-free
+  (evaluation) policy, :meth:`~FittedQIteration.behavior_policy` /
+  :meth:`~FittedQIteration.greedy_policy`;
 - optionally :meth:`~FittedQIteration.start` (before the first iteration) and
   :meth:`~FittedQIteration.forget` (after new data arrived).
 
@@ -28,13 +30,14 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Policy
 from ocskills.core.seeding import SeedLike, make_rng
-from ocskills.core.shapes import check_array
+from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
 from ocskills.learn.value.collect import (
     Observation,
@@ -118,8 +121,10 @@ class FittedQIteration(ABC):
 
     Parameters
     ----------
-    n_s, n_a : int
-        Observation and action dimensions.
+    n_s : int
+        Observation dimension.
+    lower, upper : array_like, shape (n_a,)
+        Action bounds.
     gamma : float
         Discount per control step.
     iterations : int
@@ -129,13 +134,20 @@ class FittedQIteration(ABC):
     """
 
     def __init__(
-        self, n_s: int, n_a: int, gamma: float = 0.99, iterations: int = 50, seed: SeedLike = None
+        self,
+        n_s: int,
+        lower: Any,
+        upper: Any,
+        gamma: float = 0.99,
+        iterations: int = 50,
+        seed: SeedLike = None,
     ) -> None:
         if iterations < 1:
             raise ConfigError(f"FQI needs iterations L >= 1, got {iterations}")
+        self.lower, self.upper = check_bounds("action", lower, upper)
         self.gamma = check_gamma(gamma)
         self.iterations = int(iterations)
-        self.history = History(n_s, n_a)
+        self.history = History(n_s, self.lower.shape[0])
         self.rng = make_rng(seed)
 
     # -- hooks -----------------------------------------------------------------------------
@@ -151,12 +163,16 @@ class FittedQIteration(ABC):
         """Build the policy from the last fit."""
 
     @abstractmethod
+    def policy(self, observe: Observation, explore: bool) -> Policy:
+        """The policy on observations ``observe(x)``, exploring or not."""
+
     def behavior_policy(self, observe: Observation) -> Policy:
         """The exploring policy of data collection."""
+        return self.policy(observe, True)
 
-    @abstractmethod
     def greedy_policy(self, observe: Observation) -> Policy:
         """The exploration-free policy."""
+        return self.policy(observe, False)
 
     def forget(self) -> None:  # noqa: B027 (optional hook)
         """Remove transitions from the history after collection (default: keep all)."""

@@ -99,7 +99,7 @@ class PerOptionFqi(FittedQIteration):
     """A learner with one tabular Q^p per option and V = max_p Q^p (the design of ch. 7)."""
 
     def __init__(self, n_options: int, gamma: float) -> None:
-        super().__init__(1, 1, gamma, iterations=300, seed=0)
+        super().__init__(1, [0.0], [0.0], gamma, iterations=300, seed=0)
         self.n_options = n_options
         self.q_options: dict[int, TablePredictor] = {}
 
@@ -118,10 +118,7 @@ class PerOptionFqi(FittedQIteration):
     def improve(self, data: Transitions) -> None:
         pass
 
-    def behavior_policy(self, observe: object) -> Policy:
-        raise NotImplementedError
-
-    def greedy_policy(self, observe: object) -> Policy:
+    def policy(self, observe: object, explore: bool) -> Policy:
         raise NotImplementedError
 
 
