@@ -53,6 +53,7 @@ def episode_transitions(
     rng: np.random.Generator,
     observe: Observation = identity,
     n_steps: int | None = None,
+    backend: str = "symbolic",
 ) -> tuple[Transitions, float]:
     """Run one episode and return its transitions and its return ``sum_t r_t``.
 
@@ -68,8 +69,10 @@ def episode_transitions(
         State -> observation map.
     n_steps : int, optional
         Episode length (default the task's horizon).
+    backend : {"symbolic", "mujoco"}
+        Where the episode runs (``"mujoco"``: the rigid-body tasks' MuJoCo twin).
     """
-    traj = rollout(task, policy, rng, n_steps=n_steps).trajectory
+    traj = rollout(task, policy, rng, backend=backend, n_steps=n_steps).trajectory
     states = observe(traj.states)
     terminals = np.zeros(traj.n_steps, dtype=bool)
     if traj.terminated and traj.n_steps > 0:

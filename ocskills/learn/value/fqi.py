@@ -201,11 +201,18 @@ class FittedQIteration(ABC):
         return FitResult(data.n, self.iterations, targets, next_values)
 
     def evaluate(
-        self, task: EpisodicTask, observe: Observation = identity, n_steps: int | None = None
+        self,
+        task: EpisodicTask,
+        observe: Observation = identity,
+        n_steps: int | None = None,
+        backend: str = "symbolic",
     ) -> tuple[float, FloatArray]:
-        """Return and actions (T, n_a) of the greedy policy from the task's fixed start."""
+        """Return and actions (T, n_a) of the greedy policy from the task's fixed start.
+
+        ``backend="mujoco"`` runs it on the task's MuJoCo twin (rigid-body tasks).
+        """
         data, ret = episode_transitions(
-            task, self.greedy_policy(observe), make_rng(0), observe, n_steps
+            task, self.greedy_policy(observe), make_rng(0), observe, n_steps, backend
         )
         return ret, data.actions
 

@@ -8,8 +8,8 @@ from value_lq_task import LqTask
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Policy
-from ocskills.learn.value import Lawer, ce_tree
-from ocskills.tasks import rollout
+from ocskills.learn.value import Lawer, WrappedAngles, ce_tree
+from ocskills.tasks import make_task, rollout
 
 
 def optimal_return(task: LqTask) -> float:
@@ -58,3 +58,16 @@ def test_learn_rejects_a_task_with_other_actions() -> None:
     lawer = Lawer(1, [-2.0, -2.0], [2.0, 2.0], D=[20.0], D_A=[2.0, 2.0])
     with pytest.raises(ConfigError, match="1-D actions"):
         lawer.learn(LqTask(), cycles=1, n_fixed=1, n_random=0)
+
+
+def test_lawer_policy_runs_on_the_model_and_in_mujoco() -> None:
+    task = make_task("pendulum-swingup")
+    lo, hi = task.control_bounds
+    lawer = Lawer(2, lo, hi, D=[30.0, 3.0], D_A=[2.0], tau=2.0, iterations=5, seed=0)
+    lawer.learn(task, cycles=1, n_fixed=1, n_random=1, observe=WrappedAngles(1), n_steps=40)
+    model, u_model = lawer.evaluate(task, WrappedAngles(1), n_steps=40)
+    sim, u_sim = lawer.evaluate(task, WrappedAngles(1), n_steps=40, backend="mujoco")
+    # same greedy policy, 2 s of swinging: the MuJoCo twin integrates the same RK4 model
+    # (measured: 5e-16 relative); 1e-9 leaves room for round-off growing along the swing
+    assert u_sim.shape == u_model.shape == (40, 1)
+    assert abs(sim - model) < 1e-9 * abs(model)
