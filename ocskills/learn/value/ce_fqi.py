@@ -88,16 +88,24 @@ class GreedyFqi(FittedQIteration):
     def improve(self, data: Transitions) -> None:
         """Nothing to build: the policy queries the greedy operator on the last ``Q``."""
 
-    def greedy_actions(self, states: FloatArray) -> FloatArray:
-        """``argmax_a Q(s, a)`` for observations (N, n_s)."""
-        return self.greedy.maximize(self.q, states, self.rng).actions
+    def greedy_actions(
+        self, states: FloatArray, rng: np.random.Generator | None = None
+    ) -> FloatArray:
+        """``argmax_a Q(s, a)`` for observations (N, n_s) (CE draws from ``rng``)."""
+        return self.greedy.maximize(self.q, states, self.rng if rng is None else rng).actions
 
     def policy(self, observe: Observation, explore: bool) -> GaussianPolicy:
-        """The greedy action, plus ``N(0, exploration_std^2)`` if ``explore``."""
+        """The greedy action, plus ``N(0, exploration_std^2)`` if ``explore``.
+
+        The exploration-free policy draws its CE samples from its own generator (seed 0), so
+        two such policies act alike on the same states (evaluation on the model and in MuJoCo).
+        """
         std = np.full(self.lower.shape[0], self.exploration_std)
+        rng = self.rng if explore else np.random.default_rng(0)
         return GaussianPolicy(
-            self.greedy_actions, lambda s: np.broadcast_to(std, (s.shape[0], std.shape[0])),
-            observe, self.lower, self.upper, self.rng, explore,
+            lambda s: self.greedy_actions(s, rng),
+            lambda s: np.broadcast_to(std, (s.shape[0], std.shape[0])),
+            observe, self.lower, self.upper, rng, explore,
         )
 
 

@@ -1,0 +1,1 @@
+"""Chapter 4 reproductions: LAWER and the CE-based FQI baselines (pendulum swing-up, ...)."""

@@ -1,0 +1,143 @@
+r"""``ch4-pendulum``: pendulum swing-up (ch. 4.5.1, Figs. 4.1, 4.2a), LAWER vs the CE baselines.
+
+The task of ch. 4.5.1 (``0.5 m l^2 theta_dd = m g sin(theta) + u``, ``|u| <= 5 Nm``,
+dt = 0.05 s, 150 steps, ``c2`` from the budget), ``D = diag(30, 3)``, ``D_A = diag(2)``, per cycle
+5 episodes from the bottom and 5 from random positions, ``gamma = 0.99``, the angle wrapped to
+``(-pi, pi]`` for the learners. After every cycle the exploration-free policy runs from the
+bottom (episodes of ``n_steps`` steps where the budget sets it: the smoke budget's are short).
+Metrics per method ``<m>`` (:mod:`~ocskills.experiments.ch04_lawer.learners`) and
+``swingups_<m>``: the swings of the final greedy trajectory before it reaches the top, counted
+as the reversals of the angular velocity before ``|theta| < 0.3 rad`` first holds (one swing
+back and forth then up counts 1, as the thesis' "1 swing-up"; ``-1`` if it never gets there).
+``mean_return_lawer_tau<tau>`` is the mean greedy return over a whole learning run of LAWER for
+each ``tau`` of the sweep (Fig. 4.2a).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.exceptions import ConfigError
+from ocskills.experiments.ch04_lawer.learners import (
+    check_methods,
+    confidence_interval,
+    learning_run,
+    method_metrics,
+)
+from ocskills.experiments.framework.experiment import Experiment
+from ocskills.experiments.framework.figures import new_figure, save_figure
+from ocskills.experiments.framework.registry import register
+from ocskills.learn.value import WrappedAngles
+from ocskills.tasks import make_task
+from ocskills.tasks.base import rollout
+
+#: Angle below which the pendulum counts as at the top [rad].
+TOP_ANGLE = 0.3
+
+
+def swingups(task: Any, actions: Any) -> float:
+    """Velocity reversals from the bottom before the top is reached (-1: never reached)."""
+    traj = rollout(task, np.asarray(actions, dtype=np.float64), noise=False).trajectory
+    theta = WrappedAngles(1)(traj.states)[:, 0]
+    top = np.flatnonzero(np.abs(theta) < TOP_ANGLE)
+    if top.size == 0:
+        return -1.0
+    vel = traj.states[: top[0] + 1, 1]
+    signs = np.sign(vel[np.abs(vel) > 1e-9])
+    return float(np.count_nonzero(np.diff(signs) != 0))
+
+
+def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
+    """Every method (and the tau sweep of LAWER) for one seed."""
+    task = make_task("pendulum-swingup", c2=float(config["c2"]))
+    obs = WrappedAngles(1)
+    runs = {
+        m: learning_run(m, task, config, seed, obs, float(config["tau"]), mujoco=True)
+        for m in check_methods(config["methods"])
+    }
+    sweep = {
+        f"{tau:g}": learning_run("lawer", task, config, seed, obs, float(tau))["returns"]
+        for tau in config["taus"]
+    }
+    for run in runs.values():
+        run["swingups"] = swingups(task, run["actions"])
+    return {"metrics": {}, "runs": runs, "tau_sweep": sweep, "dt": task.dt}
+
+
+def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
+    """Per-method statistics over the trials (module docstring)."""
+    metrics: dict[str, float] = {}
+    for m in records[0]["runs"]:
+        runs = [r["runs"][m] for r in records]
+        metrics.update(method_metrics(runs, m))
+        metrics[f"swingups_{m}"] = float(np.mean([r["swingups"] for r in runs]))
+    for tau in records[0]["tau_sweep"]:
+        metrics[f"mean_return_lawer_tau{tau}"] = float(
+            np.mean([np.mean(r["tau_sweep"][tau]) for r in records])
+        )
+    return metrics
+
+
+def make_figures(
+    records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
+) -> list[Path]:
+    """Learning curves with 95 % intervals (Fig. 4.1a/b) and greedy torques (Fig. 4.1c/d)."""
+    fig = new_figure(figsize=(11, 4))
+    ax_c, ax_u = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for i, m in enumerate(records[0]["runs"]):
+        curves = np.array([r["runs"][m]["returns"] for r in records])
+        ci = [confidence_interval(curves[:, c].tolist()) for c in range(curves.shape[1])]
+        x = np.arange(1, curves.shape[1] + 1)
+        ax_c.errorbar(x, curves.mean(axis=0), yerr=ci, color=f"C{i}", capsize=2, label=m)
+        u = np.asarray(records[0]["runs"][m]["actions"])[:, 0]
+        ax_u.plot(np.arange(u.size) * records[0]["dt"], u, color=f"C{i}", label=m)
+    ax_c.set_xlabel("data-collection / FQI cycle")
+    ax_c.set_ylabel("greedy return from the bottom")
+    ax_u.set_xlabel("time [s]")
+    ax_u.set_ylabel("torque [Nm]")
+    ax_c.legend(fontsize=8)
+    ax_u.legend(fontsize=8)
+    fig.suptitle("ch4-pendulum: LAWER vs CE-based FQI (mean and 95 % interval over trials)")
+    return [save_figure(fig, out_dir / "ch4_pendulum.png")]
+
+
+def check_config(config: Mapping[str, Any]) -> None:
+    """Methods known, sizes positive, ``c2 >= 0``."""
+    check_methods(config["methods"])
+    for key in ("cycles", "iterations", "n_fixed"):
+        if not isinstance(config[key], int) or config[key] < 1:
+            raise ConfigError(
+                f"ch4-pendulum: {key} must be a positive integer, got {config[key]!r}"
+            )
+    if not isinstance(config["n_random"], int) or config["n_random"] < 0:
+        raise ConfigError(f"ch4-pendulum: n_random must be >= 0, got {config['n_random']!r}")
+    if not float(config["c2"]) >= 0:
+        raise ConfigError(f"ch4-pendulum: c2 must be >= 0, got {config['c2']!r}")
+
+
+_COMMON = {"c2": 0.005, "tau": 2.0, "D": [30.0, 3.0], "D_A": [2.0]}
+register(
+    Experiment(
+        name="ch4-pendulum",
+        description="pendulum swing-up: LAWER vs CE-Tree, CE-Net and CE-LWR (Figs. 4.1, 4.2a)",
+        budgets={
+            "smoke": {"trials": 1, **_COMMON, "methods": ["lawer", "cetree"], "cycles": 2,
+                      "iterations": 3, "n_fixed": 1, "n_random": 1, "n_steps": 30, "taus": []},
+            "default": {"trials": 3, **_COMMON, "methods": list(("lawer", "cetree", "cenet",
+                        "celwr")), "cycles": 8, "iterations": 60, "n_fixed": 5, "n_random": 5,
+                        "taus": [1.0, 4.0]},
+            "paper": {"trials": 10, **_COMMON, "methods": ["lawer", "cetree", "cenet", "celwr"],
+                      "cycles": 30, "iterations": 150, "n_fixed": 5, "n_random": 5,
+                      "taus": [0.5, 1.0, 2.0, 4.0, 8.0]},
+        },
+        run_trial=run_trial,
+        aggregate=aggregate,
+        make_figures=make_figures,
+        thesis_location="ch. 4.5.1, Figs. 4.1 and 4.2a",
+        check_config=check_config,
+    )
+)
