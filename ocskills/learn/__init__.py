@@ -1,4 +1,4 @@
-"""Learning: policy search and model learning.
+"""Learning: policy search, model learning, regression and value-based RL.
 
 Subpackages (imported on demand, none is loaded by ``import ocskills.learn``):
 
@@ -9,4 +9,9 @@ Subpackages (imported on demand, none is loaded by ``import ocskills.learn``):
     roll-outs, the optimization loop, CMA-ES (through pycma) and PI2.
 ``ocskills.learn.model_learning``
     Dynamics model learning (locally weighted regression, thesis ch. 8.2.3).
+``ocskills.learn.regression``
+    Regressors shared by value functions and model learning (LWR, extra-trees, MLP, tables).
+``ocskills.learn.value``
+    Value-based RL for continuous actions (ch. 4): fitted Q-iteration, the CE baselines, AWR and
+    LAWER.
 """
