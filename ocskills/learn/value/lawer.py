@@ -8,7 +8,9 @@ weighted global linear fit in place of the ridge ``sigma I`` of the thesis' foot
 local forgetting (:mod:`~ocskills.learn.value.forgetting`) thins oversampled regions of the
 state-action space after every data collection. The inputs of all fits stay the same during the
 ``L`` iterations of a run, so the neighbour sets of ``(s_i, a_i)`` (Q-kernel) and of ``s_i``,
-``s'_i`` (state kernel) are found once per run; an iteration costs ``O(N k)`` kernel work.
+``s'_i`` (state kernel) are found once per run, and the Q-fit at the data pairs, whose kernel
+weights do not change either, is a precomputed linear map of the targets
+(:mod:`~ocskills.learn.regression.lwr_smoother`).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from ocskills.learn.regression.lwr import (
     with_targets,
 )
 from ocskills.learn.regression.lwr_regression import LwrFunction, LwrRegression
-from ocskills.learn.value.advantages import Neighbours
+from ocskills.learn.regression.lwr_smoother import LwrSmoother, build_smoother, smooth
 from ocskills.learn.value.awr import AwrFqi
 from ocskills.learn.value.forgetting import keep_mask
 from ocskills.learn.value.history import Transitions
@@ -99,7 +101,7 @@ class Lawer(AwrFqi):
         self.forget_radius = float(forget_radius)
         self.lwr_ridge = LwrRegression(d_s).ridge
         self._q_index: LwrIndex | None = None
-        self._q_near: Neighbours | None = None
+        self._q_smoother: LwrSmoother | None = None
 
     def start(self, data: Transitions) -> None:
         """Also index the state-action pairs and find their neighbour sets."""
@@ -107,16 +109,18 @@ class Lawer(AwrFqi):
         h_q = metric_bandwidth(self.q_metric)
         inputs = data.state_actions
         self._q_index = build_index(inputs, np.zeros((data.n, 1)), h_q)
-        self._q_near = neighbour_weights(self._q_index, inputs / h_q, k=self.neighbours)
+        near = neighbour_weights(self._q_index, inputs / h_q, k=self.neighbours)
+        self._q_smoother = build_smoother(self._q_index, inputs, inputs, *near, self.lwr_ridge)
 
     def fit_q(self, data: Transitions, targets: FloatArray) -> FloatArray:
-        """LWR ``Q_{k+1}`` of eq. (4.15) at the data pairs, on the cached neighbour sets."""
-        if self._q_index is None or self._q_near is None:
+        """LWR ``Q_{k+1}`` of eq. (4.15) at the data pairs (precomputed smoother)."""
+        if self._q_index is None or self._q_smoother is None:
             raise ConfigError("Lawer.fit_q needs start(data) first (FittedQIteration.fit)")
-        inputs = data.state_actions
-        index = with_targets(self._q_index, inputs, targets[:, None])
-        self.q = LwrFunction(index, self.neighbours, self.lwr_ridge)
-        return lwr_predict_on(index, inputs, *self._q_near, self.lwr_ridge).value[:, 0]
+        self.q = LwrFunction(
+            with_targets(self._q_index, data.state_actions, targets[:, None]),
+            self.neighbours, self.lwr_ridge,
+        )
+        return smooth(self._q_smoother, targets)
 
     def fit_v(self, data: Transitions, values: FloatArray, weights: FloatArray) -> FloatArray:
         """Weighted LWR ``V_{k+1}`` of eq. (4.16) at ``[s_i; s'_i]``, cached neighbour sets."""

@@ -1,0 +1,100 @@
+r"""LWR at fixed queries as a linear map of the targets (the smoother of a fixed design).
+
+With the inputs, the queries, their neighbour sets and the sample weights fixed, the LWR
+prediction of :mod:`~ocskills.learn.regression.lwr` is linear in the targets ``y``:
+
+.. math:: \hat y(q) = e_0^T G^{-1} \big(X^T W y + \lambda [y_g(q); S_g^T]\big)
+          = c_q^T y_{N(q)} + \lambda a_q^T [y_g(q); S_g^T],
+          \qquad a_q = G^{-1} e_0,\; c_q = W X a_q,
+
+with ``G = X^T W X + lambda I`` (symmetric) and the global linear prior ``y_g``, ``S_g`` of ``y``.
+:func:`build_smoother` solves for ``a_q`` and ``c_q`` once; :func:`smooth` then costs
+``O(Q k)`` plus the prior fit for every new target vector, as in the ``L`` iterations of fitted
+Q-iteration, where only the Bellman targets change.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ocskills.core.exceptions import ConfigError, SolverError
+from ocskills.core.shapes import check_array
+from ocskills.core.types import FloatArray, IntArray
+from ocskills.learn.regression.linear_model import global_linear_fit
+from ocskills.learn.regression.lwr import LwrIndex
+
+
+class LwrSmoother(NamedTuple):
+    """Precomputed LWR predictions at ``Q`` fixed queries (see :func:`build_smoother`).
+
+    Attributes
+    ----------
+    idx : ndarray of int, shape (Q, k)
+        Neighbour indices (``N`` = padding).
+    data_coef : ndarray, shape (Q, k)
+        ``c_q``.
+    prior_coef : ndarray, shape (Q, d + 1)
+        ``lambda a_q``.
+    inputs : ndarray, shape (N, d)
+        Unscaled data inputs (for the prior fit).
+    query : ndarray, shape (Q, d)
+        Unscaled queries.
+    bandwidth : ndarray, shape (d,)
+        ``h``.
+    sample_weights : ndarray, shape (N,) or None
+        Weights of the prior fit.
+    """
+
+    idx: IntArray
+    data_coef: FloatArray
+    prior_coef: FloatArray
+    inputs: FloatArray
+    query: FloatArray
+    bandwidth: FloatArray
+    sample_weights: FloatArray | None
+
+
+def build_smoother(
+    index: LwrIndex,
+    inputs: FloatArray,
+    query: FloatArray,
+    idx: IntArray,
+    weight: FloatArray,
+    ridge: float,
+) -> LwrSmoother:
+    """Precompute :func:`smooth` for the queries (Q, d) with neighbour sets ``idx``, ``weight``.
+
+    ``index`` supplies the scaled inputs and the sample weights (if any); ``inputs`` are the
+    unscaled inputs it was built from.
+    """
+    if not (np.isfinite(ridge) and ridge > 0):
+        raise ConfigError(f"ridge must be a positive finite number, got {ridge}")
+    h = index.bandwidth
+    sq = query / h
+    w = weight if index.sample_weights is None else weight * index.sample_weights[idx]
+    n_q, k = idx.shape
+    d = h.shape[0]
+    X = np.concatenate([np.ones((n_q, k, 1)), index.scaled_inputs[idx] - sq[:, None, :]], axis=2)
+    XtW = X.transpose(0, 2, 1) * w[:, None, :]
+    G = XtW @ X + ridge * np.eye(d + 1)
+    e0 = np.zeros((n_q, d + 1, 1))
+    e0[:, 0, 0] = 1.0
+    try:
+        a = np.linalg.solve(G, e0)[:, :, 0]  # G symmetric: e0^T G^-1 = (G^-1 e0)^T
+    except np.linalg.LinAlgError as exc:
+        raise SolverError("LWR normal equations could not be solved") from exc
+    data_coef = np.einsum("qj,qjk->qk", a, XtW)
+    u = None if index.sample_weights is None else index.sample_weights[:-1]
+    return LwrSmoother(idx, data_coef, ridge * a, inputs, query, h, u)
+
+
+def smooth(smoother: LwrSmoother, targets: FloatArray) -> FloatArray:
+    """LWR predictions (Q,) at the smoother's queries for scalar targets (N,)."""
+    y = check_array("targets", targets, (smoother.inputs.shape[0],))
+    prior = global_linear_fit(smoother.inputs, y[:, None], smoother.sample_weights)
+    y_g = prior(smoother.query)[:, 0]
+    s_g = prior.jacobian[0] * smoother.bandwidth
+    data = np.sum(smoother.data_coef * np.append(y, 0.0)[smoother.idx], axis=1)
+    return np.asarray(data + smoother.prior_coef[:, 0] * y_g + smoother.prior_coef[:, 1:] @ s_g)
