@@ -35,6 +35,14 @@ continuous in the query except where a point enters or leaves the neighbour set;
 is of the order of that point's weight relative to the total (``<= w_min`` at the cut-off, the
 ``k``-th neighbour's weight under the ``k``-nearest truncation).
 
+Weighted fits: with per-sample weights ``u_i >= 0`` (:func:`build_index`'s ``sample_weights``)
+each local fit weighs point ``i`` by ``w_i(q) u_i`` and the prior is the ``u``-weighted global
+fit; this is the weighted regression ``U = diag(w_i(s) u_i)`` of LAWER's value function,
+eq. (4.16). A state-action kernel ``w_i(s) w_i^a(a)`` of eq. (4.15) is the kernel on the joined
+input ``z = [s, a]`` with the block-diagonal metric ``diag(D, D_A)``; the thesis writes its
+kernels as ``exp(-dz^T D dz)`` (no factor 1/2), :func:`metric_bandwidth` converts such a metric
+into the bandwidth used here, ``h = 1 / sqrt(2 diag(D))``.
+
 Defaults: ``w_min = 1e-6``; ``k = max(50, 5 (d + 1))`` (several points per local parameter);
 ``lambda = 1e-3``, small against the weight of a supported query (one point at the query weighs
 1, so the pull towards the prior biases the fit by about ``lambda / sum_i w_i``) and large
@@ -50,31 +58,43 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
+from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.shapes import check_array
-from ocskills.core.types import FloatArray
+from ocskills.core.types import FloatArray, IntArray
+from ocskills.learn.regression.kernels import (
+    check_bandwidth,
+    cutoff_radius,
+    kernel_weights,
+    metric_bandwidth,
+    suggest_bandwidth,
+)
+from ocskills.learn.regression.linear_model import LinearModel, global_linear_fit
+
+__all__ = [
+    "DEFAULT_RIDGE",
+    "DEFAULT_WEIGHT_CUTOFF",
+    "LinearModel",
+    "LwrIndex",
+    "LwrPrediction",
+    "build_index",
+    "check_bandwidth",
+    "cutoff_radius",
+    "default_neighbours",
+    "global_linear_fit",
+    "kernel_weights",
+    "local_linear_fit",
+    "lwr_predict",
+    "lwr_predict_on",
+    "metric_bandwidth",
+    "neighbour_weights",
+    "suggest_bandwidth",
+    "with_targets",
+]
 
 #: Default kernel weight below which a data point is ignored.
 DEFAULT_WEIGHT_CUTOFF = 1e-6
 #: Default ridge ``lambda`` (in units of kernel weight; one point at the query has weight 1).
 DEFAULT_RIDGE = 1e-3
-
-
-class LinearModel(NamedTuple):
-    """Affine model ``y = offset + jacobian @ z``.
-
-    Attributes
-    ----------
-    offset : ndarray, shape (m,)
-    jacobian : ndarray, shape (m, d)
-    """
-
-    offset: FloatArray
-    jacobian: FloatArray
-
-    def __call__(self, z: FloatArray) -> FloatArray:
-        """Evaluate at ``z`` of shape (Q, d); returns (Q, m)."""
-        return self.offset + z @ self.jacobian.T
 
 
 class LwrPrediction(NamedTuple):
@@ -93,81 +113,6 @@ class LwrPrediction(NamedTuple):
     value: FloatArray
     jacobian: FloatArray
     weight_sum: FloatArray
-
-
-def check_bandwidth(bandwidth: Any, d: int) -> FloatArray:
-    """Return the bandwidth as a positive finite vector of shape (d,).
-
-    Raises
-    ------
-    ConfigError
-        If an entry is not positive or not finite.
-    ShapeError
-        If it is neither a scalar nor of shape (d,).
-    """
-    h = np.asarray(bandwidth, dtype=np.float64)
-    if h.ndim == 0:
-        h = np.full(d, float(h))
-    if h.shape != (d,):
-        raise ShapeError("bandwidth", (d,), h.shape)
-    if not np.all(np.isfinite(h) & (h > 0)):
-        raise ConfigError(f"bandwidth entries must be positive and finite, got {h.tolist()}")
-    return h
-
-
-def cutoff_radius(weight_cutoff: float) -> float:
-    """Scaled radius ``r_c = sqrt(-2 ln w_min)``; beyond it kernel weights are below ``w_min``."""
-    if not (0.0 < weight_cutoff < 1.0):
-        raise ConfigError(f"weight_cutoff must lie in (0, 1), got {weight_cutoff}")
-    return float(np.sqrt(-2.0 * np.log(weight_cutoff)))
-
-
-def suggest_bandwidth(inputs: Any, fraction: float = 0.2) -> FloatArray:
-    """A starting bandwidth: ``fraction`` times the per-dimension standard deviation of the data.
-
-    Parameters
-    ----------
-    inputs : array_like, shape (N, d)
-    fraction : float
-        Fraction of the standard deviation; dimensions without spread get bandwidth 1.
-
-    Returns
-    -------
-    ndarray, shape (d,)
-    """
-    z = check_array("inputs", inputs, (None, None))
-    if z.shape[0] == 0 or not fraction > 0:
-        raise ConfigError("suggest_bandwidth needs at least one sample and fraction > 0")
-    std = z.std(axis=0)
-    return np.where(std > 0, fraction * std, 1.0)
-
-
-def global_linear_fit(inputs: FloatArray, targets: FloatArray) -> LinearModel:
-    """Least-squares affine fit ``y = c + J z`` of all data (the LWR prior and fallback).
-
-    Solved through the ``d x d`` normal equations of the centered and standardised inputs, with
-    the minimum-norm (pseudo-inverse) solution where the data are rank deficient: a single
-    sample, or an input that never varies, gets slope 0 in that direction.
-
-    Parameters
-    ----------
-    inputs : ndarray, shape (N, d)
-    targets : ndarray, shape (N, m)
-    """
-    if inputs.shape[0] == 0:
-        raise ConfigError("global_linear_fit needs at least one sample")
-    mean_z, mean_y = inputs.mean(axis=0), targets.mean(axis=0)
-    scale = inputs.std(axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
-    zs = (inputs - mean_z) / scale
-    coef, *_ = np.linalg.lstsq(zs.T @ zs, zs.T @ (targets - mean_y), rcond=1e-12)
-    jac = (coef / scale[:, None]).T
-    return LinearModel(offset=mean_y - jac @ mean_z, jacobian=jac)
-
-
-def kernel_weights(sq_dist: FloatArray) -> FloatArray:
-    r"""Gaussian kernel ``w = exp(-d^2 / 2)`` of squared scaled distances (inf -> 0)."""
-    return np.exp(-0.5 * sq_dist)
 
 
 def local_linear_fit(
@@ -240,6 +185,8 @@ class LwrIndex(NamedTuple):
         ``h``, in input units.
     prior : LinearModel
         Global linear fit in the unscaled inputs.
+    sample_weights : ndarray, shape (N + 1,) or None
+        Per-sample weights ``u_i`` with one padding row (``None``: all 1).
     """
 
     tree: cKDTree
@@ -247,6 +194,7 @@ class LwrIndex(NamedTuple):
     targets: FloatArray
     bandwidth: FloatArray
     prior: LinearModel
+    sample_weights: FloatArray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -254,7 +202,9 @@ class LwrIndex(NamedTuple):
         return int(self.scaled_inputs.shape[0] - 1)
 
 
-def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
+def build_index(
+    inputs: Any, targets: Any, bandwidth: Any, sample_weights: Any = None
+) -> LwrIndex:
     """Scale the data, build the KD-tree and the global linear prior.
 
     Parameters
@@ -265,11 +215,13 @@ def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
         Targets ``y_i`` (for dynamics ``x_dot_i``).
     bandwidth : float or array_like, shape (d,)
         Kernel bandwidth ``h`` per input dimension (input units).
+    sample_weights : array_like, shape (N,), optional
+        Per-sample weights ``u_i >= 0`` (not all 0) of a weighted fit (module docstring).
 
     Raises
     ------
     ConfigError
-        No data, or an invalid bandwidth.
+        No data, an invalid bandwidth, or negative / all-zero sample weights.
     ShapeError, NonFiniteError
         Malformed or non-finite data.
     """
@@ -281,12 +233,78 @@ def build_index(inputs: Any, targets: Any, bandwidth: Any) -> LwrIndex:
     s = z / h
     pad_s = np.vstack([s, np.zeros((1, s.shape[1]))])
     pad_y = np.vstack([y, np.zeros((1, y.shape[1]))])
-    return LwrIndex(cKDTree(s), pad_s, pad_y, h, global_linear_fit(z, y))
+    if sample_weights is None:
+        return LwrIndex(cKDTree(s), pad_s, pad_y, h, global_linear_fit(z, y))
+    u = check_array("sample_weights", sample_weights, (z.shape[0],))
+    if np.any(u < 0) or not np.sum(u) > 0:
+        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    prior = global_linear_fit(z, y, u)
+    return LwrIndex(cKDTree(s), pad_s, pad_y, h, prior, np.append(u, 0.0))
+
+
+def with_targets(
+    index: LwrIndex, inputs: FloatArray, targets: FloatArray, sample_weights: Any = None
+) -> LwrIndex:
+    """The same inputs and KD-tree with new targets (N, m) and sample weights (N,) or ``None``.
+
+    ``inputs`` (N, d) must be the unscaled inputs the index was built from (for the prior).
+    """
+    y = check_array("targets", targets, (index.n_samples, None))
+    pad_y = np.vstack([y, np.zeros((1, y.shape[1]))])
+    if sample_weights is None:
+        return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y),
+                              sample_weights=None)
+    u = check_array("sample_weights", sample_weights, (index.n_samples,))
+    if np.any(u < 0) or not np.sum(u) > 0:
+        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y, u),
+                          sample_weights=np.append(u, 0.0))
 
 
 def default_neighbours(d: int) -> int:
     """Default ``k``: ``max(50, 5 (d + 1))``, several times the ``d + 1`` local parameters."""
     return max(50, 5 * (d + 1))
+
+
+def neighbour_weights(
+    index: LwrIndex,
+    scaled_query: FloatArray,
+    *,
+    k: int | None = None,
+    weight_cutoff: float = DEFAULT_WEIGHT_CUTOFF,
+) -> tuple[IntArray, FloatArray]:
+    """The ``k`` nearest data points of each query within the kernel cut-off, and their weights.
+
+    Parameters
+    ----------
+    index : LwrIndex
+        From :func:`build_index`.
+    scaled_query : ndarray, shape (Q, d)
+        Queries in scaled coordinates ``q / h``.
+    k : int, optional
+        Neighbours per query (default :func:`default_neighbours`; capped at ``N``).
+    weight_cutoff : float
+        Kernel weight ``w_min`` below which points are left out.
+
+    Returns
+    -------
+    idx : ndarray of int, shape (Q, k)
+        Data indices; missing neighbours point to the padding row ``N``.
+    weight : ndarray, shape (Q, k)
+        Kernel weights ``exp(-|s_i - s_q|^2 / 2)`` (0 for padding); no sample weights.
+    """
+    n = index.n_samples
+    k_eff = default_neighbours(index.bandwidth.shape[0]) if k is None else int(k)
+    if k_eff < 1:
+        raise ConfigError(f"number of neighbours k must be >= 1, got {k}")
+    k_eff = min(k_eff, n)
+    n_q = scaled_query.shape[0]
+    dist, idx = index.tree.query(
+        scaled_query, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff)
+    )
+    dist = np.asarray(dist, dtype=np.float64).reshape(n_q, k_eff)
+    idx = np.asarray(idx, dtype=np.int64).reshape(n_q, k_eff)  # missing: idx == n
+    return idx, kernel_weights(dist**2)
 
 
 def lwr_predict(
@@ -319,16 +337,35 @@ def lwr_predict(
     """
     h = index.bandwidth
     q = check_array("query", query, (None, h.shape[0]))
-    n = index.n_samples
-    k_eff = default_neighbours(h.shape[0]) if k is None else int(k)
-    if k_eff < 1:
-        raise ConfigError(f"number of neighbours k must be >= 1, got {k}")
-    k_eff = min(k_eff, n)
+    idx, w = neighbour_weights(index, q / h, k=k, weight_cutoff=weight_cutoff)
+    return lwr_predict_on(index, q, idx, w, ridge)
+
+
+def lwr_predict_on(
+    index: LwrIndex, query: FloatArray, idx: IntArray, weight: FloatArray, ridge: float
+) -> LwrPrediction:
+    """:func:`lwr_predict` on given neighbour sets (from :func:`neighbour_weights`).
+
+    The neighbour sets depend only on the inputs, the bandwidth and the queries, so a caller
+    that refits new targets or sample weights on the same inputs (fitted Q-iteration) finds them
+    once; ``index`` may then be the same index with other ``targets``, ``prior`` and
+    ``sample_weights`` (``LwrIndex._replace``).
+
+    Parameters
+    ----------
+    index : LwrIndex
+        Data.
+    query : ndarray, shape (Q, d)
+        Query inputs (unscaled).
+    idx, weight : ndarray, shape (Q, k)
+        Neighbour indices and kernel weights (without sample weights).
+    ridge : float
+        Ridge ``lambda``.
+    """
+    h = index.bandwidth
+    q = query
     sq = q / h
-    dist, idx = index.tree.query(sq, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff))
-    dist = np.asarray(dist, dtype=np.float64).reshape(q.shape[0], k_eff)
-    idx = np.asarray(idx).reshape(q.shape[0], k_eff)  # missing neighbours have idx == n
-    w = kernel_weights(dist**2)
+    w = weight if index.sample_weights is None else weight * index.sample_weights[idx]
     prior_slope = index.prior.jacobian * h  # dy/ds = dy/dz diag(h)
     value, slope = local_linear_fit(
         sq, index.scaled_inputs[idx], index.targets[idx], w, index.prior(q), prior_slope, ridge
