@@ -116,12 +116,11 @@ def test_experiment_schema_must_cover_and_accept_its_budgets() -> None:
         Experiment("s-bad", "bad", budgets, _trial, _aggregate, schema={"n": Count(3, 4)})
 
 
-def test_every_builtin_experiment_but_the_demo_declares_a_schema() -> None:
-    """The demo's check_config belongs to its own layer (issue 9 is split across branches)."""
+def test_every_builtin_experiment_declares_a_schema() -> None:
     builtin = [e for e in all_experiments() if e.run_trial.__module__.startswith("ocskills.")]
-    assert len(builtin) >= 5
+    assert len(builtin) >= 6
     missing = {e.name for e in builtin if e.schema is None}
-    assert missing <= {"demo"}, missing
+    assert not missing, missing
 
 
 # --- each defect of issue 9 as the user meets it ----------------------------------------------

@@ -12,6 +12,7 @@ from ocskills.experiments import run_experiment
 from ocskills.experiments.ch04_lawer.learners import confidence_interval, jerk
 from ocskills.experiments.ch04_lawer.pendulum import check_config, swingups
 from ocskills.experiments.framework.registry import get_experiment
+from ocskills.experiments.framework.schema import check_schema
 from ocskills.tasks import make_task
 
 
@@ -52,5 +53,9 @@ def test_bad_options() -> None:
     config = dict(get_experiment("ch4-pendulum").budgets["smoke"])
     with pytest.raises(UnknownNameError, match="method"):
         check_config({**config, "methods": ["lawer", "dqn"]})
+    with pytest.raises(ConfigError, match="methods must not repeat"):
+        check_config({**config, "methods": ["lawer", "lawer"]})
+    schema = get_experiment("ch4-pendulum").schema
+    assert schema is not None
     with pytest.raises(ConfigError, match="cycles"):
-        check_config({**config, "cycles": 0})
+        check_schema(schema, {**config, "cycles": 0})

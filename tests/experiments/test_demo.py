@@ -38,10 +38,10 @@ def test_demo_smoke_metrics_and_backends_agree(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("key", "value", "match"), [
-    ("push", -1.0, "push must be a finite number"),
+    ("push", -1.0, "push must be a positive number <= 100"),
     ("duration", 0.2, "too short for a first phase"),
     ("plan_dt", 0.015, "multiple of dt"),
-    ("filmstrip_times", [], "non-empty list"),
+    ("filmstrip_times", [], r"filmstrip_times must be a list of 1\.\.50 items"),
     ("filmstrip_times", [0.0, 9.0], r"lie in \[0, duration"),
     ("eval_rollouts", 0, r"eval_rollouts must be an integer in \[1, 1000\]"),
     ("push_model", "physical", "push model"),

@@ -23,6 +23,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.experiments.ch04_lawer.learners import (
+    METHODS,
     check_methods,
     confidence_interval,
     learning_run,
@@ -31,6 +32,7 @@ from ocskills.experiments.ch04_lawer.learners import (
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
 from ocskills.learn.value import WrappedAngles
 from ocskills.tasks import make_task
 from ocskills.tasks.base import rollout
@@ -105,18 +107,26 @@ def make_figures(
     return [save_figure(fig, out_dir / "ch4_pendulum.png")]
 
 
+SCHEMA: Schema = {
+    "c2": Number(minimum=0.0, maximum=1e3),  # control-cost weight of the reward
+    "tau": Number(positive=True, maximum=1e3),
+    "D": ListOf(Number(positive=True), min_len=2, max_len=2),  # state kernel (angle, velocity)
+    "D_A": ListOf(Number(positive=True), min_len=1, max_len=1),  # action kernel
+    "methods": ListOf(Choice(METHODS), min_len=1, max_len=len(METHODS)),
+    "cycles": Count(1, 10_000),
+    "iterations": Count(1, 10_000),
+    "n_fixed": Count(1, 1000),
+    "n_random": Count(0, 1000),
+    "n_steps": Count(1, 100_000),
+    "taus": ListOf(Number(positive=True, maximum=1e3), max_len=20),
+}
+
+
 def check_config(config: Mapping[str, Any]) -> None:
-    """Methods known, sizes positive, ``c2 >= 0``."""
-    check_methods(config["methods"])
-    for key in ("cycles", "iterations", "n_fixed"):
-        if not isinstance(config[key], int) or config[key] < 1:
-            raise ConfigError(
-                f"ch4-pendulum: {key} must be a positive integer, got {config[key]!r}"
-            )
-    if not isinstance(config["n_random"], int) or config["n_random"] < 0:
-        raise ConfigError(f"ch4-pendulum: n_random must be >= 0, got {config['n_random']!r}")
-    if not float(config["c2"]) >= 0:
-        raise ConfigError(f"ch4-pendulum: c2 must be >= 0, got {config['c2']!r}")
+    """Each method at most once (the values themselves are checked by :data:`SCHEMA`)."""
+    methods = check_methods(config["methods"])
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"ch4-pendulum: methods must not repeat, got {methods}")
 
 
 _COMMON = {"c2": 0.005, "tau": 2.0, "D": [30.0, 3.0], "D_A": [2.0]}
@@ -139,5 +149,6 @@ register(
         make_figures=make_figures,
         thesis_location="ch. 4.5.1, Figs. 4.1 and 4.2a",
         check_config=check_config,
+        schema=SCHEMA,
     )
 )

@@ -36,14 +36,21 @@ from ocskills.core.seeding import spawn_seeds
 from ocskills.experiments.ch08_pmp.balance4.learning import evaluate_policy, learn_pmp
 from ocskills.experiments.ch08_pmp.balance4.policies import (
     balance4_pmp_bounds,
-    check_name,
     make_balance_task,
 )
 from ocskills.experiments.demo.baselines import hold_ratio, lqr_policy, plain_aico_policy
 from ocskills.experiments.demo.figures import make_figures
-from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.schema import (
+    Choice,
+    Count,
+    Flag,
+    ListOf,
+    Nullable,
+    Number,
+    Schema,
+)
 from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS, Balance4Push
 
 #: Controllers in the order of the tables and figures.
@@ -104,48 +111,39 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     return metrics
 
 
-def _positive(config: Mapping[str, Any], key: str, upper: float) -> float:
-    value = config.get(key)
-    if (isinstance(value, bool) or not isinstance(value, int | float)
-            or not np.isfinite(value) or not 0.0 < value <= upper):
-        raise ConfigError(f"{key} must be a finite number in (0, {upper:g}], got {value!r}")
-    return float(value)
-
-
-def _count(config: Mapping[str, Any], key: str, lower: int, upper: int) -> int:
-    value = config.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or not lower <= value <= upper:
-        raise ConfigError(f"{key} must be an integer in [{lower}, {upper}], got {value!r}")
-    return value
+SCHEMA: Schema = {
+    "push_model": Choice(SCALAR_PUSH_MODELS, kind="push model"),
+    "push": Number(positive=True, maximum=100.0),  # [N s]
+    "duration": Number(positive=True, maximum=20.0),  # [s]
+    "dt": Number(positive=True, maximum=0.1),  # [s]
+    "plan_dt": Number(positive=True, maximum=0.5),  # [s]
+    "noise_std": Number(positive=True, maximum=100.0),  # [Nm]
+    "aico_joint_limits": Flag(),
+    "pmp_running_state_cost": Flag(),
+    "aico_iterations": Count(1, 1000),
+    "aico_max_iter": Count(1, 1000),
+    "pmp_iterations": Count(1, 1000),
+    "pmp_popsize": Nullable(Count(2, 1000)),
+    "rollouts_per_eval": Count(1, 100),
+    "eval_rollouts": Count(1, 1000),
+    "filmstrip_times": ListOf(Number(minimum=0.0), min_len=1, max_len=50),  # [s]
+}
 
 
 def check_config(config: Mapping[str, Any]) -> None:
-    """Refuse, before any work, budget values the demo cannot run (names, ranges, lists)."""
-    check_name("push model", config.get("push_model"), SCALAR_PUSH_MODELS)
-    _positive(config, "push", 100.0)  # [N s]
-    duration = _positive(config, "duration", 20.0)  # [s]
-    dt = _positive(config, "dt", 0.1)  # [s]
-    plan_dt = _positive(config, "plan_dt", 0.5)  # [s]
-    _positive(config, "noise_std", 100.0)  # [Nm]
-    for flag in ("aico_joint_limits", "pmp_running_state_cost"):
-        config_flag(config, flag, True)
+    """Refuse, before any work, budget values the demo cannot run together.
+
+    The values themselves are checked by :data:`SCHEMA`; here what ties them together.
+    """
+    duration, dt, plan_dt = (float(config[k]) for k in ("duration", "dt", "plan_dt"))
     hold_ratio(plan_dt, dt)
     balance4_pmp_bounds(duration, plan_dt)  # room for the PMP's first phase (Table 8.7)
     if config.get("trials", 1) != 1:
         raise ConfigError(f"the demo runs one trial, got trials = {config.get('trials')!r}")
-    for key, upper in (("aico_iterations", 1000), ("aico_max_iter", 1000),
-                       ("pmp_iterations", 1000), ("rollouts_per_eval", 100),
-                       ("eval_rollouts", 1000)):
-        _count(config, key, 1, upper)
-    if config.get("pmp_popsize") is not None:
-        _count(config, "pmp_popsize", 2, 1000)
-    frames = config.get("filmstrip_times")
-    if not isinstance(frames, list) or not frames:
-        raise ConfigError(f"filmstrip_times must be a non-empty list of times [s], got {frames!r}")
-    for t in frames:
-        if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 <= t <= duration:
-            raise ConfigError(f"filmstrip_times must lie in [0, duration = {duration:g}] s, "
-                              f"got {t!r}")
+    late = [t for t in config["filmstrip_times"] if t > duration]
+    if late:
+        raise ConfigError(f"filmstrip_times must lie in [0, duration = {duration:g}] s, "
+                          f"got {late[0]!r}")
 
 
 _COMMON = {"trials": 1, "push_model": "shoulder", "push": 18.0, "noise_std": 10.0, "dt": 0.01,
@@ -180,5 +178,6 @@ register(
         },
         thesis_location="ch. 8.2, 8.3.2 (eqs. (8.4), (8.6), Tables 8.6, 8.7)",
         check_config=check_config,
+        schema=SCHEMA,
     )
 )

@@ -10,9 +10,9 @@ Experiments register themselves when their module is imported, either with the d
     register(Experiment(name="other-exp", ...))
 
 Built-in experiments live in the chapter packages of :mod:`ocskills.experiments`; the modules
-listed in :data:`BUILTIN_MODULES` are imported the first time the registry is queried. Experiments
-outside the
-package are made known with :func:`load_plugin` (``ocskills --plugin MODULE_OR_FILE``).
+listed in :data:`BUILTIN_MODULES` are imported the first time the registry is queried.
+Experiments outside the package are made known with :func:`load_plugin` (``ocskills --plugin
+MODULE_OR_FILE``).
 """
 
 from __future__ import annotations
