@@ -14,6 +14,7 @@ then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2).
 
 from __future__ import annotations
 
+import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -286,7 +287,9 @@ class GraphAgent:
             propagate_experience(g, e, self.config.prediction)
         self._dirty = self._dirty or surprise or not g.visited[e]
 
-    def _take_edge(self, i: int, e: int, x: FloatArray) -> tuple[int, FloatArray, Traversal]:
+    def _take_edge(
+        self, i: int, e: int, x: FloatArray, max_steps: int
+    ) -> tuple[int, FloatArray, Traversal]:
         g = self.graph
         j = int(g.dst[e])
         plan = self.controller.plan(x, g.states[j])
@@ -294,13 +297,15 @@ class GraphAgent:
             g.delete_edge(e)
             self._dirty = True
             return i, x, Traversal(x, 0.0, 0.0, False)
-        trav = self._interact(x, plan.controls)
+        trav = self._interact(x, plan.controls[:max_steps])
         if trav.terminated:
             self._record(i, GOAL, trav)
             return GOAL, trav.final_state, trav
         if g.distance(trav.final_state, g.states[j]) <= self.config.arrival_tolerance:
             self._record(i, j, trav)
             return j, trav.final_state, trav
+        if plan.n_steps > max_steps:  # cut by the horizon: no verdict on the edge
+            return i, trav.final_state, trav
         g.delete_edge(e)  # the local controller could not complete the connection
         self._dirty = True
         k = self._arrive(trav.final_state)
@@ -308,10 +313,12 @@ class GraphAgent:
             self._record(i, k, trav)
         return k, trav.final_state, trav
 
-    def _take_exit(self, c: int, x: FloatArray) -> tuple[int, FloatArray, Traversal]:
+    def _take_exit(
+        self, c: int, x: FloatArray, max_steps: int
+    ) -> tuple[int, FloatArray, Traversal]:
         cand = self.queue.pop(int(self._exits[c]))
         self._dirty = True
-        trav = self._interact(x, cand.controls)
+        trav = self._interact(x, cand.controls[:max_steps])
         if trav.terminated:
             self._record(cand.parent, GOAL, trav)
             return GOAL, trav.final_state, trav
@@ -321,30 +328,45 @@ class GraphAgent:
         self._visit(k)
         return k, trav.final_state, trav
 
-    def _choose(self, i: int) -> int:
+    def _choose(self, i: int, greedy: bool) -> int:
         vals = self.plan()
+        if greedy:
+            assert self._real is not None
+            return int(self._real.action[i])
         if self.phase == "refine" and self.rng.random() < self.config.epsilon:
             out = self.graph.out_edges(i)
             if out:
                 return int(out[self.rng.integers(len(out))])
         return int(vals.action[i])
 
-    def run_episode(self) -> Episode:
-        """One training episode from ``x^S`` (bounded by the task's horizon and edge count)."""
+    def run_episode(self, greedy: bool = False) -> Episode:
+        """One episode from ``x^S``, bounded by the task's horizon and ``max_episode_edges``.
+
+        Parameters
+        ----------
+        greedy : bool
+            Follow the greedy policy on the real edges (no exploration edges, no epsilon); where
+            no action has a finite value the agent holds still (zero control) to the horizon.
+        """
         node, x = START, self.start.copy()
         total, t0, reached = 0.0, self.training_time, False
-        horizon = self.task.horizon * self.task.dt
+        steps_left = self.task.horizon
         for _ in range(self.config.max_episode_edges):
-            if self.training_time - t0 >= horizon:
+            if steps_left <= 0:
                 break
-            a = self._choose(node)
+            a = self._choose(node, greedy)
             if a == -1:
+                if greedy:
+                    trav = self._interact(x, np.zeros((steps_left, self.task.n_u)))
+                    total += trav.reward
+                    reached = trav.terminated
                 break
             if a >= 0:
-                node, x, trav = self._take_edge(node, a, x)
+                node, x, trav = self._take_edge(node, a, x, steps_left)
             else:
-                node, x, trav = self._take_exit(-2 - a, x)
+                node, x, trav = self._take_exit(-2 - a, x, steps_left)
             total += trav.reward
+            steps_left -= max(1, round(trav.time / self.task.dt))
             if node == GOAL:
                 reached = True
                 break
@@ -447,30 +469,11 @@ class GraphAgent:
 
     # -- evaluation --------------------------------------------------------------------------
     def evaluate(self) -> tuple[float, bool]:
-        """Return of the greedy policy on the real edges, and whether it reaches the goal.
+        """Return of the greedy policy and whether it reaches the goal (learner unchanged).
 
-        Executes the policy in the environment without learning (nor counting training time):
-        greedy edges from ``x^S``; where no edge has a finite value or an edge does not arrive,
-        the agent holds still (zero control) for the rest of the horizon.
+        A greedy episode (:meth:`run_episode` with ``greedy=True``) on a copy of the agent: the
+        policy re-plans after a failed edge as the agent would, but neither the graph nor the
+        training time of this agent change.
         """
-        self.plan()
-        assert self._real is not None
-        action, g, task = self._real.action, self.graph, self.task
-        node, x = START, self.start.copy()
-        steps_left, total = task.horizon, 0.0
-        while steps_left > 0:
-            e = int(action[node])
-            plan = None if e < 0 else self.controller.plan(x, g.states[int(g.dst[e])])
-            if plan is None:
-                trav = execute_controls(task, x, np.zeros((steps_left, task.n_u)))
-                return total + trav.reward, trav.terminated
-            trav = execute_controls(task, x, plan.controls[:steps_left])
-            total += trav.reward
-            steps_left -= max(1, round(trav.time / task.dt))
-            if trav.terminated:
-                return total, True
-            x = trav.final_state
-            node, d = g.nearest(x)
-            if d > self.config.arrival_tolerance:
-                node = GOAL  # no action: hold still
-        return total, False
+        ep = copy.deepcopy(self).run_episode(greedy=True)
+        return ep.reward, ep.reached_goal

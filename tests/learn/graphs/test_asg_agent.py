@@ -1,0 +1,95 @@
+"""The graph learner on small puddle worlds: finds the goal, deletes blocked edges, bad input."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from ocskills.control.local import StraightLineController
+from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, SolverError
+from ocskills.core.types import FloatArray
+from ocskills.learn.graphs import AsgConfig, GraphAgent
+from ocskills.tasks import make_task
+from ocskills.tasks.puddle_static import StaticPuddleWorld
+
+
+@dataclass(eq=False)
+class WallWorld(StaticPuddleWorld):
+    """Static world with a wall at x = 0.5 below ``gap_from`` (a motion across it is blocked)."""
+
+    gap_from: float = 0.75
+
+    def transition(self, x: FloatArray, u: FloatArray, t: int) -> FloatArray:
+        nxt = super().transition(x, u, t)
+        crosses = (x[0] < 0.5) != (nxt[0] < 0.5)
+        return x.copy() if crosses and min(x[1], nxt[1]) < self.gap_from else nxt
+
+
+def _crosses_wall(a: FloatArray, b: FloatArray, gap_from: float) -> bool:
+    if (a[0] < 0.5) == (b[0] < 0.5):
+        return False
+    s = (0.5 - a[0]) / (b[0] - a[0])
+    return bool(a[1] + s * (b[1] - a[1]) < gap_from)
+
+
+def _agent(task: StaticPuddleWorld, **cfg: float) -> GraphAgent:
+    return GraphAgent(task, StraightLineController(np.ones(2), task.dt), AsgConfig(**cfg), rng=0)
+
+
+def test_finds_the_goal_on_an_obstacle_free_world_in_seconds() -> None:
+    task = make_task("puddle-static", puddles=())
+    agent = _agent(task)
+    t0 = time.perf_counter()
+    agent.train(20.0)
+    assert time.perf_counter() - t0 < 20.0  # wall clock, generous for a loaded machine
+    ret, reached = agent.evaluate()
+    assert reached
+    # optimal: the diagonal at full speed on both axes until the goal disc, 0.8 - 0.06/sqrt 2
+    # per axis = 0.758 s -> 16 steps of 0.05 s; the learned path is within 50 % of it
+    assert -1.5 * 0.8 <= ret <= -0.75
+    assert np.isfinite(agent.best_path_value)
+
+
+def test_a_blocked_traversal_deletes_the_edge_and_the_gap_is_found() -> None:
+    task = WallWorld(puddles=(), horizon_steps=400)
+    agent = _agent(task)
+    agent.train(60.0)
+    g = agent.graph
+    dead = ~g.alive[: g.n_edge_slots]
+    assert np.any(dead)  # traversals across the wall failed and their edges were deleted
+    live = g.live_edges()
+    for e in live[g.visited[live]]:  # no experienced edge passes through the wall
+        assert not _crosses_wall(g.states[g.src[e]], g.states[g.dst[e]], task.gap_from)
+    ret, reached = agent.evaluate()
+    assert reached  # through the gap above y = 0.75
+
+
+def test_goal_unreachable_is_an_error_not_a_hang() -> None:
+    task = WallWorld(puddles=(), gap_from=2.0)  # the wall closes the whole height
+    agent = _agent(task, theta_min=0.12, resolution_levels=1, connect_radius=0.25)
+    t0 = time.perf_counter()
+    with pytest.raises(SolverError, match="goal unreachable"):
+        agent.train(1e6)
+    assert time.perf_counter() - t0 < 120.0
+
+
+def test_bad_start_and_goal() -> None:
+    task = make_task("puddle-static")
+    ctrl = StraightLineController(np.ones(2), task.dt)
+    with pytest.raises(NonFiniteError):
+        GraphAgent(task, ctrl, start=np.array([np.nan, 0.1]))
+    with pytest.raises(BoundsError):
+        GraphAgent(task, ctrl, goal=np.array([1.5, 0.5]))
+    with pytest.raises(ConfigError, match="dt"):
+        GraphAgent(task, StraightLineController(np.ones(2), 0.1))
+    arm = make_task("arm3-reach")
+    with pytest.raises(ConfigError, match="inside an obstacle"):
+        GraphAgent(arm, StraightLineController(np.ones(3), arm.dt),
+                   start=np.array([-1.2, -1.2, 0.0]), goal=np.zeros(3))
+    with pytest.raises(ConfigError, match="goal="):
+        GraphAgent(arm, StraightLineController(np.ones(3), arm.dt))
+    with pytest.raises(ConfigError):
+        AsgConfig(gamma=0.0)
