@@ -19,6 +19,7 @@ import heapq
 import itertools
 import math
 from collections import defaultdict
+from collections.abc import Callable
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
-from ocskills.learn.graphs.environment import execute_controls
+from ocskills.learn.graphs.environment import Traversal, execute_controls
 from ocskills.tasks.base import EpisodicTask
 
 
@@ -170,6 +171,34 @@ class PrioritizedSweeping:
         return int(rng.choice(best))
 
 
+def held_action_episode(
+    task: EpisodicTask,
+    x0: FloatArray,
+    actions: FloatArray,
+    action_steps: int,
+    choose: Callable[[FloatArray], int],
+    observe: Callable[[FloatArray, int, Traversal], None] | None = None,
+) -> tuple[float, bool]:
+    """One episode of discrete actions, each held for ``action_steps`` steps, to the horizon.
+
+    ``choose(x)`` picks the action index; ``observe(x, a, traversal)`` (if given) sees every
+    executed action. Returns the episode's reward and whether the task terminated.
+    """
+    x, total, steps = x0, 0.0, 0
+    while steps < task.horizon:
+        a = choose(x)
+        n = min(action_steps, task.horizon - steps)
+        trav = execute_controls(task, x, np.tile(actions[a], (n, 1)))
+        steps += max(1, round(trav.time / task.dt))
+        total += trav.reward
+        if observe is not None:
+            observe(x, a, trav)
+        x = trav.final_state
+        if trav.terminated:
+            return total, True
+    return total, False
+
+
 class GridAgent:
     """Prioritized sweeping on a task, through a grid and discrete held actions.
 
@@ -214,27 +243,22 @@ class GridAgent:
                                       optimistic_value, n_backups, theta)
         self.training_time = 0.0
 
+    def _choose(self, x: FloatArray, learn: bool) -> int:
+        if learn and self.rng.random() < self.epsilon:
+            return int(self.rng.integers(self.actions.shape[0]))
+        return self.ps.greedy(self.grid.index(x), self.rng)
+
+    def _observe(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        self.training_time += trav.time
+        nxt = None if trav.terminated else self.grid.index(trav.final_state)
+        self.ps.observe(self.grid.index(x), a, trav.reward, nxt)
+
     def run_episode(self, learn: bool = True) -> tuple[float, bool]:
         """One episode from the task's start; returns its reward and whether it terminated."""
-        x = self.task.initial_state(self.rng)
-        total, steps = 0.0, 0
-        while steps < self.task.horizon:
-            s = self.grid.index(x)
-            explore = learn and self.rng.random() < self.epsilon
-            a = int(self.rng.integers(self.actions.shape[0])) if explore else self.ps.greedy(
-                s, self.rng)
-            n = min(self.action_steps, self.task.horizon - steps)
-            trav = execute_controls(self.task, x, np.tile(self.actions[a], (n, 1)))
-            steps += max(1, round(trav.time / self.task.dt))
-            total += trav.reward
-            if learn:
-                self.training_time += trav.time
-                self.ps.observe(s, a, trav.reward,
-                                None if trav.terminated else self.grid.index(trav.final_state))
-            x = trav.final_state
-            if trav.terminated:
-                return total, True
-        return total, False
+        return held_action_episode(
+            self.task, self.task.initial_state(self.rng), self.actions, self.action_steps,
+            lambda x: self._choose(x, learn), self._observe if learn else None,
+        )
 
     def train(self, until_time: float, max_episodes: int = 100_000) -> None:
         """Episodes until ``until_time`` seconds of interaction (or ``max_episodes``)."""
