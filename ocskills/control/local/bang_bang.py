@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ocskills.control.local.local_plan import LocalPlan
+from ocskills.control.local.local_plan import LocalPlan, check_plan_options
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
@@ -141,17 +141,14 @@ class BangBangController:
         acc = check_array("max_accel", max_accel, ndim=1)
         if acc.size == 0 or np.any(acc <= 0):
             raise ConfigError(f"max_accel must be positive per axis, got {acc}")
-        if not (math.isfinite(dt) and dt > 0) or not (math.isfinite(mass) and mass > 0):
-            raise ConfigError(f"dt and mass must be positive, got dt={dt}, mass={mass}")
+        if not (math.isfinite(mass) and mass > 0):
+            raise ConfigError(f"mass must be positive, got {mass}")
         if max_speed is not None and not max_speed > 0:
             raise ConfigError(f"max_speed must be positive or None, got {max_speed}")
-        if max_steps < 1:
-            raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
         self.max_accel = acc
-        self.dt = float(dt)
+        self.dt, self.max_steps = check_plan_options(dt, max_steps)
         self.mass = float(mass)
         self.max_speed = max_speed
-        self.max_steps = int(max_steps)
 
     @property
     def n_axes(self) -> int:

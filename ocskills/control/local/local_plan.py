@@ -7,10 +7,27 @@ can be simulated on ``f_hat`` and executed in the true environment.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
+
+
+def check_plan_options(dt: float, max_steps: int) -> tuple[float, int]:
+    """Validate a controller's control step ``dt`` [s] (> 0) and ``max_steps`` (>= 1).
+
+    Raises
+    ------
+    ConfigError
+        Naming the bad value.
+    """
+    if not (math.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt must be a positive time step [s], got {dt}")
+    if max_steps < 1:
+        raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
+    return float(dt), int(max_steps)
 
 
 @dataclass(frozen=True)

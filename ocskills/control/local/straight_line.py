@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ocskills.control.local.local_plan import LocalPlan
+from ocskills.control.local.local_plan import LocalPlan, check_plan_options
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
@@ -39,13 +39,8 @@ class StraightLineController:
         speed = check_array("max_speed", max_speed, ndim=1)
         if speed.size == 0 or np.any(speed <= 0):
             raise ConfigError(f"max_speed must be positive per coordinate, got {speed}")
-        if not (math.isfinite(dt) and dt > 0):
-            raise ConfigError(f"dt must be a positive time step [s], got {dt}")
-        if max_steps < 1:
-            raise ConfigError(f"max_steps must be >= 1, got {max_steps}")
         self.max_speed = speed
-        self.dt = float(dt)
-        self.max_steps = int(max_steps)
+        self.dt, self.max_steps = check_plan_options(dt, max_steps)
 
     def min_time(self, start: FloatArray, target: FloatArray) -> float:
         """``T*`` of the module docstring [s]."""

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.learn.graphs.reward_prediction import PredictionConfig
+from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 
 DISCOUNT_MODES = ("edge", "time")
 
@@ -97,14 +97,9 @@ class AsgConfig:
                               f"got {self.discount_mode!r}")
         for name in ("n_successors", "successor_steps", "k_best", "refine_every",
                      "max_episode_edges"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("theta_min", "connect_radius", "arrival_tolerance", "refine_theta",
-                     "selection_temperature", "resolution_time"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name} must be positive and finite, got {v}")
-        if self.resolution_levels < 0 or self.nodes_per_refinement < 0:
-            raise ConfigError("resolution_levels and nodes_per_refinement must be >= 0")
+            check_steps(name, getattr(self, name))
+        check_positive(self, "theta_min", "connect_radius", "arrival_tolerance", "refine_theta",
+                       "selection_temperature", "resolution_time")
+        check_nonnegative(self, "resolution_levels", "nodes_per_refinement")
         if not 0 <= self.epsilon <= 1:
             raise ConfigError(f"epsilon must lie in [0, 1], got {self.epsilon}")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from abc import ABC, abstractmethod
 from collections import defaultdict
 from collections.abc import Callable
 
@@ -199,7 +200,75 @@ def held_action_episode(
     return total, False
 
 
-class GridAgent:
+class HeldActionAgent(ABC):
+    """Base of the baseline agents: epsilon-greedy discrete held actions on a task.
+
+    Subclasses give the greedy action (:meth:`greedy_action`) and learn from each executed
+    action (:meth:`learn_from`); the episode loop, training and evaluation are here.
+
+    Parameters
+    ----------
+    task : EpisodicTask
+        The environment (rewards are negative costs).
+    actions : ndarray, shape (n_actions, n_u)
+        Discrete controls, each held for ``action_steps`` control steps.
+    action_steps : int
+        Steps per action.
+    epsilon : float
+        Exploration rate.
+    rng : seed or Generator
+        Randomness of the exploration and of ties.
+    """
+
+    def __init__(
+        self, task: EpisodicTask, actions: FloatArray, action_steps: int, epsilon: float,
+        rng: SeedLike,
+    ) -> None:
+        self.task = task
+        self.actions = check_array("actions", actions, (None, task.n_u))
+        if self.actions.shape[0] < 1 or action_steps < 1 or not 0 <= epsilon <= 1:
+            raise ConfigError("need >= 1 action, action_steps >= 1 and epsilon in [0, 1]")
+        self.action_steps, self.epsilon = int(action_steps), float(epsilon)
+        self.rng = make_rng(rng)
+        self.training_time = 0.0
+
+    @abstractmethod
+    def greedy_action(self, x: FloatArray) -> int:
+        """The greedy action index in state ``x``."""
+
+    @abstractmethod
+    def learn_from(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        """Update from action ``a`` executed in ``x`` with the experience ``trav``."""
+
+    def _choose(self, x: FloatArray, learn: bool) -> int:
+        if learn and self.rng.random() < self.epsilon:
+            return int(self.rng.integers(self.actions.shape[0]))
+        return self.greedy_action(x)
+
+    def _observe(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        self.training_time += trav.time
+        self.learn_from(x, a, trav)
+
+    def run_episode(self, learn: bool = True) -> tuple[float, bool]:
+        """One episode from the task's start; returns its reward and whether it terminated."""
+        return held_action_episode(
+            self.task, self.task.initial_state(self.rng), self.actions, self.action_steps,
+            lambda x: self._choose(x, learn), self._observe if learn else None,
+        )
+
+    def train(self, until_time: float, max_episodes: int = 100_000) -> None:
+        """Episodes until ``until_time`` seconds of interaction (or ``max_episodes``)."""
+        for _ in range(max_episodes):
+            if self.training_time >= until_time:
+                break
+            self.run_episode()
+
+    def evaluate(self) -> tuple[float, bool]:
+        """Return of the greedy policy (no learning, no training time)."""
+        return self.run_episode(learn=False)
+
+
+class GridAgent(HeldActionAgent):
     """Prioritized sweeping on a task, through a grid and discrete held actions.
 
     Parameters
@@ -233,40 +302,16 @@ class GridAgent:
         n_backups: int = 50,
         theta: float = 1e-6,
     ) -> None:
-        self.task, self.grid = task, grid
-        self.actions = check_array("actions", actions, (None, task.n_u))
-        if self.actions.shape[0] < 1 or action_steps < 1 or not 0 <= epsilon <= 1:
-            raise ConfigError("need >= 1 action, action_steps >= 1 and epsilon in [0, 1]")
-        self.action_steps, self.epsilon = int(action_steps), float(epsilon)
-        self.rng = make_rng(rng)
+        super().__init__(task, actions, action_steps, epsilon, rng)
+        self.grid = grid
         self.ps = PrioritizedSweeping(grid.n_cells, self.actions.shape[0], gamma,
                                       optimistic_value, n_backups, theta)
-        self.training_time = 0.0
 
-    def _choose(self, x: FloatArray, learn: bool) -> int:
-        if learn and self.rng.random() < self.epsilon:
-            return int(self.rng.integers(self.actions.shape[0]))
+    def greedy_action(self, x: FloatArray) -> int:
+        """Greedy action of the cell of ``x``."""
         return self.ps.greedy(self.grid.index(x), self.rng)
 
-    def _observe(self, x: FloatArray, a: int, trav: Traversal) -> None:
-        self.training_time += trav.time
+    def learn_from(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        """Model update and prioritized sweep."""
         nxt = None if trav.terminated else self.grid.index(trav.final_state)
         self.ps.observe(self.grid.index(x), a, trav.reward, nxt)
-
-    def run_episode(self, learn: bool = True) -> tuple[float, bool]:
-        """One episode from the task's start; returns its reward and whether it terminated."""
-        return held_action_episode(
-            self.task, self.task.initial_state(self.rng), self.actions, self.action_steps,
-            lambda x: self._choose(x, learn), self._observe if learn else None,
-        )
-
-    def train(self, until_time: float, max_episodes: int = 100_000) -> None:
-        """Episodes until ``until_time`` seconds of interaction (or ``max_episodes``)."""
-        for _ in range(max_episodes):
-            if self.training_time >= until_time:
-                break
-            self.run_episode()
-
-    def evaluate(self) -> tuple[float, bool]:
-        """Return of the greedy policy (no learning, no training time)."""
-        return self.run_episode(learn=False)

@@ -21,11 +21,11 @@ import math
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.seeding import SeedLike, make_rng
+from ocskills.core.seeding import SeedLike
 from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
 from ocskills.learn.graphs.environment import Traversal
-from ocskills.learn.value.prioritized_sweeping import held_action_episode
+from ocskills.learn.value.prioritized_sweeping import HeldActionAgent
 from ocskills.tasks.base import EpisodicTask
 
 
@@ -109,7 +109,7 @@ class RbfQLearning:
         return delta
 
 
-class RbfAgent:
+class RbfAgent(HeldActionAgent):
     """RBF Q-learning on a task with discrete held actions.
 
     Parameters
@@ -142,41 +142,17 @@ class RbfAgent:
         gamma: float = 0.99,
         initial_value: float = 0.0,
     ) -> None:
-        self.task, self.features = task, features
-        self.actions = check_array("actions", actions, (None, task.n_u))
-        if self.actions.shape[0] < 1 or action_steps < 1 or not 0 <= epsilon <= 1:
-            raise ConfigError("need >= 1 action, action_steps >= 1 and epsilon in [0, 1]")
-        self.action_steps, self.epsilon = int(action_steps), float(epsilon)
-        self.rng = make_rng(rng)
+        super().__init__(task, actions, action_steps, epsilon, rng)
+        self.features = features
         self.learner = RbfQLearning(features.n_features, self.actions.shape[0], alpha, gamma,
                                     initial_value)
-        self.training_time = 0.0
 
-    def _choose(self, x: FloatArray, learn: bool) -> int:
-        if learn and self.rng.random() < self.epsilon:
-            return int(self.rng.integers(self.actions.shape[0]))
+    def greedy_action(self, x: FloatArray) -> int:
+        """Action of the largest ``Q(x, a)`` (ties at random)."""
         q = self.learner.q(self.features(x))
         return int(self.rng.choice(np.flatnonzero(q >= q.max() - 1e-12)))
 
-    def _observe(self, x: FloatArray, a: int, trav: Traversal) -> None:
-        self.training_time += trav.time
+    def learn_from(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        """One Q-learning step."""
         nxt = None if trav.terminated else self.features(trav.final_state)
         self.learner.update(self.features(x), a, trav.reward, nxt)
-
-    def run_episode(self, learn: bool = True) -> tuple[float, bool]:
-        """One episode from the task's start; returns its reward and whether it terminated."""
-        return held_action_episode(
-            self.task, self.task.initial_state(self.rng), self.actions, self.action_steps,
-            lambda x: self._choose(x, learn), self._observe if learn else None,
-        )
-
-    def train(self, until_time: float, max_episodes: int = 100_000) -> None:
-        """Episodes until ``until_time`` seconds of interaction (or ``max_episodes``)."""
-        for _ in range(max_episodes):
-            if self.training_time >= until_time:
-                break
-            self.run_episode()
-
-    def evaluate(self) -> tuple[float, bool]:
-        """Return of the greedy policy (no learning, no training time)."""
-        return self.run_episode(learn=False)
