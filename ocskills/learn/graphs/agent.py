@@ -221,9 +221,16 @@ class GraphAgent:
                 if plan is not None:
                     w0 = self.config.prediction.initial_weight
                     new.append(g.add_edge(a, b, plan.duration, self.prior_reward(plan), w0))
-        if self.config.use_prediction:
+        if self.config.use_prediction and new:
+            # edges that can reach the areas of the new edges leave nodes within this radius
+            pc = self.config.prediction
+            reach = self.config.connect_radius + pc.start_radius + g.max_edge_length
+            live = g.live_edges()
+            near = g.distances(g.states[n]) <= reach + 1e-12
+            local = live[near[g.src[live]] & g.visited[live]]
+            local = np.concatenate([local, np.asarray(new, dtype=np.int64)])
             for e in new:
-                predict_new_edge(g, e, self.config.prediction)
+                predict_new_edge(g, e, pc, local)
         self._dirty = True
         return new
 

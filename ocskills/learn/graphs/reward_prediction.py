@@ -82,11 +82,15 @@ def time_similarity(t1: FloatArray | float, t2: FloatArray | float, beta: float)
 class _Areas:
     """Starting and target areas of a connection ``(x_i, x_j)`` and the angle test, as masks."""
 
-    def __init__(self, graph: StateGraph, i: int, j: int, cfg: PredictionConfig) -> None:
+    def __init__(
+        self, graph: StateGraph, i: int, j: int, cfg: PredictionConfig,
+        edges: IntArray | None = None,
+    ) -> None:
         d_i = graph.distances(graph.states[i])
         self.in_s = d_i < cfg.start_radius
         self.in_t = graph.distances(graph.states[j]) < cfg.target_radius
-        live = graph.live_edges()  # only edges leaving nodes near x_i can take part
+        live = graph.live_edges() if edges is None else edges[graph.alive[edges]]
+        # only edges leaving nodes near x_i can take part
         live = live[d_i[graph.src[live]] <= cfg.start_radius + graph.max_edge_length + 1e-12]
         ref = (graph.states[j] - graph.states[i]) / graph.scale
         d = (graph.states[graph.dst[live]] - graph.states[graph.src[live]]) / graph.scale
@@ -191,11 +195,14 @@ def propagate_experience(
     return ups.apply(graph, only)
 
 
-def predict_new_edge(graph: StateGraph, e_new: int, cfg: PredictionConfig) -> int:
+def predict_new_edge(
+    graph: StateGraph, e_new: int, cfg: PredictionConfig, edges: IntArray | None = None
+) -> int:
     """Predict the new edge ``e_new`` from known 1- and 2-edge paths (Sec. 3.4.1).
 
     Visited edges and visited 2-edge paths from the starting area of ``e_new`` into its target
     area each give the update ``y = r(path)`` with the time-similarity weight of the path.
+    ``edges`` (optional) is a superset of the edges near ``e_new`` to search instead of all.
 
     Returns
     -------
@@ -204,7 +211,7 @@ def predict_new_edge(graph: StateGraph, e_new: int, cfg: PredictionConfig) -> in
     """
     if graph.visited[e_new]:
         return 0
-    areas = _Areas(graph, int(graph.src[e_new]), int(graph.dst[e_new]), cfg)
+    areas = _Areas(graph, int(graph.src[e_new]), int(graph.dst[e_new]), cfg, edges)
     t_new = float(graph.time[e_new])
     t, r, vis = graph.time, graph.reward, graph.visited
     ups = _Updates()

@@ -93,3 +93,36 @@ def test_bad_start_and_goal() -> None:
         GraphAgent(arm, StraightLineController(np.ones(3), arm.dt))
     with pytest.raises(ConfigError):
         AsgConfig(gamma=0.0)
+
+
+def test_dynamic_puddle_world_with_the_bang_bang_controller() -> None:
+    from ocskills.control.local import BangBangController
+
+    task = make_task("puddle-dynamic-2d")
+    ctrl = BangBangController(np.full(2, task.max_force / task.mass), task.dt, mass=task.mass,
+                              max_speed=task.max_speed, max_steps=40)
+    cfg = AsgConfig(theta_min=0.15, connect_radius=0.4, successor_steps=3,
+                    arrival_tolerance=0.05, refine_theta=0.08)
+    agent = GraphAgent(task, ctrl, cfg, scale=np.array([1.0, 1.0, 2.0, 2.0]), rng=0)
+    agent.train(30.0)
+    assert agent.graph.n_x == 4 and np.isfinite(agent.best_path_value)
+    _, reached = agent.evaluate()
+    assert reached
+
+
+def test_without_prediction_unvisited_edges_keep_the_controller_estimate() -> None:
+    task = make_task("puddle-static")
+    agent = _agent(task, use_prediction=False)
+    agent.train(20.0)
+    g = agent.graph
+    live = g.live_edges()
+    unvisited = live[~g.visited[live]]
+    assert unvisited.size > 0
+    # the local controller's estimate: -1 per second of the plan (round-off)
+    np.testing.assert_allclose(g.reward[unvisited], -g.time[unvisited], atol=1e-12)
+    with_pred = _agent(task)
+    with_pred.train(20.0)
+    h = with_pred.graph
+    live = h.live_edges()
+    unvisited = live[~h.visited[live]]
+    assert np.any(np.abs(h.reward[unvisited] + h.time[unvisited]) > 1e-6)  # some were updated
