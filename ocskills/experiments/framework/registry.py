@@ -36,6 +36,7 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch08_pmp.viapoint.experiment",
     "ocskills.experiments.ch08_pmp.balance4.experiment",
     "ocskills.experiments.demo.experiment",
+    "ocskills.experiments.ch03_graphs.puddle",
 )
 
 

@@ -135,6 +135,8 @@ class GraphAgent:
         self.level = 0
         self._level_since = 0.0
         self.training_time = 0.0
+        #: Training time [s] at the end of the initial exploration phase (``None`` before).
+        self.exploration_end: float | None = None
         self.episodes: list[Episode] = []
         self._dirty = True
         self._values: ValueResult | None = None
@@ -391,6 +393,7 @@ class GraphAgent:
             _, scores = self.queue.best(forward, 1)
             if scores.size == 0 or scores[0] <= best:
                 self.phase, self._dirty = "refine", True
+                self.exploration_end = self.training_time
             return
         timed_out = self.training_time - self._level_since > self.config.resolution_time
         forward = self._solve(reverse=True).values
@@ -473,6 +476,24 @@ class GraphAgent:
                     f"(graph of {self.graph.n_nodes} nodes, phase {self.phase!r})"
                 )
         return new
+
+    def greedy_path(self) -> list[int]:
+        """Nodes of the greedy path on the real edges from ``x^S``.
+
+        The path ends at ``x^G`` or at a node without a finite value (at most ``n_nodes`` edges).
+        """
+        self.plan()
+        assert self._real is not None
+        path, node = [START], START
+        for _ in range(self.graph.n_nodes):
+            e = int(self._real.action[node])
+            if e < 0:
+                break
+            node = int(self.graph.dst[e])
+            path.append(node)
+            if node == GOAL:
+                break
+        return path
 
     # -- evaluation --------------------------------------------------------------------------
     def evaluate(self) -> tuple[float, bool]:
