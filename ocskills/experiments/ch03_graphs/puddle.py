@@ -25,6 +25,7 @@ from ocskills.control.local import StraightLineController
 from ocskills.experiments.ch03_graphs.figures import make_figures
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.results import trial_mean as _mean
 from ocskills.learn.graphs import GOAL, AsgConfig, GraphAgent
 from ocskills.learn.value.prioritized_sweeping import Grid, GridAgent, grid_actions
 from ocskills.tasks import make_task
@@ -82,11 +83,6 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
                if r >= curve[-1]]
         m[f"training_time_to_ps{n}_final_asg"] = hit[0] if hit else None
     return rec
-
-
-def _mean(records: Sequence[Mapping[str, Any]], key: str) -> float | None:
-    vals = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
-    return float(np.mean(vals)) if vals else None
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:

@@ -19,10 +19,12 @@ import os
 import re
 import tempfile
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ocskills.core.exceptions import ConfigError, OutputError, SolverError
 from ocskills.core.io import atomic_write_json, ensure_dir, plain_json, read_json
@@ -253,3 +255,15 @@ def read_results(folder: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise OutputError(f"results file {str(path)!r} does not hold a JSON object")
     return data
+
+
+def trial_mean(records: Sequence[Mapping[str, Any]], key: str) -> float | None:
+    """Mean of the metric ``key`` over the trial records that have a value (``None`` if none)."""
+    vals = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
+    return float(np.mean(vals)) if vals else None
+
+
+def trial_std(records: Sequence[Mapping[str, Any]], key: str) -> float | None:
+    """Standard deviation of the metric ``key`` over the trial records that have a value."""
+    vals = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
+    return float(np.std(vals)) if vals else None

@@ -52,6 +52,8 @@ from ocskills.experiments.ch08_pmp.viapoint.figures import make_figures
 from ocskills.experiments.framework.budget import config_flag
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.results import trial_mean as _mean
+from ocskills.experiments.framework.results import trial_std as _std
 from ocskills.learn.policy_search import SearchResult
 from ocskills.movement import shift_via_points, viapoint_handset_theta
 
@@ -204,16 +206,6 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         m[f"{key}_cost_std"] = rec[key]["cost_std"]
         m[f"{key}_expected_cost"] = rec[key]["expected"]
     return rec
-
-
-def _mean(records: Sequence[Mapping[str, Any]], key: str) -> float | None:
-    vals = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
-    return float(np.mean(vals)) if vals else None
-
-
-def _std(records: Sequence[Mapping[str, Any]], key: str) -> float | None:
-    vals = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
-    return float(np.std(vals)) if vals else None
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
