@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -88,5 +90,9 @@ def test_large_graph_is_fast() -> None:
     dst = np.maximum(src - rng.integers(1, 20, m), 0)
     tv = np.full(n, np.nan)
     tv[0] = 0.0
+    t0 = time.perf_counter()
     res = value_iteration(n, src, dst, -np.ones(m), np.ones(m), tv)
+    assert time.perf_counter() - t0 < 10.0  # about 0.5 s here; generous for a loaded machine
     assert np.all(np.isfinite(res.values)) and res.iterations < n
+    # shortest paths with unit costs: node i needs at least ceil(i / 19) edges
+    assert np.all(-res.values >= np.ceil(np.arange(n) / 19))
