@@ -27,17 +27,26 @@ class ShapeError(OcskillsError, ValueError):
         Expected shape; ``None`` entries match any size.
     actual : tuple
         Shape that was received.
+    received : str, optional
+        What was received instead of an array (e.g. ``"str 'abc'"``): the value is not numeric.
     """
 
-    def __init__(self, name: str, expected: Sequence[int | None], actual: Sequence[int]) -> None:
+    def __init__(self, name: str, expected: Sequence[int | None], actual: Sequence[int],
+                 received: str = "") -> None:
         self.name = name
         self.expected = tuple(expected)
         self.actual = tuple(actual)
-        exp = "(" + ", ".join("any" if e is None else str(e) for e in self.expected) + ")"
-        super().__init__(f"{name} must have shape {exp}, got shape {self.actual}")
+        self.received = received
+        sizes = ["any" if e is None else str(e) for e in self.expected]
+        exp = "(" + ", ".join(sizes) + ("," if len(sizes) == 1 else "") + ")"
+        if received:
+            message = f"{name} must be numeric with shape {exp}, got {received}"
+        else:
+            message = f"{name} must have shape {exp}, got shape {self.actual}"
+        super().__init__(message)
 
     def __reduce__(self) -> tuple[Any, ...]:  # picklable: crosses process-pool boundaries
-        return (type(self), (self.name, self.expected, self.actual))
+        return (type(self), (self.name, self.expected, self.actual, self.received))
 
 
 class NonFiniteError(OcskillsError, ValueError):

@@ -48,9 +48,13 @@ def check_array(
         NaN or inf entries while ``finite`` is set.
     """
     try:
+        if _textual(value):  # numpy would parse "0.01" as a number: text is never one here
+            raise TypeError("text is not a number")
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ShapeError(name, tuple(shape or ()), ()) from exc
+        shown = repr(value)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise ShapeError(name, tuple(shape or ()), (), f"{type(value).__name__} {shown}") from exc
     if shape is not None:
         expected = tuple(shape)
         if arr.ndim == 0 and expected == (1,):
@@ -65,6 +69,19 @@ def check_array(
         bad = np.flatnonzero(~np.isfinite(arr))
         raise NonFiniteError(name, bad.tolist())
     return arr
+
+
+def _textual(value: Any) -> bool:
+    """Whether ``value`` is text or holds text (strings, bytes, arrays or lists of them)."""
+    if isinstance(value, str | bytes):
+        return True
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "US":
+            return True
+        return value.dtype.kind == "O" and any(isinstance(v, str | bytes) for v in value.flat)
+    if isinstance(value, list | tuple):
+        return any(_textual(v) for v in value)
+    return False
 
 
 def per_step_matrices(name: str, value: Any, steps: int, n: int) -> FloatArray:

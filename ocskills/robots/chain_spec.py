@@ -16,8 +16,10 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ModelError
+from ocskills.core.shapes import check_array
 from ocskills.robots.tree_elements import BodySpec, FrameSpec, InertialSpec, JointSpec
 from ocskills.robots.tree_spec import TreeSpec
 from ocskills.robots.urdf_writer import tree_to_urdf
@@ -63,6 +65,37 @@ class LinkSpec:
     effort: float = 0.0
     joint: str = ""
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError(f"a link name must be a non-empty string, got {self.name!r}")
+        for attr in ("length", "mass", "com", "inertia", "effort"):
+            val = getattr(self, attr)
+            if isinstance(val, bool) or not isinstance(val, int | float | np.floating):
+                raise ModelError(
+                    f"link {self.name!r}: {attr} must be a number, got {type(val).__name__} "
+                    f"{val!r}"
+                )
+            if not math.isfinite(val) or val < 0:
+                raise ModelError(f"link {self.name!r}: {attr} must be finite and >= 0, got {val}")
+        if self.mass <= 0 or self.inertia <= 0:
+            raise ModelError(
+                f"link {self.name!r}: mass and inertia must be > 0 "
+                f"(use POINT_INERTIA={POINT_INERTIA} for a point mass)"
+            )
+        if self.direction not in (1, -1):
+            raise ModelError(f"link {self.name!r}: direction must be +1 or -1")
+        if (self.lower is None) != (self.upper is None):
+            raise ModelError(f"link {self.name!r}: give both joint limits or neither")
+        for bound in (self.lower, self.upper):
+            if bound is not None and (isinstance(bound, bool) or not isinstance(
+                    bound, int | float | np.floating) or not math.isfinite(bound)):
+                raise ModelError(f"link {self.name!r}: joint limits must be finite numbers "
+                                 f"[rad], got {bound!r}")
+        if self.lower is not None and self.upper is not None and self.lower > self.upper:
+            raise ModelError(
+                f"link {self.name!r}: lower joint limit {self.lower} > upper {self.upper}"
+            )
+
     @property
     def joint_name(self) -> str:
         """Name of the joint that drives this link."""
@@ -106,29 +139,10 @@ class PlanarChainSpec:
     def __post_init__(self) -> None:
         if not self.links:
             raise ModelError(f"robot {self.name!r} has no links")
-        for link in self.links:
-            for attr in ("length", "mass", "com", "inertia", "effort"):
-                val = getattr(link, attr)
-                if not math.isfinite(val) or val < 0:
-                    raise ModelError(
-                        f"robot {self.name!r}, link {link.name!r}: {attr} must be finite and "
-                        f">= 0, got {val}"
-                    )
-            if link.mass <= 0 or link.inertia <= 0:
-                raise ModelError(
-                    f"robot {self.name!r}, link {link.name!r}: mass and inertia must be > 0 "
-                    f"(use POINT_INERTIA={POINT_INERTIA} for a point mass)"
-                )
-            if self.axis not in (1, -1):
-                raise ModelError(f"robot {self.name!r}: axis must be +1 or -1")
-            if link.direction not in (1, -1):
-                raise ModelError(f"link {link.name!r}: direction must be +1 or -1")
-            if (link.lower is None) != (link.upper is None):
-                raise ModelError(f"link {link.name!r}: give both joint limits or neither")
-            if link.lower is not None and link.upper is not None and link.lower > link.upper:
-                raise ModelError(
-                    f"link {link.name!r}: lower joint limit {link.lower} > upper {link.upper}"
-                )
+        if not all(isinstance(link, LinkSpec) for link in self.links):
+            raise ModelError(f"robot {self.name!r}: links must be LinkSpec instances")
+        if self.axis not in (1, -1):
+            raise ModelError(f"robot {self.name!r}: axis must be +1 or -1")
 
     # -- derived quantities -------------------------------------------------------------
     @property
@@ -177,17 +191,20 @@ class PlanarChainSpec:
         return f"{self.links[index].name}_tip"
 
     def with_parameters(
-        self, lengths: np.ndarray | None = None, masses: np.ndarray | None = None
+        self, lengths: ArrayLike | None = None, masses: ArrayLike | None = None
     ) -> PlanarChainSpec:
-        """A copy with new link lengths and masses.
+        """A copy with new link lengths and masses, one per link (shape (n_joints,)).
 
         Centers of mass and inertias scale with the link: ``com/length`` is kept and the radius
         of gyration ``sqrt(inertia/mass)/length`` is kept (point masses stay point masses).
         """
+        n = self.n_joints
+        new_lengths = None if lengths is None else check_array("lengths", lengths, (n,))
+        new_masses = None if masses is None else check_array("masses", masses, (n,))
         links = []
         for i, link in enumerate(self.links):
-            length = link.length if lengths is None else float(lengths[i])
-            mass = link.mass if masses is None else float(masses[i])
+            length = link.length if new_lengths is None else float(new_lengths[i])
+            mass = link.mass if new_masses is None else float(new_masses[i])
             scale = length / link.length if link.length > 0 else 1.0
             if link.inertia <= POINT_INERTIA:
                 inertia = POINT_INERTIA

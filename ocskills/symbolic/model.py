@@ -25,7 +25,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ocskills.core.exceptions import ModelError, UnknownNameError
+from ocskills.core.exceptions import ConfigError, ModelError, UnknownNameError
+from ocskills.core.options import is_real
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.robots.urdf import UrdfTree, parse_urdf
@@ -357,6 +358,11 @@ class SymbolicModel:
         ConfigError
             For ``dt <= 0`` or ``substeps < 1``.
         """
+        if not is_real(dt) or not is_real(substeps):
+            raise ConfigError(
+                f"dt must be a positive number [s] and substeps an integer >= 1, got dt={dt!r}, "
+                f"substeps={substeps!r}"
+            )
         key = (float(dt), integrator, int(substeps))
         dyn = self._discrete.get(key)
         if dyn is None:

@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
+from ocskills.core.options import is_real
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 from ocskills.symbolic.integrators import integrator as get_integrator
@@ -58,7 +59,7 @@ class OdeDynamics:
         substeps: int = 1,
         name: str = "dynamics",
     ) -> None:
-        if not (np.isfinite(dt) and dt > 0):
+        if not (is_real(dt) and np.isfinite(dt) and dt > 0):
             raise ConfigError(f"time step dt must be a positive finite number [s], got {dt}")
         if substeps < 1:
             raise ConfigError(f"substeps must be >= 1, got {substeps}")

@@ -304,3 +304,12 @@ def test_solve_filters_only_the_backend_notices(monkeypatch: pytest.MonkeyPatch)
         sol = solve_id_qp(problem)
     assert [str(w.message) for w in caught] == ["something else went wrong"]
     np.testing.assert_allclose(sol.u, [1.0], atol=1e-9)  # qdd_des = 1 with M = 1, b = 0
+
+
+def test_build_refuses_reversed_infinite_bounds_and_overflowing_data(
+        capfd: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(BoundsError, match=r"u_min must be < \+inf"):
+        build_id_qp(np.eye(1), np.zeros(1), [1.0], None, [np.inf], [np.inf])
+    with pytest.raises(ConfigError, match="too large to solve in double precision"):
+        build_id_qp(np.eye(1), np.zeros(1), [1e300], None, -5.0, 5.0)
+    assert capfd.readouterr().out == ""  # nothing reaches the backend, nothing is printed

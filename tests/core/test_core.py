@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -60,10 +61,14 @@ def test_check_array_shapes_and_values() -> None:
     assert x.dtype == np.float64
     assert check_array("u", 2.0, (1,)).shape == (1,)
     assert check_array("X", np.zeros((4, 2)), (None, 2)).shape == (4, 2)
-    with pytest.raises(ShapeError, match=r"x must have shape \(2\), got shape \(3,\)"):
+    with pytest.raises(ShapeError, match=r"x must have shape \(2,\), got shape \(3,\)"):
         check_array("x", [1, 2, 3], (2,))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"X must have shape \(any, 2\), got shape \(4, 3\)"):
         check_array("X", np.zeros((4, 3)), (None, 2))
+    with pytest.raises(ShapeError, match=r"dt must be numeric with shape \(\), got str '0.01'"):
+        check_array("dt", "0.01", ())
+    err = pickle.loads(pickle.dumps(ShapeError("q", (2,), (), "str 'a'")))
+    assert str(err) == "q must be numeric with shape (2,), got str 'a'"
     with pytest.raises(NonFiniteError, match="x must be finite"):
         check_array("x", [1.0, np.nan], (2,))
     with pytest.raises(NonFiniteError):

@@ -238,3 +238,19 @@ def test_step_based_weight_noise(form: str, method: str, substeps: int) -> None:
                                rtol=1e-9, atol=1e-9)
     with pytest.raises(ShapeError, match="weight_noise"):
         dmp_rollout(w, y0, g, cfg, 0.01, 40, weight_noise=np.zeros((39, 2, 10)))
+
+
+def test_dmp_refuses_sizes_and_values_it_cannot_integrate() -> None:
+    from ocskills.core.exceptions import ConfigError, DivergenceError
+    from ocskills.movement import DmpConfig, dmp_rollout
+    from ocskills.movement.dmp.primitive import MAX_BASIS
+
+    with pytest.raises(ConfigError, match=rf"n_basis must be an integer in \[1, {MAX_BASIS}\]"):
+        DmpConfig(n_basis=100_000)
+    cfg = DmpConfig(n_basis=10)
+    with pytest.raises(ConfigError, match="forcing term overflows"):
+        dmp_rollout(np.full((1, 10), 1e308), [0.0], [1.0], cfg, 0.01, 50)
+    with pytest.raises(DivergenceError, match="DMP integration diverged at step"):
+        dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], cfg, 1e6, 50)
+    ok = dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], cfg, 0.01, 50)  # the usual case runs
+    assert np.all(np.isfinite(ok.y))

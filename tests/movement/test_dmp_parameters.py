@@ -41,7 +41,7 @@ def test_round_trip_and_layout() -> None:
 
 def test_bad_vectors() -> None:
     good = np.concatenate([np.zeros(20), np.full(4, 10.0)])  # D = 2, K = 10
-    with pytest.raises(ShapeError, match=r"shape \(24\), got shape \(23,\)"):
+    with pytest.raises(ShapeError, match=r"shape \(24,\), got shape \(23,\)"):
         DmpParameters.from_vector(good[:-1], 2, 10)
     bad = good.copy()
     bad[13] = 150.0

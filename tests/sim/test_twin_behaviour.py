@@ -119,7 +119,7 @@ def test_divergence_is_reported_with_the_step(
 
 def test_bad_inputs_raise_package_errors() -> None:
     twin = MujocoTwin.from_spec(robot_spec("acrobot"), dt=0.01)
-    with pytest.raises(ShapeError, match=r"x must have shape \(4\)"):
+    with pytest.raises(ShapeError, match=r"x must have shape \(4,\)"):
         twin.set_state(np.zeros(3))
     with pytest.raises(NonFiniteError):
         twin.set_state([0.0, np.nan, 0.0, 0.0])

@@ -162,7 +162,7 @@ def test_protocol_and_properties() -> None:
 def test_bad_inputs_raise() -> None:
     dyn = OdeDynamics(_linear, 2, 2, 0.05)
     good_x, good_u = np.zeros(2), np.zeros(2)
-    with pytest.raises(ShapeError, match=r"x must have shape \(2\)"):
+    with pytest.raises(ShapeError, match=r"x must have shape \(2,\)"):
         dyn.step(np.zeros(3), good_u)
     with pytest.raises(ShapeError, match="u must have shape"):
         dyn.step(good_x, np.zeros(1))

@@ -163,7 +163,7 @@ def test_continuous_joints_become_one_dof() -> None:
 
 def test_bad_inputs_raise_package_errors() -> None:
     model = PinocchioModel.from_spec(robot_spec("arm3"))
-    with pytest.raises(ShapeError, match=r"q must have shape \(3\)"):
+    with pytest.raises(ShapeError, match=r"q must have shape \(3,\)"):
         model.mass_matrix(np.zeros(2))
     with pytest.raises(ShapeError):
         model.bias(np.zeros((3, 1)), np.zeros(3))

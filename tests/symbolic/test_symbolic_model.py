@@ -73,7 +73,7 @@ def test_numpy_methods_check_shapes_and_finiteness() -> None:
     assert model.frame_jacobian("link2_tip", q).shape == (3, 2)
     assert model.state_derivative(np.zeros(4), np.zeros(2)).shape == (4,)
     assert isinstance(model.energy(q, q), float)
-    with pytest.raises(ShapeError, match=r"q must have shape \(2\)"):
+    with pytest.raises(ShapeError, match=r"q must have shape \(2,\)"):
         model.mass_matrix(np.zeros(3))
     with pytest.raises(ShapeError, match="tau"):
         model.forward_dynamics(q, q, np.zeros((2, 1)))

@@ -48,6 +48,9 @@ from ocskills.core.exceptions import BoundsError, ConfigError, SolverError, Unkn
 from ocskills.core.shapes import FloatArray, check_array, check_bounds
 
 #: OSQP settings of :func:`solve_id_qp` (overridable through ``**options``).
+#: Largest linear term of the QP accepted: beyond it OSQP's infinity (1e30) and the round-off of
+#: the objective make the problem meaningless.
+QP_DATA_LIMIT = 1e20
 OSQP_OPTIONS: dict[str, Any] = {
     "eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 100_000, "polishing": False,
 }
@@ -225,9 +228,22 @@ def build_id_qp(
     c = qdd - d
     P = 2.0 * A.T @ W @ A
     P = 0.5 * (P + P.T)
-    qv = -2.0 * A.T @ W @ c
+    with np.errstate(over="ignore", invalid="ignore"):
+        qv = -2.0 * A.T @ W @ c
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(qv))
+            and np.max(np.abs(qv), initial=0.0) <= QP_DATA_LIMIT):
+        raise ConfigError(
+            f"the inverse-dynamics QP's data exceed {QP_DATA_LIMIT:g} (largest linear term "
+            f"{np.max(np.abs(qv), initial=0.0):.3g}): qdd_des, n or the weights are too large to "
+            "solve in double precision; scale them down"
+        )
     lb = bound_vector("u_min", u_min, n_u, -np.inf)
     ub = bound_vector("u_max", u_max, n_u, np.inf)
+    if np.any(lb == np.inf) or np.any(ub == -np.inf):
+        raise BoundsError(
+            "u_min must be < +inf and u_max > -inf (use -inf / +inf for an unbounded torque, "
+            f"not the other way round), got u_min={lb.tolist()}, u_max={ub.tolist()}"
+        )
     problem = IdQpProblem(P, qv, lb, ub, A, d, qdd, W)
     _check_problem_bounds(problem)
     return problem

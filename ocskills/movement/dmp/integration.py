@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement.dmp.primitive import (
     DmpConfig,
@@ -179,7 +179,13 @@ def dmp_rollout(
     w, y0, g = _validate(weights, start, goal, config.n_basis)
     yd0 = np.zeros_like(y0) if start_yd is None else check_array("start_yd", start_yd, y0.shape)
     times = _sub_times(0.0, dt, int(n_steps), substeps)
-    b = drive(times, y0, g, w, config)
+    with np.errstate(over="ignore", invalid="ignore"):
+        b = drive(times, y0, g, w, config)
+    if not np.all(np.isfinite(b)):
+        raise ConfigError(
+            "the DMP's forcing term overflows: its weights (largest "
+            f"{np.max(np.abs(w)):.3g}) are too large for double precision"
+        )
     # input of sub-step m at its start, midpoint and end: (n_steps * substeps, 3, n_dofs)
     B = np.stack([b[0:-1:2], b[1::2], b[2::2]], axis=1)
     if weight_noise is not None:
@@ -197,14 +203,21 @@ def dmp_rollout(
     cy, cv = y0.copy(), yd0.copy()
     ay = config.alpha_z * config.beta_z / config.tau**2
     av, gy = config.alpha_z / config.tau, ay * g
-    for k in range(n_steps):
-        for j in range(substeps):
-            m = k * substeps + j
-            if method == "euler":  # the hot path: the update of _advance, inlined
-                cy, cv = cy + h * cv, cv + h * (gy - ay * cy - av * cv + B[m, 0])
-            else:
-                cy, cv = _advance(cy, cv, g, B[m], h, method, config)
-        y[k + 1], yd[k + 1] = cy, cv
+    with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+        for k in range(n_steps):
+            for j in range(substeps):
+                m = k * substeps + j
+                if method == "euler":  # the hot path: the update of _advance, inlined
+                    cy, cv = cy + h * cv, cv + h * (gy - ay * cy - av * cv + B[m, 0])
+                else:
+                    cy, cv = _advance(cy, cv, g, B[m], h, method, config)
+            y[k + 1], yd[k + 1] = cy, cv
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(yd))):
+        bad = int(np.argmax(~(np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1))))
+        raise DivergenceError(
+            f"DMP integration diverged at step {bad} (t = {bad * dt:g} s): reduce dt "
+            f"(got {dt:g} s, {method}, {substeps} substeps) or the weights"
+        )
     t = np.arange(n_steps + 1, dtype=np.float64) * dt
     ydd = acceleration(y, yd, g, np.vstack([B[::substeps, 0], b[-1:]]), config)
     return DmpTrajectory(t, phase(t, config.alpha_s, config.tau), y, yd, ydd)

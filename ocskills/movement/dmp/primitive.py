@@ -53,6 +53,11 @@ DMP_FORMS = ("pastor", "schaal", "schaal-unscaled")
 BASIS_SPACINGS = ("phase", "time")
 
 
+#: Most basis functions a DMP may have (the thesis uses 10): imitation holds a
+#: (steps x n_basis) feature matrix, and beyond this the fit is ill-posed for any sampling.
+MAX_BASIS = 1000
+
+
 @dataclass(frozen=True)
 class DmpConfig:
     """Constants of a DMP (thesis Tables 8.2 and 8.5 give ``K, alpha_s, alpha_z, beta_z, tau``).
@@ -86,8 +91,10 @@ class DmpConfig:
 
     def __post_init__(self) -> None:
         if isinstance(self.n_basis, bool) or not isinstance(self.n_basis, int | np.integer) \
-                or self.n_basis < 1:
-            raise ConfigError(f"n_basis must be a positive integer, got {self.n_basis!r}")
+                or not 1 <= self.n_basis <= MAX_BASIS:
+            raise ConfigError(
+                f"n_basis must be an integer in [1, {MAX_BASIS}], got {self.n_basis!r}"
+            )
         for key in ("alpha_s", "alpha_z", "beta_z", "tau", "duration"):
             value = getattr(self, key)
             if not (isinstance(value, int | float | np.floating | np.integer)

@@ -62,7 +62,7 @@ def test_check_out_of_bounds_names_index_value_and_range() -> None:
 
 def test_check_wrong_length_and_nan() -> None:
     space = dmp_space()
-    with pytest.raises(ShapeError, match=r"shape \(12\).*\(11,\)"):
+    with pytest.raises(ShapeError, match=r"shape \(12,\).*\(11,\)"):
         space.check(np.zeros(11))
     bad = space.center
     bad[3] = np.nan
