@@ -7,6 +7,7 @@ import pytest
 import scipy.linalg as sla
 
 from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.info import SolveInfo
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.tracking.controllers import DesiredTrajectory, PDPolicy
 from ocskills.control.validation.execute import ExecutionReport, bound_violation, execute
@@ -20,10 +21,11 @@ from ocskills.tasks.rigid import TwinSimulator
 
 DT, T = 0.01, 150
 Q, R = np.diag([10.0, 1.0]), np.array([[0.1]])
+Pendulum = tuple[SymbolicModel, OdeDynamics, MujocoTwin]
 
 
 @pytest.fixture(scope="module")
-def pendulum() -> tuple[SymbolicModel, OdeDynamics, MujocoTwin]:
+def pendulum() -> Pendulum:
     spec = robot_spec("pendulum")
     model = SymbolicModel.from_spec(spec)
     # MuJoCo's Euler is semi-implicit: the same map as the symbolic "semi_implicit_euler"
@@ -49,7 +51,7 @@ class _Constant:
 
 
 @pytest.mark.parametrize("noise_std", [0.0, 0.5])
-def test_lqr_cost_on_model_equals_mujoco(pendulum, noise_std: float) -> None:
+def test_lqr_cost_on_model_equals_mujoco(pendulum: Pendulum, noise_std: float) -> None:
     # near the top, with and without control noise (same draws on both): model and MuJoCo
     # costs agree to 1e-8 relative and the states to 1e-9; the clipped controls never violate
     # the limit (|u| <= 5), although the noisy commanded ones may
@@ -74,7 +76,7 @@ def test_lqr_cost_on_model_equals_mujoco(pendulum, noise_std: float) -> None:
                                       np.clip(rep.model.info["commanded"], -5.0, 5.0))
 
 
-def test_pd_tracking_policy_model_equals_mujoco(pendulum) -> None:
+def test_pd_tracking_policy_model_equals_mujoco(pendulum: Pendulum) -> None:
     # a PD tracking controller pulling the pendulum from 0.4 rad to the top (1e-8 relative)
     _, dyn, twin = pendulum
     y = np.zeros((T + 1, 1))
@@ -85,20 +87,20 @@ def test_pd_tracking_policy_model_equals_mujoco(pendulum) -> None:
     assert rep.commanded_violation == 0.0 and rep.applied_violation == 0.0
 
 
-def test_plan_is_executed_with_its_prediction(pendulum) -> None:
+def test_plan_is_executed_with_its_prediction(pendulum: Pendulum) -> None:
     # a Plan supplies the policy, x0, the bounds and the predicted cost; executing the plan whose
     # nominal trajectory is its own closed-loop run reproduces the prediction (1e-12 relative)
     _, dyn, twin = pendulum
     pol = _lqr_policy(dyn)
     cost = QuadraticCost(Q, R, T)
     x = [np.array([0.2, 0.1])]
-    u = []
+    u: list[np.ndarray] = []
     for t in range(T):
         u.append(pol.act(x[-1], t))
         x.append(dyn.step(x[-1], u[-1]))
     X, U = np.array(x), np.array(u)
-    plan = Plan(X, U, pol.K, pol.k, cost.total(X, U), (cost.total(X, U),), True, 1,
-                pol.u_low, pol.u_high)
+    plan: Plan[SolveInfo] = Plan(X, U, pol.K, pol.k, cost.total(X, U), (cost.total(X, U),),
+                                 True, 1, pol.u_low, pol.u_high)
     rep = execute(plan, dyn, cost, twin=twin)
     assert rep.predicted_cost == plan.cost
     assert rep.prediction_gap is not None and rep.prediction_gap < 1e-12
@@ -113,7 +115,7 @@ def test_plan_is_executed_with_its_prediction(pendulum) -> None:
         execute_batch(plan, dyn, QuadraticCost(Q, R, T - 1), seeds=[0])
 
 
-def test_violation_metrics(pendulum) -> None:
+def test_violation_metrics(pendulum: Pendulum) -> None:
     # a constant 8 Nm command against |u| <= 5: commanded violation 3 Nm, applied 0 when
     # clipped; unclipped, the model applies 8 Nm (violation 3) while MuJoCo clamps to 5
     _, dyn, twin = pendulum
@@ -132,7 +134,7 @@ def test_violation_metrics(pendulum) -> None:
     assert bound_violation(np.array([[-7.0], [1.0]]), np.array([-5.0]), np.array([5.0])) == 2.0
 
 
-def test_substeps_and_model_only(pendulum) -> None:
+def test_substeps_and_model_only(pendulum: Pendulum) -> None:
     # a twin with dt / 2 stepped twice per control equals the model with 2 substeps (1e-8 rel.);
     # without a twin only the model run is reported
     model, _, _ = pendulum
@@ -151,7 +153,7 @@ def test_substeps_and_model_only(pendulum) -> None:
     assert alone.model_cost == pytest.approx(rep.model_cost, rel=1e-14)
 
 
-def test_noise_is_seeded(pendulum) -> None:
+def test_noise_is_seeded(pendulum: Pendulum) -> None:
     _, dyn, _ = pendulum
     cost = QuadraticCost(Q, R, 30)
     pol = _lqr_policy(dyn)
@@ -161,7 +163,7 @@ def test_noise_is_seeded(pendulum) -> None:
     assert a.model_cost == b.model_cost and a.model_cost != c.model_cost
 
 
-def test_bad_inputs(pendulum) -> None:
+def test_bad_inputs(pendulum: Pendulum) -> None:
     _, dyn, twin = pendulum
     cost = QuadraticCost(Q, R, 10)
     pol = _lqr_policy(dyn)
@@ -189,7 +191,7 @@ def test_bad_inputs(pendulum) -> None:
         execute(_Wrong(), dyn, cost, [0.1, 0.0], twin=twin)
 
 
-def test_batched_execution_equals_single_executions(pendulum) -> None:
+def test_batched_execution_equals_single_executions(pendulum: Pendulum) -> None:
     # execute_batch over 6 seeds reproduces execute(seed=s) row by row: costs to 1e-12 relative
     # on the model and in MuJoCo (same noise draws, same maps); the looped fallback for a
     # non-linear-feedback policy gives the same record type
@@ -203,7 +205,9 @@ def test_batched_execution_equals_single_executions(pendulum) -> None:
                        noise_std=1.0, seed=s) for s in seeds]
     np.testing.assert_allclose(batch.model_costs, [r.model_cost for r in singles], rtol=1e-12)
     assert batch.mujoco_costs is not None
-    np.testing.assert_allclose(batch.mujoco_costs, [r.mujoco_cost for r in singles], rtol=1e-12)
+    single_mujoco = [r.mujoco_cost for r in singles if r.mujoco_cost is not None]
+    assert len(single_mujoco) == len(seeds)  # every single run had the twin
+    np.testing.assert_allclose(batch.mujoco_costs, single_mujoco, rtol=1e-12)
     np.testing.assert_array_equal(batch.noise[2], singles[2].model.info["noise"])
     assert batch.max_cost_gap is not None and batch.max_cost_gap < 1e-8
     assert batch.applied_violation == 0.0
@@ -233,7 +237,7 @@ class _Exploding:
         return 2.0 * np.eye(2), np.zeros((2, 1))
 
 
-def test_diverging_model_raises_divergence_error(pendulum) -> None:
+def test_diverging_model_raises_divergence_error(pendulum: Pendulum) -> None:
     _, dyn, _ = pendulum
     with pytest.raises(DivergenceError):
         execute(_lqr_policy(dyn), _Exploding(), QuadraticCost(Q, R, 20), [0.1, 0.0])

@@ -17,9 +17,14 @@ from ocskills.control.lq.riccati import (
     solve_tvlqr,
 )
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
+from ocskills.core.types import FloatArray
+
+_Problem = tuple[FloatArray, FloatArray, FloatArray, QuadraticModel, FloatArray, FloatArray,
+                 FloatArray]
 
 
-def _random_problem(rng: np.random.Generator, T: int, n_x: int, n_u: int, unstable: bool):
+def _random_problem(rng: np.random.Generator, T: int, n_x: int, n_u: int,
+                    unstable: bool) -> _Problem:
     """Time-varying affine dynamics and a strictly convex model around a random nominal."""
     A0 = rng.standard_normal((n_x, n_x))
     rho = np.max(np.abs(np.linalg.eigvals(A0)))
@@ -44,16 +49,18 @@ def _random_problem(rng: np.random.Generator, T: int, n_x: int, n_u: int, unstab
     return A, B, c, model, X_nom, U_nom, x0
 
 
-def _kkt_solve(A, B, c, model, X_nom, U_nom, x0, t0=0):
+def _kkt_solve(A: FloatArray, B: FloatArray, c: FloatArray, model: QuadraticModel,
+               X_nom: FloatArray, U_nom: FloatArray, x0: FloatArray,
+               t0: int = 0) -> tuple[FloatArray, FloatArray, float]:
     """Minimize the tail from step t0 (x_t0 = x0) by one dense KKT solve over all x, u."""
     T, n_x, n_u = A.shape[0], A.shape[1], B.shape[2]
     S = T - t0
     nz = (S + 1) * n_x + S * n_u
 
-    def xi(t):  # index of x_t in z
+    def xi(t: int) -> slice:  # index of x_t in z
         return slice((t - t0) * n_x, (t - t0 + 1) * n_x)
 
-    def ui(t):
+    def ui(t: int) -> slice:
         off = (S + 1) * n_x
         return slice(off + (t - t0) * n_u, off + (t - t0 + 1) * n_u)
 
@@ -86,12 +93,13 @@ def _kkt_solve(A, B, c, model, X_nom, U_nom, x0, t0=0):
     X = z[: (S + 1) * n_x].reshape(S + 1, n_x)
     U = z[(S + 1) * n_x :].reshape(S, n_u)
     dz = z - zn
-    cost = 0.5 * dz @ H @ dz + g @ dz + model.value[t0:].sum()
+    cost = float(0.5 * dz @ H @ dz + g @ dz + model.value[t0:].sum())
     return X, U, cost
 
 
-def _rel(a, b):
-    return np.linalg.norm(np.asarray(a) - np.asarray(b)) / max(np.linalg.norm(b), 1e-300)
+def _rel(a: FloatArray, b: FloatArray) -> float:
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b))
+                 / max(float(np.linalg.norm(b)), 1e-300))
 
 
 @pytest.mark.parametrize("unstable", [False, True])
@@ -171,6 +179,7 @@ def test_expected_cost_matches_monte_carlo() -> None:
         X = X @ A[t].T + Ut @ B[t].T + c[t] + rng.standard_normal((N, n_x)) @ L.T
     total += 0.5 * np.einsum("ni,ij,nj->n", X, Q2[T], X) + X @ model.lx[T]
     se = total.std(ddof=1) / np.sqrt(N)
+    assert plan.info.expected_cost is not None  # W given: the plan carries E[J]
     assert abs(total.mean() - plan.info.expected_cost) < 3 * se  # 3 standard errors
     # the noise term is a real contribution, not lost in the error bars
     assert plan.info.expected_cost - plan.cost > 5 * se
@@ -197,10 +206,10 @@ class _Linear:
         self.B = np.array([[0.0], [0.1]])
         self.c = np.array([0.02, -0.01])
 
-    def step(self, x, u):
+    def step(self, x: FloatArray, u: FloatArray) -> FloatArray:
         return x @ self.A.T + u @ self.B.T + self.c
 
-    def jacobians(self, x, u):
+    def jacobians(self, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
         n = x.shape[0]
         return np.broadcast_to(self.A, (n, 2, 2)), np.broadcast_to(self.B, (n, 2, 1))
 
@@ -273,6 +282,7 @@ def test_expected_cost_under_control_noise_matches_monte_carlo() -> None:
     J = (np.sum(cost.state_weights * (X - cost.x_ref) ** 2, axis=(1, 2))
          + np.sum(cost.control_weights * Ua**2, axis=(1, 2)))
     se = J.std(ddof=1) / np.sqrt(N)
+    assert plan.info.expected_cost is not None  # control_cov given: the plan carries E[J]
     assert abs(J.mean() - plan.info.expected_cost) < 3 * se  # 3 standard errors
     assert plan.info.expected_cost - plan.cost > 5 * se
     with pytest.raises(ConfigError, match="control_cov needs"):

@@ -6,17 +6,24 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
-from ocskills.movement.splines import SplinePrimitive, evaluate_spline, fit_cubic_spline
+from ocskills.core.types import FloatArray
+from ocskills.movement.splines import (
+    Boundary,
+    SplinePrimitive,
+    evaluate_spline,
+    fit_cubic_spline,
+)
 
 
-def _random_viapoints(rng: np.random.Generator, m: int = 6, n_dof: int = 3):
+def _random_viapoints(rng: np.random.Generator, m: int = 6,
+                      n_dof: int = 3) -> tuple[FloatArray, FloatArray]:
     times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 0.3, m - 1))])
     points = rng.normal(size=(m, n_dof))
     return times, points
 
 
 @pytest.mark.parametrize("boundary", ["clamped", "natural"])
-def test_interpolates_via_points(boundary) -> None:
+def test_interpolates_via_points(boundary: Boundary) -> None:
     rng = np.random.default_rng(0)
     times, points = _random_viapoints(rng)
     y, _, _ = evaluate_spline(fit_cubic_spline(times, points, boundary), times)
@@ -82,7 +89,8 @@ def test_rests_outside_the_via_point_interval() -> None:
     np.testing.assert_array_equal(yd, 0.0)
     np.testing.assert_array_equal(ydd, 0.0)
     # a grid time k dt that misses the last knot by rounding (3 * 0.1 > 0.3) is still inside
-    prim = SplinePrimitive([0.0, 0.1, 0.3], [[0.0], [1.0], [0.0]], boundary="natural")
+    prim = SplinePrimitive(np.array([0.0, 0.1, 0.3]), np.array([[0.0], [1.0], [0.0]]),
+                           boundary="natural")
     _, yd_grid, _ = prim.desired_trajectory(0.1, 3)
     _, yd_end, _ = prim.evaluate([0.3])
     assert 3 * 0.1 > 0.3 and abs(yd_end[0, 0]) > 1.0
@@ -128,9 +136,9 @@ def test_vector_round_trip_positions_and_durations() -> None:
 
 def test_parameter_layout_without_durations() -> None:
     points = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]])
-    prim = SplinePrimitive([0.0, 0.5, 1.0], points)  # first via-point fixed by default
+    prim = SplinePrimitive(np.array([0.0, 0.5, 1.0]), points)  # first via-point fixed by default
     np.testing.assert_array_equal(prim.to_vector(), [2.0, 3.0, 4.0, 5.0])
-    free_all = SplinePrimitive([0.0, 0.5, 1.0], points, fix_start=False)
+    free_all = SplinePrimitive(np.array([0.0, 0.5, 1.0]), points, fix_start=False)
     assert free_all.n_params == 6
 
 
@@ -141,10 +149,10 @@ def test_tracked_by_inverse_dynamics_controller() -> None:
     class UnitMass:  # double integrator qdd = u: B = I, n = 0
         actuation_matrix = np.eye(2)
 
-        def mass_matrix(self, q):
+        def mass_matrix(self, q: FloatArray) -> FloatArray:
             return np.eye(2)
 
-        def bias(self, q, qd):
+        def bias(self, q: FloatArray, qd: FloatArray) -> FloatArray:
             return np.zeros(2)
 
     times = np.array([0.0, 0.2, 0.5])
@@ -179,7 +187,7 @@ def test_bad_inputs_raise_package_errors() -> None:
         fit_cubic_spline([0.0, 0.5, 1.0], [[0.0], [np.nan], [1.0]])
     with pytest.raises(ConfigError, match="boundary"):
         fit_cubic_spline([0.0, 1.0], np.zeros((2, 1)), boundary="periodic")  # type: ignore[arg-type]
-    prim = SplinePrimitive([0.0, 0.5, 1.0], np.zeros((3, 2)), position_lower=-1.0,
+    prim = SplinePrimitive(np.array([0.0, 0.5, 1.0]), np.zeros((3, 2)), position_lower=-1.0,
                            position_upper=1.0)
     with pytest.raises(ShapeError):
         prim.from_vector(np.zeros(3))
@@ -188,13 +196,15 @@ def test_bad_inputs_raise_package_errors() -> None:
     with pytest.raises(BoundsError, match="outside its bounds"):
         prim.from_vector([0.0, 2.0, 0.0, 0.0])
     with pytest.raises(BoundsError):
-        SplinePrimitive([0.0, 1.0], np.zeros((2, 1)), position_lower=1.0, position_upper=0.0)
+        SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), position_lower=1.0,
+                        position_upper=0.0)
     with pytest.raises(BoundsError):
-        SplinePrimitive([0.0, 1.0], np.zeros((2, 1)), learn_durations=True, duration_lower=0.0)
+        SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), learn_durations=True,
+                        duration_lower=0.0)
     with pytest.raises(BoundsError, match="initial spline parameters"):
-        SplinePrimitive([0.0, 1.0], [[0.0], [3.0]], position_upper=1.0)
+        SplinePrimitive(np.array([0.0, 1.0]), np.array([[0.0], [3.0]]), position_upper=1.0)
     with pytest.raises(ConfigError, match="no parameters"):
-        SplinePrimitive([0.0, 1.0], np.zeros((2, 1)), fix_end=True)
+        SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), fix_end=True)
     with pytest.raises(ConfigError):
         prim.desired_trajectory(0.0, 10)
     with pytest.raises(ConfigError):

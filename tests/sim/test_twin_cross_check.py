@@ -15,7 +15,7 @@ from ocskills.robots.catalog import random_parameters, robot_names, robot_spec
 from ocskills.robots.chain_spec import PlanarChainSpec
 from ocskills.sim.twin import MujocoTwin
 
-TOL = {"rtol": 1e-9, "atol": 1e-9}
+RTOL = ATOL = 1e-9
 
 
 def specs() -> list[PlanarChainSpec]:
@@ -56,21 +56,23 @@ def test_dynamics_and_kinematics_agree(spec: PlanarChainSpec) -> None:
     rng = np.random.default_rng(11)
     for _ in range(8):
         q, qd, tau = random_state(spec, rng)
-        np.testing.assert_allclose(twin.mass_matrix(q), pin_model.mass_matrix(q), **TOL)
-        np.testing.assert_allclose(twin.bias(q, qd), pin_model.bias(q, qd), **TOL)
+        np.testing.assert_allclose(twin.mass_matrix(q), pin_model.mass_matrix(q),
+                                   rtol=RTOL, atol=ATOL)
+        np.testing.assert_allclose(twin.bias(q, qd), pin_model.bias(q, qd), rtol=RTOL, atol=ATOL)
         np.testing.assert_allclose(twin.forward_dynamics(q, qd, tau),
-                                   pin_model.forward_dynamics(q, qd, tau), **TOL)
-        np.testing.assert_allclose(twin.com(q), pin_model.com(q), **TOL)
-        np.testing.assert_allclose(twin.com_jacobian(q), pin_model.com_jacobian(q), **TOL)
+                                   pin_model.forward_dynamics(q, qd, tau), rtol=RTOL, atol=ATOL)
+        np.testing.assert_allclose(twin.com(q), pin_model.com(q), rtol=RTOL, atol=ATOL)
+        np.testing.assert_allclose(twin.com_jacobian(q), pin_model.com_jacobian(q),
+                                   rtol=RTOL, atol=ATOL)
         for i in range(spec.n_joints):
             tip = spec.tip_frame(i)
             np.testing.assert_allclose(twin.frame_position(tip, q),
-                                       pin_model.frame_position(tip, q), **TOL)
+                                       pin_model.frame_position(tip, q), rtol=RTOL, atol=ATOL)
             np.testing.assert_allclose(twin.frame_jacobian(tip, q),
-                                       pin_model.frame_jacobian(tip, q), **TOL)
+                                       pin_model.frame_jacobian(tip, q), rtol=RTOL, atol=ATOL)
             link = spec.links[i].name  # body origin = joint position
             np.testing.assert_allclose(twin.frame_position(link, q),
-                                       pin_model.frame_position(link, q), **TOL)
+                                       pin_model.frame_position(link, q), rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=IDS)
@@ -87,7 +89,7 @@ def test_euler_step_matches_pinocchio(spec: PlanarChainSpec) -> None:
         twin.set_state(np.concatenate([q, qd]))
         x1 = twin.step(u)
         qd1 = qd + dt * pin_model.forward_dynamics(q, qd, s @ u)
-        np.testing.assert_allclose(x1, np.concatenate([q + dt * qd1, qd1]), **TOL)
+        np.testing.assert_allclose(x1, np.concatenate([q + dt * qd1, qd1]), rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize("name", robot_names())
@@ -107,7 +109,8 @@ def test_rk4_step_matches_pinocchio(name: str) -> None:
     k3 = f(x + dt / 2 * k2)
     k4 = f(x + dt * k3)
     twin.set_state(x)
-    np.testing.assert_allclose(twin.step(u), x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), **TOL)
+    np.testing.assert_allclose(twin.step(u), x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4),
+                               rtol=RTOL, atol=ATOL)
 
 
 @pytest.mark.parametrize("spec", SPECS[::3], ids=IDS[::3])

@@ -31,21 +31,23 @@ def test_ce_finds_the_maximum_for_all_states_in_three_queries() -> None:
     rng = np.random.default_rng(0)
     states = rng.uniform(-1, 1, (200, 2))
     q = Quadratic()
-    res = CrossEntropyMax([-2.0, -2.0], [2.0, 2.0], n_samples=64).maximize(q, states, rng)
+    ce = CrossEntropyMax(np.array([-2.0, -2.0]), np.array([2.0, 2.0]), n_samples=64)
+    res = ce.maximize(q, states, rng)
     assert q.calls == [200 * 64] * 3  # one batched query per CE iteration
     # seed 0: three rounds of 64 samples shrink the Gaussian around the optimum
     err = np.linalg.norm(res.actions - states, axis=1)
     assert np.median(err) < 0.05 and err.max() < 0.3
     np.testing.assert_allclose(res.values, -(err**2), rtol=1e-12)  # value of the returned action
     # CE improves on its first (uniform) sample set: more iterations, better maxima
-    one = CrossEntropyMax([-2.0, -2.0], [2.0, 2.0], n_samples=64, iterations=1)
+    one = CrossEntropyMax(np.array([-2.0, -2.0]), np.array([2.0, 2.0]), n_samples=64, iterations=1)
     worse = one.maximize(Quadratic(), states, np.random.default_rng(0))
     assert np.mean(res.values) > np.mean(worse.values)
 
 
 def test_ce_respects_the_bounds() -> None:
     states = np.full((50, 1), 5.0)  # optimum outside the box [-1, 1]
-    res = CrossEntropyMax([-1.0], [1.0]).maximize(Quadratic(), states, np.random.default_rng(1))
+    ce = CrossEntropyMax(np.array([-1.0]), np.array([1.0]))
+    res = ce.maximize(Quadratic(), states, np.random.default_rng(1))
     assert np.all(res.actions <= 1.0) and np.all(res.actions >= -1.0)
     assert np.median(res.actions) > 0.8  # seed 1: the elites gather at the bound nearest 5
 
@@ -61,8 +63,8 @@ def test_ce_configuration_errors() -> None:
     with pytest.raises(ConfigError, match="n_CE"):
         CrossEntropyMax(-np.ones(4), np.ones(4))
     with pytest.raises(ConfigError, match="finite"):
-        CrossEntropyMax([-np.inf], [1.0])
+        CrossEntropyMax(np.array([-np.inf]), np.array([1.0]))
     with pytest.raises(BoundsError):
-        CrossEntropyMax([1.0], [-1.0])
+        CrossEntropyMax(np.array([1.0]), np.array([-1.0]))
     with pytest.raises(ConfigError):
-        CrossEntropyMax([-1.0], [1.0], iterations=0)
+        CrossEntropyMax(np.array([-1.0]), np.array([1.0]), iterations=0)
