@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.protocols import AffinePolicy, Dynamics, Policy, Simulator
@@ -94,7 +95,7 @@ def _step_function(step: StepFunction | Dynamics, dynamics: Dynamics | None) -> 
     return step
 
 
-def _box(bounds: tuple[FloatArray, FloatArray] | None,
+def _box(bounds: tuple[ArrayLike, ArrayLike] | None,
          n_u: int) -> tuple[FloatArray, FloatArray] | None:
     """The bounds as arrays (n_u,), or ``None`` when they clip nothing (all infinite)."""
     if bounds is None:
@@ -109,7 +110,7 @@ def _box(bounds: tuple[FloatArray, FloatArray] | None,
 
 
 def _n_u(dynamics: Dynamics | None, law: AffinePolicy | None, controls: FloatArray | None,
-         noise: FloatArray | None, bounds: tuple[FloatArray, FloatArray] | None,
+         noise: FloatArray | None, bounds: tuple[ArrayLike, ArrayLike] | None,
          n_u: int | None) -> int:
     if n_u is not None:
         return int(n_u)
@@ -131,7 +132,7 @@ def simulate(
     policy: PolicyLike,
     x0: FloatArray,
     noise: FloatArray | None = None,
-    bounds: tuple[FloatArray, FloatArray] | None = None,
+    bounds: tuple[ArrayLike, ArrayLike] | None = None,
     *,
     n_steps: int | None = None,
     n_u: int | None = None,

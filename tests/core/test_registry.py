@@ -11,6 +11,7 @@ from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.registry import Registry
 from ocskills.experiments.framework.registry import EXPERIMENTS
 from ocskills.tasks.registry import TASKS, make_task, register_task, task_names
+from ocskills.tasks.viapoint import ViaPointTask
 
 
 def test_unknown_name_lists_the_valid_ones() -> None:
@@ -68,6 +69,7 @@ def test_tasks_and_experiments_use_the_registry() -> None:
     register_task("viapoint-short", "ocskills.tasks.viapoint", "ViaPointTask", {"duration": 0.3})
     try:
         task = make_task("viapoint-short")
+        assert isinstance(task, ViaPointTask)
         assert task.duration == 0.3  # the fixed argument reaches the class
         with pytest.raises(ConfigError, match="already registered"):
             register_task("viapoint-short", "ocskills.tasks.viapoint", "ViaPointTask")

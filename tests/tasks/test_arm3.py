@@ -8,7 +8,7 @@ from scipy.optimize import least_squares
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.tasks import make_task, rollout
-from ocskills.tasks.arm3_reach import segment_hits_box
+from ocskills.tasks.arm3_reach import Arm3Reach, segment_hits_box
 
 BOX = (0.0, 1.0, 0.0, 1.0)
 
@@ -32,7 +32,7 @@ def test_segment_box_intersection(p0: tuple[float, float], p1: tuple[float, floa
 def test_kinematics_and_com() -> None:
     task = make_task("arm3-reach")
     pts = task.joint_points(np.zeros(3))
-    np.testing.assert_allclose(pts, [[0, 0], [0, 0.5], [0, 1.0], [0, 1.5]], atol=1e-12)
+    np.testing.assert_allclose(pts, [[0.0, 0.0], [0.0, 0.5], [0.0, 1.0], [0.0, 1.5]], atol=1e-12)
     # positive angles tilt backwards (-x)
     assert task.tip(np.array([0.3, 0.0, 0.0]))[0] < 0
     assert task.com_penalty(np.zeros(3)) == 0.0
@@ -49,7 +49,7 @@ def test_com_penalty_grows_quadratically() -> None:
         pytest.approx(0.05 * (1 + 10 * 0.25), rel=1e-9)
 
 
-def _goal_configuration(task) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _goal_configuration(task: Arm3Reach) -> np.ndarray:
     def res(q: np.ndarray) -> np.ndarray:
         p = task.joint_points(q)
         return np.concatenate([p[3] - [0.85, 0.45], p[2] - [0.35, 0.45]])

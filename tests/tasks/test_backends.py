@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.tasks import make_task, rollout
+from ocskills.tasks import EpisodicTask, make_task, rollout
 
 CASES = [
     ("pendulum-swingup", {"noise_std": 0.5}),
@@ -28,6 +28,7 @@ CASES = [
 def test_same_cost_on_both_backends(name: str, options: dict[str, float],
                                     integrator: str) -> None:
     task = make_task(name, integrator=integrator, **options)
+    assert isinstance(task, EpisodicTask)
     rng = np.random.default_rng(11)
     lo, hi = task.control_bounds
     steps = min(task.horizon, 120)
@@ -52,5 +53,6 @@ def test_explicit_euler_has_no_mujoco_twin() -> None:
                                   "arm3-reach"])
 def test_point_mass_tasks_reject_mujoco(name: str) -> None:
     task = make_task(name)
+    assert isinstance(task, EpisodicTask)
     with pytest.raises(ConfigError, match="valid backends: symbolic"):
         rollout(task, np.zeros((3, task.n_u)), backend="mujoco")

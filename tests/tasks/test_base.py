@@ -128,7 +128,7 @@ def test_every_sequential_task_implements_the_task_protocol() -> None:
         task = make_task(name)
         if name == "cannon":
             with pytest.raises(ConfigError, match="contextual"):
-                rollout(task, np.zeros((1, 2)))
+                rollout(task, np.zeros((1, 2)))  # type: ignore[arg-type]
             continue
         assert isinstance(task, Task), name
         assert task.name == name

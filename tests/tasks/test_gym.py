@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, MissingDependencyError
-from ocskills.tasks import as_gym_env, gym_adapter, make_task, rollout
+from ocskills.tasks import EpisodicTask, as_gym_env, gym_adapter, make_task, rollout
 
 gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
@@ -17,7 +17,9 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 @pytest.mark.filterwarnings("ignore:.*(symmetric and normalized|infinity).*:UserWarning")
 @pytest.mark.parametrize("name", ["pendulum-swingup", "puddle-dynamic-2d"])
 def test_env_checker_passes(name: str) -> None:
-    env = as_gym_env(make_task(name, noise_std=0.1))
+    task = make_task(name, noise_std=0.1)
+    assert isinstance(task, EpisodicTask)
+    env = as_gym_env(task)
     check_env(env, skip_render_check=True)
     assert isinstance(env.action_space, gymnasium.spaces.Box)
 
@@ -25,6 +27,7 @@ def test_env_checker_passes(name: str) -> None:
 @pytest.mark.parametrize("name", ["viapoint-1d", "balance4-push", "puddle-dynamic-2d"])
 def test_return_equals_minus_episode_cost(name: str) -> None:
     task = make_task(name)
+    assert isinstance(task, EpisodicTask)
     env = as_gym_env(task, noise=False)
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(0)
@@ -54,7 +57,7 @@ def test_mujoco_backend_env() -> None:
 
 def test_adapter_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ConfigError):
-        as_gym_env(make_task("cannon"))
+        as_gym_env(make_task("cannon"))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="valid backends"):
         as_gym_env(make_task("viapoint-1d"), backend="mujoco")
     gym_adapter._env_class.cache_clear()

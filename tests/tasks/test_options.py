@@ -18,6 +18,7 @@ from ocskills.tasks.options import (
     duration_steps,
 )
 from ocskills.tasks.rigid import PushBalanceTask, RigidBodyTask
+from ocskills.tasks.viapoint import ViaPointTask
 
 
 def test_check_steps_accepts_whole_numbers_only() -> None:
@@ -47,9 +48,9 @@ def test_check_interval() -> None:
     for bad in ((2.0, 1.0), (0.0, np.inf), (np.nan, 1.0)):
         with pytest.raises(ConfigError, match="r must be finite with lower <= upper"):
             check_interval("r", bad)
-    for bad in ((1.0,), (0.0, 1.0, 2.0), 3.0, ("a", "b")):
+    for not_a_pair in ((1.0,), (0.0, 1.0, 2.0), 3.0, ("a", "b")):
         with pytest.raises(ConfigError, match="pair"):
-            check_interval("r", bad)
+            check_interval("r", not_a_pair)
 
 
 def test_weight_checks_name_the_task_and_the_option() -> None:
@@ -96,11 +97,13 @@ def test_shared_properties_follow_the_options(name: str) -> None:
     if "duration" in task_options(name):
         # given by a duration: horizon_steps is derived, not an option
         assert "horizon_steps" not in task_options(name)
+        assert isinstance(task, PushBalanceTask | ViaPointTask)  # the tasks with a duration
         assert task.horizon == round(task.duration / task.dt)
         longer = make_task(name, duration=2 * task.duration)
-        assert longer.horizon == 2 * task.horizon
+        assert isinstance(longer, EpisodicTask) and longer.horizon == 2 * task.horizon
     else:
-        assert make_task(name, horizon_steps=7).horizon == 7
+        shorter = make_task(name, horizon_steps=7)
+        assert isinstance(shorter, EpisodicTask) and shorter.horizon == 7
     if isinstance(task, RigidBodyTask):
         lo, hi = task.control_bounds
         np.testing.assert_array_equal(hi, task.spec.torque_limits)

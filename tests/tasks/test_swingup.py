@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.tasks import make_task, rollout
+from ocskills.tasks import EpisodicTask, make_task, rollout
 from ocskills.tasks.rigid import wrap_angle
 
 
@@ -53,6 +53,7 @@ def test_swingup_cost_by_hand() -> None:
 def test_two_link_settings(name: str, n_x: int, dt: float, horizon: int,
                            limits: list[float]) -> None:
     task = make_task(name)
+    assert isinstance(task, EpisodicTask)
     assert (task.n_x, task.dt, task.horizon) == (n_x, dt, horizon)
     np.testing.assert_array_equal(task.control_bounds[1], limits)
     x0 = task.initial_state(np.random.default_rng(0))
