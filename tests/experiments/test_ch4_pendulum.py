@@ -19,7 +19,8 @@ from ocskills.tasks import make_task
 def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
     result = run_experiment("ch4-pendulum", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
-    m = result.metrics
+    # a NaN metric is stored as None: leaving it out, a test on it fails as missing
+    m = {key: value for key, value in result.metrics.items() if value is not None}
     for method in ("lawer", "cetree"):
         for key in ("final_return_{}_mean", "final_return_{}_std", "early_return_{}_mean",
                     "jerk_{}", "wall_time_{}_s", "swingups_{}"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +95,8 @@ def test_pmp_rejects_bad_theta_and_holds_its_law() -> None:
         np.testing.assert_array_equal(held.act(x, t), law.act(x, t // 2))
 
 
-def test_only_numerical_plan_failures_count_as_no_controller(monkeypatch) -> None:
+def test_only_numerical_plan_failures_count_as_no_controller(
+        monkeypatch: pytest.MonkeyPatch) -> None:
     # a failed plan (AICO singular or diverging, or the NaN law it leaves) is executed as no
     # controller; a bug in theta or the configuration propagates instead of scoring a fall
     task = make_balance_task({"duration": 0.4})
@@ -105,7 +107,7 @@ def test_only_numerical_plan_failures_count_as_no_controller(monkeypatch) -> Non
     with pytest.raises(BoundsError):
         pmp.policy(np.where(np.arange(pmp.dim) == 0, pmp.upper + 1.0, theta))
 
-    def raising(exc: Exception):
+    def raising(exc: Exception) -> Callable[[np.ndarray], None]:
         def plan(theta: np.ndarray) -> None:
             raise exc
         return plan

@@ -38,6 +38,7 @@ def _riccati_expected_cost(setup: core.ViaPointSetup) -> float:
                      const=np.einsum("ti,tij,tj->t", g, Q, g))
     plan = solve_tvlqr(setup.A, setup.B, None, model, setup.x0,
                        control_cov=np.full((1, 1), task.noise_std**2))
+    assert plan.info.expected_cost is not None  # control_cov given
     return float(plan.info.expected_cost)
 
 
@@ -52,7 +53,8 @@ def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
         assert key in result.metrics and key in json.dumps(data)
     for key in REQUIRED:
         if not key.startswith("episodes_to"):  # may be None when a tiny run never gets there
-            assert result.metrics[key] is not None and np.isfinite(result.metrics[key])
+            value = result.metrics[key]
+            assert value is not None and np.isfinite(value), key
     assert [p.name for p in result.figures] == [
         "fig8_3_best_policies.png", "fig8_4_learning_curves.png", "fig8_5_generalisation.png"]
     for p in result.figures:
@@ -70,9 +72,11 @@ def test_smoke_budget_end_to_end(tmp_path: Path) -> None:
                                                         rel=1e-9)
     assert rec["best_dmp"]["expected"] <= rec["imitated_dmp"]["expected"] * (1 + 1e-9)
     # the global optimum is a candidate, so the best DMP is it (1e-9 rel.), above the floor
-    assert rec["best_dmp"]["expected"] == pytest.approx(result.metrics["best_dmp_cost_global"],
-                                                        rel=1e-9)
-    assert result.metrics["best_dmp_cost_floor"] <= result.metrics["best_dmp_cost_global"]
+    global_cost = result.metrics["best_dmp_cost_global"]
+    floor = result.metrics["best_dmp_cost_floor"]
+    assert global_cost is not None and floor is not None
+    assert rec["best_dmp"]["expected"] == pytest.approx(global_cost, rel=1e-9)
+    assert floor <= global_cost
     # the thesis' values are references only, never in our metrics
     assert result.reference["optimal_pmp_cost_mean"] == 1173.0
 
@@ -199,8 +203,9 @@ def test_dmp_reading_option_end_to_end(tmp_path: Path) -> None:
     # the literal reading's global optimum lies far above the time-spaced reading's
     # (about 3614 vs 1337; margin: a factor 2)
     timed = best.best_dmp_global(core.make_setup(dmp=core.DmpReading("time")), n_grid=11).cost
-    assert result.metrics["best_dmp_cost_global"] > 2.0 * timed
-    assert rec["best_dmp"]["expected"] <= result.metrics["best_dmp_cost_global"] * (1 + 1e-9)
+    global_cost = result.metrics["best_dmp_cost_global"]
+    assert global_cost is not None and global_cost > 2.0 * timed
+    assert rec["best_dmp"]["expected"] <= global_cost * (1 + 1e-9)
 
 
 def test_dmp_reading_rejects_unknown_values() -> None:

@@ -10,7 +10,8 @@ from ocskills.experiments import run_experiment
 def test_control_validation_smoke(tmp_path: Path) -> None:
     result = run_experiment("control-validation", budget="smoke", executor="serial",
                             out_dir=tmp_path, progress=False)
-    m = result.metrics
+    # a NaN metric is stored as None: leaving it out, a test on it fails as missing
+    m = {key: value for key, value in result.metrics.items() if value is not None}
     # LQ problems: gains, trajectory and cost within 1e-6 relative of Riccati (issue 3)
     for planner in ("ilqg", "aico"):
         for what in ("gain", "affine", "trajectory", "cost"):

@@ -18,7 +18,8 @@ from ocskills.tasks import rollout
 def test_demo_smoke_metrics_and_backends_agree(tmp_path: Path) -> None:
     result = run_experiment("demo", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
-    m = result.metrics
+    # a NaN metric is stored as None: leaving it out, a test on it fails as missing
+    m = {key: value for key, value in result.metrics.items() if value is not None}
     for name in CONTROLLERS:
         for key in ("cost_model", "cost_mujoco", "cost_gap", "success_rate"):
             assert np.isfinite(m[f"{name}_{key}"]), f"{name}_{key}"

@@ -150,9 +150,9 @@ def test_unpicklable_trial_is_refused_before_running(tmp_path: Path) -> None:
 
 def test_config_mismatch_on_resume(tmp_path: Path) -> None:
     run_experiment("toy-mean", budget="smoke", trials=2, executor="serial", out_dir=tmp_path)
-    for kwargs in ({"seed": 1}, {"trials": 3}, {"budget": "default", "trials": 2}):
+    for budget, trials, seed in (("smoke", 2, 1), ("smoke", 3, 0), ("default", 2, 0)):
         with pytest.raises(ConfigError, match="--out"):
-            run_experiment("toy-mean", **{"budget": "smoke", "trials": 2, **kwargs},
+            run_experiment("toy-mean", budget=budget, trials=trials, seed=seed,
                            executor="serial", out_dir=tmp_path)
     # same config: everything is loaded, nothing recomputed, results identical
     again = run_experiment("toy-mean", budget="smoke", trials=2, executor="serial",

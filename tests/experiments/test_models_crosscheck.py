@@ -13,16 +13,17 @@ TREE_QUANTITIES = ("mass_matrix", "com", "com_jacobian", "frame_pose")
 def test_models_crosscheck_smoke(tmp_path: Path) -> None:
     result = run_experiment("models-crosscheck", budget="smoke", seed=3, executor="serial",
                             out_dir=tmp_path, progress=False)
+    # a NaN metric is stored as None: leaving it out, a test on it fails as missing
+    m = {key: value for key, value in result.metrics.items() if value is not None}
     for key in QUANTITIES:
         # tolerance 1e-9 absolute (issue 2); values are typically 1e-16 .. 1e-11
-        assert 0.0 <= result.metrics[f"{key}_err"] < 1e-9, key
+        assert 0.0 <= m[f"{key}_err"] < 1e-9, key
     for key in TREE_QUANTITIES:
         # Pinocchio (free-flyer) vs MuJoCo (free joint) on the floating-base trees: 1e-9 absolute
-        assert 0.0 <= result.metrics[f"tree_{key}_err"] < 1e-9, key
-    assert result.metrics["tree_max_err"] == max(
-        result.metrics[f"tree_{key}_err"] for key in TREE_QUANTITIES)
-    assert result.metrics["trees"] == 1.0
-    assert result.metrics["max_err"] == max(result.metrics[f"{key}_err"] for key in QUANTITIES)
+        assert 0.0 <= m[f"tree_{key}_err"] < 1e-9, key
+    assert m["tree_max_err"] == max(m[f"tree_{key}_err"] for key in TREE_QUANTITIES)
+    assert m["trees"] == 1.0
+    assert m["max_err"] == max(m[f"{key}_err"] for key in QUANTITIES)
     saved = read_results(result.results_path)
     assert saved["metrics"]["max_err"] == result.metrics["max_err"]
     assert (tmp_path / "models-crosscheck" / "models_crosscheck.png").is_file()
