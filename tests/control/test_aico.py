@@ -164,6 +164,7 @@ def test_beliefs_concentrate_on_the_plan() -> None:
     dyn, cost, x0 = lq_problem(2, True)
     plan = aico(dyn, cost, x0, process_noise=1e-9)
     sweep = plan.info.sweep
+    assert sweep is not None and sweep.belief_mean is not None and sweep.belief_cov is not None
     assert rel(sweep.belief_mean, plan.x) < 1e-5
     assert np.all(np.linalg.eigvalsh(sweep.belief_cov) > 0)
 

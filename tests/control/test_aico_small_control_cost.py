@@ -56,6 +56,8 @@ def test_tiny_control_cost_lq_reproduces_riccati(unstable: bool, beliefs: bool) 
     assert abs(plan.cost - ref.cost) < 1e-6 * abs(ref.cost)
     if beliefs:  # forward messages stay finite and the beliefs are proper Gaussians
         sweep = plan.info.sweep
+        assert sweep is not None and sweep.S is not None  # kept with compute_beliefs
+        assert sweep.belief_mean is not None and sweep.belief_cov is not None
         assert np.all(np.isfinite(sweep.S)) and np.all(np.isfinite(sweep.belief_mean))
         assert np.all(np.linalg.eigvalsh(sweep.belief_cov) > 0)
 

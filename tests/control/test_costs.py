@@ -12,11 +12,12 @@ from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.costs.sum_cost import SumCost
 from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
+from ocskills.core.types import FloatArray
 
 EPS = 1e-5  # central-difference step
 
 
-def fd_model(cost, X, U) -> QuadraticModel:
+def fd_model(cost: TrajectoryCost, X: FloatArray, U: FloatArray) -> QuadraticModel:
     """Central finite differences of values (gradients) and of quadratize's gradients (Hessians).
 
     Step t's cost depends on (x_t, u_t) only, so component j is perturbed at all steps at once.
@@ -208,7 +209,7 @@ def test_limit_model_is_the_local_quadratic_of_eq_8_17() -> None:
     # c(u) = u^T H u - 2 h^T u + const, for any u in the same active set
     X = np.zeros((6, 1))
 
-    def quad(V):
+    def quad(V: FloatArray) -> FloatArray:
         return np.sum(lm.H * V**2, axis=1) - 2 * np.sum(lm.h * V, axis=1)
 
     dU = 0.01 * rng.standard_normal(U.shape)  # stays inside each piece (gap 0.05)

@@ -8,10 +8,12 @@ import pytest
 from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
 from ocskills.control.lq.riccati import solve_tvlqr
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
+from ocskills.core.types import FloatArray
 from ocskills.movement.pmp.viapoint_cost import ViaPointCost, straight_line_initialization
 
 
-def _fd_model(cost, X, U, eps=1e-5) -> QuadraticModel:
+def _fd_model(cost: TrajectoryCost, X: FloatArray, U: FloatArray,
+              eps: float = 1e-5) -> QuadraticModel:
     """Central differences; step t depends on (x_t, u_t) only, so perturb all steps at once."""
     T, n_x, n_u = U.shape[0], X.shape[1], U.shape[1]
     lx, lu = np.zeros((T + 1, n_x)), np.zeros((T, n_u))
@@ -32,7 +34,7 @@ def _fd_model(cost, X, U, eps=1e-5) -> QuadraticModel:
     return QuadraticModel(cost.values(X, U), lx, lu, lxx, luu, lux)
 
 
-def _random_cost(rng, T=40, dt=0.01):
+def _random_cost(rng: np.random.Generator, T: int = 40, dt: float = 0.01) -> ViaPointCost:
     N, n_q, n_u = 3, 2, 2
     return ViaPointCost.from_log(
         goals=rng.standard_normal((N, n_q)),

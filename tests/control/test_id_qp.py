@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import qpsolvers
@@ -32,6 +34,7 @@ from ocskills.core.exceptions import (
     SolverError,
     UnknownNameError,
 )
+from ocskills.core.types import FloatArray
 from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
@@ -200,7 +203,7 @@ def test_solver_failures_raise_package_errors() -> None:
     with pytest.raises(UnknownNameError):
         solve_id_qp(problem, solver="no_such_solver")
     with pytest.raises(ConfigError):
-        solve_id_qp(qpsolvers.Problem(np.eye(2), np.zeros(2)))
+        solve_id_qp(qpsolvers.Problem(np.eye(2), np.zeros(2)))  # type: ignore[arg-type]
 
 
 def test_bad_inputs() -> None:
@@ -253,7 +256,8 @@ def test_constrained_policy_respects_limits_and_matches_id() -> None:
     lo=arrays(np.float64, 4, elements=st.floats(-15.0, 5.0)),
     width=arrays(np.float64, 4, elements=st.sampled_from([0.0, 0.5, 3.0, 20.0, np.inf])),
 )
-def test_diagonal_closed_form_property(m, n, z, lo, width) -> None:
+def test_diagonal_closed_form_property(m: FloatArray, n: FloatArray, z: FloatArray,
+                                       lo: FloatArray, width: FloatArray) -> None:
     # any diagonal problem, including fixed (lb = ub) and one-sided bounds: the solution is the
     # clipped unconstrained torque (1e-9 absolute) and the residuals are at round-off (1e-9)
     ub = lo + width
@@ -291,12 +295,12 @@ def test_solve_filters_only_the_backend_notices(monkeypatch: pytest.MonkeyPatch)
     problem = build_id_qp(np.eye(1), np.zeros(1), [1.0], None, -5.0, 5.0)
     real = qpsolvers.solve_problem
 
-    def noisy(*args: object, **kwargs: object) -> object:
+    def noisy(problem: qpsolvers.Problem, solver: str, **options: Any) -> qpsolvers.Solution:
         warnings.warn("OSQP exited with status 'solved inaccurate'", UserWarning, stacklevel=1)
         warnings.warn("The default value of raise_error will change", PendingDeprecationWarning,
                       stacklevel=1)
         warnings.warn("something else went wrong", RuntimeWarning, stacklevel=1)
-        return real(*args, **kwargs)
+        return real(problem, solver, **options)
 
     monkeypatch.setattr(qpsolvers, "solve_problem", noisy)
     with warnings.catch_warnings(record=True) as caught:

@@ -156,6 +156,7 @@ def test_box_limits_constrained_optimum_and_policy_within_limits(seed: int) -> N
     assert np.all(law >= lo - 1e-12) and np.all(law <= hi + 1e-12)
     # clamped controls get zero feedback
     free = plan.info.free
+    assert free is not None  # a box-limited plan records its free set
     assert np.all(plan.K[~free] == 0.0) and np.any(~free)
     # executing the policy from perturbed states never commands a control outside the limits
     policy = plan.policy()
@@ -199,6 +200,7 @@ def test_additive_noise_changes_only_the_expected_cost() -> None:
     X0, U0 = np.zeros((T + 1, 4)), np.zeros((T, 2))
     sol = riccati_backward(*linearize_trajectory(dyn, X0, U0), cost.quadratize(X0, U0), X0, U0)
     expected = expected_cost(sol, x0, W_tot)
+    assert plan.info.expected_cost is not None  # planned under noise
     assert abs(plan.info.expected_cost - expected) < 1e-6 * expected  # 1e-6 relative
 
 
@@ -211,6 +213,7 @@ def test_multiplicative_noise_law_is_optimal_for_the_expected_cost() -> None:
         W, control_multiplicative_std=sig_m), options=ILQGOptions(tol_fun=1e-12))
     assert plan.converged
     exact = _moment_expected_cost(dyn, cost, x0, plan.K, plan.k, W, sig_m)
+    assert plan.info.expected_cost is not None  # planned under noise
     assert abs(plan.info.expected_cost - exact) < 1e-6 * exact  # prediction, 1e-6 relative
     det = _riccati_reference(dyn, cost, x0)
     det_cost = _moment_expected_cost(dyn, cost, x0, det.K, det.k, W, sig_m)
@@ -294,7 +297,7 @@ def test_bad_inputs_raise_package_errors() -> None:
     with pytest.raises(ShapeError):
         ilqg(dyn, cost, x0, U0, noise=NoiseModel(state_cov=np.eye(3)))
     with pytest.raises(ConfigError):
-        ilqg(dyn, cost, x0, U0, noise=NoiseModel(control_multiplicative_std=[-1.0, 0.0]))
+        ilqg(dyn, cost, x0, U0, noise=NoiseModel(control_multiplicative_std=np.array([-1.0, 0.0])))
     # scalar limits broadcast to every control
     plan = ilqg(dyn, cost, x0, U0, -0.1, 0.1)
     assert np.all(np.abs(plan.u) <= 0.1) and plan.u_low.shape == (2,)
@@ -352,10 +355,11 @@ def test_backward_pass_value_hessians_stay_symmetric_psd_on_long_unstable_horizo
 def test_noise_model_with_box_limits() -> None:
     dyn, cost, x0 = random_lq_problem(22, unstable=True)
     lo, hi = np.array([-0.5, -0.5]), np.array([0.5, 0.5])
-    noise = NoiseModel(0.01 * np.eye(4), control_std=[0.1, 0.1],
-                       control_multiplicative_std=[0.3, 0.3])
+    noise = NoiseModel(0.01 * np.eye(4), control_std=np.array([0.1, 0.1]),
+                       control_multiplicative_std=np.array([0.3, 0.3]))
     plan = ilqg(dyn, cost, 3.0 * x0, np.zeros((20, 2)), lo, hi, noise=noise)
     assert plan.converged and np.all(plan.u >= lo) and np.all(plan.u <= hi)
+    assert plan.info.expected_cost is not None  # planned under noise
     assert plan.info.expected_cost > plan.cost  # noise only adds expected cost
     det = ilqg(dyn, cost, 3.0 * x0, np.zeros((20, 2)), lo, hi)
     assert det.cost <= plan.cost + 1e-9  # the deterministic plan is best without noise

@@ -7,20 +7,25 @@ import pytest
 
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.ilqg.driver import ILQGOptions, ilqg
+from ocskills.control.ilqg.info import ILQGInfo
 from ocskills.control.plan import Plan
+from ocskills.core.protocols import Dynamics
 from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
+from ocskills.symbolic.ode import OdeDynamics
 
 DT = 0.05  # [s]
 CASES = {"pendulum": (5.0, 60), "double_pendulum": (10.0, 80)}  # |u| limit [Nm], horizon T
+#: robot name, its swing-up plan, the planning cost and the initial state
+Swingup = tuple[str, Plan[ILQGInfo], QuadraticCost, np.ndarray]
 
 
 def _wrap(q: np.ndarray) -> np.ndarray:
     return (q + np.pi) % (2 * np.pi) - np.pi
 
 
-def _problem(robot: str) -> tuple[object, QuadraticCost, np.ndarray, float, int]:
+def _problem(robot: str) -> tuple[OdeDynamics, QuadraticCost, np.ndarray, float, int]:
     limit, T = CASES[robot]
     model = SymbolicModel.from_spec(robot_spec(robot))
     # semi-implicit Euler at the control step: the same integrator as MuJoCo's Euler
@@ -47,7 +52,7 @@ def _run_mujoco(robot: str, plan: Plan, x0: np.ndarray) -> tuple[np.ndarray, np.
 
 
 @pytest.fixture(scope="module", params=list(CASES))
-def swingup(request: pytest.FixtureRequest) -> tuple[str, Plan, QuadraticCost, np.ndarray]:
+def swingup(request: pytest.FixtureRequest) -> Swingup:
     robot = request.param
     dyn, cost, x0, limit, T = _problem(robot)
     plan = ilqg(dyn, cost, x0, np.zeros((T, dyn.n_u)), -limit, limit,
@@ -55,7 +60,7 @@ def swingup(request: pytest.FixtureRequest) -> tuple[str, Plan, QuadraticCost, n
     return robot, plan, cost, x0
 
 
-def test_swingup_plan_reaches_upright_within_limits(swingup) -> None:  # type: ignore[no-untyped-def]
+def test_swingup_plan_reaches_upright_within_limits(swingup: Swingup) -> None:
     robot, plan, _, _ = swingup
     limit = CASES[robot][0]
     assert plan.converged, plan.info.stop_reason
@@ -71,7 +76,7 @@ def test_swingup_plan_reaches_upright_within_limits(swingup) -> None:  # type: i
     assert timings.backward > 0 and timings.linearize > 0
 
 
-def test_swingup_executed_in_mujoco(swingup) -> None:  # type: ignore[no-untyped-def]
+def test_swingup_executed_in_mujoco(swingup: Swingup) -> None:
     robot, plan, cost, x0 = swingup
     limit = CASES[robot][0]
     X, U, n_clamped = _run_mujoco(robot, plan, x0)
@@ -82,7 +87,7 @@ def test_swingup_executed_in_mujoco(swingup) -> None:  # type: ignore[no-untyped
     assert abs(mujoco_cost - plan.cost) < 0.02 * plan.cost  # within 2 % of the prediction
 
 
-def test_feedback_rejects_a_perturbed_start_in_mujoco(swingup) -> None:  # type: ignore[no-untyped-def]
+def test_feedback_rejects_a_perturbed_start_in_mujoco(swingup: Swingup) -> None:
     robot, plan, _, x0 = swingup
     n = x0.shape[0] // 2
     start = x0 + np.concatenate([np.full(n, 0.03), np.zeros(n)])  # 0.03 rad off
@@ -153,8 +158,8 @@ def test_balancer4_push_recovery_in_mujoco() -> None:
     assert abs(cost.total(Xa, Ua) - plan.cost) < 0.02 * plan.cost  # within 2 %
 
 
-def _rollout(dyn: object, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
+def _rollout(dyn: Dynamics, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
     X = [x0]
     for u in U:
-        X.append(dyn.step(X[-1], u))  # type: ignore[attr-defined]
+        X.append(dyn.step(X[-1], u))
     return np.array(X)

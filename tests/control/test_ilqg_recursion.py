@@ -8,14 +8,21 @@ import pytest
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.ilqg.backward import NoiseModel, backward_pass
 from ocskills.control.qp.box_qp import box_qp, box_qp_core
+from ocskills.core.types import BoolArray, FloatArray
 
 #: relative tolerance (to each array's largest entry): the recursion performs the same
 #: floating-point operations as the reference (equal bit for bit with numpy's BLAS here);
 #: the margin only allows another BLAS to round differently
 RTOL = 1e-12
 
+#: (k, K, dV, Vx, Vxx, free, noise weights, noise constant, failed step)
+_Recursion = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray,
+                   FloatArray, float, int | None]
 
-def _plain_backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise):  # noqa: ANN001, ANN202
+
+def _plain_backward_pass(A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray,
+                         lo: FloatArray, hi: FloatArray, mu: float, reg_type: str,
+                         k_warm: FloatArray, noise: NoiseModel | None) -> _Recursion:
     """Tassa 2012 eqs. (5), (10), (11) with the box QP of Tassa 2014, written out directly."""
     T, n_x, n_u = B.shape
     ix, iu = slice(0, n_x), slice(n_x, n_x + n_u)
@@ -23,7 +30,11 @@ def _plain_backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise):  
     Vx, Vxx = np.zeros((T + 1, n_x)), np.zeros((T + 1, n_x, n_x))
     free, wts, const, dV = np.ones((T, n_u), bool), np.zeros((T, n_u)), 0.0, np.zeros(2)
     Vx[T], Vxx[T] = model.lx[T], 0.5 * (model.lxx[T] + model.lxx[T].T)
-    sm2 = None if noise is None else noise.control_multiplicative_std ** 2
+    terms = None
+    if noise is not None:  # the tests give all three noise terms
+        assert noise.state_cov is not None and noise.control_std is not None
+        assert noise.control_multiplicative_std is not None
+        terms = (noise.state_cov, noise.control_std**2, noise.control_multiplicative_std**2)
     for t in range(T - 1, -1, -1):
         F = np.concatenate([A[t], B[t]], axis=1)
         lzz = np.block([[model.lxx[t], model.lux[t].T], [model.lux[t], model.luu[t]]])
@@ -31,12 +42,13 @@ def _plain_backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise):  
         Qzz = lzz + F.T @ VF
         Qz = np.concatenate([model.lx[t], model.lu[t]]) + F.T @ Vx[t + 1]
         Qx, Qu, Qxx, Quu, Qux = Qz[ix], Qz[iu], Qzz[ix, ix], Qzz[iu, iu], Qzz[iu, ix]
-        if noise is not None:
+        if terms is not None:
+            W, sc2, sm2 = terms
             BVB = np.einsum("ij,ij->j", F[:, iu], VF[:, iu])
             wts[t] = sm2 * BVB
             Qu, Quu = Qu + wts[t] * U[t], Quu + np.diag(wts[t])
-            const += 0.5 * float(noise.control_std ** 2 @ BVB)
-            const += 0.5 * float(np.einsum("ij,ji->", noise.state_cov, Vxx[t + 1]))
+            const += 0.5 * float(sc2 @ BVB)
+            const += 0.5 * float(np.einsum("ij,ji->", W, Vxx[t + 1]))
         reg = mu * (F.T @ F if reg_type == "state" else np.eye(n_x + n_u))
         QuuF = Quu + reg[iu, iu] if mu > 0 else Quu
         QuxF = Qux + reg[iu, ix] if mu > 0 and reg_type == "state" else Qux
@@ -56,7 +68,9 @@ def _plain_backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise):  
     return k, K, dV, Vx, Vxx, free, wts, const, None
 
 
-def _problem(seed: int, n_x: int, n_u: int, T: int, limit: float):  # noqa: ANN202
+def _problem(seed: int, n_x: int, n_u: int, T: int, limit: float) -> tuple[
+        FloatArray, FloatArray, QuadraticModel, FloatArray, FloatArray, FloatArray,
+        np.random.Generator]:
     rng = np.random.default_rng(seed)
     A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))  # mildly unstable
     B = 0.3 * rng.standard_normal((T, n_x, n_u))
@@ -124,7 +138,7 @@ def test_box_qp_with_the_given_factor_is_the_same_solve(seed: int) -> None:
     H = M @ M.T + 0.1 * np.eye(n)
     g = 5.0 * rng.standard_normal(n)
     lo, hi = -rng.uniform(0.1, 1.0, n), rng.uniform(0.1, 1.0, n)
-    L = np.linalg.cholesky(H)
+    L = np.asarray(np.linalg.cholesky(H), dtype=np.float64)
     x0 = np.zeros(n)
     a = box_qp_core(H, g, lo, hi, x0)
     b = box_qp_core(H, g, lo, hi, x0, chol=L)

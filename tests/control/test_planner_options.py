@@ -68,13 +68,14 @@ def test_aico_options_reject_bad_fields(field: str, value: Any, message: str) ->
 
 
 def test_valid_options_keep_their_values() -> None:
-    opts = AicoOptions(eta=0.5, max_iter=np.int64(7), torque_limit_weight=[1.0, 2.0],
-                       process_noise=np.eye(2), guard="always")
+    opts = AicoOptions(eta=0.5, max_iter=np.int64(7),  # type: ignore[arg-type]
+                       torque_limit_weight=[1.0, 2.0], process_noise=np.eye(2), guard="always")
     assert opts.eta == 0.5 and opts.max_iter == 7 and opts.guard == "always"
     assert isinstance(opts.torque_limit_weight, np.ndarray)
     np.testing.assert_array_equal(opts.torque_limit_weight, [1.0, 2.0])
     assert ILQGOptions(gradient_mu_max=0.0, z_min=-1.0).gradient_mu_max == 0.0
-    assert RiccatiOptions(process_noise=np.eye(2)).process_noise.shape == (2, 2)
+    process_noise = RiccatiOptions(process_noise=np.eye(2)).process_noise
+    assert isinstance(process_noise, np.ndarray) and process_noise.shape == (2, 2)
     for bad in ([1.0], 1.0, [[np.nan]]):
         with pytest.raises(ConfigError, match=r"RiccatiOptions\.control_noise must be an array "
                                               r"of at least 2 dimensions, finite"):

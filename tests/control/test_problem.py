@@ -31,7 +31,7 @@ def test_problem_validation_errors() -> None:
     with pytest.raises(ShapeError, match="x0"):
         OptimalControlProblem(dyn, cost, np.zeros(3))
     with pytest.raises(NonFiniteError, match="x0"):
-        OptimalControlProblem(dyn, cost, [0.0, np.nan, 0.0, 0.0])
+        OptimalControlProblem(dyn, cost, np.array([0.0, np.nan, 0.0, 0.0]))
     with pytest.raises(BoundsError, match="control bounds"):
         OptimalControlProblem(dyn, cost, x0, u_bounds=([1.0, 0.0], [0.0, 1.0]))
     with pytest.raises(BoundsError, match="state bounds"):

@@ -30,8 +30,8 @@ from ocskills.control.lq.riccati import solve_lq
 from ocskills.core.exceptions import ConfigError, DivergenceError
 
 LQ_CASES = [(0, False), (1, True), (2, True)]
-OPTIONS = {"riccati": RiccatiOptions(), "ilqg": ILQGOptions(),
-           "aico": AicoOptions(process_noise=0.0)}
+OPTIONS: dict[str, RiccatiOptions | ILQGOptions | AicoOptions] = {
+    "riccati": RiccatiOptions(), "ilqg": ILQGOptions(), "aico": AicoOptions(process_noise=0.0)}
 INFO_TYPES = {"riccati": RiccatiInfo, "ilqg": ILQGInfo, "aico": AicoInfo}
 
 
