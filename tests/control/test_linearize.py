@@ -10,10 +10,11 @@ from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.core.exceptions import DivergenceError, ShapeError
 from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
+from ocskills.symbolic.ode import OdeDynamics
 
 
 @pytest.fixture(scope="module")
-def double_pendulum_dynamics():  # type: ignore[no-untyped-def]
+def double_pendulum_dynamics() -> OdeDynamics:
     return SymbolicModel.from_spec(robot_spec("double_pendulum")).discrete(0.02, "rk4")
 
 
@@ -28,7 +29,7 @@ def test_affine_system_is_reproduced_exactly() -> None:
     np.testing.assert_allclose(lin.c, np.broadcast_to(c, (5, 3)), atol=1e-13)  # exact
 
 
-def test_nonlinear_model_against_finite_differences(double_pendulum_dynamics) -> None:  # type: ignore[no-untyped-def]
+def test_nonlinear_model_against_finite_differences(double_pendulum_dynamics: OdeDynamics) -> None:
     dyn = double_pendulum_dynamics
     rng = np.random.default_rng(1)
     T = 7
@@ -49,7 +50,7 @@ def test_nonlinear_model_against_finite_differences(double_pendulum_dynamics) ->
         np.testing.assert_allclose(B[t], B_fd, atol=1e-7)
 
 
-def test_final_state_optional_and_single_step(double_pendulum_dynamics) -> None:  # type: ignore[no-untyped-def]
+def test_final_state_optional_and_single_step(double_pendulum_dynamics: OdeDynamics) -> None:
     dyn = double_pendulum_dynamics
     rng = np.random.default_rng(2)
     X, U = rng.standard_normal((4, 4)), rng.standard_normal((3, 2))

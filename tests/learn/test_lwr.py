@@ -4,6 +4,7 @@ FIFO buffer, batching, fallbacks, errors, speed and planning with iLQG on the le
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -195,7 +196,7 @@ def test_default_capacity_is_thesis_value() -> None:
     assert SampleBuffer(2, 1).capacity == 100_000
 
 
-def test_state_dict_roundtrip(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_state_dict_roundtrip(tmp_path: Path) -> None:
     rng = np.random.default_rng(3)
     buf = SampleBuffer(2, 1, capacity=8)
     buf.add(rng.standard_normal((11, 2)), rng.standard_normal((11, 1)),

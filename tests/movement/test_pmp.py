@@ -7,6 +7,7 @@ import pytest
 
 from ocskills.control import AicoInfo, AicoOptions
 from ocskills.control.costs.lq_model import lq_model
+from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.lq.riccati import solve_tvlqr
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, UnknownNameError
 from ocskills.movement import (
@@ -26,20 +27,25 @@ from ocskills.movement import (
     viapoint_lqg_cost,
 )
 from ocskills.tasks import make_task, rollout
-from ocskills.tasks.viapoint import viapoint_cost
+from ocskills.tasks.viapoint import ViaPointTask, viapoint_cost
 
 SIGMA = 20.0  # control noise of ch. 8.3.1 [m/s^2]
 
 
 @pytest.fixture(scope="module")
-def task():  # type: ignore[no-untyped-def]
+def task() -> ViaPointTask:
     return make_task("viapoint-1d")
 
 
 @pytest.fixture(scope="module")
-def pmp(task):  # type: ignore[no-untyped-def]
-    return PlanningMovementPrimitive(task.dynamics, task.initial_state(None), [task.target],
+def pmp(task: ViaPointTask) -> PlanningMovementPrimitive:
+    return PlanningMovementPrimitive(task.dynamics, _x0(task), [task.target],
                                      horizon=task.horizon)
+
+
+def _x0(task: ViaPointTask) -> np.ndarray:
+    """The task's fixed initial state (it draws nothing from the generator)."""
+    return task.initial_state(np.random.default_rng(0))
 
 
 def _zoh(dt: float, T: int) -> tuple[np.ndarray, np.ndarray]:
@@ -49,7 +55,7 @@ def _zoh(dt: float, T: int) -> tuple[np.ndarray, np.ndarray]:
     return np.repeat(A[None], T, axis=0), np.repeat(B[None], T, axis=0)
 
 
-def _task_lq_model(task, T: int):  # type: ignore[no-untyped-def]
+def _task_lq_model(task: ViaPointTask, T: int) -> QuadraticModel:
     """The extrinsic cost of ch. 8.3.1 as an LQ model, read off the formula (not ViaPointCost)."""
     Q = np.zeros((T + 1, 2, 2))
     g = np.zeros((T + 1, 2))
@@ -63,7 +69,7 @@ def _task_lq_model(task, T: int):  # type: ignore[no-untyped-def]
     return lq_model(Q, R, T, q=q, const=const)
 
 
-def test_lqg_cost_equals_extrinsic_cost_for_every_trajectory(task) -> None:  # type: ignore[no-untyped-def]
+def test_lqg_cost_equals_extrinsic_cost_for_every_trajectory(task: ViaPointTask) -> None:
     cost = viapoint_lqg_cost(task)
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -73,7 +79,8 @@ def test_lqg_cost_equals_extrinsic_cost_for_every_trajectory(task) -> None:  # t
         assert cost.total(X, U) == pytest.approx(ext, rel=1e-12)  # same weights, round-off only
 
 
-def test_handset_two_phase_cost_is_not_the_extrinsic_cost(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_handset_two_phase_cost_is_not_the_extrinsic_cost(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     # eq. (8.3) charges R at every step of a phase: the read-off N = 2 parameters match the
     # via-point and final weights but add 1e3 (phi_t - g)^2 inside the phases
     theta = viapoint_handset_theta(task)
@@ -88,17 +95,18 @@ def test_handset_two_phase_cost_is_not_the_extrinsic_cost(task, pmp) -> None:  #
     assert cost.total(X, np.zeros((task.horizon, 1))) > ext * 1.1
 
 
-def test_optimal_pmp_is_the_lqg_optimum(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_optimal_pmp_is_the_lqg_optimum(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     T = task.horizon
     A, B = _zoh(task.dt, T)
-    ref = solve_tvlqr(A, B, None, _task_lq_model(task, T), task.initial_state(None),
+    ref = solve_tvlqr(A, B, None, _task_lq_model(task, T), _x0(task),
                       control_cov=np.full((1, 1), SIGMA**2))
     plan = pmp.plan_cost(viapoint_lqg_cost(task))
     # AICO (one sweep on the LQ problem, process noise 0) gives Riccati's gains (seen 2e-11 abs.)
     assert plan.K == pytest.approx(ref.K, rel=1e-6, abs=1e-6)
     assert plan.k == pytest.approx(ref.k, rel=1e-6, abs=1e-6)
     lq = viapoint_lqg_cost(task)
-    expected = expected_affine_policy_cost(A, B, None, plan.K, plan.k, task.initial_state(None),
+    expected = expected_affine_policy_cost(A, B, None, plan.K, plan.k, _x0(task),
                                            lq.state_weights, lq.x_ref, lq.control_weights, SIGMA)
     # AICO's law evaluated exactly under sigma = 20 equals the optimal expected cost (1e-6 rel.)
     assert expected == pytest.approx(ref.info.expected_cost, rel=1e-6)
@@ -107,28 +115,31 @@ def test_optimal_pmp_is_the_lqg_optimum(task, pmp) -> None:  # type: ignore[no-u
     assert abs(costs.mean() - expected) < 4 * costs.std() / np.sqrt(costs.size)
 
 
-def test_expected_cost_without_noise_is_the_deterministic_cost(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_expected_cost_without_noise_is_the_deterministic_cost(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     plan = pmp.plan(viapoint_handset_theta(task))
     A, B = _zoh(task.dt, task.horizon)
     lq = viapoint_lqg_cost(task)
-    e0 = expected_affine_policy_cost(A, B, None, plan.K, plan.k, task.initial_state(None),
+    e0 = expected_affine_policy_cost(A, B, None, plan.K, plan.k, _x0(task),
                                      lq.state_weights, lq.x_ref, lq.control_weights, 0.0)
     det = rollout(task, plan.policy(), 0, noise=False).cost
     assert e0 == pytest.approx(det, rel=1e-9)
 
 
-def test_batched_simulation_matches_task_rollout(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_batched_simulation_matches_task_rollout(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     plan = pmp.plan(viapoint_handset_theta(task))
     A, B = _zoh(task.dt, task.horizon)
     runs = [rollout(task, plan.policy(), seed) for seed in range(5)]
     noise = np.stack([r.trajectory.info["noise"] for r in runs])
-    X, U = simulate_affine_policy(A, B, None, plan.K, plan.k, task.initial_state(None), noise)
+    X, U = simulate_affine_policy(A, B, None, plan.K, plan.k, _x0(task), noise)
     for i, r in enumerate(runs):
         assert X[i] == pytest.approx(r.trajectory.states, abs=1e-10)
         assert U[i] == pytest.approx(r.trajectory.controls, abs=1e-10)
 
 
-def test_theta_round_trips(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_theta_round_trips(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     theta = viapoint_handset_theta(task)
     f = pmp.factors(theta)
     back = pmp_theta(f["durations"], f["goals"], f["precisions"], f["control_costs"])
@@ -155,7 +166,8 @@ def test_bounds_are_the_tables_in_log_space() -> None:
     assert np.exp(hi4[13:17]) == pytest.approx([1e-3] * 4)
 
 
-def test_bad_parameter_vectors_give_clear_errors(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_bad_parameter_vectors_give_clear_errors(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     theta = viapoint_handset_theta(task)
     with pytest.raises(ShapeError, match="theta"):
         pmp.plan(theta[:-1])
@@ -185,7 +197,8 @@ def test_bad_parameter_vectors_give_clear_errors(task, pmp) -> None:  # type: ig
         free.cost(bad)
 
 
-def test_generalization_replans_for_new_targets(task, pmp) -> None:  # type: ignore[no-untyped-def]
+def test_generalization_replans_for_new_targets(task: ViaPointTask,
+        pmp: PlanningMovementPrimitive) -> None:
     theta = viapoint_handset_theta(task)
     finals = []
     for target in (0.5, 1.0, 1.5):
@@ -214,10 +227,10 @@ def test_balance_bounds_follow_our_joint_order() -> None:
     assert pmp_theta_size(2, 4, 4) == 29
 
 
-def test_pmp_plans_through_solve_with_typed_options(task) -> None:  # type: ignore[no-untyped-def]
+def test_pmp_plans_through_solve_with_typed_options(task: ViaPointTask) -> None:
     """The keyword form aico_options and the typed options give the same plan (bitwise); the
     PMP's default AICO settings plan with Q = 0; unknown or clashing keys are ConfigErrors."""
-    x0, theta = task.initial_state(None), viapoint_handset_theta(task)
+    x0, theta = _x0(task), viapoint_handset_theta(task)
     args = (task.dynamics, x0, [task.target])
     typed = PlanningMovementPrimitive(*args, horizon=task.horizon,
                                       options=pmp_aico_options(compute_beliefs=False, tol=1e-8))
@@ -239,9 +252,9 @@ def test_pmp_plans_through_solve_with_typed_options(task) -> None:  # type: igno
                                   options={"eta": 1.0})  # type: ignore[arg-type]
 
 
-def test_pmp_state_limits_from_either_form(task) -> None:  # type: ignore[no-untyped-def]
+def test_pmp_state_limits_from_either_form(task: ViaPointTask) -> None:
     """x_low/x_high as arguments or as keys of aico_options are the problem's state bounds."""
-    x0, theta = task.initial_state(None), viapoint_handset_theta(task)
+    x0, theta = _x0(task), viapoint_handset_theta(task)
     args = (task.dynamics, x0, [task.target])
     high = [0.5, np.inf]  # the plan reaches 0.75 m without the limit
     direct = PlanningMovementPrimitive(*args, horizon=task.horizon, x_high=high)

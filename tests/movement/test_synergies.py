@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
+from ocskills.core.types import FloatArray
 from ocskills.movement.synergies.muscle import (
     choose_n_synergies,
     fit_synergies,
@@ -21,7 +22,7 @@ from ocskills.movement.synergies.muscle import (
 D, K, N = 12, 4, 300
 
 
-def _nonnegative_data(seed: int = 0):
+def _nonnegative_data(seed: int = 0) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Sparse non-negative synergies (D, K) and coefficients (K, N); A = M C exactly."""
     rng = np.random.default_rng(seed)
     M = rng.uniform(0.0, 1.0, (D, K))

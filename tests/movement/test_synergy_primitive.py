@@ -45,7 +45,8 @@ def test_fractional_shifts_interpolate_linearly_and_continuously() -> None:
 
 def test_vector_round_trip_bounds_and_policy() -> None:
     W = _waveforms(2)
-    prim = SynergyPrimitive(W, [1.0, 2.0, 0.0], [0.0, 5.5, -2.0], N, coefficient_upper=3.0)
+    prim = SynergyPrimitive(W, np.array([1.0, 2.0, 0.0]), np.array([0.0, 5.5, -2.0]), N,
+                            coefficient_upper=3.0)
     w = prim.to_vector()
     assert w.shape == (prim.n_params,) == (2 * K,)
     lo, hi = prim.bounds

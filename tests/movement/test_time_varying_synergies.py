@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
+from ocskills.core.types import FloatArray, IntArray
 from ocskills.movement.synergies.muscle import match_synergies
 from ocskills.movement.synergies.time_varying import (
     cross_correlation,
@@ -33,7 +34,8 @@ def _synergies(rng: np.random.Generator, K: int, D: int, L: int) -> np.ndarray:
     return W / np.sqrt(np.sum(W**2, axis=(1, 2)))[:, None, None]
 
 
-def _episodes(seed: int, K: int = 3, D: int = 8, L: int = 15, N: int = 60, S: int = 20):
+def _episodes(seed: int, K: int = 3, D: int = 8, L: int = 15, N: int = 60,
+              S: int = 20) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:
     rng = np.random.default_rng(seed)
     W = _synergies(rng, K, D, L)
     C = rng.uniform(0.5, 2.0, (S, K))
@@ -41,7 +43,7 @@ def _episodes(seed: int, K: int = 3, D: int = 8, L: int = 15, N: int = 60, S: in
     return W, C, onsets, time_varying_activation(W, C, onsets, N)
 
 
-def _naive(W, C, onsets, N):
+def _naive(W: FloatArray, C: FloatArray, onsets: IntArray, N: int) -> FloatArray:
     K, D, L = W.shape
     X = np.zeros((C.shape[0], D, N))
     for s in range(C.shape[0]):
@@ -104,7 +106,7 @@ def test_multiplicative_update_keeps_non_negativity_and_does_not_increase_the_er
 
 
 @pytest.mark.parametrize(("seed", "n_synergies"), [(5, 2), (6, 3)])
-def test_fit_recovers_synergies_onsets_and_scalings(seed, n_synergies) -> None:
+def test_fit_recovers_synergies_onsets_and_scalings(seed: int, n_synergies: int) -> None:
     W, C, onsets, X = _episodes(seed, K=n_synergies)
     L = W.shape[2]
     fit = fit_time_varying_synergies(X, n_synergies, L, seed=0, n_init=2)

@@ -34,7 +34,8 @@ def random_q(spec: PlanarChainSpec, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(lo, hi)
 
 
-def planar_model(spec: PlanarChainSpec, q: np.ndarray):
+def planar_model(spec: PlanarChainSpec,
+                 q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
     """Closed-form kinematics of the chain: joint positions p_i, link CoMs c_i, tips, and the
     mass matrix M = sum_i m_i Jc_i^T Jc_i + I_i 1_i 1_i^T (rotation axis a = (0, axis, 0))."""
     s, n = spec.axis, spec.n_joints
@@ -59,7 +60,8 @@ def planar_model(spec: PlanarChainSpec, q: np.ndarray):
         ones[: i + 1] = 1.0
         m += link.mass * jc.T @ jc + link.inertia * np.outer(ones, ones)
         com_jac += link.mass * jc / spec.total_mass
-    com = sum(link.mass * c for link, c in zip(spec.links, coms, strict=True)) / spec.total_mass
+    com = np.asarray(sum(link.mass * c for link, c in zip(spec.links, coms, strict=True)))
+    com = com / spec.total_mass
     return m, com, com_jac, tips
 
 

@@ -15,9 +15,10 @@ from ocskills.learn.policy_search import (
     StepRollout,
     optimize,
 )
+from ocskills.learn.policy_search.evaluation import BatchEpisodeCost
 
 
-def quadratic(target: np.ndarray):
+def quadratic(target: np.ndarray) -> BatchEpisodeCost:
     def batch(params: np.ndarray, rng: np.random.Generator, k: int) -> np.ndarray:
         return np.repeat(np.sum((params - target) ** 2, axis=1)[:, None], k, axis=1)
     return batch

@@ -112,7 +112,8 @@ def test_loop_budgets_and_curve() -> None:
     np.testing.assert_allclose(res.curve.best_so_far, np.minimum.accumulate(res.curve.batch_best))
     assert res.curve.mean_cost[-1] < res.curve.mean_cost[0]
     thr = float(res.curve.best_so_far[4])
-    assert res.curve.episodes_to(thr) <= 600
+    reached = res.curve.episodes_to(thr)
+    assert reached is not None and reached <= 600
     assert res.curve.episodes_to(-1.0) is None
     assert set(res.curve.as_dict()) == {"episodes", "batch_best", "batch_mean", "best_so_far",
                                         "mean_cost"}

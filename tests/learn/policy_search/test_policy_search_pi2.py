@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
+from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search import (
     CMAES,
     PI2,
@@ -49,7 +50,8 @@ def noise_free_cost(params: np.ndarray) -> np.ndarray:
 
 
 # -- equations -------------------------------------------------------------------------------
-def reference_delta(theta, eps, q, phi, g, h, r):
+def reference_delta(theta: FloatArray, eps: FloatArray, q: FloatArray, phi: FloatArray,
+                    g: FloatArray, h: float, r: float) -> FloatArray:
     """Theodorou et al. (2010) Table 2, written with explicit loops (R = r I, one block)."""
     n_k, n_t, dim = eps.shape
     me = np.zeros_like(eps)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from sklearn.ensemble import ExtraTreesRegressor
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.learn.regression import (
     ExtraTreesRegression,
     LwrRegression,
     MlpRegression,
+    Regressor,
     TabularRegressor,
 )
 from ocskills.learn.regression.lwr import build_index, kernel_weights, lwr_predict, metric_bandwidth
@@ -64,11 +66,11 @@ def test_zero_weight_samples_are_ignored() -> None:
 @pytest.mark.parametrize(
     "model", [ExtraTreesRegression(seed=0), MlpRegression(max_iter=200, seed=0)]
 )
-def test_sklearn_regressors_fit_a_smooth_function(model: object) -> None:
+def test_sklearn_regressors_fit_a_smooth_function(model: Regressor) -> None:
     rng = np.random.default_rng(5)
     z = rng.uniform(-1, 1, (400, 2))
     y = np.sin(2 * z[:, 0]) + z[:, 1] ** 2 + 100.0  # offset: targets are standardized
-    f = model.fit(z, y)  # type: ignore[attr-defined]
+    f = model.fit(z, y)
     zt = rng.uniform(-0.9, 0.9, (200, 2))
     err = f.predict(zt) - (np.sin(2 * zt[:, 0]) + zt[:, 1] ** 2 + 100.0)
     # seed 5: 400 noise-free samples; RMS error below 5 % of the function's range (~2.8)
@@ -78,6 +80,7 @@ def test_sklearn_regressors_fit_a_smooth_function(model: object) -> None:
 def test_extra_trees_settings_and_errors() -> None:
     z, y = np.zeros((5, 3)), np.zeros(5)
     trees = ExtraTreesRegression().fit(z, y).model
+    assert isinstance(trees, ExtraTreesRegressor)
     assert (trees.n_estimators, trees.max_features, trees.min_samples_split) == (20, 3, 2)
     with pytest.raises(ConfigError, match="max_features"):
         ExtraTreesRegression(max_features=4).fit(z, y)

@@ -74,14 +74,15 @@ def test_fqi_with_exact_regressor_converges_to_value_iteration(seed: int) -> Non
     states = np.array(s_list, float)[:, None]
     actions = np.array(a_list, float)[:, None]
     rewards = R[np.array(s_list), np.array(a_list)]
-    fqi = GreedyFqi(1, [0.0], [2.0], TabularRegressor(), FiniteMax(np.arange(3.0)[:, None]),
+    candidates = np.arange(3, dtype=np.float64)[:, None]  # the actions 0, 1, 2
+    fqi = GreedyFqi(1, [0.0], [2.0], TabularRegressor(), FiniteMax(candidates),
                     gamma=g, iterations=400, seed=0)
     fqi.add(Transitions.flat(states, actions, rewards, np.array(s2_list, float)[:, None]))
     fqi.fit()
     grid = np.array([[s, a] for s in range(5) for a in range(3)], float)
     # residual gamma^400 |Q*| ~ 1e-18 plus round-off of 400 averaged backups
     np.testing.assert_allclose(fqi.q.predict(grid).reshape(5, 3), q_star, rtol=0, atol=1e-10)
-    greedy = fqi.greedy_actions(np.arange(5.0)[:, None])[:, 0]
+    greedy = fqi.greedy_actions(np.arange(5, dtype=np.float64)[:, None])[:, 0]
     np.testing.assert_array_equal(greedy, q_star.argmax(axis=1))
 
 
