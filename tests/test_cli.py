@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -24,22 +23,23 @@ from ocskills.robots.catalog import robot_names
 
 PLUGIN = Path(__file__).parent / "experiments" / "toy_experiments.py"
 toy = load_plugin(PLUGIN)
+Capture = pytest.CaptureFixture[str]
 
 
-def _reproduce(capsys: Any, *args: str) -> tuple[int, str, str]:
+def _reproduce(capsys: Capture, *args: str) -> tuple[int, str, str]:
     code = main(["reproduce", *args, "--no-progress"])
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 
 
-def test_version(capsys: Any) -> None:
+def test_version(capsys: Capture) -> None:
     with pytest.raises(SystemExit) as info:
         main(["--version"])
     assert info.value.code == 0
     assert capsys.readouterr().out.strip() == f"ocskills {ocskills.__version__}"
 
 
-def test_list_shows_names_descriptions_and_budgets(capsys: Any) -> None:
+def test_list_shows_names_descriptions_and_budgets(capsys: Capture) -> None:
     assert main(["list", "--plugin", str(PLUGIN)]) == 0
     out = capsys.readouterr().out
     assert "toy-mean" in out and "estimate the mean of N(1.5, 1)" in out
@@ -47,7 +47,7 @@ def test_list_shows_names_descriptions_and_budgets(capsys: Any) -> None:
     assert "paper    trials=20, samples=600" in out
 
 
-def test_reproduce_prints_summary_and_writes_results(tmp_path: Path, capsys: Any) -> None:
+def test_reproduce_prints_summary_and_writes_results(tmp_path: Path, capsys: Capture) -> None:
     code, out, err = _reproduce(capsys, "toy-mean", "--budget", "smoke", "--executor", "serial",
                                 "--seed", "5", "--out", str(tmp_path))
     assert code == 0, err
@@ -61,7 +61,7 @@ def test_reproduce_prints_summary_and_writes_results(tmp_path: Path, capsys: Any
     assert "estimates.png" in out
 
 
-def test_reproduce_default_executor_is_process(tmp_path: Path, capsys: Any) -> None:
+def test_reproduce_default_executor_is_process(tmp_path: Path, capsys: Capture) -> None:
     code, out, err = _reproduce(capsys, "toy-mean", "--budget", "smoke", "--trials", "2",
                                 "--out", str(tmp_path))
     assert code == 0, err
@@ -97,7 +97,7 @@ def test_reproduce_default_executor_is_process(tmp_path: Path, capsys: Any) -> N
     ],
 )
 def test_user_errors_exit_2_with_one_line(
-    capsys: Any, tmp_path: Path, args: list[str], message: str
+    capsys: Capture, tmp_path: Path, args: list[str], message: str
 ) -> None:
     extra = [] if "--executor" in args else ["--executor", "serial"]
     extra += [] if "--out" in args else ["--out", str(tmp_path)]
@@ -110,7 +110,7 @@ def test_user_errors_exit_2_with_one_line(
     assert not (tmp_path / "toy-mean" / "results.json").exists()
 
 
-def test_failing_trial_exits_1(tmp_path: Path, capsys: Any) -> None:
+def test_failing_trial_exits_1(tmp_path: Path, capsys: Capture) -> None:
     code, _, err = _reproduce(capsys, "toy-fail", "--budget", "smoke", "--executor", "serial",
                               "--out", str(tmp_path))
     assert code == 1
@@ -118,14 +118,14 @@ def test_failing_trial_exits_1(tmp_path: Path, capsys: Any) -> None:
     assert not (tmp_path / "toy-fail" / "results.json").exists()
 
 
-def test_config_mismatch_exits_2(tmp_path: Path, capsys: Any) -> None:
+def test_config_mismatch_exits_2(tmp_path: Path, capsys: Capture) -> None:
     base = ["toy-mean", "--budget", "smoke", "--executor", "serial", "--out", str(tmp_path)]
     assert _reproduce(capsys, *base)[0] == 0
     code, _, err = _reproduce(capsys, *base, "--seed", "7")
     assert code == 2 and "another run configuration" in err and "--out" in err
 
 
-def test_set_overrides_a_budget_entry(tmp_path: Path, capsys: Any) -> None:
+def test_set_overrides_a_budget_entry(tmp_path: Path, capsys: Capture) -> None:
     base = ["toy-mean", "--budget", "smoke", "--executor", "serial", "--out", str(tmp_path)]
     code, out, err = _reproduce(capsys, *base, "--set", "samples=300", "--set", "trials=2")
     assert code == 0, err
@@ -145,7 +145,7 @@ def test_set_overrides_a_budget_entry(tmp_path: Path, capsys: Any) -> None:
     assert len(err.strip().splitlines()) == 1
 
 
-def test_reproduce_help_documents_set(capsys: Any) -> None:
+def test_reproduce_help_documents_set(capsys: Capture) -> None:
     with pytest.raises(SystemExit):
         main(["reproduce", "--help"])
     out = " ".join(capsys.readouterr().out.split())
@@ -160,7 +160,7 @@ def test_entry_point_in_a_subprocess(tmp_path: Path) -> None:
     assert run.stderr.startswith("error: ") and "Traceback" not in run.stderr
 
 
-def test_demo_runs_the_registered_demo(tmp_path: Path, capsys: Any) -> None:
+def test_demo_runs_the_registered_demo(tmp_path: Path, capsys: Capture) -> None:
     experiment_names()  # load the built-in catalog first, then swap its demo for a toy one
     original = get_experiment("demo") if "demo" in experiment_names() else None
     unregister("demo")
@@ -180,7 +180,8 @@ def test_demo_runs_the_registered_demo(tmp_path: Path, capsys: Any) -> None:
     assert str(tmp_path / "demo" / "results.json") in capsys.readouterr().out
 
 
-def test_models_lists_robots_and_writes(capsys: Any, monkeypatch: Any, tmp_path: Path) -> None:
+def test_models_lists_robots_and_writes(capsys: Capture, monkeypatch: pytest.MonkeyPatch,
+                                        tmp_path: Path) -> None:
     assert main(["models"]) == 0
     out = capsys.readouterr().out
     assert [line.split()[0] for line in out.splitlines()] == list(robot_names())

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pytest
@@ -270,7 +270,7 @@ def run_in_mujoco(spec: Any, dt: float, plan: Any, x0: np.ndarray) -> tuple[np.n
 
 
 @pytest.mark.parametrize("simulate", ["linear", "nonlinear"])
-def test_pendulum_swing_up_in_mujoco(simulate: str) -> None:
+def test_pendulum_swing_up_in_mujoco(simulate: Literal["linear", "nonlinear"]) -> None:
     """|u| <= 5 Nm < m g l: swing-up from th = pi in 5 s (dt 0.05), from x_0 held constant, eta 1.
 
     Executed in MuJoCo (same URDF, Euler = semi-implicit Euler) the cost matches the plan's
@@ -286,7 +286,7 @@ def test_pendulum_swing_up_in_mujoco(simulate: str) -> None:
     Q = np.repeat(np.diag([0.1, 0.01])[None] * dt, T + 1, axis=0)
     Q[T] = np.diag([100.0, 10.0])
     cost = QuadraticCost(Q, 0.01 * dt * np.eye(1), T)
-    plan = aico(dyn, cost, x0, u_low=[-5.0], u_high=[5.0], simulate=simulate,  # type: ignore[arg-type]
+    plan = aico(dyn, cost, x0, u_low=[-5.0], u_high=[5.0], simulate=simulate,
                 compute_beliefs=False)
     assert plan.converged
     assert np.abs(plan.x[-1]).max() < 0.05

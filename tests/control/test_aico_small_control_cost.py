@@ -8,7 +8,7 @@ Riccati-form passes (:func:`~ocskills.control.aico.riccati_messages.backward_pas
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pytest
@@ -168,13 +168,13 @@ def test_proximal_prior_adds_lambda_u_minus_u_hat_squared() -> None:
 
 
 @pytest.mark.parametrize("guard", ["on_failure", "always"])
-def test_guard_keeps_the_riccati_optimum(guard: str) -> None:
+def test_guard_keeps_the_riccati_optimum(guard: Literal["on_failure", "always"]) -> None:
     """The proximal term vanishes at a fixed point: the guarded plan is still LQR (1e-6)."""
     dyn, cost, x0 = small_control_problem(3, True, H=1e-3)
     T = cost.horizon
     ref = riccati_reference(dyn, cost.quadratize(np.zeros((T + 1, 4)), np.zeros((T, 2))), x0, T)
     plain = aico(dyn, cost, x0, process_noise=0.0)
-    plan = aico(dyn, cost, x0, process_noise=0.0, guard=guard,  # type: ignore[arg-type]
+    plan = aico(dyn, cost, x0, process_noise=0.0, guard=guard,
                 max_iter=200, tol=1e-12)
     assert plan.converged
     assert rel(plan.u, ref.u) < 1e-6 and rel(plan.x, ref.x) < 1e-6

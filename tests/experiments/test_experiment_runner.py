@@ -160,7 +160,8 @@ def test_config_mismatch_on_resume(tmp_path: Path) -> None:
     assert again.n_resumed == 2
 
 
-def test_partial_folder_resumes_without_recomputing(tmp_path: Path, monkeypatch: Any) -> None:
+def test_partial_folder_resumes_without_recomputing(tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     log = tmp_path / "log.txt"
     monkeypatch.setenv("OCSKILLS_TOY_LOG", str(log))
     kwargs: dict[str, Any] = {"budget": "smoke", "trials": 4, "executor": "serial",
@@ -178,7 +179,7 @@ def test_partial_folder_resumes_without_recomputing(tmp_path: Path, monkeypatch:
 
 @pytest.mark.parametrize("bad", ["/proc/forbidden", "FILE/sub"])
 def test_unwritable_output_fails_before_any_trial(
-    tmp_path: Path, monkeypatch: Any, bad: str
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, bad: str
 ) -> None:
     log = tmp_path / "log.txt"
     monkeypatch.setenv("OCSKILLS_TOY_LOG", str(log))
