@@ -98,7 +98,7 @@ def check_crocoddyl_problem(running: Any, shooting: Any, problem: BenchProblem) 
 
 
 def _history_callback(croc: ModuleType, history: list[float]) -> Any:
-    class CostHistory(croc.CallbackAbstract):  # type: ignore[misc, name-defined]
+    class CostHistory(croc.CallbackAbstract):  # type: ignore[name-defined]
         def __init__(self) -> None:
             croc.CallbackAbstract.__init__(self)
 
