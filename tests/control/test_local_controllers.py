@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from ocskills.control.local import (
     BangBangController,
@@ -13,10 +14,13 @@ from ocskills.control.local import (
     profile_state,
 )
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
+from ocskills.core.types import FloatArray
 from ocskills.tasks import make_task
+from ocskills.tasks.base import EpisodicTask
 
 
-def _execute(task, x0, controls):  # the task's smooth model f_hat, step by step
+def _execute(task: EpisodicTask, x0: ArrayLike, controls: FloatArray) -> FloatArray:
+    # the task's smooth model f_hat, step by step
     x = np.array(x0, dtype=float)
     for u in controls:
         x = task.dynamics.step(x, u)

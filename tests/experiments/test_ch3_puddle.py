@@ -12,7 +12,7 @@ from ocskills.experiments import run_experiment
 def test_ch3_puddle_smoke(tmp_path: Path) -> None:
     result = run_experiment("ch3-puddle", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
-    m = result.metrics
+    m = {k: v for k, v in result.metrics.items() if v is not None}
     assert set(m) == {"final_return_asg_mean", "nodes_asg", "final_return_ps10_mean",
                       "training_time_to_ps10_final_asg"}
     # after 60 s the greedy graph policy reaches the goal: a 0.8 x 0.8 maze costs at least
@@ -20,7 +20,7 @@ def test_ch3_puddle_smoke(tmp_path: Path) -> None:
     assert -5.0 < m["final_return_asg_mean"] < -1.0
     assert m["nodes_asg"] > 10
     assert m["final_return_ps10_mean"] <= m["final_return_asg_mean"]  # coarse PS is slower
-    assert m["training_time_to_ps10_final_asg"] is not None
+    assert "training_time_to_ps10_final_asg" in m  # None (never reached) is left out above
     assert sorted(p.name for p in result.figures) == ["ch3_puddle_curves.png",
                                                        "ch3_puddle_graph.png"]
     for p in result.figures:

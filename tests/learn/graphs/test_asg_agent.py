@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -35,7 +36,7 @@ def _crosses_wall(a: FloatArray, b: FloatArray, gap_from: float) -> bool:
     return bool(a[1] + s * (b[1] - a[1]) < gap_from)
 
 
-def _agent(task: StaticPuddleWorld, **cfg: float) -> GraphAgent:
+def _agent(task: StaticPuddleWorld, **cfg: Any) -> GraphAgent:
     return GraphAgent(task, StraightLineController(np.ones(2), task.dt), AsgConfig(**cfg), rng=0)
 
 

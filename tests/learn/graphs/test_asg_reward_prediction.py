@@ -21,7 +21,7 @@ R_CUR, T_CUR = -2.0, 1.0
 BETA = 2.0
 
 
-def _graph():
+def _graph() -> tuple[StateGraph, int, int, int]:
     """e_cur from x_i = (0, 0) to x_j = (1, 0), traversed with reward -2 in 1 s."""
     g = StateGraph(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
     i = g.add_node(np.array([0.0, 0.0]))

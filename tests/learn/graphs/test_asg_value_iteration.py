@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, SolverError
+from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.graphs import value_iteration
 
 
-def _random_graph(seed: int, n: int = 7, m: int = 20):
+def _random_graph(seed: int, n: int = 7,
+                  m: int = 20) -> tuple[IntArray, IntArray, FloatArray]:
     rng = np.random.default_rng(seed)
     src = rng.integers(1, n, m)
     dst = rng.integers(0, n, m)
