@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import OutputError
 
@@ -62,7 +63,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return target
 
 
-def plain_json(obj: Any, encode_special: bool = True) -> Any:
+def plain_json(obj: object, encode_special: bool = True) -> object:
     """``obj`` with numpy values, tuples and mappings as plain Python JSON types.
 
     With ``encode_special`` NaN becomes ``None``, infinities ``"inf"``/``"-inf"`` and paths
@@ -84,7 +85,7 @@ def plain_json(obj: Any, encode_special: bool = True) -> Any:
     return obj
 
 
-def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
+def atomic_write_json(path: str | os.PathLike[str], obj: object) -> Path:
     """Write ``obj`` as indented JSON atomically (numpy values converted, NaN as null)."""
     text = json.dumps(plain_json(obj), indent=2, sort_keys=False, allow_nan=False)
     return atomic_write_bytes(path, (text + "\n").encode())
@@ -96,7 +97,7 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         return json.load(fh)
 
 
-def atomic_write_npz(path: str | os.PathLike[str], **arrays: Any) -> Path:
+def atomic_write_npz(path: str | os.PathLike[str], **arrays: ArrayLike) -> Path:
     """Write arrays to a compressed ``.npz`` file atomically."""
     import io
 

@@ -24,7 +24,7 @@ def _label(owner: object, name: str) -> str:
     return f"{type(owner).__name__}.{name}"
 
 
-def is_real(value: Any) -> bool:
+def is_real(value: object) -> bool:
     """Whether ``value`` is a real number (int or float, numpy scalars included, not bool)."""
     return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
         value, bool | np.bool_

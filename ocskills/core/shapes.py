@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
 from ocskills.core.types import FloatArray
@@ -13,7 +13,7 @@ from ocskills.core.types import FloatArray
 
 def check_array(
     name: str,
-    value: Any,
+    value: ArrayLike,
     shape: Sequence[int | None] | None = None,
     *,
     finite: bool = True,
@@ -67,7 +67,7 @@ def check_array(
     return arr
 
 
-def per_step_matrices(name: str, value: Any, steps: int, n: int) -> FloatArray:
+def per_step_matrices(name: str, value: ArrayLike, steps: int, n: int) -> FloatArray:
     """A square matrix ``(n, n)`` repeated over ``steps``, or a given stack ``(steps, n, n)``.
 
     Returns a writable float64 copy; raises :class:`ShapeError` / :class:`NonFiniteError`.
@@ -78,7 +78,7 @@ def per_step_matrices(name: str, value: Any, steps: int, n: int) -> FloatArray:
     return check_array(name, arr, (steps, n, n)).copy()
 
 
-def check_bounds(name: str, lower: Any, upper: Any) -> tuple[FloatArray, FloatArray]:
+def check_bounds(name: str, lower: ArrayLike, upper: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Validate a box ``lower <= upper`` (entries may be infinite).
 
     Raises
@@ -104,7 +104,7 @@ def check_bounds(name: str, lower: Any, upper: Any) -> tuple[FloatArray, FloatAr
     return lo, hi
 
 
-def check_in_bounds(name: str, value: Any, lower: Any, upper: Any) -> FloatArray:
+def check_in_bounds(name: str, value: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> FloatArray:
     """Validate that a finite vector lies inside ``[lower, upper]``.
 
     Raises

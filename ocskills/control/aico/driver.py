@@ -174,8 +174,8 @@ def solve_aico(
     ul, uh = limits.u_low, limits.u_high
     Q0 = process_noise_covariance(opts.process_noise, T, n_x)
     noisy = opts.control_noise_std is not None
-    sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2 if noisy
-            else np.zeros(n_u))
+    sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2
+            if opts.control_noise_std is not None else np.zeros(n_u))
     start = warm_start(problem, init)
     X = np.repeat(x0v[None], T + 1, axis=0) if start.X is None else start.X
     X[0] = x0v
