@@ -20,10 +20,10 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from functools import cached_property
-from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ModelError, UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
@@ -265,68 +265,68 @@ class SymbolicModel:
         return fn
 
     # -- numpy convenience ----------------------------------------------------------------
-    def _vec(self, name: str, value: Any, size: int | None = None) -> FloatArray:
+    def _vec(self, name: str, value: ArrayLike, size: int | None = None) -> FloatArray:
         return check_array(name, value, (self.n_q if size is None else size,))
 
-    def mass_matrix(self, q: Any) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """Joint-space mass matrix ``M(q)`` (n_q, n_q) [kg m^2], symmetric positive definite."""
         return np.asarray(self.mass_matrix_fn(self._vec("q", q)).full())
 
-    def bias(self, q: Any, qd: Any) -> FloatArray:
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
         """Bias forces ``n(q, qd) = C(q, qd) qd + g(q)`` (n_q,) [Nm]."""
         out = self.bias_fn(self._vec("q", q), self._vec("qd", qd))
         return np.asarray(out.full()).ravel()
 
-    def gravity_torque(self, q: Any) -> FloatArray:
+    def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """Gravity part ``g(q)`` of the bias forces (n_q,) [Nm]."""
         return np.asarray(self.gravity_fn(self._vec("q", q)).full()).ravel()
 
-    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> FloatArray:
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> FloatArray:
         """``qdd = M^-1 (tau - n)`` (n_q,) [rad/s^2] for torques ``tau`` on ALL joints (n_q,)."""
         out = self.joint_forward_dynamics_fn(
             self._vec("q", q), self._vec("qd", qd), self._vec("tau", tau)
         )
         return np.asarray(out.full()).ravel()
 
-    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> FloatArray:
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> FloatArray:
         """Joint torques ``tau = M qdd + n`` (n_q,) [Nm]."""
         out = self.inverse_dynamics_fn(
             self._vec("q", q), self._vec("qd", qd), self._vec("qdd", qdd)
         )
         return np.asarray(out.full()).ravel()
 
-    def state_derivative(self, x: Any, u: Any) -> FloatArray:
+    def state_derivative(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """``xdot = [qd, qdd]`` (2 n_q,) for ``x = [q, qd]`` and actuator torques ``u`` (n_u,)."""
         out = self.forward_dynamics_fn(self._vec("x", x, self.n_x), self._vec("u", u, self.n_u))
         return np.asarray(out.full()).ravel()
 
-    def com(self, q: Any) -> FloatArray:
+    def com(self, q: ArrayLike) -> FloatArray:
         """Center of mass of the moving bodies in the world frame (3,) [m]."""
         return np.asarray(self.com_fn(self._vec("q", q)).full()).ravel()
 
-    def com_jacobian(self, q: Any) -> FloatArray:
+    def com_jacobian(self, q: ArrayLike) -> FloatArray:
         """Jacobian ``d com / d q`` (3, n_q) [m/rad]."""
         return np.asarray(self.com_jacobian_fn(self._vec("q", q)).full())
 
-    def frame_position(self, name: str, q: Any) -> FloatArray:
+    def frame_position(self, name: str, q: ArrayLike) -> FloatArray:
         """World position of frame ``name`` (a link, ``{link}_tip``, a joint) (3,) [m]."""
         fn = self.frame_position_fn(name)
         return np.asarray(fn(self._vec("q", q)).full()).ravel()
 
-    def frame_jacobian(self, name: str, q: Any) -> FloatArray:
+    def frame_jacobian(self, name: str, q: ArrayLike) -> FloatArray:
         """Translational Jacobian of a frame's origin in world axes ``dp/dq`` (3, n_q)."""
         fn = self.frame_jacobian_fn(name)
         return np.asarray(fn(self._vec("q", q)).full())
 
-    def kinetic_energy(self, q: Any, qd: Any) -> float:
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """Kinetic energy ``T = 1/2 qd^T M(q) qd`` [J] (computed from the body velocities)."""
         return float(self.energy_fn(self._vec("q", q), self._vec("qd", qd))[0])
 
-    def potential_energy(self, q: Any) -> float:
+    def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy ``V = sum_i m_i g z_i`` [J] (zero at ``z = 0``)."""
         return float(self.energy_fn(self._vec("q", q), np.zeros(self.n_q))[1])
 
-    def energy(self, q: Any, qd: Any) -> float:
+    def energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """Total mechanical energy ``T + V`` [J]."""
         kin, pot = self.energy_fn(self._vec("q", q), self._vec("qd", qd))
         return float(kin) + float(pot)
