@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ModelError, UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
@@ -188,11 +188,11 @@ class PinocchioModel:
         return s
 
     # -- checks ---------------------------------------------------------------------------
-    def _vec(self, name: str, value: Any) -> FloatArray:
+    def _vec(self, name: str, value: ArrayLike) -> FloatArray:
         """A velocity-sized vector (nv,) (velocities, accelerations, torques)."""
         return np.ascontiguousarray(check_array(name, value, (self.nv,)))
 
-    def _q(self, value: Any) -> FloatArray:
+    def _q(self, value: ArrayLike) -> FloatArray:
         """A configuration (nq,)."""
         return np.ascontiguousarray(check_array("q", value, (self.nq,)))
 
@@ -202,7 +202,7 @@ class PinocchioModel:
         return int(self.model.getFrameId(name))
 
     # -- dynamics -------------------------------------------------------------------------
-    def mass_matrix(self, q: Any) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """Joint-space mass matrix ``M(q)`` (n, n) [kg m^2], symmetric.
 
         ``pin.crba`` fills only the upper triangle; it is mirrored here.
@@ -211,17 +211,17 @@ class PinocchioModel:
         m = np.array(pin.crba(self.model, self.data, qv)).reshape(self.nv, self.nv)
         return np.triu(m) + np.triu(m, 1).T
 
-    def bias(self, q: Any, qd: Any) -> FloatArray:
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
         """Bias forces ``b(q, qd) = C(q, qd) qd + g(q)`` (n,) [Nm] (``pin.nonLinearEffects``)."""
         qv, vv = self._q(q), self._vec("qd", qd)
         return np.array(pin.nonLinearEffects(self.model, self.data, qv, vv))
 
-    def gravity_torque(self, q: Any) -> FloatArray:
+    def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """Gravity part ``g(q)`` of the bias forces (n,) [Nm]."""
         qv = self._q(q)
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, qv))
 
-    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> FloatArray:
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Joint accelerations ``qdd = M^-1 (tau - b)`` (n,) [rad/s^2] (``pin.aba``).
 
         ``tau`` are joint torques (n,) [Nm]; use ``actuation_matrix @ u`` for actuator torques.
@@ -229,12 +229,12 @@ class PinocchioModel:
         qv, vv, tv = self._q(q), self._vec("qd", qd), self._vec("tau", tau)
         return np.array(pin.aba(self.model, self.data, qv, vv, tv))
 
-    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> FloatArray:
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> FloatArray:
         """Joint torques ``tau = M qdd + b`` (n,) [Nm] (``pin.rnea``)."""
         qv, vv, av = self._q(q), self._vec("qd", qd), self._vec("qdd", qdd)
         return np.array(pin.rnea(self.model, self.data, qv, vv, av))
 
-    def state_derivative(self, x: Any, u: Any) -> FloatArray:
+    def state_derivative(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """``xdot = [qd, qdd]`` (2n,) for the state ``x = [q, qd]`` and actuator torques ``u``.
 
         Raises
@@ -251,18 +251,18 @@ class PinocchioModel:
         return np.concatenate([xv[n:], qdd])
 
     # -- kinematics -----------------------------------------------------------------------
-    def com(self, q: Any) -> FloatArray:
+    def com(self, q: ArrayLike) -> FloatArray:
         """Center of mass of the whole robot in the world frame (3,) [m]."""
         qv = self._q(q)
         return np.array(pin.centerOfMass(self.model, self.data, qv))
 
-    def com_jacobian(self, q: Any) -> FloatArray:
+    def com_jacobian(self, q: ArrayLike) -> FloatArray:
         """Jacobian of the center of mass (3, nv): ``dc/dt = J_c v`` [m/rad] or [m/m]."""
         qv = self._q(q)
         jac = pin.jacobianCenterOfMass(self.model, self.data, qv)
         return np.array(jac).reshape(3, self.nv)
 
-    def frame_position(self, name: str, q: Any) -> FloatArray:
+    def frame_position(self, name: str, q: ArrayLike) -> FloatArray:
         """World position of a frame (a link, ``{link}_tip``, a joint) (3,) [m].
 
         Raises
@@ -272,7 +272,7 @@ class PinocchioModel:
         """
         return self.frame_placement(name, q)[:3, 3]
 
-    def frame_placement(self, name: str, q: Any) -> FloatArray:
+    def frame_placement(self, name: str, q: ArrayLike) -> FloatArray:
         """World pose of a frame as a homogeneous transform ``[[R, p], [0, 1]]`` (4, 4) [m].
 
         Raises
@@ -285,7 +285,7 @@ class PinocchioModel:
         pin.framesForwardKinematics(self.model, self.data, qv)
         return np.array(self.data.oMf[fid].homogeneous)
 
-    def frame_jacobian(self, name: str, q: Any) -> FloatArray:
+    def frame_jacobian(self, name: str, q: ArrayLike) -> FloatArray:
         """Translational Jacobian of a frame's origin in world axes, ``dp/dt = J v`` (3, nv).
 
         The linear rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
