@@ -8,11 +8,10 @@ Batches go through ``mujoco.rollout`` (imported explicitly: it is a submodule th
 
 from __future__ import annotations
 
-from typing import Any
-
 import mujoco
 import mujoco.rollout
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import DivergenceError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
@@ -66,7 +65,7 @@ def set_state(model: mujoco.MjModel, data: mujoco.MjData, x: FloatArray) -> None
 
 
 def rollout_loop(
-    model: mujoco.MjModel, data: mujoco.MjData, x0: Any, controls: Any
+    model: mujoco.MjModel, data: mujoco.MjData, x0: ArrayLike, controls: ArrayLike
 ) -> FloatArray:
     """Roll out ``controls`` (T, n_u) from ``x0`` (2n,) with one ``mj_step`` per control.
 
@@ -109,8 +108,8 @@ def full_physics_states(model: mujoco.MjModel, data: mujoco.MjData, x0: FloatArr
 def batch_rollout(
     model: mujoco.MjModel,
     data: mujoco.MjData | list[mujoco.MjData],
-    x0: Any,
-    controls: Any,
+    x0: ArrayLike,
+    controls: ArrayLike,
 ) -> FloatArray:
     """Roll out many open-loop sequences with ``mujoco.rollout.rollout``.
 

@@ -9,10 +9,9 @@ A :class:`TreeTwin` is a thin class over the ``MjModel`` of
 
 from __future__ import annotations
 
-from typing import Any
-
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
@@ -69,32 +68,32 @@ class TreeTwin:
         return np.array(self.model.qpos0)
 
     # -- model queries (scratch data) -----------------------------------------------------
-    def _position(self, qpos: Any) -> mujoco.MjData:
+    def _position(self, qpos: ArrayLike) -> mujoco.MjData:
         d = self._scratch
         mujoco.mj_resetData(self.model, d)
         d.qpos[:] = check_array("qpos", qpos, (self.nq,))
         mujoco.mj_fwdPosition(self.model, d)
         return d
 
-    def mass_matrix(self, qpos: Any) -> FloatArray:
+    def mass_matrix(self, qpos: ArrayLike) -> FloatArray:
         """Mass matrix (nv, nv) in MuJoCo's velocity coordinates (``mj_fullM``)."""
         d = self._position(qpos)
         m = np.zeros((self.nv, self.nv))
         mujoco.mj_fullM(self.model, d, m)
         return m
 
-    def com(self, qpos: Any) -> FloatArray:
+    def com(self, qpos: ArrayLike) -> FloatArray:
         """Center of mass of the robot (3,) [m] (``subtree_com`` of the root body)."""
         return np.array(self._position(qpos).subtree_com[self.root_id])
 
-    def com_jacobian(self, qpos: Any) -> FloatArray:
+    def com_jacobian(self, qpos: ArrayLike) -> FloatArray:
         """CoM Jacobian (3, nv): ``dc/dt = J qvel`` (``mj_jacSubtreeCom`` of the root body)."""
         d = self._position(qpos)
         jac = np.zeros((3, self.nv))
         mujoco.mj_jacSubtreeCom(self.model, d, jac, self.root_id)
         return jac
 
-    def frame_placement(self, name: str, qpos: Any) -> FloatArray:
+    def frame_placement(self, name: str, qpos: ArrayLike) -> FloatArray:
         """World pose ``[[R, p], [0, 1]]`` (4, 4) of a frame's site [m].
 
         Raises
@@ -112,7 +111,7 @@ class TreeTwin:
         return pose
 
     # -- simulation -----------------------------------------------------------------------
-    def set_state(self, qpos: Any, qvel: Any | None = None) -> None:
+    def set_state(self, qpos: ArrayLike, qvel: ArrayLike | None = None) -> None:
         """Reset the simulation to ``(qpos, qvel)`` (zero velocity by default) at time 0."""
         qv = np.zeros(self.nv) if qvel is None else check_array("qvel", qvel, (self.nv,))
         x = np.concatenate([check_array("qpos", qpos, (self.nq,)), qv])
@@ -120,7 +119,7 @@ class TreeTwin:
         mujoco.mj_forward(self.model, self.data)
         self.step_count = 0
 
-    def step(self, ctrl: Any) -> None:
+    def step(self, ctrl: ArrayLike) -> None:
         """Advance one ``mj_step`` with ``ctrl`` (nu,) (torques, or servo targets [rad]).
 
         Raises

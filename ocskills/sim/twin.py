@@ -13,10 +13,10 @@ state held in :attr:`data`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import UnknownNameError
 from ocskills.core.shapes import FloatArray, check_array
@@ -145,13 +145,13 @@ class MujocoTwin:
         return s
 
     # -- simulation state -----------------------------------------------------------------
-    def _x(self, x: Any) -> FloatArray:
+    def _x(self, x: ArrayLike) -> FloatArray:
         return check_array("x", x, (2 * self.n_joints,))
 
-    def _u(self, u: Any) -> FloatArray:
+    def _u(self, u: ArrayLike) -> FloatArray:
         return check_array("u", u, (self.n_u,))
 
-    def set_state(self, x: Any) -> None:
+    def set_state(self, x: ArrayLike) -> None:
         """Reset the simulation to ``x = [q, qd]`` (2n,) at time 0."""
         _rollout.set_state(self.model, self.data, self._x(x))
         self.step_count = 0
@@ -160,14 +160,14 @@ class MujocoTwin:
         """Current state ``[q, qd]`` (2n,)."""
         return np.concatenate([self.data.qpos, self.data.qvel])
 
-    def clamp_control(self, u: Any) -> tuple[FloatArray, np.ndarray]:
+    def clamp_control(self, u: ArrayLike) -> tuple[FloatArray, np.ndarray]:
         """Torques MuJoCo applies for ``u`` (clamped to ``ctrlrange``) and which were clamped."""
         uv = self._u(u)
         lo, hi = self.ctrl_range
         applied = np.clip(uv, lo, hi)
         return applied, applied != uv
 
-    def step(self, u: Any) -> FloatArray:
+    def step(self, u: ArrayLike) -> FloatArray:
         """Advance one ``mj_step`` with ``ctrl = u`` and return the next state (2n,).
 
         Raises
@@ -186,7 +186,7 @@ class MujocoTwin:
         self.step_count += 1
         return self.get_state()
 
-    def rollout(self, x0: Any, controls: Any) -> FloatArray:
+    def rollout(self, x0: ArrayLike, controls: ArrayLike) -> FloatArray:
         """States (T + 1, 2n) of the open-loop sequence ``controls`` (T, n_u) from ``x0``.
 
         Leaves the simulation in the final state.
@@ -195,7 +195,7 @@ class MujocoTwin:
         self.step_count = states.shape[0] - 1
         return states
 
-    def batch_rollout(self, x0: Any, controls: Any) -> FloatArray:
+    def batch_rollout(self, x0: ArrayLike, controls: ArrayLike) -> FloatArray:
         """States (B, T + 1, 2n) of many rollouts with ``mujoco.rollout``.
 
         See :func:`ocskills.sim.rollout.batch_rollout`.
@@ -207,7 +207,9 @@ class MujocoTwin:
         return _rollout.sensor_readings(self.model, self.data)
 
     # -- model queries (scratch data) -----------------------------------------------------
-    def _forward(self, q: Any, qd: Any | None = None, tau: Any | None = None) -> mujoco.MjData:
+    def _forward(
+        self, q: ArrayLike, qd: ArrayLike | None = None, tau: ArrayLike | None = None
+    ) -> mujoco.MjData:
         n = self.n_joints
         d = self._scratch
         mujoco.mj_resetData(self.model, d)
@@ -219,18 +221,18 @@ class MujocoTwin:
         mujoco.mj_forward(self.model, d)
         return d
 
-    def mass_matrix(self, q: Any) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """Joint-space mass matrix ``M(q)`` (n, n) [kg m^2] (``mj_fullM``)."""
         d = self._forward(q)
         m = np.zeros((self.n_joints, self.n_joints))
         mujoco.mj_fullM(self.model, d, m)
         return m
 
-    def bias(self, q: Any, qd: Any) -> FloatArray:
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
         """Bias forces ``b(q, qd)`` (n,) [Nm] (``qfrc_bias``: Coriolis, centrifugal, gravity)."""
         return np.array(self._forward(q, qd).qfrc_bias)
 
-    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> FloatArray:
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Joint accelerations ``qdd`` (n,) [rad/s^2] for joint torques ``tau`` (n,) [Nm].
 
         MuJoCo's ``qacc``: inside the joint ranges (or on a twin without joint limits) this is
@@ -238,11 +240,11 @@ class MujocoTwin:
         """
         return np.array(self._forward(q, qd, tau).qacc)
 
-    def com(self, q: Any) -> FloatArray:
+    def com(self, q: ArrayLike) -> FloatArray:
         """Center of mass of the robot (3,) [m] (``subtree_com`` of the world body)."""
         return np.array(self._forward(q).subtree_com[0])
 
-    def com_jacobian(self, q: Any) -> FloatArray:
+    def com_jacobian(self, q: ArrayLike) -> FloatArray:
         """``d com / d q`` (3, n) [m/rad] (``mj_jacSubtreeCom`` of the world body)."""
         d = self._forward(q)
         jac = np.zeros((3, self.n_joints))
@@ -258,13 +260,13 @@ class MujocoTwin:
         names |= {self.model.body(i).name for i in range(1, self.model.nbody)}
         raise UnknownNameError("frame", name, names)
 
-    def frame_position(self, name: str, q: Any) -> FloatArray:
+    def frame_position(self, name: str, q: ArrayLike) -> FloatArray:
         """World position (3,) [m] of a site (``{link}_tip``) or body origin (a link frame)."""
         obj, idx = self._frame(name)
         d = self._forward(q)
         return np.array(d.site_xpos[idx] if obj == mujoco.mjtObj.mjOBJ_SITE else d.xpos[idx])
 
-    def frame_jacobian(self, name: str, q: Any) -> FloatArray:
+    def frame_jacobian(self, name: str, q: ArrayLike) -> FloatArray:
         """Translational Jacobian (3, n) [m/rad] of a site or body origin (``mj_jac``)."""
         obj, idx = self._frame(name)
         d = self._forward(q)
