@@ -17,9 +17,10 @@ the symbolic and the MuJoCo backend.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.protocols import Dynamics, Policy, Simulator
@@ -32,7 +33,9 @@ from ocskills.core.shapes import FloatArray, check_array
 BACKENDS = ("symbolic", "mujoco")
 
 
-def symmetric_bounds(limit: Any, n: int | None = None) -> tuple[FloatArray, FloatArray]:
+def symmetric_bounds(
+    limit: float | FloatArray, n: int | None = None
+) -> tuple[FloatArray, FloatArray]:
     """The box ``[-limit, limit]`` as ``(lower, upper)``, each (n,).
 
     Parameters
@@ -154,13 +157,14 @@ class EpisodicTask(ABC):
         """Draw a context; ``None`` for a task without context."""
         return None
 
-    def check_context(self, context: Any) -> FloatArray | None:
+    def check_context(self, context: ArrayLike | None) -> FloatArray | None:
         """Validate a user-given context (shape (context_dim,), finite)."""
         if self.context_dim == 0:
             if context is not None:
                 raise ConfigError(f"task {self.name!r} has no context; pass context=None")
             return None
-        return check_array("context", context, (self.context_dim,))
+        # a missing context (None) is rejected by check_array as a ShapeError
+        return check_array("context", cast("ArrayLike", context), (self.context_dim,))
 
     def final_cost(self, x: FloatArray) -> float:
         """Cost ``c_T(x_T)`` of the final state of a full episode (0 by default)."""
@@ -215,7 +219,7 @@ class TaskCost:
         return float(self.task.final_cost(x))
 
 
-def _open_loop(controls: Any, n_u: int) -> FloatArray:
+def _open_loop(controls: ArrayLike, n_u: int) -> FloatArray:
     arr = check_array("controls", controls, (None, n_u))
     if arr.shape[0] < 1:
         raise ShapeError("controls", (None, n_u), arr.shape)
@@ -227,7 +231,7 @@ def rollout(
     policy_or_controls: Policy | FloatArray,
     rng: SeedLike = None,
     backend: str = "symbolic",
-    context: Any = None,
+    context: ArrayLike | None = None,
     noise: bool = True,
     n_steps: int | None = None,
 ) -> Rollout:

@@ -19,9 +19,9 @@ cost is multi-modal in ``w``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
@@ -88,7 +88,9 @@ class CannonTask:
         lo, hi = self.context_bounds
         return rng.uniform(lo, hi) if n is None else rng.uniform(lo, hi, size=(int(n), 2))
 
-    def _inputs(self, context: Any, params: Any, clip: bool) -> tuple[FloatArray, FloatArray]:
+    def _inputs(
+        self, context: ArrayLike, params: ArrayLike, clip: bool
+    ) -> tuple[FloatArray, FloatArray]:
         ctx = check_array("context", context)
         par = check_array("params", params)
         if ctx.shape[-1:] != (2,) or ctx.ndim > 2:
@@ -106,31 +108,35 @@ class CannonTask:
             par = np.clip(par, lo, hi)
         return ctx, par
 
-    def flight_time(self, params: Any, clip: bool = True) -> FloatArray:
+    def flight_time(self, params: ArrayLike, clip: bool = True) -> FloatArray:
         """``t^* = 2 v sin(alpha) / g`` [s], shape (...)."""
         _, par = self._inputs(np.zeros(2), params, clip)
         return 2.0 * par[..., 1] * np.sin(par[..., 0]) / self.gravity
 
-    def impact_position(self, context: Any, params: Any, clip: bool = True) -> FloatArray:
+    def impact_position(
+        self, context: ArrayLike, params: ArrayLike, clip: bool = True
+    ) -> FloatArray:
         """``x^*`` [m] for contexts (..., 2) and parameters (..., 2), shape (...)."""
         ctx, par = self._inputs(context, params, clip)
         alpha, v, wind = par[..., 0], par[..., 1], ctx[..., 1]
         t_star = 2.0 * v * np.sin(alpha) / self.gravity
         return v * np.cos(alpha) * t_star + 0.5 * wind / self.mass * t_star**2
 
-    def cost(self, context: Any, params: Any, clip: bool = True) -> FloatArray | float:
+    def cost(self, context: ArrayLike, params: ArrayLike, clip: bool = True) -> FloatArray | float:
         """``20 (x^* - d)^2``; a float for single inputs, else shape (N,)."""
         ctx, _ = self._inputs(context, params, clip)
         miss = self.impact_position(context, params, clip) - ctx[..., 0]
         out = self.weight * miss**2
         return float(out) if np.ndim(out) == 0 else out
 
-    def reward(self, context: Any, params: Any, clip: bool = True) -> FloatArray | float:
+    def reward(
+        self, context: ArrayLike, params: ArrayLike, clip: bool = True
+    ) -> FloatArray | float:
         """``-cost`` (the thesis' reward)."""
         c = self.cost(context, params, clip)
         return -c
 
-    def trajectory(self, context: Any, params: Any, n_points: int = 50) -> FloatArray:
+    def trajectory(self, context: ArrayLike, params: ArrayLike, n_points: int = 50) -> FloatArray:
         """Ball positions ``(x, z)`` at ``n_points`` times in ``[0, t^*]``, shape (n_points, 2)."""
         ctx, par = self._inputs(context, params, True)
         if ctx.ndim != 1:

@@ -16,6 +16,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, MissingDependencyError
 from ocskills.core.shapes import FloatArray, check_array
@@ -74,7 +75,7 @@ def _env_class() -> type:
             return self._x.copy(), {"context": self.context}
 
         def step(
-            self, action: Any
+            self, action: ArrayLike
         ) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
             task = self.task
             a = check_array("action", action, (task.n_u,))

@@ -8,7 +8,7 @@ the task stores (an ``int`` number of steps, a ``(lower, upper)`` pair of floats
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -23,7 +23,7 @@ def _label(owner: object) -> str:
     return str(name) if name else type(owner).__name__
 
 
-def _is_real(value: Any) -> bool:
+def _is_real(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
     return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
         value, bool | np.bool_
     )
@@ -73,7 +73,7 @@ def check_steps(name: str, value: Any) -> int:
     return int(value)
 
 
-def duration_steps(name: str, duration: Any, dt: Any) -> int:
+def duration_steps(name: str, duration: object, dt: object) -> int:
     """Number of steps ``duration / dt`` of a duration [s] that is a positive multiple of ``dt``.
 
     ``duration / dt`` must lie within :data:`STEP_TOLERANCE` of a whole number ``>= 1``.

@@ -14,9 +14,10 @@ tasks layer.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.shapes import FloatArray, check_array
 
@@ -29,16 +30,18 @@ class PushableModel(Protocol):
         """Number of joints."""
         ...
 
-    def mass_matrix(self, q: Any) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """``M(q)`` (n, n)."""
         ...
 
-    def frame_jacobian(self, name: str, q: Any) -> FloatArray:
+    def frame_jacobian(self, name: str, q: ArrayLike) -> FloatArray:
         """Translational Jacobian (3, n) of a frame."""
         ...
 
 
-def push_velocity_jump(model: PushableModel, q: Any, frame: str, impulse: Any) -> FloatArray:
+def push_velocity_jump(
+    model: PushableModel, q: ArrayLike, frame: str, impulse: ArrayLike
+) -> FloatArray:
     """Joint-velocity change ``dqd = M^-1 J_f^T p`` (n,) [rad/s] of an impulse at a frame.
 
     Parameters
@@ -58,7 +61,7 @@ def push_velocity_jump(model: PushableModel, q: Any, frame: str, impulse: Any) -
     return np.asarray(np.linalg.solve(model.mass_matrix(qv), jac.T @ p), dtype=np.float64)
 
 
-def push_state(model: PushableModel, x: Any, frame: str, impulse: Any) -> FloatArray:
+def push_state(model: PushableModel, x: ArrayLike, frame: str, impulse: ArrayLike) -> FloatArray:
     """State ``[q, qd + dqd]`` (2n,) right after an impulse at ``frame`` (see above)."""
     n = model.n_joints
     xv = check_array("x", x, (2 * n,))

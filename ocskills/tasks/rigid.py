@@ -20,9 +20,10 @@ upright with the joint velocities of a push and has fallen when a joint leaves i
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
@@ -39,7 +40,7 @@ MUJOCO_INTEGRATOR = {"semi_implicit_euler": "euler", "rk4": "rk4"}
 SYMBOLIC_INTEGRATORS = ("rk4", "semi_implicit_euler", "euler")
 
 
-def wrap_angle(a: Any) -> FloatArray:
+def wrap_angle(a: ArrayLike) -> FloatArray:
     """Angles wrapped to ``(-pi, pi]`` [rad]."""
     return np.asarray(np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi))
 
