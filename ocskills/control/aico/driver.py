@@ -59,6 +59,7 @@ import time
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico.guard import (
     MAX_PROXIMAL_WEIGHT,
@@ -355,7 +356,9 @@ def aico(
     return solve_aico(problem, options, init)
 
 
-def straight_path(x0: Any, via_states: Any, via_steps: Any, horizon: int) -> FloatArray:
+def straight_path(
+    x0: ArrayLike, via_states: ArrayLike, via_steps: ArrayLike, horizon: int
+) -> FloatArray:
     """Initial trajectory: the piecewise-linear path from ``x0`` through the via-points.
 
     The thesis initializes AICO with "the direct path to the via-points" (ch. 8.2.5).

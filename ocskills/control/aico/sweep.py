@@ -11,9 +11,10 @@ optionally, the forward messages and beliefs (eqs. (8.19)-(8.21), (8.8)) in the 
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico import gaussian_messages as gm
 from ocskills.control.aico import riccati_messages as rm
@@ -111,7 +112,7 @@ def message_sweep(
     return Sweep(ctrl.o, ctrl.O, ctrl.M, s, S, v, V, r, R, h, H_hat, mean, cov)
 
 
-def process_noise_covariance(value: Any, T: int, n_x: int) -> FloatArray:
+def process_noise_covariance(value: ArrayLike, T: int, n_x: int) -> FloatArray:
     """``Q_t`` (T, n_x, n_x) from a scalar ``q`` (``q I``), a diagonal (n_x,) or a matrix.
 
     Raises
@@ -136,14 +137,16 @@ def process_noise_covariance(value: Any, T: int, n_x: int) -> FloatArray:
     return np.array(arr)
 
 
-def _bounds(name: str, low: Any, high: Any, n: int) -> tuple[FloatArray, FloatArray]:
+def _bounds(
+    name: str, low: ArrayLike | None, high: ArrayLike | None, n: int
+) -> tuple[FloatArray, FloatArray]:
     lo = np.full(n, -np.inf) if low is None else np.asarray(low, dtype=np.float64)
     hi = np.full(n, np.inf) if high is None else np.asarray(high, dtype=np.float64)
     lo, hi = np.broadcast_to(lo, (n,)).copy(), np.broadcast_to(hi, (n,)).copy()
     return check_bounds(name, lo, hi)
 
 
-def _weight(name: str, value: Any, n: int) -> FloatArray:
+def _weight(name: str, value: ArrayLike, n: int) -> FloatArray:
     w = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
     if not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise ConfigError(f"{name} must be positive and finite, got {value!r}")
@@ -175,8 +178,12 @@ class Limits(NamedTuple):
 
 
 def limit_terms(
-    u_low: Any, u_high: Any, torque_limit_weight: Any,
-    x_low: Any, x_high: Any, state_limit_weight: Any, n_u: int, n_x: int,
+    u_low: ArrayLike | None, u_high: ArrayLike | None, torque_limit_weight: ArrayLike,
+    x_low: ArrayLike | None,
+    x_high: ArrayLike | None,
+    state_limit_weight: ArrayLike,
+    n_u: int,
+    n_x: int,
 ) -> Limits:
     """Validated :class:`Limits` (``None`` bounds mean unlimited; scalars broadcast).
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.core.shapes import check_array
@@ -28,7 +28,7 @@ class CostBase(ABC):
         """Number of control steps ``T``."""
         return self._T
 
-    def _check(self, X: Any, U: Any) -> tuple[FloatArray, FloatArray]:
+    def _check(self, X: ArrayLike, U: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``X`` as (T + 1, n_x) and ``U`` as (T, n_u) float arrays (ShapeError otherwise)."""
         return (
             check_array("X", X, (self._T + 1, self.n_x)),
@@ -36,13 +36,13 @@ class CostBase(ABC):
         )
 
     @abstractmethod
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step costs ``l_0 .. l_{T-1}, l_T``, shape (T + 1,)."""
 
     @abstractmethod
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Derivatives of every step's cost at ``(X, U)``."""
 
-    def total(self, X: Any, U: Any) -> float:
+    def total(self, X: ArrayLike, U: ArrayLike) -> float:
         """``J(X, U) = sum_t l_t``."""
         return float(np.sum(self.values(X, U)))

@@ -18,6 +18,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.base import CostBase
 from ocskills.control.costs.trajectory_cost import QuadraticModel
@@ -79,7 +80,7 @@ class CasadiCost(CostBase):
         stage: ca.Function,
         final: ca.Function | None,
         horizon: int,
-        params: Any = None,
+        params: ArrayLike | None = None,
     ) -> None:
         if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
             raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
@@ -155,7 +156,7 @@ class CasadiCost(CostBase):
             ) from exc
         return cls(f_stage, f_final, horizon, params)
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step costs ``l(x_t, u_t, p_t)`` and ``l_T(x_T, p_T)``, shape (T + 1,)."""
         Xa, Ua = self._check(X, U)
         P = self.params
@@ -164,7 +165,7 @@ class CasadiCost(CostBase):
         out[-1] = float(self._final_value(Xa[-1], P[-1]))
         return out
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact gradients and Hessians at every step (one mapped CasADi call)."""
         Xa, Ua = self._check(X, U)
         T, n_x, n_u, P = self._T, self.n_x, self.n_u, self.params

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.base import CostBase
 from ocskills.control.costs.trajectory_cost import QuadraticModel
@@ -54,7 +55,7 @@ class LimitModel(NamedTuple):
     h: FloatArray
 
 
-def _weights(weight: Any, n: int, name: str) -> FloatArray:
+def _weights(weight: ArrayLike, n: int, name: str) -> FloatArray:
     w = np.asarray(weight, dtype=np.float64)
     if w.ndim == 0:
         w = np.full(n, float(w))
@@ -112,26 +113,28 @@ class TorqueLimitCost(CostBase):
         Non-positive weights or horizon.
     """
 
-    def __init__(self, u_low: Any, u_high: Any, weight: Any, horizon: int, n_x: int) -> None:
+    def __init__(
+        self, u_low: ArrayLike, u_high: ArrayLike, weight: Any, horizon: int, n_x: int
+    ) -> None:
         self.u_low, self.u_high = check_bounds("torque limit", u_low, u_high)
         self.n_u = self.u_low.shape[0]
         self.weight = _weights(weight, self.n_u, "torque limit")
         self._T = _horizon(horizon)
         self.n_x = int(n_x)
 
-    def _U(self, U: Any) -> FloatArray:
+    def _U(self, U: ArrayLike) -> FloatArray:
         return check_array("U", U, (self._T, self.n_u))
 
-    def limit_model(self, U: Any) -> LimitModel:
+    def limit_model(self, U: ArrayLike) -> LimitModel:
         """``H^U_t, H^L_t, h_t`` at the controls ``U`` (T, n_u), for eq. (8.17)."""
         return box_limit_model(self._U(U), self.u_low, self.u_high, self.weight)
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step penalties, shape (T + 1,) (the final entry is 0)."""
         check_array("X", X, (self._T + 1, self.n_x))
         return np.append(box_penalty(self._U(U), self.u_low, self.u_high, self.weight), 0.0)
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact piecewise derivatives: ``l_u = 2 w (u - u_max)`` where active, ``l_uu = 2 H``."""
         Ua = self._U(U)
         m = box_limit_model(Ua, self.u_low, self.u_high, self.weight)
@@ -171,8 +174,8 @@ class JointLimitCost(CostBase):
 
     def __init__(
         self,
-        q_low: Any,
-        q_high: Any,
+        q_low: ArrayLike,
+        q_high: ArrayLike,
         weight: Any,
         horizon: int,
         n_x: int,
@@ -194,10 +197,10 @@ class JointLimitCost(CostBase):
             )
         self.indices = idx
 
-    def _Q(self, X: Any) -> FloatArray:
+    def _Q(self, X: ArrayLike) -> FloatArray:
         return check_array("X", X, (self._T + 1, self.n_x))[:, self.indices]
 
-    def limit_model(self, X: Any) -> LimitModel:
+    def limit_model(self, X: ArrayLike) -> LimitModel:
         """Active sets and ``h`` embedded in state space, shape (T + 1, n_x) each.
 
         ``H`` adds to the state precision ``R_t`` and ``h`` to ``r_t`` of eq. (8.13).
@@ -210,12 +213,12 @@ class JointLimitCost(CostBase):
             out.append(full)
         return LimitModel(*out)
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step penalties, shape (T + 1,)."""
         check_array("U", U, (self._T, self.n_u))
         return box_penalty(self._Q(X), self.q_low, self.q_high, self.weight)
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact piecewise derivatives on the limited components; zero elsewhere."""
         Q = self._Q(X)
         T, n_x, n_u = self._T, self.n_x, self.n_u

@@ -10,9 +10,8 @@ absolute coordinates (:func:`absolute_terms`); :mod:`ocskills.control.lq.riccati
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.core.exceptions import ConfigError, ShapeError
@@ -20,7 +19,7 @@ from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 
 
-def nominal_or_zero(name: str, value: Any, shape: tuple[int, int]) -> FloatArray:
+def nominal_or_zero(name: str, value: ArrayLike | None, shape: tuple[int, int]) -> FloatArray:
     """A checked nominal trajectory of ``shape``, or zeros for ``None``."""
     return np.zeros(shape) if value is None else check_array(name, value, shape)
 
@@ -59,7 +58,11 @@ def absolute_terms(
 
 
 def model_values(
-    model: QuadraticModel, X: Any, U: Any, X_nom: Any = None, U_nom: Any = None
+    model: QuadraticModel,
+    X: ArrayLike,
+    U: ArrayLike,
+    X_nom: ArrayLike | None = None,
+    U_nom: ArrayLike | None = None,
 ) -> FloatArray:
     """Per-step values of the quadratic model at ``(X, U)``, shape (T + 1,).
 
@@ -83,13 +86,13 @@ def model_values(
 
 
 def lq_model(
-    Q: Any,
-    R: Any,
+    Q: ArrayLike,
+    R: ArrayLike,
     horizon: int,
-    N: Any = None,
-    q: Any = None,
-    r: Any = None,
-    const: Any = None,
+    N: ArrayLike | None = None,
+    q: ArrayLike | None = None,
+    r: ArrayLike | None = None,
+    const: ArrayLike | None = None,
 ) -> QuadraticModel:
     """Quadratic model of ``l_t = x^T Q_t x + u^T R_t u + 2 u^T N_t x + q_t^T x + r_t^T u + e_t``.
 
@@ -119,7 +122,7 @@ def lq_model(
         raise ShapeError("Q" if Qa.ndim not in (2, 3) else "R", (None, None), Qa.shape)
     n_x, n_u = Qa.shape[-1], Ra.shape[-1]
 
-    def per_step(name: str, v: Any, steps: int, shape: tuple[int, ...]) -> FloatArray:
+    def per_step(name: str, v: ArrayLike | None, steps: int, shape: tuple[int, ...]) -> FloatArray:
         if v is None:
             return np.zeros((steps, *shape))
         a = np.asarray(v, dtype=np.float64)

@@ -12,9 +12,8 @@ semi-definite and ``R_t`` symmetric positive definite.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.base import CostBase
 from ocskills.control.costs.trajectory_cost import QuadraticModel
@@ -66,12 +65,12 @@ class QuadraticCost(CostBase):
 
     def __init__(
         self,
-        Q: Any,
-        R: Any,
+        Q: ArrayLike,
+        R: ArrayLike,
         horizon: int,
-        x_ref: Any = None,
-        u_ref: Any = None,
-        Q_final: Any = None,
+        x_ref: ArrayLike | None = None,
+        u_ref: ArrayLike | None = None,
+        Q_final: ArrayLike | None = None,
     ) -> None:
         if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
             raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
@@ -99,7 +98,7 @@ class QuadraticCost(CostBase):
         self.u_ref = check_array("u_ref", ur, (T, n_u)).copy()
         self._T, self.n_x, self.n_u = T, n_x, n_u
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step costs, shape (T + 1,)."""
         Xa, Ua = self._check(X, U)
         dx = Xa - self.x_ref
@@ -108,7 +107,7 @@ class QuadraticCost(CostBase):
         out[:-1] += np.einsum("ti,tij,tj->t", du, self.R, du)
         return out
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact derivatives (the cost is quadratic)."""
         Xa, Ua = self._check(X, U)
         dx = Xa - self.x_ref

@@ -33,6 +33,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import OcskillsError
 from ocskills.core.types import FloatArray
@@ -56,7 +57,7 @@ def _evaluate(fn: ca.Function, args: list[FloatArray], outs: list[FloatArray]) -
     run()
 
 
-def _c(arr: Any) -> FloatArray:
+def _c(arr: ArrayLike) -> FloatArray:
     return np.ascontiguousarray(arr, dtype=np.float64)
 
 

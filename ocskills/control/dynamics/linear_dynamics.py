@@ -6,9 +6,8 @@ them (tests, the ``control-validation`` experiment, the benchmarks).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.core.exceptions import ConfigError, ShapeError
@@ -29,7 +28,9 @@ class LinearDynamics:
         Nominal time step [s] (only reported; the map is already discrete).
     """
 
-    def __init__(self, A: Any, B: Any, c: Any = None, dt: float = 0.1) -> None:
+    def __init__(
+        self, A: ArrayLike, B: ArrayLike, c: ArrayLike | None = None, dt: float = 0.1
+    ) -> None:
         self.A = check_array("A", A, ndim=2)
         n_x = self.A.shape[0]
         if self.A.shape != (n_x, n_x):
@@ -55,11 +56,11 @@ class LinearDynamics:
         """Nominal time step [s]."""
         return self._dt
 
-    def step(self, x: Any, u: Any) -> FloatArray:
+    def step(self, x: ArrayLike, u: ArrayLike) -> FloatArray:
         """``A x + B u + c`` for one point or a batch."""
         return np.asarray(x) @ self.A.T + np.asarray(u) @ self.B.T + self.c
 
-    def jacobians(self, x: Any, u: Any) -> tuple[FloatArray, FloatArray]:
+    def jacobians(self, x: ArrayLike, u: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``(A, B)``, repeated along a batch axis for batched inputs."""
         xa = np.asarray(x)
         if xa.ndim == 1:

@@ -15,9 +15,10 @@ dynamics with a CasADi step function get steps and Jacobians from one compiled c
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.core.exceptions import DivergenceError, ShapeError
@@ -41,7 +42,7 @@ class Linearization(NamedTuple):
     c: FloatArray
 
 
-def linearize_trajectory(dynamics: Dynamics, X: Any, U: Any) -> Linearization:
+def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike) -> Linearization:
     """Linearize ``dynamics`` at every step of ``(X, U)``.
 
     Parameters

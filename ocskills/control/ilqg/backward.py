@@ -46,9 +46,9 @@ while the additive parts only raise the expected cost by
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.ilqg.recursion import BackwardPass, backward_recursion
@@ -125,15 +125,15 @@ def noise_terms(
 
 
 def backward_pass(
-    A: Any,
-    B: Any,
+    A: ArrayLike,
+    B: ArrayLike,
     model: QuadraticModel,
-    U: Any,
-    u_low: Any = None,
-    u_high: Any = None,
+    U: ArrayLike,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
     mu: float = 0.0,
     reg_type: str = "control",
-    k_warm: Any = None,
+    k_warm: ArrayLike | None = None,
     noise: NoiseModel | None = None,
 ) -> BackwardPass:
     """Box-constrained, regularized iLQG backward pass (equations in the module docstring).

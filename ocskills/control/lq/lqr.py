@@ -20,7 +20,7 @@ from typing import Any
 
 import control
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
 from ocskills.core.protocols import Dynamics
@@ -64,7 +64,7 @@ class LqrResult:
 
 
 def _matrices(
-    A: Any, B: Any, Q: Any, R: Any, N: Any
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     Aa = check_array("A", A, ndim=2)
     n_x = Aa.shape[0]
@@ -84,7 +84,15 @@ def _matrices(
     return Aa, Ba, Qa, Ra, Na
 
 
-def _solve(fn: Any, discrete: bool, A: Any, B: Any, Q: Any, R: Any, N: Any) -> LqrResult:
+def _solve(
+    fn: Any,
+    discrete: bool,
+    A: ArrayLike,
+    B: ArrayLike,
+    Q: ArrayLike,
+    R: ArrayLike,
+    N: ArrayLike | None,
+) -> LqrResult:
     Aa, Ba, Qa, Ra, Na = _matrices(A, B, Q, R, N)
     kind = "dlqr" if discrete else "lqr"
     try:
@@ -109,7 +117,9 @@ def _solve(fn: Any, discrete: bool, A: Any, B: Any, Q: Any, R: Any, N: Any) -> L
     return res
 
 
-def lqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LqrResult:
+def lqr(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None
+) -> LqrResult:
     """Continuous-time infinite-horizon LQR (python-control ``lqr``).
 
     Parameters
@@ -135,13 +145,15 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LqrResult:
     return _solve(control.lqr, False, A, B, Q, R, N)
 
 
-def dlqr(A: Any, B: Any, Q: Any, R: Any, N: Any = None) -> LqrResult:
+def dlqr(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None
+) -> LqrResult:
     """Discrete-time infinite-horizon LQR (python-control ``dlqr``); arguments as :func:`lqr`."""
     return _solve(control.dlqr, True, A, B, Q, R, N)
 
 
 def linearize(
-    dynamics: Dynamics, x: Any, u: Any, *, equilibrium_tol: float | None = 1e-6
+    dynamics: Dynamics, x: ArrayLike, u: ArrayLike, *, equilibrium_tol: float | None = 1e-6
 ) -> tuple[FloatArray, FloatArray]:
     """``(A, B) = (df/dx, df/du)`` of discrete dynamics at ``(x, u)``, for :func:`dlqr`.
 

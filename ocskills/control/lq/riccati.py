@@ -52,6 +52,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico.batched_linalg import sym as _sym
 from ocskills.control.costs.lq_model import absolute_terms, lq_model, model_values, nominal_or_zero
@@ -99,14 +100,14 @@ class RiccatiSolution(NamedTuple):
     p: FloatArray
     s: FloatArray
 
-    def value(self, x: Any, t: int = 0) -> float:
+    def value(self, x: ArrayLike, t: int = 0) -> float:
         """Optimal cost-to-go ``V_t(x)``."""
         xv = check_array("x", x, (self.P.shape[1],))
         return float(0.5 * xv @ self.P[t] @ xv + self.p[t] @ xv + self.s[t])
 
 
 def _check_problem(
-    A: Any, B: Any, c: Any, model: QuadraticModel
+    A: ArrayLike, B: ArrayLike, c: ArrayLike | None, model: QuadraticModel
 ) -> tuple[FloatArray, FloatArray, FloatArray, QuadraticModel]:
     Aa = check_array("A", A, ndim=3)
     T, n_x = Aa.shape[0], Aa.shape[1]
@@ -128,12 +129,12 @@ def _check_problem(
 
 
 def riccati_backward(
-    A: Any,
-    B: Any,
-    c: Any,
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
     model: QuadraticModel,
-    X_nom: Any = None,
-    U_nom: Any = None,
+    X_nom: ArrayLike | None = None,
+    U_nom: ArrayLike | None = None,
 ) -> RiccatiSolution:
     """Backward Riccati recursion with affine terms (equations in the module docstring).
 
@@ -203,7 +204,7 @@ def riccati_backward(
 
 
 def forward_pass(
-    A: Any, B: Any, c: Any, K: FloatArray, k: FloatArray, x0: Any
+    A: ArrayLike, B: ArrayLike, c: ArrayLike | None, K: FloatArray, k: FloatArray, x0: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
     """Roll out ``u_t = k_t + K_t x_t``, ``x_{t+1} = A_t x_t + B_t u_t + c_t``.
 
@@ -227,13 +228,13 @@ def forward_pass(
 
 def expected_cost(
     solution: RiccatiSolution,
-    x0: Any,
-    W: Any = None,
-    x0_cov: Any = None,
+    x0: ArrayLike,
+    W: ArrayLike | None = None,
+    x0_cov: ArrayLike | None = None,
     *,
-    control_cov: Any = None,
-    B: Any = None,
-    luu: Any = None,
+    control_cov: ArrayLike | None = None,
+    B: ArrayLike | None = None,
+    luu: ArrayLike | None = None,
 ) -> float:
     r"""Expected cost of the optimal law under additive Gaussian noise.
 
@@ -286,15 +287,15 @@ def expected_cost(
 
 
 def solve_tvlqr(
-    A: Any,
-    B: Any,
-    c: Any,
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
     model: QuadraticModel,
-    x0: Any,
-    X_nom: Any = None,
-    U_nom: Any = None,
-    W: Any = None,
-    control_cov: Any = None,
+    x0: ArrayLike,
+    X_nom: ArrayLike | None = None,
+    U_nom: ArrayLike | None = None,
+    W: ArrayLike | None = None,
+    control_cov: ArrayLike | None = None,
 ) -> Plan[RiccatiInfo]:
     """Solve the finite-horizon LQ problem: backward recursion, then forward pass.
 
@@ -347,11 +348,11 @@ def solve_tvlqr(
 def solve_lq(
     dynamics_linearization: Linearization | tuple[Any, ...],
     quadratic_model: QuadraticModel,
-    x0: Any,
-    X_nom: Any = None,
-    U_nom: Any = None,
-    W: Any = None,
-    control_cov: Any = None,
+    x0: ArrayLike,
+    X_nom: ArrayLike | None = None,
+    U_nom: ArrayLike | None = None,
+    W: ArrayLike | None = None,
+    control_cov: ArrayLike | None = None,
 ) -> Plan[RiccatiInfo]:
     """:func:`solve_tvlqr` taking ``(A, B)`` or ``(A, B, c)``.
 

@@ -10,9 +10,9 @@ in the package convention ``u = k + K x`` (:mod:`ocskills.control.plan`), so an
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.lq.lqr import LqrResult
 from ocskills.core.exceptions import ConfigError
@@ -65,8 +65,14 @@ class LinearFeedback:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_lqr(cls, result: LqrResult, x_ref: Any, u_ref: Any = None, u_low: Any = None,
-                 u_high: Any = None) -> LinearFeedback:
+    def from_lqr(
+        cls,
+        result: LqrResult,
+        x_ref: ArrayLike,
+        u_ref: ArrayLike | None = None,
+        u_low: ArrayLike | None = None,
+        u_high: ArrayLike | None = None,
+    ) -> LinearFeedback:
         """The law ``u = u_ref - K_lqr (x - x_ref)`` of an LQR solution at ``(x_ref, u_ref)``."""
         empty = np.zeros(0)
         return cls(result.feedback, np.asarray(x_ref, dtype=float),

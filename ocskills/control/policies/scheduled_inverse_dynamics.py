@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.tracking.controllers import DesiredTrajectory, RigidBodyModel
 from ocskills.core.shapes import check_array
@@ -36,8 +35,8 @@ class ScheduledInverseDynamics:
         Schedules or limits of the wrong shape or non-finite.
     """
 
-    def __init__(self, model: RigidBodyModel, trajectory: DesiredTrajectory, k_pos: Any,
-                 k_vel: Any, u_low: Any, u_high: Any) -> None:
+    def __init__(self, model: RigidBodyModel, trajectory: DesiredTrajectory, k_pos: ArrayLike,
+                 k_vel: ArrayLike, u_low: ArrayLike, u_high: ArrayLike) -> None:
         n = trajectory.n_q
         self.model, self.trajectory = model, trajectory
         self.k_pos = check_array("k_pos", k_pos, (None, n))

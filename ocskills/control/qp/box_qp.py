@@ -24,9 +24,10 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dpotrf, dpotrs
 
 from ocskills.core.exceptions import ConfigError, ShapeError
@@ -94,11 +95,11 @@ def _cholesky(M: FloatArray) -> FloatArray | None:
 
 
 def box_qp(
-    H: Any,
-    g: Any,
-    lower: Any,
-    upper: Any,
-    x0: Any = None,
+    H: ArrayLike,
+    g: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    x0: ArrayLike | None = None,
     *,
     max_iter: int = 100,
     min_grad: float = 1e-10,

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.tracking.gains import (
     acceleration_weight,
@@ -74,11 +75,11 @@ class RigidBodyModel(Protocol):
         """``S`` (n_q, n_u)."""
         ...
 
-    def mass_matrix(self, q: Any) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """``B(q)`` (n_q, n_q)."""
         ...
 
-    def bias(self, q: Any, qd: Any) -> FloatArray:
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
         """``n(q, qd)`` (n_q,)."""
         ...
 
@@ -113,7 +114,9 @@ class DesiredTrajectory:
             object.__setattr__(self, "ydd", check_array("ydd", self.ydd, y.shape))
 
     @classmethod
-    def from_positions(cls, y: Any, dt: float, with_acceleration: bool = True) -> DesiredTrajectory:
+    def from_positions(
+        cls, y: ArrayLike, dt: float, with_acceleration: bool = True
+    ) -> DesiredTrajectory:
         """Velocities (and accelerations) of ``y`` (T + 1, n_q) by central differences.
 
         ``yd = gradient(y) / dt`` (second-order accurate, one-sided at the ends), ``ydd`` the same
@@ -167,7 +170,11 @@ def pd_acceleration(
 
 
 def inverse_dynamics_torque(
-    M: Any, n: Any, z: Any, S: Any | None = None, weight: Any | None = None
+    M: ArrayLike,
+    n: ArrayLike,
+    z: ArrayLike,
+    S: ArrayLike | None = None,
+    weight: ArrayLike | None = None,
 ) -> FloatArray:
     r"""Controls that realise the acceleration ``z``: eq. (5.1), ``u = B(q) z + n(q, qd)``.
 
@@ -238,11 +245,11 @@ class PDPolicy:
     def __init__(
         self,
         trajectory: DesiredTrajectory,
-        k_pos: Any,
-        k_vel: Any,
+        k_pos: ArrayLike,
+        k_vel: ArrayLike,
         actuated: Sequence[int] | None = None,
-        u_low: Any | None = None,
-        u_high: Any | None = None,
+        u_low: ArrayLike | None = None,
+        u_high: ArrayLike | None = None,
     ) -> None:
         n_q = trajectory.n_q
         act = tuple(range(n_q)) if actuated is None else tuple(int(i) for i in actuated)
@@ -302,10 +309,10 @@ class AccelerationTracker:
         self,
         model: RigidBodyModel,
         trajectory: DesiredTrajectory,
-        k_pos: Any,
-        k_vel: Any,
+        k_pos: ArrayLike,
+        k_vel: ArrayLike,
         feedforward: bool = True,
-        weight: Any | None = None,
+        weight: ArrayLike | None = None,
     ) -> None:
         n_q = trajectory.n_q
         S = actuation_matrix(model, n_q)
@@ -355,12 +362,12 @@ class InverseDynamicsPolicy(AccelerationTracker):
         self,
         model: RigidBodyModel,
         trajectory: DesiredTrajectory,
-        k_pos: Any,
-        k_vel: Any,
+        k_pos: ArrayLike,
+        k_vel: ArrayLike,
         feedforward: bool = True,
         weight: Any | None = None,
-        u_low: Any | None = None,
-        u_high: Any | None = None,
+        u_low: ArrayLike | None = None,
+        u_high: ArrayLike | None = None,
     ) -> None:
         super().__init__(model, trajectory, k_pos, k_vel, feedforward, weight)
         self.u_low, self.u_high = control_bounds(u_low, u_high, self.n_u)

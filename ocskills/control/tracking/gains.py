@@ -16,12 +16,13 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array, check_bounds
 
 
-def acceleration_weight(weight: Any | None, n_q: int) -> FloatArray:
+def acceleration_weight(weight: ArrayLike | None, n_q: int) -> FloatArray:
     """The weight ``W`` (n_q, n_q) from ``None`` (identity), a diagonal (n_q,) or a matrix.
 
     Raises
@@ -44,7 +45,7 @@ def acceleration_weight(weight: Any | None, n_q: int) -> FloatArray:
     return W
 
 
-def gain_vector(name: str, k: Any, size: int) -> FloatArray:
+def gain_vector(name: str, k: ArrayLike, size: int) -> FloatArray:
     """A gain vector (size,) from a scalar or a vector."""
     arr = np.asarray(k, dtype=np.float64)
     if arr.ndim == 0:
@@ -52,7 +53,7 @@ def gain_vector(name: str, k: Any, size: int) -> FloatArray:
     return check_array(name, arr, (size,))
 
 
-def pd_gain_matrix(k: Any, n_q: int, actuated: Sequence[int]) -> FloatArray:
+def pd_gain_matrix(k: ArrayLike, n_q: int, actuated: Sequence[int]) -> FloatArray:
     """Gain matrix (n_u, n_q) acting on the actuated joints' errors.
 
     ``k`` is a scalar or a vector (n_u,) (``K = diag(k)`` on the actuated joints, zeros on the
@@ -68,7 +69,7 @@ def pd_gain_matrix(k: Any, n_q: int, actuated: Sequence[int]) -> FloatArray:
     return K
 
 
-def bound_vector(name: str, value: Any, size: int, default: float) -> FloatArray:
+def bound_vector(name: str, value: ArrayLike | None, size: int, default: float) -> FloatArray:
     """A bound vector (size,) from ``None`` (``default``), a scalar or a vector; inf allowed."""
     if value is None:
         return np.full(size, default)
@@ -79,7 +80,7 @@ def bound_vector(name: str, value: Any, size: int, default: float) -> FloatArray
 
 
 def control_bounds(
-    u_low: Any | None, u_high: Any | None, n_u: int
+    u_low: ArrayLike | None, u_high: ArrayLike | None, n_u: int
 ) -> tuple[FloatArray, FloatArray]:
     """Validated control bounds (each (n_u,)); ``None`` means unbounded.
 
@@ -93,7 +94,7 @@ def control_bounds(
     return check_bounds("control", lo, hi)
 
 
-def split_state(x: Any, n_q: int) -> tuple[FloatArray, FloatArray]:
+def split_state(x: ArrayLike, n_q: int) -> tuple[FloatArray, FloatArray]:
     """``(q, qd)`` of a state ``x = [q, qd]`` (2 n_q,)."""
     xv = check_array("x", x, (2 * n_q,))
     return xv[:n_q], xv[n_q:]

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
+from numpy.typing import ArrayLike
 from qpsolvers import Problem
 
 from ocskills.control.qp.box_kkt import box_kkt, refine_box_qp
@@ -85,11 +86,11 @@ class IdQpProblem(Problem):
         """Number of controls."""
         return int(self.acc_gain.shape[1])
 
-    def accelerations(self, u: Any) -> FloatArray:
+    def accelerations(self, u: ArrayLike) -> FloatArray:
         """``qdd(u) = A u + d`` (n_q,) [rad/s^2]."""
         return np.asarray(self.acc_gain @ check_array("u", u, (self.n_u,)) + self.acc_offset)
 
-    def objective(self, u: Any) -> float:
+    def objective(self, u: ArrayLike) -> float:
         """``||qdd(u) - qdd_des||_W^2``."""
         e = self.accelerations(u) - self.qdd_des
         return float(e @ self.weight @ e)
@@ -173,8 +174,13 @@ class IdQpSolution:
 
 # -- build --------------------------------------------------------------------------------------
 def build_id_qp(
-    M: Any, n: Any, qdd_des: Any, S: Any | None, u_min: Any, u_max: Any,
-    weight: Any | None = None,
+    M: ArrayLike,
+    n: ArrayLike,
+    qdd_des: ArrayLike,
+    S: ArrayLike | None,
+    u_min: ArrayLike | None,
+    u_max: ArrayLike | None,
+    weight: ArrayLike | None = None,
 ) -> IdQpProblem:
     """Build the torque-constrained inverse-dynamics QP (see the module docstring).
 
@@ -358,10 +364,10 @@ class ConstrainedInverseDynamicsPolicy(AccelerationTracker):
         self,
         model: RigidBodyModel,
         trajectory: DesiredTrajectory,
-        k_pos: Any,
-        k_vel: Any,
-        u_min: Any,
-        u_max: Any,
+        k_pos: ArrayLike,
+        k_vel: ArrayLike,
+        u_min: ArrayLike,
+        u_max: ArrayLike,
         feedforward: bool = True,
         weight: Any | None = None,
         solver: str = "osqp",

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan
@@ -87,7 +88,7 @@ class ExecutionReport:
         return abs(self.model_cost - self.predicted_cost) / max(abs(self.predicted_cost), 1e-12)
 
 
-def bound_violation(u: Any, u_low: FloatArray, u_high: FloatArray) -> float:
+def bound_violation(u: ArrayLike, u_low: FloatArray, u_high: FloatArray) -> float:
     """``max(u_low - u, u - u_high, 0)`` over all entries of ``u`` (..., n_u) [Nm]."""
     ua = np.asarray(u, dtype=np.float64)
     if ua.size == 0:
@@ -121,12 +122,12 @@ def execute(
     policy: Policy | Plan,
     dynamics: Dynamics,
     cost: TrajectoryCost,
-    x0: Any = None,
+    x0: ArrayLike | None = None,
     *,
     twin: Any = None,
-    u_low: Any = None,
-    u_high: Any = None,
-    noise_std: Any = 0.0,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
+    noise_std: ArrayLike = 0.0,
     seed: SeedLike = None,
     predicted_cost: float | None = None,
     clip: bool = True,

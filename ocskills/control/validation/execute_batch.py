@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
@@ -92,7 +93,7 @@ def _seeds(seeds: Sequence[int]) -> tuple[int, ...]:
 
 
 def _looped(
-    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: Any, seeds: tuple[int, ...],
+    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: ArrayLike, seeds: tuple[int, ...],
     twin: Any, kwargs: dict[str, Any],
 ) -> BatchExecutionReport:
     reps = [execute(policy, dynamics, cost, x0, twin=twin, seed=s, **kwargs) for s in seeds]
