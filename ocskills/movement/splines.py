@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
 from ocskills.control.tracking.controllers import DesiredTrajectory
@@ -44,7 +45,7 @@ Boundary = Literal["clamped", "natural"]
 _BOUNDARIES = ("clamped", "natural")
 
 
-def _check_times(times: Any) -> FloatArray:
+def _check_times(times: ArrayLike) -> FloatArray:
     """Strictly increasing, finite via-point times (m,) with m >= 2."""
     t = check_array("times", times, ndim=1)
     if t.shape[0] < 2:
@@ -59,7 +60,7 @@ def _check_times(times: Any) -> FloatArray:
     return t
 
 
-def _broadcast_dof(name: str, value: Any, n_dof: int, finite: bool = False) -> FloatArray:
+def _broadcast_dof(name: str, value: ArrayLike, n_dof: int, finite: bool = False) -> FloatArray:
     """A scalar or (n_dof,) array as a fresh (n_dof,) array (infinite entries if not finite)."""
     arr = check_array(name, value, finite=finite)
     if arr.ndim == 0:
@@ -68,11 +69,11 @@ def _broadcast_dof(name: str, value: Any, n_dof: int, finite: bool = False) -> F
 
 
 def fit_cubic_spline(
-    times: Any,
-    points: Any,
+    times: ArrayLike,
+    points: ArrayLike,
     boundary: Boundary = "clamped",
-    start_velocity: Any = 0.0,
-    end_velocity: Any = 0.0,
+    start_velocity: ArrayLike = 0.0,
+    end_velocity: ArrayLike = 0.0,
 ) -> CubicSpline:
     r"""Cubic spline through via-points, vectorised over the DoFs (ch. 5.2.5).
 
@@ -117,7 +118,7 @@ def fit_cubic_spline(
 
 
 def evaluate_spline(
-    spline: CubicSpline, t: Any
+    spline: CubicSpline, t: ArrayLike
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""Position, velocity and acceleration of ``spline`` at times ``t``, resting outside.
 
@@ -268,7 +269,7 @@ class SplinePrimitive:
             parts.append(np.diff(self.times))
         return np.concatenate(parts)
 
-    def from_vector(self, w: Any) -> SplinePrimitive:
+    def from_vector(self, w: ArrayLike) -> SplinePrimitive:
         """A copy with the parameters ``w`` (n_params,); the fixed via-points are kept.
 
         Raises
@@ -294,7 +295,7 @@ class SplinePrimitive:
         )
 
     # -- trajectory ------------------------------------------------------------------------------
-    def evaluate(self, t: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(y, yd, ydd)`` each (n, n_dof) at times ``t`` (n,) [s]; see :func:`evaluate_spline`."""
         return evaluate_spline(self.spline, t)
 

@@ -14,9 +14,8 @@ batched evaluations of :mod:`~ocskills.movement.pmp.evaluation` take. The option
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ShapeError
 from ocskills.core.shapes import check_array
@@ -25,15 +24,15 @@ from ocskills.movement.dmp.integration import dmp_rollout
 from ocskills.movement.dmp.primitive import DmpConfig
 
 
-def _desired(name: str, value: Any, n_steps: int) -> FloatArray:
+def _desired(name: str, value: ArrayLike, n_steps: int) -> FloatArray:
     arr = check_array(name, value, ndim=1)
     if arr.shape[0] < n_steps:
         raise ShapeError(name, (n_steps + 1,), arr.shape)
     return arr
 
 
-def pd_affine_law(y: Any, yd: Any, k_pos: Any, k_vel: Any, n_steps: int,
-                  ydd: Any | None = None) -> tuple[FloatArray, FloatArray]:
+def pd_affine_law(y: ArrayLike, yd: ArrayLike, k_pos: ArrayLike, k_vel: ArrayLike, n_steps: int,
+                  ydd: ArrayLike | None = None) -> tuple[FloatArray, FloatArray]:
     """``(K, k)`` of ``u_t = [ydd_t +] k_pos (y_t - q_t) + k_vel (yd_t - qd_t)`` (module docstring).
 
     Parameters
@@ -71,7 +70,7 @@ def pd_affine_law(y: Any, yd: Any, k_pos: Any, k_vel: Any, n_steps: int,
     return K, k[:, None]
 
 
-def dmp_affine_law(theta: Any, config: DmpConfig, start: float, goal: float, dt: float,
+def dmp_affine_law(theta: ArrayLike, config: DmpConfig, start: float, goal: float, dt: float,
                    n_steps: int, feedforward: bool = False) -> tuple[FloatArray, FloatArray]:
     """``(K, k)`` of the one-DoF DMP of ``theta = [w_1..w_K, k_pos, k_vel]`` tracked by PD.
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
@@ -51,7 +52,7 @@ class ImitationResult(NamedTuple):
     forcing_rms_error: FloatArray
 
 
-def demonstration_derivatives(y: Any, dt: float) -> tuple[FloatArray, FloatArray]:
+def demonstration_derivatives(y: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
     """``yd``, ``ydd`` (T + 1, n_dofs) of positions ``y`` (T + 1, n_dofs) by finite differences.
 
     Second-order central differences (one-sided second-order at the ends), ``dt`` [s].
@@ -103,7 +104,7 @@ def imitate(
     velocities: Any | None = None,
     accelerations: Any | None = None,
     regularization: float = 1e-8,
-    goals: Any | None = None,
+    goals: ArrayLike | None = None,
 ) -> ImitationResult:
     """Fit the forcing term weights to one or several demonstrations.
 

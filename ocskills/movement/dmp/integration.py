@@ -12,9 +12,10 @@ integration of the continuous system). The phase is always evaluated exactly,
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
@@ -83,7 +84,7 @@ def _sub_times(t0: float, dt: float, n_steps: int, substeps: int) -> FloatArray:
 
 
 def _validate(
-    weights: Any, start: Any, goal: Any, n_basis: int
+    weights: ArrayLike, start: ArrayLike, goal: ArrayLike, n_basis: int
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     w = check_array("weights", weights, ndim=2)
     if w.shape[1] != n_basis or w.shape[0] < 1:
@@ -93,7 +94,13 @@ def _validate(
 
 
 def dmp_step(
-    y: Any, yd: Any, t: float, start: Any, goal: Any, weights: Any, config: DmpConfig,
+    y: ArrayLike,
+    yd: ArrayLike,
+    t: float,
+    start: ArrayLike,
+    goal: ArrayLike,
+    weights: ArrayLike,
+    config: DmpConfig,
     dt: float, method: str = "euler", substeps: int = 1,
 ) -> tuple[FloatArray, FloatArray]:
     """Advance the DMP state from time ``t`` [s] to ``t + dt``.
@@ -135,9 +142,14 @@ def dmp_step(
 
 
 def dmp_rollout(
-    weights: Any, start: Any, goal: Any, config: DmpConfig, dt: float, n_steps: int,
-    start_yd: Any | None = None, method: str = "euler", substeps: int = 1,
-    weight_noise: Any | None = None,
+    weights: ArrayLike,
+    start: ArrayLike,
+    goal: ArrayLike,
+    config: DmpConfig,
+    dt: float,
+    n_steps: int,
+    start_yd: ArrayLike | None = None, method: str = "euler", substeps: int = 1,
+    weight_noise: ArrayLike | None = None,
 ) -> DmpTrajectory:
     """Integrate the DMP from ``y(0) = start`` for ``n_steps`` steps of ``dt``.
 

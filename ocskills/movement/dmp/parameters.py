@@ -9,9 +9,9 @@ tracking controller, ``K D + 2 D`` entries. Bounds of the policy search (Table 8
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
@@ -24,7 +24,7 @@ DMP_PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
 }
 
 
-def _positive_int(name: str, value: Any) -> int:
+def _positive_int(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ConfigError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
@@ -99,7 +99,7 @@ class DmpParameters:
 
     @classmethod
     def from_vector(
-        cls, theta: Any, n_dofs: int, n_basis: int, check_bounds: bool = True
+        cls, theta: ArrayLike, n_dofs: int, n_basis: int, check_bounds: bool = True
     ) -> DmpParameters:
         """Split ``theta`` (K D + 2 D,) into weights and gains.
 

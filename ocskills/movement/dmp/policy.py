@@ -33,6 +33,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.tracking.controllers import DesiredTrajectory, pd_acceleration, split_state
 from ocskills.core.exceptions import ConfigError, ShapeError
@@ -47,7 +48,7 @@ TrackerFactory = Callable[[DesiredTrajectory, FloatArray, FloatArray], Policy]
 
 
 def policy_features(
-    t: float, y: Any, yd: Any, start: Any, goal: Any, config: DmpConfig
+    t: float, y: ArrayLike, yd: ArrayLike, start: ArrayLike, goal: ArrayLike, config: DmpConfig
 ) -> tuple[FloatArray, FloatArray]:
     """Features ``Phi`` (n_dofs, K) and offset ``k`` (n_dofs,) of ``a = Phi w + k``.
 
@@ -84,8 +85,8 @@ class DmpGaussianPolicy:
         ``Sigma_a = diag(noise_std^2)`` [unit/s^2].
     """
 
-    def __init__(self, config: DmpConfig, weights: Any, start: Any, goal: Any,
-                 noise_std: Any = 0.0) -> None:
+    def __init__(self, config: DmpConfig, weights: ArrayLike, start: ArrayLike, goal: ArrayLike,
+                 noise_std: ArrayLike = 0.0) -> None:
         w = check_array("weights", weights, ndim=2)
         if w.shape[1] != config.n_basis:
             raise ShapeError("weights", (None, config.n_basis), w.shape)
@@ -97,16 +98,16 @@ class DmpGaussianPolicy:
             raise ConfigError(f"noise_std must be finite and >= 0, got {noise_std!r}")
         self.noise_std = std
 
-    def mean(self, t: float, y: Any, yd: Any) -> FloatArray:
+    def mean(self, t: float, y: ArrayLike, yd: ArrayLike) -> FloatArray:
         """Mean action ``Phi(s) w + k`` (n_dofs,) [unit/s^2]."""
         phi, k = policy_features(t, y, yd, self.start, self.goal, self.config)
         return np.asarray(np.sum(phi * self.weights, axis=1) + k)
 
-    def sample(self, t: float, y: Any, yd: Any, rng: np.random.Generator) -> FloatArray:
+    def sample(self, t: float, y: ArrayLike, yd: ArrayLike, rng: np.random.Generator) -> FloatArray:
         """A draw ``a ~ N(mean, Sigma_a)`` (n_dofs,)."""
         return self.mean(t, y, yd) + self.noise_std * rng.standard_normal(self.noise_std.size)
 
-    def log_prob(self, a: Any, t: float, y: Any, yd: Any) -> float:
+    def log_prob(self, a: ArrayLike, t: float, y: ArrayLike, yd: ArrayLike) -> float:
         """``log N(a | mean, Sigma_a)``; needs ``noise_std > 0``."""
         if np.any(self.noise_std <= 0):
             raise ConfigError("log_prob needs noise_std > 0 on every DoF")
@@ -176,10 +177,15 @@ class DmpPolicy:
     """
 
     def __init__(
-        self, config: DmpConfig, parameters: DmpParameters, start: Any, goal: Any, dt: float,
-        n_steps: int | None = None, *, start_yd: Any | None = None,
+        self,
+        config: DmpConfig,
+        parameters: DmpParameters,
+        start: ArrayLike,
+        goal: ArrayLike,
+        dt: float,
+        n_steps: int | None = None, *, start_yd: ArrayLike | None = None,
         tracker: TrackerFactory | None = None, feedforward: bool = False,
-        method: str = "euler", substeps: int = 1, weight_noise: Any | None = None,
+        method: str = "euler", substeps: int = 1, weight_noise: ArrayLike | None = None,
     ) -> None:
         if parameters.n_basis != config.n_basis:
             raise ShapeError("parameters.weights", (parameters.n_dofs, config.n_basis),
@@ -203,7 +209,13 @@ class DmpPolicy:
 
     @classmethod
     def from_vector(
-        cls, theta: Any, config: DmpConfig, n_dofs: int, start: Any, goal: Any, dt: float,
+        cls,
+        theta: ArrayLike,
+        config: DmpConfig,
+        n_dofs: int,
+        start: ArrayLike,
+        goal: ArrayLike,
+        dt: float,
         **options: Any,
     ) -> DmpPolicy:
         """The policy of ``theta = [w_1..w_D, k_pos, k_vel]`` (bounds of Table 8.3 checked)."""
@@ -215,11 +227,11 @@ class DmpPolicy:
         """Number of DoFs."""
         return self.parameters.n_dofs
 
-    def with_goal(self, goal: Any) -> DmpPolicy:
+    def with_goal(self, goal: ArrayLike) -> DmpPolicy:
         """The same primitive towards a new goal ``g`` (n_dofs,)."""
         return DmpPolicy(self.config, self.parameters, self.start, goal, self.dt, **self._options)
 
-    def with_start(self, start: Any) -> DmpPolicy:
+    def with_start(self, start: ArrayLike) -> DmpPolicy:
         """The same primitive from a new start ``y0`` (n_dofs,)."""
         return DmpPolicy(self.config, self.parameters, start, self.goal, self.dt, **self._options)
 

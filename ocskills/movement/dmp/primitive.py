@@ -42,9 +42,9 @@ demonstration, ICRA, doi:10.1109/ROBOT.2009.5152385.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.shapes import FloatArray
@@ -118,7 +118,7 @@ BALANCE_DMP_CONFIG = DmpConfig(10, 1.0, 5.0, 5.0, 1.0, 5.0)
 
 
 # -- canonical system and basis ----------------------------------------------------------------
-def phase(t: Any, alpha_s: float, tau: float) -> FloatArray:
+def phase(t: ArrayLike, alpha_s: float, tau: float) -> FloatArray:
     """Exact solution ``s(t) = exp(-alpha_s t / tau)`` of ``tau sd = -alpha_s s``, ``s(0) = 1``.
 
     ``t`` [s] any shape; returns the same shape.
@@ -155,13 +155,13 @@ def basis_widths(centers: FloatArray, alpha_s: float, tau: float, duration: floa
     return np.append(gaps, gaps[-1]) / np.sqrt(2.0)
 
 
-def basis_functions(s: Any, centers: FloatArray, widths: FloatArray) -> FloatArray:
+def basis_functions(s: ArrayLike, centers: FloatArray, widths: FloatArray) -> FloatArray:
     """``Psi_i(s) = exp(-(s - c_i)^2 / (2 sigma_i^2))``, shape ``s.shape + (K,)``."""
     sa = np.asarray(s, dtype=np.float64)[..., None]
     return np.asarray(np.exp(-0.5 * ((sa - centers) / widths) ** 2))
 
 
-def forcing_features(s: Any, centers: FloatArray, widths: FloatArray) -> FloatArray:
+def forcing_features(s: ArrayLike, centers: FloatArray, widths: FloatArray) -> FloatArray:
     """Normalized features ``phi_i(s) = Psi_i(s) s / sum_j Psi_j(s)``, shape ``s.shape + (K,)``.
 
     ``f_d(s) = phi(s) . w_d``. Far from every center the Gaussians underflow; the normalization
@@ -174,7 +174,7 @@ def forcing_features(s: Any, centers: FloatArray, widths: FloatArray) -> FloatAr
 
 
 def forcing_term(
-    s: Any, weights: FloatArray, centers: FloatArray, widths: FloatArray
+    s: ArrayLike, weights: FloatArray, centers: FloatArray, widths: FloatArray
 ) -> FloatArray:
     """``f(s)`` for every DoF, shape ``s.shape + (n_dofs,)``; ``weights`` (n_dofs, K)."""
     return np.asarray(forcing_features(s, centers, widths) @ weights.T)
@@ -182,7 +182,7 @@ def forcing_term(
 
 # -- transformation system ---------------------------------------------------------------------
 def drive(
-    t: Any, start: FloatArray, goal: FloatArray, weights: FloatArray, config: DmpConfig
+    t: ArrayLike, start: FloatArray, goal: FloatArray, weights: FloatArray, config: DmpConfig
 ) -> FloatArray:
     r"""The state-independent part ``b(t)`` of the acceleration, shape ``t.shape + (n_dofs,)``.
 

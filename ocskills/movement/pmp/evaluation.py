@@ -25,9 +25,8 @@ limits.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import ShapeError
@@ -36,7 +35,7 @@ from ocskills.core.shapes import FloatArray, check_array
 
 
 def _check_system(
-    A: Any, B: Any, c: Any, K: Any, k: Any
+    A: ArrayLike, B: ArrayLike, c: ArrayLike | None, K: ArrayLike, k: ArrayLike
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     Aa = check_array("A", A, ndim=3)
     T, n_x = Aa.shape[0], Aa.shape[1]
@@ -50,7 +49,13 @@ def _check_system(
 
 
 def affine_policy_moments(
-    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, control_std: Any = 0.0
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
+    K: ArrayLike,
+    k: ArrayLike,
+    x0: ArrayLike,
+    control_std: ArrayLike = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """State means (T + 1, n_x) and covariances (T + 1, n_x, n_x) of the law under noise.
 
@@ -80,8 +85,15 @@ def affine_policy_moments(
 
 
 def expected_affine_policy_cost(
-    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, state_weights: Any, x_ref: Any,
-    control_weights: Any, control_std: Any = 0.0,
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
+    K: ArrayLike,
+    k: ArrayLike,
+    x0: ArrayLike,
+    state_weights: ArrayLike,
+    x_ref: ArrayLike,
+    control_weights: ArrayLike, control_std: ArrayLike = 0.0,
 ) -> float:
     """Exact expected cost of the law (module docstring) for diagonal quadratic weights.
 
@@ -111,7 +123,13 @@ def expected_affine_policy_cost(
 
 
 def simulate_affine_policy(
-    A: Any, B: Any, c: Any, K: Any, k: Any, x0: Any, noise: Any
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
+    K: ArrayLike,
+    k: ArrayLike,
+    x0: ArrayLike,
+    noise: ArrayLike,
 ) -> tuple[FloatArray, FloatArray]:
     """Batched noisy roll-outs: ``u_t = k_t + K_t x_t + eps_t`` applied, no limits.
 

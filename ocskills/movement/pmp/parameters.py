@@ -32,9 +32,9 @@ is shown in Table 8.6").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
@@ -167,7 +167,7 @@ def pmp_parameter_bounds(bounds: PmpBounds, n_phases: int) -> tuple[FloatArray, 
 
 
 def check_pmp_theta(
-    theta: Any, lower: FloatArray, upper: FloatArray, names: list[str] | None = None,
+    theta: ArrayLike, lower: FloatArray, upper: FloatArray, names: list[str] | None = None,
     check_bounds: bool = True,
 ) -> FloatArray:
     """Validate a PMP parameter vector: length, NaN/inf and (optionally) the bounds.
@@ -199,20 +199,20 @@ def check_pmp_theta(
     return arr.copy()
 
 
-def to_unit_cube(theta: Any, lower: FloatArray, upper: FloatArray) -> FloatArray:
+def to_unit_cube(theta: ArrayLike, lower: FloatArray, upper: FloatArray) -> FloatArray:
     """``u = (theta - lower) / (upper - lower)`` (the coordinates of the policy search)."""
     th = check_array("theta", theta, lower.shape)
     return np.asarray((th - lower) / (upper - lower))
 
 
-def from_unit_cube(u: Any, lower: FloatArray, upper: FloatArray) -> FloatArray:
+def from_unit_cube(u: ArrayLike, lower: FloatArray, upper: FloatArray) -> FloatArray:
     """``theta = lower + u (upper - lower)``, inverse of :func:`to_unit_cube`."""
     ua = check_array("u", u, lower.shape)
     return np.asarray(lower + ua * (upper - lower))
 
 
 def pmp_theta(
-    durations: Any, goals: Any, precisions: Any, control_costs: Any
+    durations: ArrayLike, goals: ArrayLike, precisions: ArrayLike, control_costs: ArrayLike
 ) -> FloatArray:
     """``theta`` of eq. (8.4) from factors (inverse of :func:`pmp_factors`).
 
@@ -242,7 +242,7 @@ def pmp_theta(
     return np.concatenate(parts)
 
 
-def pmp_factors(theta: Any, n_phases: int, n_q: int, n_u: int) -> dict[str, FloatArray]:
+def pmp_factors(theta: ArrayLike, n_phases: int, n_q: int, n_u: int) -> dict[str, FloatArray]:
     """Split ``theta`` into factors (``exp`` of the log entries).
 
     Returns ``durations`` (N-1,), ``goals`` (N-1, n_q), ``precisions`` (N, n_x) and

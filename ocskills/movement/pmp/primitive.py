@@ -36,6 +36,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico.info import AicoInfo
 from ocskills.control.aico.options import AicoOptions
@@ -133,17 +134,17 @@ class PlanningMovementPrimitive:
     def __init__(
         self,
         dynamics: Dynamics,
-        x0: Any,
-        target: Any,
+        x0: ArrayLike,
+        target: ArrayLike,
         *,
         horizon: int,
         dt: float | None = None,
         n_phases: int = 2,
         bounds: PmpBounds = VIAPOINT_PMP_BOUNDS,
-        u_low: Any = None,
-        u_high: Any = None,
-        x_low: Any = None,
-        x_high: Any = None,
+        u_low: ArrayLike | None = None,
+        u_high: ArrayLike | None = None,
+        x_low: ArrayLike | None = None,
+        x_high: ArrayLike | None = None,
         options: AicoOptions | None = None,
         aico_options: Mapping[str, Any] | None = None,
         check_bounds: bool = True,
@@ -194,24 +195,24 @@ class PlanningMovementPrimitive:
         """Length of ``theta``."""
         return int(self.lower.size)
 
-    def check(self, theta: Any) -> FloatArray:
+    def check(self, theta: ArrayLike) -> FloatArray:
         """Validated copy of ``theta`` (see :func:`.pmp_parameters.check_pmp_theta`)."""
         return check_pmp_theta(theta, self.lower, self.upper, self.names, self.check_bounds)
 
-    def to_unit(self, theta: Any) -> FloatArray:
+    def to_unit(self, theta: ArrayLike) -> FloatArray:
         """Unit-cube coordinates of ``theta`` (for the policy search)."""
         return to_unit_cube(self.check(theta), self.lower, self.upper)
 
-    def from_unit(self, u: Any) -> FloatArray:
+    def from_unit(self, u: ArrayLike) -> FloatArray:
         """``theta`` of unit-cube coordinates ``u``."""
         return self.check(from_unit_cube(u, self.lower, self.upper))
 
-    def factors(self, theta: Any) -> dict[str, FloatArray]:
+    def factors(self, theta: ArrayLike) -> dict[str, FloatArray]:
         """Durations, goals, precisions and control costs (as factors) of ``theta``."""
         return pmp_factors(self.check(theta), self.n_phases, self.n_q, self.n_u)
 
     # -- theta -> cost -> plan -> policy ------------------------------------------------------
-    def cost(self, theta: Any) -> ViaPointCost:
+    def cost(self, theta: ArrayLike) -> ViaPointCost:
         """The intrinsic cost ``L(tau; theta)`` of eqs. (8.2)-(8.4) with ``g^{[N]}`` = target.
 
         Raises
@@ -246,20 +247,20 @@ class PlanningMovementPrimitive:
         return solve(self.problem(cost), self.options,
                      init=(X_init, np.zeros((self.horizon, self.n_u))))
 
-    def plan(self, theta: Any) -> Plan[AicoInfo]:
+    def plan(self, theta: ArrayLike) -> Plan[AicoInfo]:
         """AICO's plan for ``theta``: nominal trajectory and the feedback law of eq. (8.5)."""
         return self.plan_cost(self.cost(theta))
 
-    def policy(self, theta: Any) -> TimeVaryingLinearPolicy:
+    def policy(self, theta: ArrayLike) -> TimeVaryingLinearPolicy:
         """The PMP policy ``u_t = O_t x_t + o_t`` (eq. (8.5)) for ``theta``."""
         return self.plan(theta).policy()
 
     # -- generalization -----------------------------------------------------------------------
-    def with_target(self, target: Any) -> PlanningMovementPrimitive:
+    def with_target(self, target: ArrayLike) -> PlanningMovementPrimitive:
         """The same primitive towards another final via-point ``g^{[N]}`` (re-plan per theta)."""
         return self._copy(target=target)
 
-    def with_start(self, x0: Any) -> PlanningMovementPrimitive:
+    def with_start(self, x0: ArrayLike) -> PlanningMovementPrimitive:
         """The same primitive from another initial state."""
         return self._copy(x0=x0)
 
@@ -280,7 +281,7 @@ class PlanningMovementPrimitive:
 
 
 def shift_via_points(
-    theta: Any, offset: Any, n_phases: int, n_q: int, n_u: int
+    theta: ArrayLike, offset: ArrayLike, n_phases: int, n_q: int, n_u: int
 ) -> FloatArray:
     """``theta`` with every free via-point moved by ``offset`` (n_q,): ``g~ = g + offset``.
 

@@ -45,14 +45,13 @@ of ch. 8.3.1 means exactly.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
 from ocskills.movement.pmp.parameters import pmp_theta
 from ocskills.movement.pmp.viapoint_cost import ViaPointCost
+from ocskills.tasks.viapoint import ViaPointTask
 
 #: Weights of the extrinsic cost of ch. 8.3.1: via-point position, final position, final
 #: velocity, and the control weight per unit ``dt`` (``5 dt 1e-1``).
@@ -62,7 +61,7 @@ CONTROL_WEIGHT_PER_DT = 5e-1
 HANDSET_VELOCITY_PRECISION = 1e-6
 
 
-def _task_constants(task: Any) -> tuple[float, int, int, float, float]:
+def _task_constants(task: ViaPointTask) -> tuple[float, int, int, float, float]:
     dt, T, v = float(task.dt), int(task.horizon), int(task.via_index)
     return dt, T, v, float(task.via_point), float(task.target)
 
@@ -73,7 +72,7 @@ def viapoint_control_cost(dt: float) -> float:
 
 
 def viapoint_handset_theta(
-    task: Any, velocity_precision: float = HANDSET_VELOCITY_PRECISION
+    task: ViaPointTask, velocity_precision: float = HANDSET_VELOCITY_PRECISION
 ) -> FloatArray:
     """The hand-set ``N = 2`` PMP parameters of the via-point task (module docstring).
 
@@ -95,7 +94,7 @@ def viapoint_handset_theta(
     )
 
 
-def viapoint_lqg_cost(task: Any) -> ViaPointCost:
+def viapoint_lqg_cost(task: ViaPointTask) -> ViaPointCost:
     """The four-phase via-point cost equal to the task's extrinsic cost (module docstring).
 
     Raises

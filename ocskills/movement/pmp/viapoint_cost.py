@@ -31,9 +31,9 @@ the running state cost it is not (README, "Movement primitives").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.base import CostBase
 from ocskills.control.costs.trajectory_cost import QuadraticModel
@@ -148,10 +148,10 @@ class ViaPointCost(CostBase):
 
     def __init__(
         self,
-        goals: Any,
-        precisions: Any,
-        control_costs: Any,
-        durations: Any,
+        goals: ArrayLike,
+        precisions: ArrayLike,
+        control_costs: ArrayLike,
+        durations: ArrayLike,
         dt: float,
         horizon: int,
         running_state_cost: bool = True,
@@ -208,7 +208,11 @@ class ViaPointCost(CostBase):
 
     @classmethod
     def from_log(
-        cls, goals: Any, log_precisions: Any, log_control_costs: Any, durations: Any,
+        cls,
+        goals: ArrayLike,
+        log_precisions: ArrayLike,
+        log_control_costs: ArrayLike,
+        durations: ArrayLike,
         dt: float, horizon: int, running_state_cost: bool = True,
     ) -> ViaPointCost:
         """Build from log-space weights: ``R = diag(exp r)``, ``H = diag(exp h)`` per phase.
@@ -229,13 +233,13 @@ class ViaPointCost(CostBase):
     @classmethod
     def from_theta(
         cls,
-        theta: Any,
+        theta: ArrayLike,
         *,
         n_q: int,
         n_u: int,
         dt: float,
         horizon: int,
-        final_goal: Any = None,
+        final_goal: ArrayLike | None = None,
         running_state_cost: bool = True,
     ) -> ViaPointCost:
         """Build from the parameter vector of eq. (8.4) (positions, log weights, ``n_x = 2 n_q``).
@@ -275,7 +279,7 @@ class ViaPointCost(CostBase):
         g = blocks[:, 1 : 1 + n_q]
         r = blocks[:, 1 + n_q : 1 + n_q + n_x]
         h = blocks[:, 1 + n_q + n_x :]
-        if fixed:
+        if final_goal is not None:
             gN = check_array("final_goal", final_goal, (n_q,))
             tail = th[n_full * block :]
             g = np.vstack([g, gN])
@@ -312,14 +316,14 @@ class ViaPointCost(CostBase):
         H = self.control_weights[:, :, None] * np.eye(self.n_u)
         return R, self.state_weights * self.x_ref, H
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step costs, shape (T + 1,)."""
         Xa, Ua = self._check(X, U)
         out = np.sum(self.state_weights * (Xa - self.x_ref) ** 2, axis=1)
         out[:-1] += np.sum(self.control_weights * Ua**2, axis=1)
         return out
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact derivatives (the cost is quadratic); diagonal Hessians, ``l_ux = 0``."""
         Xa, Ua = self._check(X, U)
         eye_x, eye_u = np.eye(self.n_x), np.eye(self.n_u)
@@ -334,7 +338,7 @@ class ViaPointCost(CostBase):
 
 
 def straight_line_initialization(
-    x0: Any,
+    x0: ArrayLike,
     phases: ViaPointPhases | ViaPointCost,
     dt: float | None = None,
     *,

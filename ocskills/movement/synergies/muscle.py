@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import linear_sum_assignment, nnls
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
@@ -70,12 +71,12 @@ class SynergyFit:
         """``K``."""
         return int(self.M.shape[1])
 
-    def activation(self, c: Any) -> FloatArray:
+    def activation(self, c: ArrayLike) -> FloatArray:
         """``a = M c``: (D,) for ``c`` (K,) or (D, N) for ``c`` (K, N)."""
         return synchronous_activation(self.M, c)
 
 
-def _check_data(A: Any, nonnegative: bool) -> FloatArray:
+def _check_data(A: ArrayLike, nonnegative: bool) -> FloatArray:
     """Finite data (D, N) with D, N >= 1, non-negative if required."""
     Aa = check_array("A", A, ndim=2)
     if Aa.shape[0] < 1 or Aa.shape[1] < 1:
@@ -102,7 +103,7 @@ def _check_k(n_synergies: int, A: FloatArray) -> int:
     return int(n_synergies)
 
 
-def synchronous_activation(M: Any, c: Any) -> FloatArray:
+def synchronous_activation(M: ArrayLike, c: ArrayLike) -> FloatArray:
     r"""Activations :math:`\mathbf a = \mathbf M \mathbf c` (ch. 5.1).
 
     Parameters
@@ -123,7 +124,7 @@ def synchronous_activation(M: Any, c: Any) -> FloatArray:
     return np.asarray(Ma @ ca)
 
 
-def vaf(A: Any, A_hat: Any) -> float:
+def vaf(A: ArrayLike, A_hat: ArrayLike) -> float:
     r"""Variance accounted for, :math:`1 - \|A - \hat A\|_F^2 / \|A\|_F^2` (uncentered).
 
     Parameters
@@ -152,7 +153,7 @@ def _normalize(M: FloatArray, C: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def fit_synergies_nmf(
-    A: Any,
+    A: ArrayLike,
     n_synergies: int,
     seed: SeedLike = 0,
     max_iter: int = 2000,
@@ -206,7 +207,7 @@ def fit_synergies_nmf(
     return SynergyFit(M, C, vaf(Aa, M @ C), bool(model.n_iter_ < max_iter))
 
 
-def fit_synergies_pca(A: Any, n_synergies: int) -> SynergyFit:
+def fit_synergies_pca(A: ArrayLike, n_synergies: int) -> SynergyFit:
     r"""Signed synergies: the rank-``K`` least-squares optimum :math:`\min \|A - M C\|_F^2`.
 
     With the SVD :math:`A = U S V^T`, :math:`M = U_{:K}` (orthonormal columns, signs chosen so
@@ -233,7 +234,7 @@ def fit_synergies_pca(A: Any, n_synergies: int) -> SynergyFit:
     return SynergyFit(M, C, vaf(Aa, M @ C))
 
 
-def fit_synergies(A: Any, n_synergies: int, method: Method = "nmf", seed: SeedLike = 0
+def fit_synergies(A: ArrayLike, n_synergies: int, method: Method = "nmf", seed: SeedLike = 0
                   ) -> SynergyFit:
     """Dispatch to :func:`fit_synergies_nmf` (``"nmf"``) or :func:`fit_synergies_pca`."""
     if method == "nmf":
@@ -243,7 +244,7 @@ def fit_synergies(A: Any, n_synergies: int, method: Method = "nmf", seed: SeedLi
     raise ConfigError(f"method must be 'nmf' (non-negative data) or 'pca' (signed), got {method!r}")
 
 
-def synergy_coefficients(M: Any, A: Any, nonnegative: bool = True) -> FloatArray:
+def synergy_coefficients(M: ArrayLike, A: ArrayLike, nonnegative: bool = True) -> FloatArray:
     r"""Coefficients of data ``A`` (D, N) for given synergies ``M`` (D, K).
 
     Per sample :math:`\mathbf c = \arg\min_{\mathbf c \ge 0} \|\mathbf a - M \mathbf c\|^2`
@@ -262,7 +263,7 @@ def synergy_coefficients(M: Any, A: Any, nonnegative: bool = True) -> FloatArray
     return np.stack([nnls(Ma, Aa[:, j])[0] for j in range(Aa.shape[1])], axis=1)
 
 
-def vaf_curve(A: Any, max_synergies: int, method: Method = "nmf", seed: SeedLike = 0
+def vaf_curve(A: ArrayLike, max_synergies: int, method: Method = "nmf", seed: SeedLike = 0
               ) -> FloatArray:
     """VAF of the fits with ``K = 1 .. max_synergies`` synergies, shape (max_synergies,)."""
     Aa = _check_data(A, nonnegative=method == "nmf")
@@ -270,7 +271,7 @@ def vaf_curve(A: Any, max_synergies: int, method: Method = "nmf", seed: SeedLike
     return np.array([fit_synergies(Aa, k, method, seed).vaf for k in range(1, k_max + 1)])
 
 
-def choose_n_synergies(A: Any, threshold: float = 0.9, method: Method = "nmf",
+def choose_n_synergies(A: ArrayLike, threshold: float = 0.9, method: Method = "nmf",
                        seed: SeedLike = 0, max_synergies: int | None = None) -> int:
     """Smallest ``K`` whose fit has ``VAF >= threshold`` (``min(D, N)`` reaches VAF = 1).
 
@@ -289,7 +290,7 @@ def choose_n_synergies(A: Any, threshold: float = 0.9, method: Method = "nmf",
     raise ConfigError(f"no number of synergies up to {k_max} reaches VAF {threshold}")
 
 
-def match_synergies(M_ref: Any, M_est: Any) -> tuple[IntArray, FloatArray]:
+def match_synergies(M_ref: ArrayLike, M_est: ArrayLike) -> tuple[IntArray, FloatArray]:
     r"""Pair estimated with reference synergies, up to permutation and scaling.
 
     Maximizes the summed cosine similarity

@@ -19,9 +19,9 @@ notes, there is no feedback: :meth:`SynergyPrimitive.act` ignores the state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array, check_in_bounds
@@ -133,7 +133,7 @@ class SynergyPrimitive:
         """``w = [c_1..c_K, tau_1..tau_K]`` (2 K,)."""
         return np.concatenate([self.coefficients, self.shifts])
 
-    def from_vector(self, w: Any) -> SynergyPrimitive:
+    def from_vector(self, w: ArrayLike) -> SynergyPrimitive:
         """A copy with parameters ``w`` (2 K,).
 
         Raises

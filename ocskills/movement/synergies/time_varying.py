@@ -36,9 +36,8 @@ Units: time in samples; activations dimensionless (or the data's units).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import nnls
 from scipy.signal import fftconvolve
 
@@ -47,7 +46,7 @@ from ocskills.core.shapes import FloatArray, check_array
 from ocskills.core.types import IntArray
 
 
-def _check_waveforms(W: Any) -> FloatArray:
+def _check_waveforms(W: ArrayLike) -> FloatArray:
     """Non-negative synergies (K, D, L)."""
     Wa = check_array("W", W, ndim=3)
     if min(Wa.shape) < 1:
@@ -63,7 +62,9 @@ def _check_n_samples(n_samples: int) -> int:
     return int(n_samples)
 
 
-def time_varying_activation(W: Any, coefficients: Any, onsets: Any, n_samples: int) -> FloatArray:
+def time_varying_activation(
+    W: ArrayLike, coefficients: ArrayLike, onsets: ArrayLike, n_samples: int
+) -> FloatArray:
     r"""Activations :math:`a_s(t) = \sum_i c_{si} W_i(t - t_{si})`, ``t = 0 .. n_samples - 1``.
 
     Parameters
@@ -123,7 +124,7 @@ def _check_onsets(raw: FloatArray, L: int, N: int) -> IntArray:
     return on
 
 
-def r_squared(X: Any, X_hat: Any) -> float:
+def r_squared(X: ArrayLike, X_hat: ArrayLike) -> float:
     r""":math:`R^2 = 1 - \mathrm{SSE}/\mathrm{SST}`, SST about each muscle's mean (d'Avella 2003).
 
     ``X``, ``X_hat`` (..., D, N); the mean of muscle ``d`` is taken over all episodes and samples.

@@ -27,9 +27,9 @@ construction of a natural motor behavior, Nature Neuroscience 6(3):300-308, doi:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike, make_rng
@@ -218,7 +218,7 @@ def _best_shift(X: FloatArray, state: tuple[FloatArray, FloatArray, IntArray, fl
 
 
 def fit_time_varying_synergies(
-    X: Any,
+    X: ArrayLike,
     n_synergies: int,
     duration: int,
     seed: SeedLike = 0,
