@@ -29,6 +29,7 @@ from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, NonFiniteCostError, NonFiniteError
 from ocskills.core.seeding import SeedLike, make_rng
@@ -39,7 +40,7 @@ from ocskills.learn.policy_search.search_space import BoxSpace
 __all__ = ["PolicySearch", "SearchBase", "check_costs"]
 
 
-def check_costs(costs: Any, n: int) -> FloatArray:
+def check_costs(costs: ArrayLike, n: int) -> FloatArray:
     """Validate one cost per candidate, shape (n,), rejecting NaN and inf.
 
     ``+inf`` is rejected as well: a failed roll-out should be given a large finite cost (e.g.

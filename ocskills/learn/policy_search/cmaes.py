@@ -28,6 +28,7 @@ from typing import Any
 
 import cma
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.seeding import SeedLike
@@ -74,7 +75,7 @@ class CMAES(EpisodeBasedSearch):
     def __init__(
         self,
         space: BoxSpace,
-        mean: Any = None,
+        mean: ArrayLike | None = None,
         *,
         exploration_rate: float = 0.1,
         popsize: int | None = None,

@@ -7,9 +7,9 @@ the candidates, :meth:`tell` gives their costs.
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.types import FloatArray
@@ -55,7 +55,7 @@ class EpisodeBasedSearch(PolicySearch):
             raise SolverError(f"{type(self).__name__} produced candidates outside the bounds")
         return params
 
-    def tell(self, params: Any, costs: Any) -> None:
+    def tell(self, params: ArrayLike, costs: ArrayLike) -> None:
         """Give the costs of evaluated candidates and update the search.
 
         Parameters
@@ -70,7 +70,7 @@ class EpisodeBasedSearch(PolicySearch):
         self._tell(x, c)
         self._record(x, c)
 
-    def tell_rollouts(self, params: Any, rollouts: list[StepRollout]) -> None:
+    def tell_rollouts(self, params: ArrayLike, rollouts: list[StepRollout]) -> None:
         """Give per-step roll-out records without exploration noise; only their costs are used.
 
         Raises

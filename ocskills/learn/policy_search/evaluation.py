@@ -19,15 +19,20 @@ per candidate ``j``, from ``SeedSequence(s, spawn_key=(c, j))``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.protocols import Policy
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.step_based import StepRollout
+
+if TYPE_CHECKING:
+    from ocskills.tasks.base import EpisodicTask
 
 #: ``episode_cost(theta, rng) -> C(tau)`` for one noisy episode with parameters ``theta``.
 EpisodeCost = Callable[[FloatArray, np.random.Generator], float]
@@ -45,12 +50,12 @@ __all__ = [
 
 
 def task_episode_cost(
-    task: Any,
-    make_policy: Callable[[FloatArray], Any],
+    task: EpisodicTask,
+    make_policy: Callable[[FloatArray], Policy | FloatArray],
     *,
     backend: str = "symbolic",
     noise: bool = True,
-    context: Any = None,
+    context: ArrayLike | None = None,
 ) -> EpisodeCost:
     """An :data:`EpisodeCost` that runs one episode of a task with ``tasks.rollout``.
 
@@ -153,12 +158,12 @@ class AveragedEvaluator:
         self.episodes = 0
         self.evaluations = 0
 
-    def _check_params(self, params: Any) -> FloatArray:
+    def _check_params(self, params: ArrayLike) -> FloatArray:
         if self.space is not None:
             return self.space.check_batch(np.atleast_2d(np.asarray(params, dtype=float)))
         return check_array("params", np.atleast_2d(np.asarray(params, dtype=float)), (None, None))
 
-    def episode_costs(self, params: Any) -> FloatArray:
+    def episode_costs(self, params: ArrayLike) -> FloatArray:
         """Costs of the individual episodes, shape (n, K), for ``params`` of shape (n, dim)."""
         x = self._check_params(params)
         n, k = x.shape[0], self.n_rollouts
@@ -181,13 +186,13 @@ class AveragedEvaluator:
         self.evaluations += n
         return out
 
-    def costs(self, params: Any) -> FloatArray:
+    def costs(self, params: ArrayLike) -> FloatArray:
         """Averaged costs ``hat J_K``, shape (n,), for ``params`` of shape (n, dim)."""
         return np.mean(self.episode_costs(params), axis=1)
 
     __call__ = costs
 
-    def evaluate_one(self, theta: Any) -> float:
+    def evaluate_one(self, theta: ArrayLike) -> float:
         """``hat J_K(theta)`` of one parameter vector, shape (dim,)."""
         return float(self(np.asarray(theta, dtype=float)[None, :])[0])
 
@@ -215,9 +220,9 @@ class StepOutcome(NamedTuple):
         Basis activations ``g_t`` of each parameter (``None`` if the policy has none).
     """
 
-    step_costs: Any
+    step_costs: ArrayLike
     final_cost: float = 0.0
-    basis: Any = None
+    basis: ArrayLike | None = None
 
 
 #: ``rollout_fn(step_params, rng) -> StepOutcome``; ``step_params`` shape (T, dim) holds the
@@ -253,7 +258,7 @@ class RolloutEvaluator:
         self._calls = 0
         self.episodes = 0
 
-    def rollouts(self, params: Any, noise: Any) -> list[StepRollout]:
+    def rollouts(self, params: ArrayLike, noise: ArrayLike) -> list[StepRollout]:
         """Execute roll-out ``i`` with ``params[i] + noise[i, t]`` at step ``t``.
 
         Parameters

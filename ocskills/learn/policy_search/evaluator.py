@@ -103,7 +103,7 @@ class CallableEvaluator(CountedCallable):
         return out
 
 
-def as_evaluator(evaluate: Any) -> EpisodeEvaluator | StepEvaluator:
+def as_evaluator(evaluate: object) -> EpisodeEvaluator | StepEvaluator:
     """``evaluate`` itself if it implements a protocol, else a :class:`CallableEvaluator`.
 
     Raises

@@ -164,7 +164,7 @@ class SearchResult:
 
 
 def _iteration_of(
-    search: PolicySearch, evaluate: Any
+    search: PolicySearch, evaluate: object
 ) -> tuple[EpisodeEvaluator | StepEvaluator, Callable[[], tuple[FloatArray, FloatArray]]]:
     """The evaluator (counting episodes) and one ask-evaluate-tell step for this pair.
 

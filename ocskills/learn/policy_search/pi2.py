@@ -48,7 +48,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike
@@ -61,7 +61,7 @@ IntArray = NDArray[np.intp]
 __all__ = ["PI2", "pi2_delta", "pi2_probabilities", "project_noise"]
 
 
-def pi2_probabilities(S: Any, h: float = 10.0) -> FloatArray:
+def pi2_probabilities(S: ArrayLike, h: float = 10.0) -> FloatArray:
     """Step 3: ``P_{k,t} = exp(-h S~_{k,t}) / sum_l exp(-h S~_{l,t})`` per column ``t``.
 
     Parameters
@@ -85,7 +85,7 @@ def pi2_probabilities(S: Any, h: float = 10.0) -> FloatArray:
 
 
 def project_noise(
-    eps: Any, basis: Any | None, blocks: Sequence[IntArray] | None = None
+    eps: ArrayLike, basis: ArrayLike | None, blocks: Sequence[IntArray] | None = None
 ) -> FloatArray:
     """Step 1: ``M_{k,t} eps_{k,t}`` with ``M = g g^T / (g^T g)`` per block (``R = r I``).
 
@@ -119,11 +119,11 @@ def project_noise(
 
 
 def pi2_delta(
-    theta: Any,
-    eps: Any,
-    step_costs: Any,
-    final_costs: Any,
-    basis: Any | None = None,
+    theta: ArrayLike,
+    eps: ArrayLike,
+    step_costs: ArrayLike,
+    final_costs: ArrayLike,
+    basis: ArrayLike | None = None,
     *,
     blocks: Sequence[IntArray] | None = None,
     h: float = 10.0,
@@ -234,7 +234,7 @@ class PI2(StepBasedSearch):
         self,
         space: BoxSpace,
         n_steps: int,
-        mean: Any = None,
+        mean: ArrayLike | None = None,
         *,
         exploration_rate: float | Any = 0.05,
         popsize: int = 10,

@@ -18,9 +18,9 @@ entries of ``theta`` already, with log-space bounds.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ShapeError
 from ocskills.core.shapes import check_array
@@ -49,7 +49,9 @@ class BoxSpace:
         ``lower`` and ``upper`` differ in length, or ``names`` has the wrong length.
     """
 
-    def __init__(self, lower: Any, upper: Any, names: Sequence[str] | None = None) -> None:
+    def __init__(
+        self, lower: ArrayLike, upper: ArrayLike, names: Sequence[str] | None = None
+    ) -> None:
         lo = np.atleast_1d(np.asarray(lower, dtype=np.float64)).copy()
         hi = np.atleast_1d(np.asarray(upper, dtype=np.float64)).copy()
         if lo.ndim != 1 or hi.ndim != 1:
@@ -142,14 +144,14 @@ class BoxSpace:
         return f"theta[{i}]" if self._names is None else f"theta[{i}] ({self._names[i]})"
 
     # -- maps -------------------------------------------------------------------------------
-    def _as_points(self, name: str, x: Any) -> FloatArray:
+    def _as_points(self, name: str, x: ArrayLike) -> FloatArray:
         arr = check_array(name, x, finite=False)
         if arr.ndim == 0 or arr.shape[-1] != self.dim:
             raise ShapeError(name, (*arr.shape[:-1], self.dim) if arr.ndim else (self.dim,),
                              arr.shape)
         return arr
 
-    def to_unit(self, x: Any) -> FloatArray:
+    def to_unit(self, x: ArrayLike) -> FloatArray:
         """Map parameters to the unit cube, ``u = (theta - lower) / (upper - lower)``.
 
         Parameters
@@ -164,7 +166,7 @@ class BoxSpace:
         """
         return (self._as_points("theta", x) - self._lower) / self._width
 
-    def from_unit(self, u: Any) -> FloatArray:
+    def from_unit(self, u: ArrayLike) -> FloatArray:
         """Map unit-cube coordinates back, ``theta = lower + u (upper - lower)``.
 
         Entries with ``0 <= u <= 1`` are clipped into the box, so that rounding never moves an
@@ -180,11 +182,11 @@ class BoxSpace:
         inside = (uu >= 0.0) & (uu <= 1.0)
         return np.where(inside, np.clip(x, self._lower, self._upper), x)
 
-    def clip(self, x: Any) -> FloatArray:
+    def clip(self, x: ArrayLike) -> FloatArray:
         """Project parameters onto the box (elementwise clipping), shape like ``x``."""
         return np.clip(self._as_points("theta", x), self._lower, self._upper)
 
-    def contains(self, x: Any) -> bool | BoolArray:
+    def contains(self, x: ArrayLike) -> bool | BoolArray:
         """Whether ``x`` (shape (dim,)) or each row of ``x`` (shape (n, dim)) lies in the box.
 
         NaN entries are never contained.
@@ -193,7 +195,7 @@ class BoxSpace:
         ok = np.all((arr >= self._lower) & (arr <= self._upper), axis=-1)
         return bool(ok) if arr.ndim == 1 else ok
 
-    def check(self, x: Any, name: str = "theta") -> FloatArray:
+    def check(self, x: ArrayLike, name: str = "theta") -> FloatArray:
         """Validate one parameter vector and return it as a float array.
 
         Parameters
@@ -225,7 +227,7 @@ class BoxSpace:
             )
         return arr
 
-    def check_batch(self, x: Any, name: str = "params") -> FloatArray:
+    def check_batch(self, x: ArrayLike, name: str = "params") -> FloatArray:
         """Validate a batch of parameter vectors, shape (n, dim), with :meth:`check` per row."""
         arr = check_array(name, x, (None, self.dim))
         for j in range(arr.shape[0]):

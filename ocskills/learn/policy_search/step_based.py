@@ -9,10 +9,11 @@ the update needs the per-step costs and the noise of each roll-out:
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError, SolverError
 from ocskills.core.seeding import SeedLike
@@ -134,7 +135,7 @@ class StepBasedSearch(PolicySearch):
             raise SolverError(f"{type(self).__name__} produced step parameters outside the bounds")
         return params, noise
 
-    def tell_rollouts(self, params: Any, rollouts: list[StepRollout]) -> None:
+    def tell_rollouts(self, params: ArrayLike, rollouts: list[StepRollout]) -> None:
         """Give one :class:`StepRollout` per nominal parameter vector and update the search."""
         x = self.space.check_batch(params, "params")
         recs = check_rollouts(rollouts, x.shape[0], self.dim)
@@ -142,7 +143,7 @@ class StepBasedSearch(PolicySearch):
         self._record(x, np.array([r.cost for r in recs]))
 
 
-def check_rollouts(rollouts: Any, n: int, dim: int) -> list[StepRollout]:
+def check_rollouts(rollouts: Iterable[StepRollout], n: int, dim: int) -> list[StepRollout]:
     """Validate ``n`` :class:`StepRollout` records of ``dim`` parameters each."""
     recs = list(rollouts)
     if len(recs) != n:

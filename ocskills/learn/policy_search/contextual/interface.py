@@ -23,6 +23,7 @@ from abc import abstractmethod
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
 from ocskills.core.seeding import SeedLike
@@ -161,18 +162,18 @@ class ContextualPolicySearch(SearchBase):
         h = self._history
         return ContextualSamples(h.contexts.copy(), h.params.copy(), h.costs.copy())
 
-    def check_contexts(self, contexts: Any) -> FloatArray:
+    def check_contexts(self, contexts: ArrayLike) -> FloatArray:
         """Validate contexts of shape (n, context_dim), ``n >= 1``, finite."""
         s = check_array("contexts", contexts, (None, self.context_dim))
         if s.shape[0] < 1:
             raise ShapeError("contexts", (None, self.context_dim), s.shape)
         return s
 
-    def mean(self, contexts: Any) -> FloatArray:
+    def mean(self, contexts: ArrayLike) -> FloatArray:
         """The policy's mean parameters per context, clipped into the box, shape (n, dim)."""
         return self.space.clip(self.policy.mean(self.check_contexts(contexts)))
 
-    def ask(self, contexts: Any) -> FloatArray:
+    def ask(self, contexts: ArrayLike) -> FloatArray:
         """Parameters to run in the given contexts, shape (n, dim), each inside the bounds.
 
         Parameters
@@ -189,7 +190,7 @@ class ContextualPolicySearch(SearchBase):
             raise SolverError(f"{name} produced parameters outside the bounds")
         return params
 
-    def tell(self, contexts: Any, params: Any, costs: Any) -> None:
+    def tell(self, contexts: ArrayLike, params: ArrayLike, costs: ArrayLike) -> None:
         """Give the costs of the episodes ``<s_i, w_i>`` and update the policy.
 
         Parameters

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike, make_rng
@@ -115,7 +116,7 @@ class ContextualResult:
     stop_reason: str
 
 
-def _as_contextual_evaluator(evaluate: Any) -> ContextualEvaluator:
+def _as_contextual_evaluator(evaluate: object) -> ContextualEvaluator:
     if isinstance(evaluate, ContextualEvaluator):
         return evaluate
     if callable(evaluate):
@@ -134,7 +135,7 @@ def optimize_contextual(
     n_iterations: int | None = None,
     n_episodes: int | None = None,
     seed: SeedLike = None,
-    test_contexts: Any = None,
+    test_contexts: ArrayLike | None = None,
     test_cost: ContextualCost | None = None,
     callback: Callable[[ContextualIterationInfo], bool | None] | None = None,
     progress: bool = False,

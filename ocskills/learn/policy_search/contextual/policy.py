@@ -13,9 +13,10 @@ yields:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ShapeError
 from ocskills.core.shapes import check_array
@@ -28,16 +29,16 @@ __all__ = ["ConditionalPolicy", "LinearGaussianPolicy", "context_features"]
 class ConditionalPolicy(Protocol):
     """A distribution ``pi(w | s)`` over parameters given a context."""
 
-    def mean(self, contexts: Any) -> FloatArray:
+    def mean(self, contexts: ArrayLike) -> FloatArray:
         """Mean parameters per context: (n, dim) for contexts (n, context_dim)."""
         ...
 
-    def sample(self, contexts: Any, rng: np.random.Generator) -> FloatArray:
+    def sample(self, contexts: ArrayLike, rng: np.random.Generator) -> FloatArray:
         """One parameter vector per context, shape (n, dim)."""
         ...
 
 
-def context_features(contexts: Any, context_dim: int) -> FloatArray:
+def context_features(contexts: ArrayLike, context_dim: int) -> FloatArray:
     """``phi(s) = [1; s]`` per row, shape (n, 1 + context_dim), for contexts (n, context_dim).
 
     Raises
@@ -114,16 +115,16 @@ class LinearGaussianPolicy:
         """``M``, shape (dim, context_dim)."""
         return self.gain[:, 1:].copy()
 
-    def mean(self, contexts: Any) -> FloatArray:
+    def mean(self, contexts: ArrayLike) -> FloatArray:
         """``A [1; s]`` per context, shape (n, dim), for contexts (n, context_dim)."""
         return context_features(contexts, self.context_dim) @ self.gain.T
 
-    def sample(self, contexts: Any, rng: np.random.Generator) -> FloatArray:
+    def sample(self, contexts: ArrayLike, rng: np.random.Generator) -> FloatArray:
         """``w_i ~ N(A [1; s_i], Sigma)``, shape (n, dim)."""
         mu = self.mean(contexts)
         return mu + rng.standard_normal(mu.shape) @ self._factor.T
 
-    def log_density(self, contexts: Any, params: Any) -> FloatArray:
+    def log_density(self, contexts: ArrayLike, params: ArrayLike) -> FloatArray:
         """``log pi(w_i | s_i)``, shape (n,) (``Sigma`` must be positive definite).
 
         Raises

@@ -33,6 +33,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike
@@ -49,14 +50,14 @@ from ocskills.learn.policy_search.search_space import BoxSpace
 __all__ = ["RWR", "rwr_weights", "weighted_linear_regression"]
 
 
-def rwr_weights(costs: Any, beta: float) -> FloatArray:
+def rwr_weights(costs: ArrayLike, beta: float) -> FloatArray:
     """Step 1: ``d_i`` of the min-max normalized costs, shape (n,), summing to 1."""
     c = check_array("costs", costs, ndim=1)
     return pi2_probabilities(c[:, None], beta)[:, 0]
 
 
 def weighted_linear_regression(
-    features: Any, targets: Any, weights: Any, ridge: float = 0.0
+    features: ArrayLike, targets: ArrayLike, weights: ArrayLike, ridge: float = 0.0
 ) -> tuple[FloatArray, FloatArray]:
     """Steps 2-3: weighted least squares ``A`` and the weighted residual covariance.
 
@@ -132,7 +133,7 @@ class RWR(ContextualPolicySearch):
         self,
         space: BoxSpace,
         context_dim: int,
-        mean: Any = None,
+        mean: ArrayLike | None = None,
         *,
         exploration_rate: float | Any = 0.1,
         popsize: int = 20,
