@@ -7,16 +7,15 @@ The kernel on scaled inputs ``s = z / h`` is ``w = exp(-1/2 |s_i - s_q|^2)``, i.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 
 
-def check_bandwidth(bandwidth: Any, d: int) -> FloatArray:
+def check_bandwidth(bandwidth: ArrayLike, d: int) -> FloatArray:
     """Return the bandwidth as a positive finite vector of shape (d,).
 
     Raises
@@ -36,7 +35,7 @@ def check_bandwidth(bandwidth: Any, d: int) -> FloatArray:
     return h
 
 
-def metric_bandwidth(metric: Any, d: int | None = None) -> FloatArray:
+def metric_bandwidth(metric: ArrayLike, d: int | None = None) -> FloatArray:
     r"""Bandwidth ``h`` of the kernel ``exp(-dz^T D dz)`` written with a metric ``D``.
 
     ``exp(-dz^T D dz) = exp(-1/2 |dz / h|^2)`` for ``h = 1 / sqrt(2 D_ii)`` (the thesis'
@@ -85,7 +84,7 @@ def cutoff_radius(weight_cutoff: float) -> float:
     return float(np.sqrt(-2.0 * np.log(weight_cutoff)))
 
 
-def suggest_bandwidth(inputs: Any, fraction: float = 0.2) -> FloatArray:
+def suggest_bandwidth(inputs: ArrayLike, fraction: float = 0.2) -> FloatArray:
     """A starting bandwidth: ``fraction`` times the per-dimension standard deviation of the data.
 
     Parameters

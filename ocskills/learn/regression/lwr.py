@@ -53,9 +53,10 @@ data (:func:`suggest_bandwidth` gives a start).
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ocskills.core.exceptions import ConfigError, SolverError
@@ -203,7 +204,10 @@ class LwrIndex(NamedTuple):
 
 
 def build_index(
-    inputs: Any, targets: Any, bandwidth: Any, sample_weights: Any = None
+    inputs: ArrayLike,
+    targets: ArrayLike,
+    bandwidth: ArrayLike,
+    sample_weights: ArrayLike | None = None,
 ) -> LwrIndex:
     """Scale the data, build the KD-tree and the global linear prior.
 
@@ -243,7 +247,10 @@ def build_index(
 
 
 def with_targets(
-    index: LwrIndex, inputs: FloatArray, targets: FloatArray, sample_weights: Any = None
+    index: LwrIndex,
+    inputs: FloatArray,
+    targets: FloatArray,
+    sample_weights: ArrayLike | None = None,
 ) -> LwrIndex:
     """The same inputs and KD-tree with new targets (N, m) and sample weights (N,) or ``None``.
 
@@ -309,7 +316,7 @@ def neighbour_weights(
 
 def lwr_predict(
     index: LwrIndex,
-    query: Any,
+    query: ArrayLike,
     *,
     k: int | None = None,
     weight_cutoff: float = DEFAULT_WEIGHT_CUTOFF,

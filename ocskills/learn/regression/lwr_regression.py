@@ -10,9 +10,9 @@ eq. (4.16).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.types import FloatArray
 from ocskills.learn.regression.lwr import (
@@ -71,7 +71,7 @@ class LwrRegression:
         Kernel weights below this are ignored.
     """
 
-    metric: Any
+    metric: ArrayLike
     neighbours: int | None = None
     ridge: float = DEFAULT_RIDGE
     weight_cutoff: float = DEFAULT_WEIGHT_CUTOFF
