@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.records import Trajectory
@@ -36,7 +36,9 @@ DEFAULT_CAPACITY = 100_000
 _METHODS = ("forward", "central")
 
 
-def finite_difference_velocities(states: Any, dt: float, method: str = "forward") -> FloatArray:
+def finite_difference_velocities(
+    states: ArrayLike, dt: float, method: str = "forward"
+) -> FloatArray:
     """Velocity targets ``x_dot_t``, ``t = 0 .. T-1``, from states ``x_0 .. x_T``.
 
     Parameters
@@ -113,7 +115,7 @@ class SampleBuffer:
         start = (self._next - self._size) % self.capacity
         return (start + np.arange(self._size)) % self.capacity
 
-    def add(self, x: Any, u: Any, x_dot: Any) -> None:
+    def add(self, x: ArrayLike, u: ArrayLike, x_dot: ArrayLike) -> None:
         """Append samples ``x`` (N, n_x), ``u`` (N, n_u), ``x_dot`` (N, n_x) in time order."""
         xa = check_array("x", x, (None, self.n_x))
         n = xa.shape[0]
@@ -132,7 +134,7 @@ class SampleBuffer:
         self._size = min(self._size + n, self.capacity)
 
     def add_trajectory(
-        self, trajectory: Trajectory, x_dot: Any = None, method: str = "forward"
+        self, trajectory: Trajectory, x_dot: ArrayLike | None = None, method: str = "forward"
     ) -> int:
         """Append the ``T`` transitions of a trajectory; returns ``T``.
 

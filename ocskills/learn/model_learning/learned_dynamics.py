@@ -27,9 +27,8 @@ sample of one search iteration plans on the same model, as in the thesis.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.records import Trajectory
@@ -77,7 +76,7 @@ class LwrDynamics:
         n_x: int,
         n_u: int,
         dt: float,
-        bandwidth: Any,
+        bandwidth: ArrayLike,
         *,
         capacity: int = DEFAULT_CAPACITY,
         neighbours: int | None = None,
@@ -152,7 +151,7 @@ class LwrDynamics:
     def add_trajectory(
         self,
         trajectory: Trajectory,
-        x_dot: Any = None,
+        x_dot: ArrayLike | None = None,
         method: str = "forward",
         *,
         refit: bool = True,
@@ -171,7 +170,9 @@ class LwrDynamics:
         if refit:
             self.refit()
 
-    def add_samples(self, x: Any, u: Any, x_dot: Any, *, refit: bool = True) -> None:
+    def add_samples(
+        self, x: ArrayLike, u: ArrayLike, x_dot: ArrayLike, *, refit: bool = True
+    ) -> None:
         """Append samples ``x`` (N, n_x), ``u`` (N, n_u), ``x_dot`` (N, n_x) and refit."""
         self.buffer.add(x, u, x_dot)
         if refit:
