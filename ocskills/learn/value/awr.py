@@ -23,9 +23,8 @@ fitted with the last weights (:mod:`~ocskills.learn.value.awr_policy`).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError, UnknownNameError
 from ocskills.core.seeding import SeedLike
@@ -88,9 +87,9 @@ class AwrFqi(FittedQIteration):
     def __init__(
         self,
         n_s: int,
-        lower: Any,
-        upper: Any,
-        state_metric: Any,
+        lower: ArrayLike,
+        upper: ArrayLike,
+        state_metric: ArrayLike,
         q_regressor: Regressor,
         v_regressor: Regressor,
         tau: float = 1.0,
@@ -98,7 +97,7 @@ class AwrFqi(FittedQIteration):
         value_targets: str = "targets",
         variance_center: str = "own",
         bound_value: bool = False,
-        sigma_init: Any = None,
+        sigma_init: ArrayLike | None = None,
         alpha0: float = 3.0,
         neighbours: int | None = None,
         gamma: float = 0.99,

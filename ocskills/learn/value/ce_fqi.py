@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import SeedLike
@@ -58,8 +59,8 @@ class GreedyFqi(FittedQIteration):
     def __init__(
         self,
         n_s: int,
-        lower: Any,
-        upper: Any,
+        lower: ArrayLike,
+        upper: ArrayLike,
         regressor: Regressor,
         greedy: GreedyOperator,
         exploration_std: float = 1.0,
@@ -116,18 +117,22 @@ def ce_fqi(
     return GreedyFqi(n_s, lower, upper, regressor, CrossEntropyMax(lower, upper), **options)
 
 
-def ce_tree(n_s: int, lower: Any, upper: Any, seed: int = 0, **options: Any) -> GreedyFqi:
+def ce_tree(
+    n_s: int, lower: ArrayLike, upper: ArrayLike, seed: int = 0, **options: Any
+) -> GreedyFqi:
     """CE-Tree: extra-trees with ``M = 20``, ``K = n_s + n_a``, ``n_min = 2`` (ch. 4.5)."""
     return ce_fqi(n_s, lower, upper, ExtraTreesRegression(seed=seed), seed=seed, **options)
 
 
-def ce_net(n_s: int, lower: Any, upper: Any, seed: int = 0, **options: Any) -> GreedyFqi:
+def ce_net(
+    n_s: int, lower: ArrayLike, upper: ArrayLike, seed: int = 0, **options: Any
+) -> GreedyFqi:
     """CE-Net: a 2 x 10 MLP trained full-batch (L-BFGS, 600 iterations; ch. 4.5)."""
     return ce_fqi(n_s, lower, upper, MlpRegression(seed=seed), seed=seed, **options)
 
 
 def ce_lwr(
-    n_s: int, lower: Any, upper: Any, metric: Any, seed: int = 0, **options: Any
+    n_s: int, lower: ArrayLike, upper: ArrayLike, metric: ArrayLike, seed: int = 0, **options: Any
 ) -> GreedyFqi:
     """CE-LWR: LWR with the state-action metric ``diag(D, D_A)`` (``metric``, n_s + n_a)."""
     return ce_fqi(n_s, lower, upper, LwrRegression(metric), seed=seed, **options)

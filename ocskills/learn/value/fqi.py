@@ -30,9 +30,9 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.protocols import Policy
@@ -136,8 +136,8 @@ class FittedQIteration(ABC):
     def __init__(
         self,
         n_s: int,
-        lower: Any,
-        upper: Any,
+        lower: ArrayLike,
+        upper: ArrayLike,
         gamma: float = 0.99,
         iterations: int = 50,
         seed: SeedLike = None,

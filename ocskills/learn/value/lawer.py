@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import check_bounds
@@ -37,7 +38,7 @@ from ocskills.learn.value.forgetting import keep_mask
 from ocskills.learn.value.history import Transitions
 
 
-def metric_diagonal(name: str, metric: Any, n: int) -> np.ndarray:
+def metric_diagonal(name: str, metric: ArrayLike, n: int) -> np.ndarray:
     """The diagonal (n,) of a diagonal positive definite metric given as (n,) or (n, n)."""
     h = metric_bandwidth(metric)
     if h.shape != (n,):
@@ -75,10 +76,10 @@ class Lawer(AwrFqi):
     def __init__(
         self,
         n_s: int,
-        lower: Any,
-        upper: Any,
-        D: Any,
-        D_A: Any,
+        lower: ArrayLike,
+        upper: ArrayLike,
+        D: ArrayLike,
+        D_A: ArrayLike,
         tau: float = 1.0,
         *,
         forget_max_newer: int | None = None,
