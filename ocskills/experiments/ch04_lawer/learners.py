@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import stats
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
@@ -42,7 +43,7 @@ def make_learner(
     raise UnknownNameError("method", method, METHODS)
 
 
-def check_methods(methods: Any) -> list[str]:
+def check_methods(methods: object) -> list[str]:
     """Validate a list of method names."""
     if not isinstance(methods, list | tuple) or not methods:
         raise ConfigError(f"methods must be a non-empty list of {', '.join(METHODS)}")
@@ -84,7 +85,7 @@ def learning_run(
     return out
 
 
-def jerk(actions: Any) -> float:
+def jerk(actions: ArrayLike) -> float:
     """Mean squared change of the action per step, ``mean |a_{t+1} - a_t|^2``."""
     a = np.asarray(actions, dtype=np.float64)
     if a.shape[0] < 2:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.experiments.ch04_lawer.learners import (
@@ -35,13 +36,13 @@ from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
 from ocskills.learn.value import WrappedAngles
 from ocskills.tasks import make_task
-from ocskills.tasks.base import rollout
+from ocskills.tasks.base import EpisodicTask, rollout
 
 #: Angle below which the pendulum counts as at the top [rad].
 TOP_ANGLE = 0.3
 
 
-def swingups(task: Any, actions: Any) -> float:
+def swingups(task: EpisodicTask, actions: ArrayLike) -> float:
     """Velocity reversals from the bottom before the top is reached (-1: never reached)."""
     traj = rollout(task, np.asarray(actions, dtype=np.float64), noise=False).trajectory
     theta = WrappedAngles(1)(traj.states)[:, 0]

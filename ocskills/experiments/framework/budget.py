@@ -49,7 +49,7 @@ def max_trials() -> int:
     return machine_limit(TRIAL_BYTES)
 
 
-def _check_int(name: str, value: Any, minimum: int, maximum: int) -> int:
+def _check_int(name: str, value: object, minimum: int, maximum: int) -> int:
     """``value`` as an int in ``[minimum, maximum]`` or a :class:`ConfigError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")

@@ -217,7 +217,7 @@ def _kill_workers(pool: ProcessPoolExecutor) -> None:
             process.kill()
 
 
-def _check_picklable(what: str, obj: Any) -> None:
+def _check_picklable(what: str, obj: object) -> None:
     try:
         pickle.dumps(obj)
     except Exception as exc:

@@ -58,7 +58,7 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def value_depth(value: Any) -> int:
+def value_depth(value: object) -> int:
     """How deeply lists/tuples/dicts nest in ``value`` (0 for a scalar), without recursion."""
     deepest = 0
     stack: list[tuple[Any, int]] = [(value, 0)]
@@ -102,7 +102,7 @@ def parse_assignments(items: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def _kind(value: Any) -> str:
+def _kind(value: object) -> str:
     """JSON type name of ``value``: bool, int, float, str, list, dict or null."""
     if value is None:
         return "null"
@@ -147,7 +147,7 @@ def _fit(value: Any, default: Any) -> tuple[Any, str | None]:
     return value, None
 
 
-def _non_finite(value: Any) -> bool:
+def _non_finite(value: object) -> bool:
     """Whether ``value`` is or holds a NaN or infinite float."""
     if isinstance(value, float):
         return not math.isfinite(value)

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
 
 from tqdm import tqdm
 
 
-def trial_progress(name: str, total: int, initial: int, enabled: bool | None = None) -> Any:
+def trial_progress(name: str, total: int, initial: int, enabled: bool | None = None) -> tqdm:
     """A tqdm bar counting finished trials.
 
     Parameters

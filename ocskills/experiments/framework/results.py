@@ -66,7 +66,7 @@ class TrialEntry:
 _RESERVED = ("trial_index", "seed", "wall_time_s")
 
 
-def normalize_record(record: Any, where: str) -> dict[str, Any]:
+def normalize_record(record: object, where: str) -> dict[str, Any]:
     """Check a trial record and return it as it will read back from JSON.
 
     Fresh and resumed trials are then indistinguishable for ``aggregate``: arrays become
@@ -94,7 +94,7 @@ def normalize_record(record: Any, where: str) -> dict[str, Any]:
     return out
 
 
-def check_metrics(metrics: Any, where: str) -> dict[str, float | None]:
+def check_metrics(metrics: object, where: str) -> dict[str, float | None]:
     """``metrics`` as a dict name -> number (``None`` for NaN), or a :class:`SolverError`."""
     if not isinstance(metrics, Mapping):
         raise SolverError(f"{where}: metrics must be a dict name -> number, got {metrics!r}")
@@ -106,7 +106,7 @@ def check_metrics(metrics: Any, where: str) -> dict[str, float | None]:
     return out
 
 
-def _differences(stored: Any, ours: Mapping[str, Any]) -> list[str]:
+def _differences(stored: object, ours: Mapping[str, Any]) -> list[str]:
     """What differs between a stored configuration and this run's, entry by entry.
 
     Budget sizes are compared key by key (``samples 200 here, 300 in this run``); the
@@ -227,7 +227,7 @@ class ResultsFolder:
             },
         )
 
-    def _mismatch(self, config: RunConfig, stored: Any, what: str) -> ConfigError:
+    def _mismatch(self, config: RunConfig, stored: object, what: str) -> ConfigError:
         found = "; ".join(_differences(stored, config.as_dict())) or "unknown configuration"
         return ConfigError(
             f"{what} in {str(self.path)!r} belongs to another run configuration ({found}); "

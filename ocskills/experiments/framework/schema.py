@@ -17,7 +17,7 @@ import os
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeGuard
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
 
@@ -38,7 +38,7 @@ def machine_limit(item_bytes: int) -> int:
     return max(1, machine_memory_bytes() // max(1, int(item_bytes)))
 
 
-def _number(value: Any) -> bool:
+def _number(value: object) -> TypeGuard[int | float]:
     return not isinstance(value, bool) and isinstance(value, int | float)
 
 
@@ -50,10 +50,10 @@ class Spec(ABC):
         """What is valid, e.g. ``"an integer in [1, 1000]"``."""
 
     @abstractmethod
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """``None`` if ``value`` fits, else the reason (names the part that does not)."""
 
-    def check(self, name: str, value: Any) -> None:
+    def check(self, name: str, value: object) -> None:
         """Raise :class:`ConfigError` naming ``name`` if ``value`` does not fit.
 
         Raises
@@ -98,7 +98,7 @@ class Count(Spec):
         """``"an integer in [MIN, MAX]"``."""
         return f"an integer in [{self.minimum}, {self.upper}]"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is an int within the bounds."""
         if isinstance(value, bool) or not isinstance(value, int):
             return ""
@@ -122,7 +122,7 @@ class Number(Spec):
             return "a finite number"
         return f"a number in [{self.minimum:g}, {self.maximum:g}]"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is a finite number within the bounds."""
         if not _number(value) or not math.isfinite(value):
             return ""
@@ -139,7 +139,7 @@ class Flag(Spec):
         """``"true or false"``."""
         return "true or false"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is a bool."""
         return None if isinstance(value, bool) else ""
 
@@ -156,7 +156,7 @@ class Choice(Spec):
     options: tuple[str, ...]
     kind: str = ""
 
-    def check(self, name: str, value: Any) -> None:
+    def check(self, name: str, value: object) -> None:
         """As :meth:`Spec.check`; an unknown string is an ``UnknownNameError`` if ``kind``."""
         if self.kind and isinstance(value, str) and value not in self.options:
             raise UnknownNameError(self.kind, str(value), self.options)
@@ -166,7 +166,7 @@ class Choice(Spec):
         """``"one of 'a', 'b'"``."""
         return "one of " + ", ".join(repr(o) for o in self.options)
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is one of the options."""
         return None if isinstance(value, str) and value in self.options else ""
 
@@ -181,7 +181,7 @@ class Nullable(Spec):
         """``"null or ..."``."""
         return f"null or {self.inner.describe()}"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is ``None`` or fits ``inner``."""
         return None if value is None else self.inner.valid(value)
 
@@ -198,7 +198,7 @@ class ListOf(Spec):
         """``"a list of N..M items, each ..."``."""
         return f"a list of {self.min_len}..{self.max_len} items, each {self.item.describe()}"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is a list of fitting items and length."""
         if not isinstance(value, list) or not self.min_len <= len(value) <= self.max_len:
             return ""
@@ -220,7 +220,7 @@ class Record(Spec):
         inner = ", ".join(f"{k!r}: {s.describe()}" for k, s in self.fields.items())
         return f"a dict {{{inner}}}"
 
-    def valid(self, value: Any) -> str | None:
+    def valid(self, value: object) -> str | None:
         """Whether ``value`` is a dict with exactly these keys and fitting values."""
         if not isinstance(value, dict):
             return ""

@@ -4,16 +4,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ocskills.experiments.framework.figures import new_figure, save_figure
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 _STYLE = {"ilqg": "C0", "aico": "C3"}
 
 
-def _plot_run(ax_q: Any, ax_u: Any, trace: Mapping[str, Any], planner: str) -> None:
+def _plot_run(ax_q: Axes, ax_u: Axes, trace: Mapping[str, Any], planner: str) -> None:
     xm = np.asarray(trace["model_states"])
     xj = np.asarray(trace["mujoco_states"])
     uj = np.asarray(trace["mujoco_controls"])

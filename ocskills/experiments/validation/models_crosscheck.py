@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from itertools import combinations
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from ocskills.robots.tree_spec import TreeSpec
 from ocskills.sim.tree_twin import TreeTwin
 from ocskills.sim.twin import MujocoTwin
 from ocskills.symbolic.model import SymbolicModel
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 #: Quantities compared, in the order of the metrics.
 QUANTITIES = ("mass_matrix", "bias", "forward_dynamics", "com", "com_jacobian", "step")
@@ -194,7 +197,7 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     return metrics
 
 
-def _bars(ax: Any, records: Sequence[Mapping[str, Any]], group: str,
+def _bars(ax: Axes, records: Sequence[Mapping[str, Any]], group: str,
           names: Sequence[str], quantities: Sequence[str]) -> None:
     """Grouped bars (log scale) of the largest disagreement per robot and quantity."""
     width = 0.8 / len(quantities)

@@ -72,7 +72,7 @@ from ocskills.experiments.framework.schema import (
     machine_limit,
 )
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
-from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS
+from ocskills.tasks.balance4 import SCALAR_PUSH_MODELS, Balance4Push
 from ocskills.tasks.options import duration_steps
 
 #: Final arm targets of Fig. 8.10 [rad].
@@ -94,7 +94,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     n_mj = int(cfg["mujoco_rollouts"])
     targets = list(cfg.get("arm_targets", ARM_TARGETS))
 
-    def retarget(a: float) -> Any:
+    def retarget(a: float) -> Balance4Push:
         return make_balance_task(cfg, arm_target=a)
 
     # PMP-CMA on the known model

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.experiments.framework.figures import new_figure, save_figure
 
@@ -14,7 +15,7 @@ JOINTS = ("ankle", "knee", "hip", "arm")
 COLOURS = ("C0", "C1", "C2", "C3")
 
 
-def _arr(x: Any) -> np.ndarray:
+def _arr(x: ArrayLike) -> np.ndarray:
     return np.array(x, dtype=float)  # None -> nan
 
 

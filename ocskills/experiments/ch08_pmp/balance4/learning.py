@@ -17,11 +17,12 @@ iteration's roll-outs (each candidate's cost is its ``K``-roll-out average).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
+from ocskills.core.protocols import Policy
 from ocskills.core.records import Rollout
 from ocskills.core.shapes import FloatArray
 from ocskills.experiments.ch08_pmp.balance4.policies import (
@@ -126,7 +127,7 @@ def seed_model(model: LwrDynamics, task: Balance4Push, n_rollouts: int,
     add_to_model(model, trajs, task.dt)
 
 
-def learn_pmp(task: Balance4Push, config: Any, seed: int,
+def learn_pmp(task: Balance4Push, config: Mapping[str, Any], seed: int,
               learned_model: bool = False) -> tuple[dict[str, Any], Balance4Pmp]:
     """CMA-ES over the PMP (module docstring).
 
@@ -178,7 +179,7 @@ def dmp_initial_mean() -> FloatArray:
     return np.asarray(m)
 
 
-def learn_dmp_cma(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
+def learn_dmp_cma(task: Balance4Push, config: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """CMA-ES over the DMP parameters (exploration 0.1 of each range)."""
     tracker = str(config.get("dmp_tracker", "id"))
     dmp_config = balance_dmp_config(config)
@@ -204,7 +205,7 @@ def pi2_basis(task: Balance4Push, dmp_config: DmpConfig = BALANCE_DMP_CONFIG) ->
     return np.concatenate([np.tile(phi, (1, N_Q)), np.ones((task.horizon, 2 * N_Q))], axis=1)
 
 
-def learn_dmp_pi2(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
+def learn_dmp_pi2(task: Balance4Push, config: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """PI2 on the DMP (step-based noise on weights and gains; exploration 0.1, 10 roll-outs)."""
     dmp_config = balance_dmp_config(config)
     basis = pi2_basis(task, dmp_config)
@@ -227,7 +228,7 @@ def learn_dmp_pi2(task: Balance4Push, config: Any, seed: int) -> dict[str, Any]:
 
 # -- evaluation --------------------------------------------------------------------------------
 def evaluate_policy(
-    task: Balance4Push, policy: Any, n: int, seed: int, backend: str = "symbolic",
+    task: Balance4Push, policy: Policy, n: int, seed: int, backend: str = "symbolic",
     keep: int = 0, stride: int = 2,
 ) -> dict[str, Any]:
     """``n`` noisy roll-outs (roll-out ``i`` seeded ``[seed, i]``, the same on both backends).
@@ -260,7 +261,7 @@ def evaluate_policy(
     return out
 
 
-def _nan_list(a: FloatArray) -> Any:
+def _nan_list(a: FloatArray) -> list[object]:
     """Nested lists with NaN as ``None`` (strict JSON)."""
     obj = np.round(a, 5).astype(object)
     obj[np.isnan(a)] = None

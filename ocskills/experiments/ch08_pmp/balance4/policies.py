@@ -35,6 +35,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.policies import HeldPolicy, ScheduledInverseDynamics, ZeroPolicy
@@ -83,14 +84,14 @@ def balance4_pmp_bounds(duration: float = 5.0, plan_dt: float = 0.02) -> PmpBoun
     return replace(BALANCE_PMP_BOUNDS, duration=(d_lo, d_hi))
 
 
-def check_name(kind: str, name: Any, valid: tuple[str, ...]) -> str:
+def check_name(kind: str, name: object, valid: tuple[str, ...]) -> str:
     """``name`` if it is one of ``valid``, else :class:`UnknownNameError` naming the ``kind``."""
     if name not in valid:
         raise UnknownNameError(kind, str(name), valid)
     return str(name)
 
 
-def make_balance_task(config: dict[str, Any] | Any, arm_target: float = 0.0,
+def make_balance_task(config: Mapping[str, Any], arm_target: float = 0.0,
                       push_model: str | None = None) -> Balance4Push:
     """The task of ch. 8.3.2 (``F = 25 N s``, ``sigma = 10 Nm``, ``dt = 10 ms``) of a budget.
 
@@ -176,7 +177,7 @@ class Balance4Pmp:
         """Upper bounds of ``theta``."""
         return self.primitive.upper
 
-    def plan(self, theta: Any) -> Plan | None:
+    def plan(self, theta: ArrayLike) -> Plan | None:
         """AICO's plan, or ``None`` when the planner fails numerically.
 
         Raises
@@ -191,7 +192,7 @@ class Balance4Pmp:
         except PLAN_FAILURES:
             return None
 
-    def policy(self, theta: Any) -> tuple[Policy, bool]:
+    def policy(self, theta: ArrayLike) -> tuple[Policy, bool]:
         """``(policy, planned)``: the held plan law, or :class:`ZeroPolicy` if planning failed."""
         plan = self.plan(theta)
         if plan is None:
@@ -214,7 +215,7 @@ class Balance4Pmp:
         other.primitive = self.primitive.with_target(target_posture(task.arm_target))
         return other
 
-    def via_point(self, theta: Any) -> tuple[float, FloatArray]:
+    def via_point(self, theta: ArrayLike) -> tuple[float, FloatArray]:
         """``(d^{[1]} [s], g^{[1]} (4,))`` of ``theta``."""
         f = self.primitive.factors(theta)
         return float(f["durations"][0]), np.asarray(f["goals"][0])
@@ -247,7 +248,7 @@ def balance_dmp_config(config: Mapping[str, Any] | None = None) -> DmpConfig:
     return replace(BALANCE_DMP_CONFIG, spacing=spacing)  # DmpConfig checks the name
 
 
-def make_dmp_policy(task: Balance4Push, theta: Any, tracker: str = "id",
+def make_dmp_policy(task: Balance4Push, theta: ArrayLike, tracker: str = "id",
                     arm_target: float | None = None,
                     dmp_config: DmpConfig = BALANCE_DMP_CONFIG) -> DmpPolicy:
     """The DMP policy of ``theta`` (48,) from upright rest to the upright goal (Table 8.5)."""
@@ -256,7 +257,7 @@ def make_dmp_policy(task: Balance4Push, theta: Any, tracker: str = "id",
                                  n_steps=task.horizon, tracker=dmp_tracker_factory(task, tracker))
 
 
-def make_pi2_dmp_policy(task: Balance4Push, step_params: Any,
+def make_pi2_dmp_policy(task: Balance4Push, step_params: ArrayLike,
                         dmp_config: DmpConfig = BALANCE_DMP_CONFIG) -> Policy:
     """DMP policy with per-step parameters (T, 48): weights and gains of step ``t`` at ``t``."""
     sp = check_array("step_params", step_params, (task.horizon, DMP_DIM))

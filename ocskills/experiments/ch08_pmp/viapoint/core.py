@@ -24,11 +24,12 @@ which equals the task's ``C(tau)`` for every trajectory (tested against ``tasks.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.core.exceptions import ConfigError, OcskillsError
@@ -167,14 +168,14 @@ def make_setup(target: float = 1.0, via_point: float = -0.2,
 
 
 # -- affine laws of the two primitives -------------------------------------------------------
-def pmp_law(setup: ViaPointSetup, theta: Any) -> tuple[FloatArray, FloatArray]:
+def pmp_law(setup: ViaPointSetup, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """``(K, k)`` of the PMP of ``theta`` (AICO's plan)."""
     plan = setup.pmp.plan(theta)
     return plan.K, plan.k
 
 
 def dmp_desired(
-    weights: Any, setup: ViaPointSetup, weight_noise: Any = None
+    weights: ArrayLike, setup: ViaPointSetup, weight_noise: ArrayLike | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Desired ``y, yd, ydd`` (T + 1,) of the via-point DMP (Table 8.2, read as ``setup.dmp``)."""
     traj = dmp_rollout(np.asarray(weights, dtype=float).reshape(1, N_BASIS), [setup.x0[0]],
@@ -183,7 +184,7 @@ def dmp_desired(
     return traj.y[:, 0], traj.yd[:, 0], traj.ydd[:, 0]
 
 
-def dmp_law(setup: ViaPointSetup, theta: Any) -> tuple[FloatArray, FloatArray]:
+def dmp_law(setup: ViaPointSetup, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """``(K, k)`` of the DMP of ``theta = [w_1..w_10, k_pos, k_vel]`` (Table 8.3).
 
     :func:`~ocskills.movement.dmp.affine_law.dmp_affine_law` from the task's start to its
@@ -230,14 +231,23 @@ def evaluate_law(setup: ViaPointSetup, K: FloatArray, k: FloatArray, n: int,
 
 
 # -- learners --------------------------------------------------------------------------------
-def _safe_law(law: Any, setup: ViaPointSetup, theta: FloatArray) -> tuple[Any, Any] | None:
+#: ``law(setup, theta) -> (K, k)``: the affine feedback law of a parameter vector
+#: (:func:`pmp_law`, :func:`dmp_law`).
+Law = Callable[[ViaPointSetup, FloatArray], tuple[FloatArray, FloatArray]]
+
+
+def _safe_law(
+    law: Law, setup: ViaPointSetup, theta: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
     try:
         return law(setup, theta)
     except PLAN_FAILURES:
         return None
 
 
-def _batch_cost(setup: ViaPointSetup, law: Any, noisy: bool) -> Any:
+def _batch_cost(
+    setup: ViaPointSetup, law: Law, noisy: bool
+) -> Callable[[FloatArray, np.random.Generator, int], FloatArray]:
     T = setup.task.horizon
 
     def batch(params: FloatArray, rng: np.random.Generator, n_rollouts: int) -> FloatArray:
@@ -255,7 +265,7 @@ def _batch_cost(setup: ViaPointSetup, law: Any, noisy: bool) -> Any:
     return batch
 
 
-def _mean_cost(setup: ViaPointSetup, law: Any, noisy: bool) -> Any:
+def _mean_cost(setup: ViaPointSetup, law: Law, noisy: bool) -> Callable[[FloatArray], FloatArray]:
     def mean_cost(params: FloatArray) -> FloatArray:
         Kk = _safe_law(law, setup, params[0])
         return np.array([FAILURE_COST if Kk is None
@@ -276,7 +286,7 @@ def dmp_space() -> BoxSpace:
 
 
 def learn_cma(setup: ViaPointSetup, kind: str, noisy: bool, n_episodes: int, n_average: int,
-              seed: int, mean: Any = None) -> SearchResult:
+              seed: int, mean: ArrayLike | None = None) -> SearchResult:
     """CMA-ES on the PMP (exploration 0.1) or the DMP (0.05).
 
     The search starts from the box center (ch. 8.3.1) or from ``mean`` (clipped into the box).
@@ -381,7 +391,7 @@ def optimize_gains(setup: ViaPointSetup, weights: FloatArray | None, n_episodes:
     return shape(res.mean), res.mean, res
 
 
-def refine_exact(setup: ViaPointSetup, theta0: Any, n_evaluations: int,
+def refine_exact(setup: ViaPointSetup, theta0: ArrayLike, n_evaluations: int,
                  seed: int) -> tuple[FloatArray, float]:
     """Best DMP near ``theta0``: CMA-ES (exploration 0.05) on the *exact* expected cost.
 

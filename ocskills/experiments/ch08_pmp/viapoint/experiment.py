@@ -45,7 +45,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ocskills.core.types import FloatArray
 from ocskills.experiments.ch08_pmp.viapoint import core
 from ocskills.experiments.ch08_pmp.viapoint.best_dmp import best_dmp_global
 from ocskills.experiments.ch08_pmp.viapoint.figures import make_figures
@@ -91,7 +93,7 @@ def _episodes_to(curve: Mapping[str, Sequence[float]], threshold: float) -> floa
     return None if hit.size == 0 else float(curve["episodes"][hit[0]])
 
 
-def _rollouts(setup: core.ViaPointSetup, K: Any, k: Any, n: int, seed: int,
+def _rollouts(setup: core.ViaPointSetup, K: FloatArray, k: FloatArray, n: int, seed: int,
               keep: int) -> dict[str, Any]:
     costs, phi = core.evaluate_law(setup, K, k, n, np.random.default_rng(seed))
     return {"cost_mean": float(costs.mean()), "cost_std": float(costs.std()),
@@ -101,7 +103,7 @@ def _rollouts(setup: core.ViaPointSetup, K: Any, k: Any, n: int, seed: int,
             "phi_mean": phi.mean(axis=0).tolist()}
 
 
-def _table_row(theta: Any) -> dict[str, float]:
+def _table_row(theta: ArrayLike) -> dict[str, float]:
     th = np.asarray(theta, dtype=float)
     ln10 = np.log(10.0)
     return {"d1": float(th[0]), "g1": float(th[1]), "log10_r1_pos": float(th[2] / ln10),
