@@ -54,7 +54,7 @@ def solve(problem: OptimalControlProblem, options: AicoOptions, init: Init = Non
           callback: IterationCallback | None = None) -> Plan[AicoInfo]: ...
 
 
-def solve(problem: OptimalControlProblem, options: Any, init: Init = None,
+def solve(problem: OptimalControlProblem, options: object, init: Init = None,
           callback: IterationCallback | None = None) -> Plan[Any]:
     """Solve ``problem`` with the planner that ``options`` belongs to (module docstring).
 

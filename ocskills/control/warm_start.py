@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+from numpy.typing import ArrayLike
+
 from ocskills.control.plan import Plan
 from ocskills.control.problem import OptimalControlProblem
 from ocskills.core.exceptions import ConfigError
@@ -11,7 +13,7 @@ from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 
 #: What ``solve(..., init=...)`` accepts: ``None``, controls (T, n_u), ``(X, U)`` or a Plan.
-Init = Plan[Any] | FloatArray | tuple[Any, Any] | None
+Init = Plan[Any] | FloatArray | tuple[ArrayLike, ArrayLike] | None
 
 
 class WarmStart(NamedTuple):

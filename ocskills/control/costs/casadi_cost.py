@@ -14,8 +14,6 @@ the model is ``l + l_x^T dx + ... + 1/2 dx^T l_xx dx``, with ``l_xx`` the true H
 
 from __future__ import annotations
 
-from typing import Any
-
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,7 +42,7 @@ def _column_sizes(fn: ca.Function, what: str, n_inputs: tuple[int, ...]) -> list
     return sizes
 
 
-def _vec_to_batch(out: Any, T: int, rows: int, cols: int) -> FloatArray:
+def _vec_to_batch(out: ca.DM, T: int, rows: int, cols: int) -> FloatArray:
     """Mapped ``vec`` outputs (rows*cols, T) (column-major) -> (T, rows, cols)."""
     arr = np.asarray(ca.DM(out).full(), dtype=np.float64)
     return arr.T.reshape(T, cols, rows).transpose(0, 2, 1)
@@ -138,7 +136,7 @@ class CasadiCost(CostBase):
         final: ca.SX | None,
         horizon: int,
         p: ca.SX | None = None,
-        params: Any = None,
+        params: ArrayLike | None = None,
     ) -> CasadiCost:
         """Build from SX symbols ``x``, ``u`` (, ``p``) and scalar expressions ``stage``, ``final``.
 

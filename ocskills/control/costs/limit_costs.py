@@ -22,7 +22,7 @@ thesis' "zero if ``u_i <= u_{max,i}``"; only strictly outside it is active.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -114,7 +114,7 @@ class TorqueLimitCost(CostBase):
     """
 
     def __init__(
-        self, u_low: ArrayLike, u_high: ArrayLike, weight: Any, horizon: int, n_x: int
+        self, u_low: ArrayLike, u_high: ArrayLike, weight: ArrayLike, horizon: int, n_x: int
     ) -> None:
         self.u_low, self.u_high = check_bounds("torque limit", u_low, u_high)
         self.n_u = self.u_low.shape[0]
@@ -176,7 +176,7 @@ class JointLimitCost(CostBase):
         self,
         q_low: ArrayLike,
         q_high: ArrayLike,
-        weight: Any,
+        weight: ArrayLike,
         horizon: int,
         n_x: int,
         n_u: int,

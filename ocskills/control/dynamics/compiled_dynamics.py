@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import OcskillsError
+from ocskills.core.protocols import Dynamics
 from ocskills.core.types import FloatArray
 
 
@@ -182,7 +183,7 @@ class CompiledDynamics:
 _COMPILED: weakref.WeakKeyDictionary[Any, CompiledDynamics | None] = weakref.WeakKeyDictionary()
 
 
-def compiled_dynamics(dynamics: Any) -> CompiledDynamics | None:
+def compiled_dynamics(dynamics: Dynamics) -> CompiledDynamics | None:
     """The compiled fast path of ``dynamics``, or None if it lacks the capability.
 
     The capability is an attribute ``step_function``: a ``casadi.Function`` with inputs of
@@ -204,7 +205,7 @@ def compiled_dynamics(dynamics: Any) -> CompiledDynamics | None:
     return fast
 
 
-def _build(dynamics: Any) -> CompiledDynamics | None:
+def _build(dynamics: Dynamics) -> CompiledDynamics | None:
     fn = getattr(dynamics, "step_function", None)
     if not isinstance(fn, ca.Function):
         return None

@@ -40,6 +40,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import QuadraticModel, TrajectoryCost
 from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
@@ -311,8 +312,8 @@ def ilqg(
     cost: TrajectoryCost,
     x0: Any,
     U0: Any,
-    u_low: Any = None,
-    u_high: Any = None,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
     *,
     options: ILQGOptions | None = None,
     noise: NoiseModel | None = None,

@@ -15,8 +15,8 @@ the :class:`~ocskills.control.plan.Plan` convention ``u = k + K x`` corresponds 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import control
 import numpy as np
@@ -85,7 +85,7 @@ def _matrices(
 
 
 def _solve(
-    fn: Any,
+    fn: Callable[..., tuple[ArrayLike, ArrayLike, ArrayLike]],
     discrete: bool,
     A: ArrayLike,
     B: ArrayLike,

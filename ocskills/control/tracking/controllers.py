@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -365,7 +365,7 @@ class InverseDynamicsPolicy(AccelerationTracker):
         k_pos: ArrayLike,
         k_vel: ArrayLike,
         feedforward: bool = True,
-        weight: Any | None = None,
+        weight: ArrayLike | None = None,
         u_low: ArrayLike | None = None,
         u_high: ArrayLike | None = None,
     ) -> None:

@@ -369,7 +369,7 @@ class ConstrainedInverseDynamicsPolicy(AccelerationTracker):
         u_min: ArrayLike,
         u_max: ArrayLike,
         feedforward: bool = True,
-        weight: Any | None = None,
+        weight: ArrayLike | None = None,
         solver: str = "osqp",
     ) -> None:
         super().__init__(model, trajectory, k_pos, k_vel, feedforward, weight)

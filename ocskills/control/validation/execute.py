@@ -17,7 +17,7 @@ MuJoCo. Both runs are roll-outs of the one loop :func:`~ocskills.core.rollout.si
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,6 +32,9 @@ from ocskills.core.rollout import Simulation, simulate, simulator_step
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.sim.stepping import TwinStepper, control_substeps
+
+if TYPE_CHECKING:
+    from ocskills.sim.twin import MujocoTwin
 
 
 @dataclass(frozen=True)
@@ -124,7 +127,7 @@ def execute(
     cost: TrajectoryCost,
     x0: ArrayLike | None = None,
     *,
-    twin: Any = None,
+    twin: MujocoTwin | Simulator | None = None,
     u_low: ArrayLike | None = None,
     u_high: ArrayLike | None = None,
     noise_std: ArrayLike = 0.0,

@@ -132,9 +132,9 @@ def execute_batch(
     *,
     seeds: Sequence[int],
     twin: Any = None,
-    u_low: Any = None,
-    u_high: Any = None,
-    noise_std: Any = 0.0,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
+    noise_std: ArrayLike = 0.0,
     predicted_cost: float | None = None,
     clip: bool = True,
 ) -> BatchExecutionReport:
