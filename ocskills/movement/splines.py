@@ -31,7 +31,7 @@ accelerations [unit/s^2].
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -109,7 +109,7 @@ def fit_cubic_spline(
     if boundary == "clamped":
         v0 = _broadcast_dof("start_velocity", start_velocity, n_dof, finite=True)
         v1 = _broadcast_dof("end_velocity", end_velocity, n_dof, finite=True)
-        bc: Any = ((1, v0), (1, v1))
+        bc: str | tuple[tuple[int, FloatArray], tuple[int, FloatArray]] = ((1, v0), (1, v1))
     elif boundary == "natural":
         bc = "natural"
     else:
@@ -183,13 +183,13 @@ class SplinePrimitive:
     times: FloatArray
     points: FloatArray
     boundary: Boundary = "clamped"
-    start_velocity: Any = 0.0
-    end_velocity: Any = 0.0
+    start_velocity: ArrayLike = 0.0
+    end_velocity: ArrayLike = 0.0
     fix_start: bool = True
     fix_end: bool = False
     learn_durations: bool = False
-    position_lower: Any = -np.inf
-    position_upper: Any = np.inf
+    position_lower: ArrayLike = -np.inf
+    position_upper: ArrayLike = np.inf
     duration_lower: float = 1e-3
     duration_upper: float = np.inf
     spline: CubicSpline = field(init=False, repr=False, compare=False)

@@ -23,6 +23,7 @@ Note: the forcing term decays with the phase, ``f ~ s``; a demonstration much lo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -98,11 +99,11 @@ def _as_list(value: Any) -> list[Any] | None:
 
 
 def imitate(
-    demonstrations: Any,
+    demonstrations: ArrayLike | Sequence[ArrayLike],
     dt: float,
     config: DmpConfig,
-    velocities: Any | None = None,
-    accelerations: Any | None = None,
+    velocities: ArrayLike | Sequence[ArrayLike] | None = None,
+    accelerations: ArrayLike | Sequence[ArrayLike] | None = None,
     regularization: float = 1e-8,
     goals: ArrayLike | None = None,
 ) -> ImitationResult:
