@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from typing import Any, TypeVar
+from typing import Any, TypeGuard, TypeVar
 
 import numpy as np
 
@@ -24,7 +24,7 @@ def _label(owner: object, name: str) -> str:
     return f"{type(owner).__name__}.{name}"
 
 
-def is_real(value: object) -> bool:
+def is_real(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
     """Whether ``value`` is a real number (int or float, numpy scalars included, not bool)."""
     return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
         value, bool | np.bool_
