@@ -13,13 +13,16 @@ Units: gains [Nm/rad], [Nm s/rad] (PD) or [1/s^2], [1/s] (inverse dynamics); bou
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array, check_bounds
+
+if TYPE_CHECKING:
+    from ocskills.control.tracking.controllers import RigidBodyModel
 
 
 def acceleration_weight(weight: ArrayLike | None, n_q: int) -> FloatArray:
@@ -102,7 +105,7 @@ def split_state(x: ArrayLike, n_q: int) -> tuple[FloatArray, FloatArray]:
 
 
 
-def actuation_matrix(model: Any, n_q: int) -> FloatArray:
+def actuation_matrix(model: RigidBodyModel, n_q: int) -> FloatArray:
     """The actuation matrix ``S`` (n_q, n_u) of ``model`` (joint torques ``tau = S u``).
 
     Raises

@@ -93,8 +93,8 @@ def _seeds(seeds: Sequence[int]) -> tuple[int, ...]:
 
 
 def _looped(
-    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: ArrayLike, seeds: tuple[int, ...],
-    twin: Any, kwargs: dict[str, Any],
+    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: ArrayLike | None,
+    seeds: tuple[int, ...], twin: Any, kwargs: dict[str, Any],
 ) -> BatchExecutionReport:
     reps = [execute(policy, dynamics, cost, x0, twin=twin, seed=s, **kwargs) for s in seeds]
     has_mj = reps[0].mujoco is not None
@@ -128,7 +128,7 @@ def execute_batch(
     policy: Policy | Plan,
     dynamics: Dynamics,
     cost: TrajectoryCost,
-    x0: Any = None,
+    x0: ArrayLike | None = None,
     *,
     seeds: Sequence[int],
     twin: Any = None,

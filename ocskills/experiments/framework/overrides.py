@@ -36,7 +36,7 @@ from ocskills.core.io import plain_json
 MAX_DEPTH = 8
 
 
-def parse_value(text: str) -> Any:
+def parse_value(text: str) -> object:
     """The JSON value of ``text``, or ``text`` itself if it is not valid JSON.
 
     ``NaN`` and ``Infinity`` (which Python's JSON reader accepts) stay numbers here and are
