@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
 from ocskills.core.types import FloatArray
@@ -13,7 +13,7 @@ from ocskills.core.types import FloatArray
 
 def check_array(
     name: str,
-    value: Any,
+    value: ArrayLike,
     shape: Sequence[int | None] | None = None,
     *,
     finite: bool = True,
@@ -71,7 +71,7 @@ def check_array(
     return arr
 
 
-def _textual(value: Any) -> bool:
+def _textual(value: object) -> bool:
     """Whether ``value`` is text or holds text (strings, bytes, arrays or lists of them)."""
     if isinstance(value, str | bytes):
         return True
@@ -84,7 +84,7 @@ def _textual(value: Any) -> bool:
     return False
 
 
-def per_step_matrices(name: str, value: Any, steps: int, n: int) -> FloatArray:
+def per_step_matrices(name: str, value: ArrayLike, steps: int, n: int) -> FloatArray:
     """A square matrix ``(n, n)`` repeated over ``steps``, or a given stack ``(steps, n, n)``.
 
     Returns a writable float64 copy; raises :class:`ShapeError` / :class:`NonFiniteError`.
@@ -95,7 +95,7 @@ def per_step_matrices(name: str, value: Any, steps: int, n: int) -> FloatArray:
     return check_array(name, arr, (steps, n, n)).copy()
 
 
-def check_bounds(name: str, lower: Any, upper: Any) -> tuple[FloatArray, FloatArray]:
+def check_bounds(name: str, lower: ArrayLike, upper: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Validate a box ``lower <= upper`` (entries may be infinite).
 
     Raises
@@ -121,7 +121,7 @@ def check_bounds(name: str, lower: Any, upper: Any) -> tuple[FloatArray, FloatAr
     return lo, hi
 
 
-def check_in_bounds(name: str, value: Any, lower: Any, upper: Any) -> FloatArray:
+def check_in_bounds(name: str, value: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> FloatArray:
     """Validate that a finite vector lies inside ``[lower, upper]``.
 
     Raises

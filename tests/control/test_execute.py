@@ -181,7 +181,7 @@ def test_bad_inputs(pendulum: Pendulum) -> None:
         execute(pol, dyn, cost, [0.1, 0.0], twin=MujocoTwin.from_spec(robot_spec("pendulum"),
                                                                       0.003))
     with pytest.raises(ConfigError):
-        execute(pol, dyn, cost, [0.1, 0.0], twin="mujoco")
+        execute(pol, dyn, cost, [0.1, 0.0], twin="mujoco")  # type: ignore[arg-type]
 
     class _Wrong:
         def act(self, x: np.ndarray, t: int) -> np.ndarray:

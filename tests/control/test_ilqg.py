@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 from ilqg_lq_problems import AffineDynamics, random_lq_problem
+from numpy.typing import ArrayLike
 from qpsolvers import solve_qp
 from scipy import sparse
 
@@ -306,7 +307,7 @@ def test_bad_inputs_raise_package_errors() -> None:
 class _RaisingDynamics(AffineDynamics):
     """Raises DivergenceError (like OdeDynamics on NaN) once a state exceeds 10."""
 
-    def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def step(self, x: ArrayLike, u: ArrayLike) -> np.ndarray:
         out = super().step(x, u)
         if np.any(np.abs(out) > 10.0):
             raise DivergenceError("state too large")

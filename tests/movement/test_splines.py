@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
 from ocskills.core.types import FloatArray
@@ -149,10 +150,10 @@ def test_tracked_by_inverse_dynamics_controller() -> None:
     class UnitMass:  # double integrator qdd = u: B = I, n = 0
         actuation_matrix = np.eye(2)
 
-        def mass_matrix(self, q: FloatArray) -> FloatArray:
+        def mass_matrix(self, q: ArrayLike) -> FloatArray:
             return np.eye(2)
 
-        def bias(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        def bias(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
             return np.zeros(2)
 
     times = np.array([0.0, 0.2, 0.5])

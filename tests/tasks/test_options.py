@@ -70,7 +70,7 @@ def test_weight_checks_name_the_task_and_the_option() -> None:
 
 
 def test_symmetric_bounds() -> None:
-    lo, hi = symmetric_bounds([70.0, 500.0])
+    lo, hi = symmetric_bounds(np.array([70.0, 500.0]))
     np.testing.assert_array_equal(lo, [-70.0, -500.0])
     np.testing.assert_array_equal(hi, [70.0, 500.0])
     lo, hi = symmetric_bounds(2.0, 3)
@@ -81,7 +81,7 @@ def test_symmetric_bounds() -> None:
     hi[0] = 0.0
     assert lo[0] == -np.inf  # independent arrays
     with pytest.raises(ConfigError, match=">= 0"):
-        symmetric_bounds([-1.0, 1.0])
+        symmetric_bounds(np.array([-1.0, 1.0]))
 
 
 SEQUENTIAL = [n for n in task_names() if n != "cannon"]

@@ -59,6 +59,7 @@ import time
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.aico.guard import (
     MAX_PROXIMAL_WEIGHT,
@@ -174,8 +175,8 @@ def solve_aico(
     ul, uh = limits.u_low, limits.u_high
     Q0 = process_noise_covariance(opts.process_noise, T, n_x)
     noisy = opts.control_noise_std is not None
-    sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2 if noisy
-            else np.zeros(n_u))
+    sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2
+            if opts.control_noise_std is not None else np.zeros(n_u))
     start = warm_start(problem, init)
     X = np.repeat(x0v[None], T + 1, axis=0) if start.X is None else start.X
     X[0] = x0v
@@ -295,16 +296,16 @@ def aico(
     cost: TrajectoryCost,
     x0: Any,
     *,
-    X_init: Any = None,
+    X_init: ArrayLike | None = None,
     U_init: Any = None,
-    u_low: Any = None,
-    u_high: Any = None,
-    torque_limit_weight: Any = 1e4,
-    x_low: Any = None,
-    x_high: Any = None,
-    state_limit_weight: Any = 1e4,
-    process_noise: Any = 1e-6,
-    control_noise_std: Any = None,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
+    torque_limit_weight: ArrayLike = 1e4,
+    x_low: ArrayLike | None = None,
+    x_high: ArrayLike | None = None,
+    state_limit_weight: ArrayLike = 1e4,
+    process_noise: ArrayLike = 1e-6,
+    control_noise_std: ArrayLike | None = None,
     eta: float = 1.0,
     max_iter: int = 100,
     tol: float = 1e-6,
@@ -355,7 +356,9 @@ def aico(
     return solve_aico(problem, options, init)
 
 
-def straight_path(x0: Any, via_states: Any, via_steps: Any, horizon: int) -> FloatArray:
+def straight_path(
+    x0: ArrayLike, via_states: ArrayLike, via_steps: ArrayLike, horizon: int
+) -> FloatArray:
     """Initial trajectory: the piecewise-linear path from ``x0`` through the via-points.
 
     The thesis initializes AICO with "the direct path to the via-points" (ch. 8.2.5).

@@ -14,10 +14,9 @@ the model is ``l + l_x^T dx + ... + 1/2 dx^T l_xx dx``, with ``l_xx`` the true H
 
 from __future__ import annotations
 
-from typing import Any
-
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.base import CostBase
 from ocskills.control.costs.trajectory_cost import QuadraticModel
@@ -43,7 +42,7 @@ def _column_sizes(fn: ca.Function, what: str, n_inputs: tuple[int, ...]) -> list
     return sizes
 
 
-def _vec_to_batch(out: Any, T: int, rows: int, cols: int) -> FloatArray:
+def _vec_to_batch(out: ca.DM, T: int, rows: int, cols: int) -> FloatArray:
     """Mapped ``vec`` outputs (rows*cols, T) (column-major) -> (T, rows, cols)."""
     arr = np.asarray(ca.DM(out).full(), dtype=np.float64)
     return arr.T.reshape(T, cols, rows).transpose(0, 2, 1)
@@ -79,7 +78,7 @@ class CasadiCost(CostBase):
         stage: ca.Function,
         final: ca.Function | None,
         horizon: int,
-        params: Any = None,
+        params: ArrayLike | None = None,
     ) -> None:
         if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
             raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
@@ -137,7 +136,7 @@ class CasadiCost(CostBase):
         final: ca.SX | None,
         horizon: int,
         p: ca.SX | None = None,
-        params: Any = None,
+        params: ArrayLike | None = None,
     ) -> CasadiCost:
         """Build from SX symbols ``x``, ``u`` (, ``p``) and scalar expressions ``stage``, ``final``.
 
@@ -155,7 +154,7 @@ class CasadiCost(CostBase):
             ) from exc
         return cls(f_stage, f_final, horizon, params)
 
-    def values(self, X: Any, U: Any) -> FloatArray:
+    def values(self, X: ArrayLike, U: ArrayLike) -> FloatArray:
         """Per-step costs ``l(x_t, u_t, p_t)`` and ``l_T(x_T, p_T)``, shape (T + 1,)."""
         Xa, Ua = self._check(X, U)
         P = self.params
@@ -164,7 +163,7 @@ class CasadiCost(CostBase):
         out[-1] = float(self._final_value(Xa[-1], P[-1]))
         return out
 
-    def quadratize(self, X: Any, U: Any) -> QuadraticModel:
+    def quadratize(self, X: ArrayLike, U: ArrayLike) -> QuadraticModel:
         """Exact gradients and Hessians at every step (one mapped CasADi call)."""
         Xa, Ua = self._check(X, U)
         T, n_x, n_u, P = self._T, self.n_x, self.n_u, self.params

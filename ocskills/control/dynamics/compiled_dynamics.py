@@ -33,8 +33,10 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import OcskillsError
+from ocskills.core.protocols import Dynamics
 from ocskills.core.types import FloatArray
 
 
@@ -56,7 +58,7 @@ def _evaluate(fn: ca.Function, args: list[FloatArray], outs: list[FloatArray]) -
     run()
 
 
-def _c(arr: Any) -> FloatArray:
+def _c(arr: ArrayLike) -> FloatArray:
     return np.ascontiguousarray(arr, dtype=np.float64)
 
 
@@ -181,7 +183,7 @@ class CompiledDynamics:
 _COMPILED: weakref.WeakKeyDictionary[Any, CompiledDynamics | None] = weakref.WeakKeyDictionary()
 
 
-def compiled_dynamics(dynamics: Any) -> CompiledDynamics | None:
+def compiled_dynamics(dynamics: Dynamics) -> CompiledDynamics | None:
     """The compiled fast path of ``dynamics``, or None if it lacks the capability.
 
     The capability is an attribute ``step_function``: a ``casadi.Function`` with inputs of
@@ -203,7 +205,7 @@ def compiled_dynamics(dynamics: Any) -> CompiledDynamics | None:
     return fast
 
 
-def _build(dynamics: Any) -> CompiledDynamics | None:
+def _build(dynamics: Dynamics) -> CompiledDynamics | None:
     fn = getattr(dynamics, "step_function", None)
     if not isinstance(fn, ca.Function):
         return None

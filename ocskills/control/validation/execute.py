@@ -17,9 +17,10 @@ MuJoCo. Both runs are roll-outs of the one loop :func:`~ocskills.core.rollout.si
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan
@@ -31,6 +32,9 @@ from ocskills.core.rollout import Simulation, simulate, simulator_step
 from ocskills.core.seeding import SeedLike, make_rng
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.sim.stepping import TwinStepper, control_substeps
+
+if TYPE_CHECKING:
+    from ocskills.sim.twin import MujocoTwin
 
 
 @dataclass(frozen=True)
@@ -87,7 +91,7 @@ class ExecutionReport:
         return abs(self.model_cost - self.predicted_cost) / max(abs(self.predicted_cost), 1e-12)
 
 
-def bound_violation(u: Any, u_low: FloatArray, u_high: FloatArray) -> float:
+def bound_violation(u: ArrayLike, u_low: FloatArray, u_high: FloatArray) -> float:
     """``max(u_low - u, u - u_high, 0)`` over all entries of ``u`` (..., n_u) [Nm]."""
     ua = np.asarray(u, dtype=np.float64)
     if ua.size == 0:
@@ -121,12 +125,12 @@ def execute(
     policy: Policy | Plan,
     dynamics: Dynamics,
     cost: TrajectoryCost,
-    x0: Any = None,
+    x0: ArrayLike | None = None,
     *,
-    twin: Any = None,
-    u_low: Any = None,
-    u_high: Any = None,
-    noise_std: Any = 0.0,
+    twin: MujocoTwin | Simulator | None = None,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
+    noise_std: ArrayLike = 0.0,
     seed: SeedLike = None,
     predicted_cost: float | None = None,
     clip: bool = True,

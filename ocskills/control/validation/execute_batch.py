@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
@@ -92,8 +93,8 @@ def _seeds(seeds: Sequence[int]) -> tuple[int, ...]:
 
 
 def _looped(
-    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: Any, seeds: tuple[int, ...],
-    twin: Any, kwargs: dict[str, Any],
+    policy: Policy, dynamics: Dynamics, cost: TrajectoryCost, x0: ArrayLike | None,
+    seeds: tuple[int, ...], twin: Any, kwargs: dict[str, Any],
 ) -> BatchExecutionReport:
     reps = [execute(policy, dynamics, cost, x0, twin=twin, seed=s, **kwargs) for s in seeds]
     has_mj = reps[0].mujoco is not None
@@ -127,13 +128,13 @@ def execute_batch(
     policy: Policy | Plan,
     dynamics: Dynamics,
     cost: TrajectoryCost,
-    x0: Any = None,
+    x0: ArrayLike | None = None,
     *,
     seeds: Sequence[int],
     twin: Any = None,
-    u_low: Any = None,
-    u_high: Any = None,
-    noise_std: Any = 0.0,
+    u_low: ArrayLike | None = None,
+    u_high: ArrayLike | None = None,
+    noise_std: ArrayLike = 0.0,
     predicted_cost: float | None = None,
     clip: bool = True,
 ) -> BatchExecutionReport:
