@@ -16,6 +16,7 @@ import numpy as np
 from scipy import stats
 
 from ocskills.core.exceptions import ConfigError, UnknownNameError
+from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
 from ocskills.learn.value import FittedQIteration, Lawer, ce_lwr, ce_net, ce_tree
 from ocskills.learn.value.collect import Observation
 from ocskills.tasks.base import EpisodicTask
@@ -52,6 +53,28 @@ def check_methods(methods: Any) -> list[str]:
     return [str(m) for m in methods]
 
 
+def check_config(config: Mapping[str, Any]) -> None:
+    """Each method at most once (the values themselves are checked by the budget schema)."""
+    methods = check_methods(config["methods"])
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"methods must not repeat, got {methods}")
+
+
+def learner_schema(n_s: int, n_a: int) -> Schema:
+    """Budget schema of the learner keys for ``n_s`` state and ``n_a`` action variables."""
+    return {
+        "tau": Number(positive=True, maximum=1e3),
+        "D": ListOf(Number(positive=True), min_len=n_s, max_len=n_s),  # state kernel
+        "D_A": ListOf(Number(positive=True), min_len=n_a, max_len=n_a),  # action kernel
+        "methods": ListOf(Choice(METHODS), min_len=1, max_len=len(METHODS)),
+        "cycles": Count(1, 10_000),
+        "iterations": Count(1, 10_000),
+        "n_fixed": Count(1, 1000),
+        "n_random": Count(0, 1000),
+        "n_steps": Count(1, 100_000),
+    }
+
+
 def learning_run(
     method: str,
     task: EpisodicTask,
@@ -82,6 +105,21 @@ def learning_run(
             task, observe, None if n_steps is None else int(n_steps), backend="mujoco"
         )[0]
     return out
+
+
+def run_methods(
+    task: EpisodicTask,
+    config: Mapping[str, Any],
+    seed: int,
+    observe: Observation,
+    mujoco: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """:func:`learning_run` of every method of ``config["methods"]`` with ``config["tau"]``."""
+    tau = float(config["tau"])
+    return {
+        m: learning_run(m, task, config, seed, observe, tau, mujoco=mujoco)
+        for m in check_methods(config["methods"])
+    }
 
 
 def jerk(actions: Any) -> float:
@@ -116,3 +154,11 @@ def method_metrics(runs: Sequence[Mapping[str, Any]], method: str) -> dict[str, 
         gaps = [abs(r["mujoco_return"] - r["returns"][-1]) for r in runs]
         out[f"mujoco_gap_{method}"] = float(np.max(gaps))
     return out
+
+
+def all_method_metrics(records: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """:func:`method_metrics` of every method in the trial records (``record["runs"]``)."""
+    metrics: dict[str, float] = {}
+    for m in records[0]["runs"]:
+        metrics.update(method_metrics([r["runs"][m] for r in records], m))
+    return metrics

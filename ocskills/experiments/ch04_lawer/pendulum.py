@@ -21,18 +21,17 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.experiments.ch04_lawer.figures import curves_and_actions
 from ocskills.experiments.ch04_lawer.learners import (
-    METHODS,
-    check_methods,
-    confidence_interval,
+    all_method_metrics,
+    check_config,
+    learner_schema,
     learning_run,
-    method_metrics,
+    run_methods,
 )
 from ocskills.experiments.framework.experiment import Experiment
-from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
+from ocskills.experiments.framework.schema import ListOf, Number, Schema
 from ocskills.learn.value import WrappedAngles
 from ocskills.tasks import make_task
 from ocskills.tasks.base import rollout
@@ -57,10 +56,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     """Every method (and the tau sweep of LAWER) for one seed."""
     task = make_task("pendulum-swingup", c2=float(config["c2"]))
     obs = WrappedAngles(1)
-    runs = {
-        m: learning_run(m, task, config, seed, obs, float(config["tau"]), mujoco=True)
-        for m in check_methods(config["methods"])
-    }
+    runs = run_methods(task, config, seed, obs, mujoco=True)
     sweep = {
         f"{tau:g}": learning_run("lawer", task, config, seed, obs, float(tau))["returns"]
         for tau in config["taus"]
@@ -72,11 +68,9 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
     """Per-method statistics over the trials (module docstring)."""
-    metrics: dict[str, float] = {}
+    metrics = all_method_metrics(records)
     for m in records[0]["runs"]:
-        runs = [r["runs"][m] for r in records]
-        metrics.update(method_metrics(runs, m))
-        metrics[f"swingups_{m}"] = float(np.mean([r["swingups"] for r in runs]))
+        metrics[f"swingups_{m}"] = float(np.mean([r["runs"][m]["swingups"] for r in records]))
     for tau in records[0]["tau_sweep"]:
         metrics[f"mean_return_lawer_tau{tau}"] = float(
             np.mean([np.mean(r["tau_sweep"][tau]) for r in records])
@@ -88,45 +82,15 @@ def make_figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
 ) -> list[Path]:
     """Learning curves with 95 % intervals (Fig. 4.1a/b) and greedy torques (Fig. 4.1c/d)."""
-    fig = new_figure(figsize=(11, 4))
-    ax_c, ax_u = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    for i, m in enumerate(records[0]["runs"]):
-        curves = np.array([r["runs"][m]["returns"] for r in records])
-        ci = [confidence_interval(curves[:, c].tolist()) for c in range(curves.shape[1])]
-        x = np.arange(1, curves.shape[1] + 1)
-        ax_c.errorbar(x, curves.mean(axis=0), yerr=ci, color=f"C{i}", capsize=2, label=m)
-        u = np.asarray(records[0]["runs"][m]["actions"])[:, 0]
-        ax_u.plot(np.arange(u.size) * records[0]["dt"], u, color=f"C{i}", label=m)
-    ax_c.set_xlabel("data-collection / FQI cycle")
-    ax_c.set_ylabel("greedy return from the bottom")
-    ax_u.set_xlabel("time [s]")
-    ax_u.set_ylabel("torque [Nm]")
-    ax_c.legend(fontsize=8)
-    ax_u.legend(fontsize=8)
-    fig.suptitle("ch4-pendulum: LAWER vs CE-based FQI (mean and 95 % interval over trials)")
-    return [save_figure(fig, out_dir / "ch4_pendulum.png")]
+    title = "ch4-pendulum: LAWER vs CE-based FQI (mean and 95 % interval over trials)"
+    return [curves_and_actions(records, out_dir / "ch4_pendulum.png", title, "torque [Nm]", False)]
 
 
 SCHEMA: Schema = {
+    **learner_schema(2, 1),
     "c2": Number(minimum=0.0, maximum=1e3),  # control-cost weight of the reward
-    "tau": Number(positive=True, maximum=1e3),
-    "D": ListOf(Number(positive=True), min_len=2, max_len=2),  # state kernel (angle, velocity)
-    "D_A": ListOf(Number(positive=True), min_len=1, max_len=1),  # action kernel
-    "methods": ListOf(Choice(METHODS), min_len=1, max_len=len(METHODS)),
-    "cycles": Count(1, 10_000),
-    "iterations": Count(1, 10_000),
-    "n_fixed": Count(1, 1000),
-    "n_random": Count(0, 1000),
-    "n_steps": Count(1, 100_000),
     "taus": ListOf(Number(positive=True, maximum=1e3), max_len=20),
 }
-
-
-def check_config(config: Mapping[str, Any]) -> None:
-    """Each method at most once (the values themselves are checked by :data:`SCHEMA`)."""
-    methods = check_methods(config["methods"])
-    if len(set(methods)) != len(methods):
-        raise ConfigError(f"ch4-pendulum: methods must not repeat, got {methods}")
 
 
 _COMMON = {"c2": 0.005, "tau": 2.0, "D": [30.0, 3.0], "D_A": [2.0]}

@@ -37,6 +37,8 @@ BUILTIN_MODULES = (
     "ocskills.experiments.demo.experiment",
     "ocskills.experiments.ch03_graphs.puddle",
     "ocskills.experiments.ch04_lawer.pendulum",
+    "ocskills.experiments.ch04_lawer.acrobot",
+    "ocskills.experiments.ch04_lawer.puddle",
 )
 
 #: Every experiment known to ``ocskills reproduce``.
