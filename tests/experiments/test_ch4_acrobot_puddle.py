@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -16,15 +17,23 @@ METRICS = ("final_return_{}_mean", "final_return_{}_std", "early_return_{}_mean"
            "wall_time_{}_s")
 
 
+def finite(metrics: Mapping[str, float | None], key: str) -> float:
+    """The metric ``key``, failing the test if it is missing, None (NaN) or infinite."""
+    value = metrics[key]
+    assert value is not None and np.isfinite(value), f"{key} = {value}"
+    return float(value)
+
+
 def test_acrobot_smoke_metrics_figure_and_mujoco_gap(tmp_path: Path) -> None:
     result = run_experiment("ch4-acrobot", budget="smoke", executor="serial", out_dir=tmp_path,
                             progress=False)
     m = result.metrics
     for method in ("lawer", "cetree"):
         for key in METRICS:
-            assert np.isfinite(m[key.format(method)])
+            finite(m, key.format(method))
         # the same greedy policy on the RK4 model and the MuJoCo twin: round-off apart
-        assert m[f"mujoco_gap_{method}"] < 1e-9 * abs(m[f"final_return_{method}_mean"])
+        gap = finite(m, f"mujoco_gap_{method}")
+        assert gap < 1e-9 * abs(finite(m, f"final_return_{method}_mean"))
     assert [p.name for p in result.figures] == ["ch4_acrobot.png"]
     assert result.figures[0].stat().st_size > 0
 
@@ -36,10 +45,10 @@ def test_puddle_smoke_metrics_and_figure(tmp_path: Path, dim: int) -> None:
     m = result.metrics
     for method in ("lawer", "cetree"):
         for key in METRICS:
-            assert np.isfinite(m[key.format(method)])
+            finite(m, key.format(method))
         assert f"mujoco_gap_{method}" not in m  # a point mass: no MuJoCo twin
     # |F_i| <= 2 N: the mean squared change of the force per step is at most (2 * 2)^2 * dim
-    assert 0.0 <= m["jerk_cetree"] <= 16.0 * dim
+    assert 0.0 <= finite(m, "jerk_cetree") <= 16.0 * dim
     assert [p.name for p in result.figures] == [f"ch4_puddle{dim}d.png"]
     record = result.records[0]
     actions = np.asarray(record["runs"]["lawer"]["actions"])
@@ -58,8 +67,8 @@ def test_thesis_settings_and_kernel_sizes(name: str, n_s: int, n_a: int) -> None
         check_schema(exp.schema, budget)
     with pytest.raises(ConfigError, match="D_A"):  # one kernel width per action variable
         check_schema(exp.schema, {**paper, "D_A": [2.0] * (n_a + 1)})
+    assert exp.check_config is not None
     with pytest.raises(ConfigError, match="methods must not repeat"):
-        assert exp.check_config is not None
         exp.check_config({**paper, "methods": ["lawer", "lawer"]})
 
 
