@@ -23,7 +23,8 @@
 # methods and several seeds. Run this tutorial as a script
 # (`python tutorials/04_lawer_pendulum.py`) or open it with jupytext.
 # `OCSKILLS_TUTORIAL_FAST=1` learns 2 short cycles with 5 iterations (seconds); the full mode
-# learns 4 cycles of 3 + 3 whole episodes with 40 iterations each (minutes).
+# learns 4 cycles of 3 + 3 whole episodes with 40 iterations each (about 2 minutes on 2 shared
+# cores, most of it CE-Tree's).
 
 # %%
 import os
