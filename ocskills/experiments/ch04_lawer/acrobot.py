@@ -16,16 +16,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ocskills.experiments.ch04_lawer.experiment import comparison_experiment
 from ocskills.experiments.ch04_lawer.figures import curves_and_actions
-from ocskills.experiments.ch04_lawer.learners import (
-    all_method_metrics,
-    check_config,
-    learner_schema,
-    run_methods,
-)
-from ocskills.experiments.framework.experiment import Experiment
+from ocskills.experiments.ch04_lawer.learners import run_methods
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Number, Schema
 from ocskills.learn.value import WrappedAngles
 from ocskills.tasks import make_task
 
@@ -37,11 +31,6 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     return {"metrics": {}, "runs": runs, "dt": task.dt}
 
 
-def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
-    """Per-method statistics over the trials (module docstring)."""
-    return all_method_metrics(records)
-
-
 def make_figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
 ) -> list[Path]:
@@ -51,31 +40,22 @@ def make_figures(
     return [curves_and_actions(records, path, title, "elbow torque [Nm]", False)]
 
 
-SCHEMA: Schema = {
-    **learner_schema(4, 1),
-    "c2": Number(minimum=0.0, maximum=1e3),  # control-cost weight of the reward
-}
-
-_COMMON = {"c2": 0.01, "tau": 2.0, "D": [20.0, 23.6, 10.0, 10.5], "D_A": [2.0],
-           "methods": ["lawer", "cetree"]}
 register(
-    Experiment(
+    comparison_experiment(
         name="ch4-acrobot",
         description="acrobot swing-up: LAWER vs CE-Tree (Fig. 4.2b)",
-        budgets={
-            "smoke": {"trials": 1, **_COMMON, "cycles": 2, "iterations": 3, "n_fixed": 1,
-                      "n_random": 1, "n_steps": 20},
-            "default": {"trials": 3, **_COMMON, "cycles": 6, "iterations": 40, "n_fixed": 5,
-                        "n_random": 5, "n_steps": 100},
-            "paper": {"trials": 10, **_COMMON, "cycles": 30, "iterations": 100, "n_fixed": 25,
+        run_trial=run_trial,
+        make_figures=make_figures,
+        common={"c2": 0.01, "tau": 2.0, "D": [20.0, 23.6, 10.0, 10.5], "D_A": [2.0],
+                "methods": ["lawer", "cetree"]},
+        sizes={
+            "default": {"trials": 3, "cycles": 6, "iterations": 40, "n_fixed": 5, "n_random": 5,
+                        "n_steps": 100},
+            "paper": {"trials": 10, "cycles": 30, "iterations": 100, "n_fixed": 25,
                       "n_random": 25, "n_steps": 100},
         },
-        run_trial=run_trial,
-        aggregate=aggregate,
-        make_figures=make_figures,
-        reference={"wall_time_lawer_s": 17600.0, "wall_time_cetree_s": 201900.0},
+        kernel_sizes=(4, 1),
+        wall_times=(17600.0, 201900.0),
         thesis_location="ch. 4.5.2, Fig. 4.2b; wall times ch. 4.6 (3.2 GHz P4 Xeon)",
-        check_config=check_config,
-        schema=SCHEMA,
     )
 )

@@ -18,16 +18,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
+from ocskills.experiments.ch04_lawer.experiment import comparison_experiment
 from ocskills.experiments.ch04_lawer.figures import curves_and_actions
-from ocskills.experiments.ch04_lawer.learners import (
-    all_method_metrics,
-    check_config,
-    learner_schema,
-    run_methods,
-)
+from ocskills.experiments.ch04_lawer.learners import run_methods
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.experiments.framework.schema import Count
 from ocskills.learn.value import identity
 from ocskills.tasks import make_task
 
@@ -39,11 +35,6 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     task = make_task(name, c2=float(config["c2"]))
     runs = run_methods(task, config, seed, identity)
     return {"metrics": {}, "runs": runs, "dt": task.dt, "dim": task.dim}
-
-
-def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, float]:
-    """Per-method statistics over the trials (module docstring)."""
-    return all_method_metrics(records)
 
 
 def make_figures(
@@ -58,33 +49,24 @@ def make_figures(
 
 def puddle_experiment(dim: int, d: list[float], d_a: list[float]) -> Experiment:
     """The ``ch4-puddle<dim>d`` experiment with the thesis' kernels ``d``, ``d_a``."""
-    schema: Schema = {
-        **learner_schema(2 * dim, dim),
-        "c2": Number(minimum=0.0, maximum=1e3),  # control-cost weight of the reward
-        "dim": Count(dim, dim),  # fixed by the name
-    }
-    common = {"dim": dim, "c2": 0.01, "tau": 2.0, "D": d, "D_A": d_a,
-              "methods": ["lawer", "cetree"]}
-    wall = {2: (13700.0, 134400.0), 3: (24200.0, 212000.0)}[dim]
-    return Experiment(
+    return comparison_experiment(
         name=f"ch4-puddle{dim}d",
         description=f"{dim}-D dynamic puddle world: LAWER vs CE-Tree, force trajectories "
         f"(Fig. 4.3{'a' if dim == 2 else 'b-d'})",
-        budgets={
-            "smoke": {"trials": 1, **common, "cycles": 2, "iterations": 3, "n_fixed": 1,
-                      "n_random": 1, "n_steps": 20},
-            "default": {"trials": 3, **common, "cycles": 8, "iterations": 50, "n_fixed": 5,
-                        "n_random": 5, "n_steps": 50},
-            "paper": {"trials": 10, **common, "cycles": 30, "iterations": 50, "n_fixed": 20,
+        run_trial=run_trial,
+        make_figures=make_figures,
+        common={"dim": dim, "c2": 0.01, "tau": 2.0, "D": d, "D_A": d_a,
+                "methods": ["lawer", "cetree"]},
+        sizes={
+            "default": {"trials": 3, "cycles": 8, "iterations": 50, "n_fixed": 5, "n_random": 5,
+                        "n_steps": 50},
+            "paper": {"trials": 10, "cycles": 30, "iterations": 50, "n_fixed": 20,
                       "n_random": 20, "n_steps": 50},
         },
-        run_trial=run_trial,
-        aggregate=aggregate,
-        make_figures=make_figures,
-        reference={"wall_time_lawer_s": wall[0], "wall_time_cetree_s": wall[1]},
+        kernel_sizes=(2 * dim, dim),
+        wall_times={2: (13700.0, 134400.0), 3: (24200.0, 212000.0)}[dim],
         thesis_location="ch. 4.5.3, Figs. 4.2c, 4.3; wall times ch. 4.6 (3.2 GHz P4 Xeon)",
-        check_config=check_config,
-        schema=schema,
+        extra_schema={"dim": Count(dim, dim)},  # fixed by the name
     )
 
 
