@@ -55,12 +55,24 @@ def test_puddle_smoke_metrics_and_figure(tmp_path: Path, dim: int) -> None:
     assert actions.shape[1] == dim and np.all(np.abs(actions) <= 2.0)
 
 
+#: The thesis' settings (Sec. 4.5.2, 4.5.3): L, D, D_A, episodes per cycle and their length.
+THESIS = {
+    "ch4-acrobot": {"iterations": 100, "D": [20.0, 23.6, 10.0, 10.5], "D_A": [2.0],
+                    "n_fixed": 25, "n_random": 25, "n_steps": 100},
+    "ch4-puddle2d": {"iterations": 50, "D": [10.0, 10.0, 2.5, 2.5], "D_A": [2.5, 2.5],
+                     "n_fixed": 20, "n_random": 20, "n_steps": 50},
+    "ch4-puddle3d": {"iterations": 50, "D": [8.0, 8.0, 8.0, 2.0, 2.0, 2.0],
+                     "D_A": [1.0, 1.0, 1.0], "n_fixed": 20, "n_random": 20, "n_steps": 50},
+}
+
+
 @pytest.mark.parametrize(
     ("name", "n_s", "n_a"), [("ch4-acrobot", 4, 1), ("ch4-puddle2d", 4, 2), ("ch4-puddle3d", 6, 3)]
 )
 def test_thesis_settings_and_kernel_sizes(name: str, n_s: int, n_a: int) -> None:
     exp = get_experiment(name)
     paper = exp.budgets["paper"]
+    assert {k: paper[k] for k in THESIS[name]} == THESIS[name]
     assert len(paper["D"]) == n_s and len(paper["D_A"]) == n_a
     assert exp.schema is not None
     for budget in exp.budgets.values():
