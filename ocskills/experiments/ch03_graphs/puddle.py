@@ -23,22 +23,17 @@ import numpy as np
 
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
+from ocskills.experiments.ch03_graphs.curves import first_reaching, learning_curve
 from ocskills.experiments.ch03_graphs.figures import make_figures
+from ocskills.experiments.ch03_graphs.snapshots import graph_snapshot
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean as _mean
 from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
-from ocskills.learn.graphs import GOAL, AsgConfig, GraphAgent
+from ocskills.learn.graphs import AsgConfig, GraphAgent
 from ocskills.learn.value.prioritized_sweeping import Grid, GridAgent, grid_actions
 from ocskills.tasks import make_task
 from ocskills.tasks.puddle_static import StaticPuddleWorld
-
-
-def _graph_snapshot(agent: GraphAgent) -> dict[str, Any]:
-    g = agent.graph
-    return {"training_time": agent.training_time, "phase": agent.phase,
-            "nodes": g.states.tolist(), "path": g.states[agent.greedy_path()].tolist(),
-            "reaches_goal": agent.greedy_path()[-1] == GOAL}
 
 #: Budget values by content: training times [s] of interaction, grid sizes n (n x n cells).
 SCHEMA: Schema = {
@@ -62,14 +57,15 @@ def check_config(config: Mapping[str, Any]) -> None:
 def _asg_run(task: StaticPuddleWorld, config: Mapping[str, Any], seed: int) -> dict[str, Any]:
     agent = GraphAgent(task, StraightLineController(np.ones(2) * task.max_speed, task.dt),
                        AsgConfig(**config.get("asg", {})), rng=seed)
-    returns, snaps = [], []
+    snaps: list[dict[str, Any]] = []
     snap_times = sorted(float(t) for t in config["snapshot_times"])
-    for t in config["checkpoints"]:
-        agent.train(float(t))
-        returns.append(agent.evaluate()[0])
+
+    def snapshot() -> None:
         while snap_times and agent.training_time >= snap_times[0]:
             snap_times.pop(0)
-            snaps.append(_graph_snapshot(agent))
+            snaps.append(graph_snapshot(agent))
+
+    returns = learning_curve(agent, config["checkpoints"], snapshot)
     return {"returns": returns, "nodes": agent.graph.n_nodes, "snapshots": snaps,
             "exploration_end": agent.exploration_end}
 
@@ -79,11 +75,7 @@ def _ps_run(task: StaticPuddleWorld, n: int, config: Mapping[str, Any], seed: in
     steps = max(1, round((1.0 / n) / (task.max_speed * task.dt)))
     agent = GridAgent(task, Grid(lo, hi, (n, n)), grid_actions(*task.control_bounds),
                       action_steps=steps, rng=seed, **config.get("ps", {}))
-    out = []
-    for t in config["checkpoints"]:
-        agent.train(float(t))
-        out.append(agent.evaluate()[0])
-    return out
+    return learning_curve(agent, config["checkpoints"])
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
@@ -99,9 +91,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         curve = _ps_run(task, int(n), config, seed + int(n))
         rec["ps"][str(n)] = curve
         m[f"final_return_ps{n}"] = float(curve[-1])
-        hit = [t for t, r in zip(rec["checkpoints"], asg["returns"], strict=True)
-               if r >= curve[-1]]
-        m[f"training_time_to_ps{n}_final_asg"] = hit[0] if hit else None
+        m[f"training_time_to_ps{n}_final_asg"] = first_reaching(
+            rec["checkpoints"], asg["returns"], curve[-1])
     return rec
 
 

@@ -36,6 +36,9 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch08_pmp.balance4.experiment",
     "ocskills.experiments.demo.experiment",
     "ocskills.experiments.ch03_graphs.puddle",
+    "ocskills.experiments.ch03_graphs.reward_prediction",
+    "ocskills.experiments.ch03_graphs.arm3",
+    "ocskills.experiments.ch03_graphs.dynamic_puddle",
     "ocskills.experiments.ch04_lawer.pendulum",
 )
 

@@ -342,7 +342,7 @@ class GraphAgent:
         if greedy:
             assert self._real is not None
             return int(self._real.action[i])
-        if self.phase == "refine" and self.rng.random() < self.config.epsilon:
+        if self.phase != "explore" and self.rng.random() < self.config.epsilon:
             out = self.graph.out_edges(i)
             if out:
                 return int(out[self.rng.integers(len(out))])

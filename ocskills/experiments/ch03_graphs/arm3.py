@@ -1,0 +1,173 @@
+"""``ch3-arm3``: adaptive state graphs vs prioritized sweeping on the 3-link arm (Figs. 3.6, 3.7).
+
+Thesis Sec. 3.5.2 on the task ``arm3-reach`` (joint-velocity control, obstacles that block the
+motion, the CoM support-polygon penalty). The graph learner uses straight lines in joint space;
+its goal node ``x^G`` is a configuration whose tip is at the task's goal position, found by
+inverse kinematics (:func:`goal_configuration`). Prioritized sweeping learns on ``n x n x n``
+grids over the joint box with the 26 joint-velocity moves at full speed, each held for about one
+cell width. At every checkpoint of training time the greedy policies' returns are measured.
+
+Metrics: ``final_return_asg_mean``, ``final_return_ps<n>_mean`` (greedy return at the last
+checkpoint, mean over trials), ``nodes_asg`` (final node count, mean) and ``passage_found_asg``
+(mean over trials of 1/0: the graph learner's final greedy trajectory reaches the goal with the
+tip passing the wall through the slot, :func:`through_passage`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ocskills.control.local import StraightLineController
+from ocskills.core.exceptions import ConfigError
+from ocskills.core.types import FloatArray
+from ocskills.experiments.ch03_graphs.curves import learning_curve
+from ocskills.experiments.ch03_graphs.figures import arm3_figures
+from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
+from ocskills.experiments.framework.experiment import Experiment
+from ocskills.experiments.framework.registry import register
+from ocskills.experiments.framework.results import trial_mean
+from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
+from ocskills.learn.graphs import GOAL, AsgConfig, GraphAgent
+from ocskills.learn.value.prioritized_sweeping import Grid, GridAgent, grid_actions
+from ocskills.tasks import make_task
+from ocskills.tasks.arm3_reach import OBSTACLES, Arm3Reach
+
+#: Options of the graph learner in joint space [rad] (the metric is the joint-angle distance).
+ARM_ASG = AsgConfig(theta_min=0.25, successor_steps=8, connect_radius=0.5,
+                    arrival_tolerance=0.02, refine_theta=0.08, resolution_time=200.0)
+
+#: Budget values by content: training times [s] of interaction, grid sizes n (n^3 cells).
+SCHEMA: Schema = {
+    "checkpoints": ListOf(Number(positive=True, maximum=1e6), min_len=1, max_len=100),
+    "grids": ListOf(Count(2, 60), max_len=10),
+}
+
+
+def goal_configuration(task: Arm3Reach, tol: float = 1e-6) -> FloatArray:
+    """A collision-free ``q`` (3,) [rad] with the tip at ``task.goal``, by inverse kinematics.
+
+    Least squares on ``tip(q) - goal`` within the joint box from the 8 starts at 1/3 and 2/3
+    of every joint range; of the solutions (tip error below ``tol`` [m], no collision) the
+    one with the smallest CoM penalty, then the nearest to the start configuration.
+
+    Raises
+    ------
+    ConfigError
+        If no start converges to a collision-free solution.
+    """
+    lo, hi = task.state_bounds
+    goal = np.asarray(task.goal, dtype=np.float64)
+    start = np.asarray(task.start, dtype=np.float64)
+    best: tuple[float, float, FloatArray] | None = None
+    for fr in itertools.product((1 / 3, 2 / 3), repeat=3):
+        q0 = lo + np.asarray(fr) * (hi - lo)
+        q = least_squares(lambda q: task.tip(q) - goal, q0, bounds=(lo, hi)).x
+        if np.linalg.norm(task.tip(q) - goal) > tol or task.in_collision(q):
+            continue
+        key = (task.com_penalty(q), float(np.linalg.norm(q - start)), q)
+        if best is None or key[:2] < best[:2]:
+            best = key
+    if best is None:
+        raise ConfigError(f"no collision-free configuration reaches the goal {task.goal} of "
+                          f"{task.name!r}")
+    return best[2]
+
+
+def through_passage(task: Arm3Reach, trajectory: FloatArray) -> bool:
+    """Whether the trajectory (n, 3) ends in the goal with the tip crossing the slot.
+
+    The slot is the gap between the wall's lower and upper boxes of the task's obstacles (the
+    first two of :data:`~ocskills.tasks.arm3_reach.OBSTACLES`); the tip crosses it if, at each
+    step where it passes the wall's middle ``x``, its height lies inside the gap.
+    """
+    if trajectory.shape[0] == 0 or not task.terminated(trajectory[-1]):
+        return False
+    (x0, x1, _, z_lo), (_, _, z_hi, _) = OBSTACLES[0], OBSTACLES[1]
+    tips = np.array([task.tip(q) for q in trajectory])
+    mid = 0.5 * (x0 + x1)
+    crosses = np.flatnonzero(np.diff(np.sign(tips[:, 0] - mid)) != 0)
+    if crosses.size == 0:
+        return False
+    z = 0.5 * (tips[crosses, 1] + tips[crosses + 1, 1])
+    return bool(np.all((z > z_lo) & (z < z_hi)))
+
+
+def _ps_run(task: Arm3Reach, n: int, config: Mapping[str, Any], seed: int) -> list[float]:
+    lo, hi = task.state_bounds
+    width = float(np.min(hi - lo)) / n
+    steps = max(1, round(width / (task.max_joint_speed * task.dt)))
+    agent = GridAgent(task, Grid(lo, hi, (n, n, n)), grid_actions(*task.control_bounds),
+                      action_steps=steps, rng=seed)
+    return learning_curve(agent, config["checkpoints"])
+
+
+def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
+    """The graph learner and prioritized sweeping per grid size, for one seed."""
+    task = make_task("arm3-reach")
+    ctrl = StraightLineController(np.full(3, task.max_joint_speed), task.dt)
+    agent = GraphAgent(task, ctrl, ARM_ASG, goal=goal_configuration(task), rng=seed)
+    returns = learning_curve(agent, config["checkpoints"])
+    traj = greedy_trajectory(agent)
+    rec: dict[str, Any] = {
+        "checkpoints": [float(t) for t in config["checkpoints"]],
+        "asg": {"returns": returns, "nodes": agent.graph.n_nodes,
+                "trajectory": traj.tolist(),
+                "reaches_goal": agent.greedy_path()[-1] == GOAL},
+        "ps": {}, "metrics": {},
+    }
+    m = rec["metrics"]
+    m["final_return_asg"] = float(returns[-1])
+    m["nodes_asg"] = float(agent.graph.n_nodes)
+    m["passage_found_asg"] = float(through_passage(task, traj))
+    for n in config["grids"]:
+        curve = _ps_run(task, int(n), config, seed + int(n))
+        rec["ps"][str(n)] = curve
+        m[f"final_return_ps{n}"] = float(curve[-1])
+    return rec
+
+
+def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
+    """Means over the trials (see the module docstring)."""
+    out: dict[str, Any] = {
+        "final_return_asg_mean": trial_mean(records, "final_return_asg"),
+        "nodes_asg": trial_mean(records, "nodes_asg"),
+        "passage_found_asg": trial_mean(records, "passage_found_asg"),
+    }
+    for n in config["grids"]:
+        out[f"final_return_ps{n}_mean"] = trial_mean(records, f"final_return_ps{n}")
+    return out
+
+
+def check_config(config: Mapping[str, Any]) -> None:
+    """Checkpoints strictly increasing."""
+    times = [float(t) for t in config["checkpoints"]]
+    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        raise ConfigError(f"checkpoints must increase strictly, got {config['checkpoints']}")
+
+
+register(
+    Experiment(
+        name="ch3-arm3",
+        description="adaptive state graphs vs prioritized sweeping on the 3-link arm",
+        budgets={
+            "smoke": {"trials": 1, "checkpoints": [15, 30], "grids": [5]},
+            "default": {"trials": 2, "checkpoints": [100, 200, 400, 800, 1500],
+                        "grids": [10, 15]},
+            "paper": {"trials": 5,
+                      "checkpoints": [100, 200, 400, 800, 1500, 2500, 4000],
+                      "grids": [10, 15, 20, 25]},
+        },
+        run_trial=run_trial,
+        aggregate=aggregate,
+        make_figures=arm3_figures,
+        check_config=check_config,
+        schema=SCHEMA,
+        reference={"passage_found_asg": 1.0},
+        thesis_location="ch. 3.5.2 (Figs. 3.6, 3.7)",
+    )
+)
