@@ -78,17 +78,17 @@ def goal_configuration(task: Arm3Reach, tol: float = 1e-6) -> FloatArray:
     return best[2]
 
 
-def through_passage(task: Arm3Reach, trajectory: FloatArray) -> bool:
-    """Whether the trajectory (n, 3) ends in the goal with the tip crossing the slot.
+def through_passage(tips: FloatArray, reached: bool) -> bool:
+    """Whether a tip path (n, 2) [m] that ``reached`` the goal passed the wall through the slot.
 
-    The slot is the gap between the wall's lower and upper boxes of the task's obstacles (the
-    first two of :data:`~ocskills.tasks.arm3_reach.OBSTACLES`); the tip crosses it if, at each
-    step where it passes the wall's middle ``x``, its height lies inside the gap.
+    The slot is the gap between the wall's lower and upper boxes (the first two of
+    :data:`~ocskills.tasks.arm3_reach.OBSTACLES`); the tip passes through it if it crosses the
+    wall's middle ``x`` at least once and at every crossing (midpoint of the two steps) its
+    height lies inside the gap.
     """
-    if trajectory.shape[0] == 0 or not task.terminated(trajectory[-1]):
+    if not reached or tips.shape[0] < 2:
         return False
     (x0, x1, _, z_lo), (_, _, z_hi, _) = OBSTACLES[0], OBSTACLES[1]
-    tips = np.array([task.tip(q) for q in trajectory])
     mid = 0.5 * (x0 + x1)
     crosses = np.flatnonzero(np.diff(np.sign(tips[:, 0] - mid)) != 0)
     if crosses.size == 0:
@@ -123,7 +123,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     m = rec["metrics"]
     m["final_return_asg"] = float(returns[-1])
     m["nodes_asg"] = float(agent.graph.n_nodes)
-    m["passage_found_asg"] = float(through_passage(task, traj))
+    tips = np.array([task.tip(q) for q in traj])
+    m["passage_found_asg"] = float(through_passage(tips, task.terminated(traj[-1])))
     for n in config["grids"]:
         curve = _ps_run(task, int(n), config, seed + int(n))
         rec["ps"][str(n)] = curve
@@ -155,7 +156,7 @@ register(
         name="ch3-arm3",
         description="adaptive state graphs vs prioritized sweeping on the 3-link arm",
         budgets={
-            "smoke": {"trials": 1, "checkpoints": [15, 30], "grids": [5]},
+            "smoke": {"trials": 1, "checkpoints": [10, 20], "grids": [4]},
             "default": {"trials": 2, "checkpoints": [100, 200, 400, 800, 1500],
                         "grids": [10, 15]},
             "paper": {"trials": 5,

@@ -1,0 +1,47 @@
+"""``ch3-arm3``: the goal configuration, the passage test, the smoke run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ocskills.experiments import run_experiment
+from ocskills.experiments.ch03_graphs.arm3 import goal_configuration, through_passage
+from ocskills.tasks import make_task
+
+
+def test_goal_configuration_puts_the_tip_on_the_goal_without_collision() -> None:
+    task = make_task("arm3-reach")
+    q = goal_configuration(task)
+    lo, hi = task.state_bounds
+    assert np.all(q >= lo) and np.all(q <= hi)
+    assert np.linalg.norm(task.tip(q) - np.asarray(task.goal)) < 1e-6  # the IK tolerance
+    assert not task.in_collision(q)
+    assert task.terminated(q)
+
+
+def test_passage_means_crossing_the_wall_inside_the_slot() -> None:
+    through = np.array([[0.3, 0.45], [0.55, 0.47], [0.8, 0.45]])
+    over = np.array([[0.3, 1.3], [0.55, 1.35], [0.8, 0.45]])
+    assert through_passage(through, reached=True)
+    assert not through_passage(through, reached=False)
+    assert not through_passage(over, reached=True)  # around the top of the wall
+    assert not through_passage(through[:1], reached=True)
+    assert not through_passage(np.array([[0.3, 0.4], [0.4, 0.5]]), reached=True)  # no crossing
+
+
+def test_ch3_arm3_smoke(tmp_path: Path) -> None:
+    result = run_experiment("ch3-arm3", budget="smoke", executor="serial", out_dir=tmp_path,
+                            progress=False)
+    m = result.metrics
+    assert set(m) == {"final_return_asg_mean", "nodes_asg", "passage_found_asg",
+                      "final_return_ps4_mean"}
+    assert m["passage_found_asg"] in (0.0, 1.0)
+    # 10 s horizon at >= 1 cost per second: every return is at most -1 (the shortest reach
+    # takes longer); holding still costs exactly -10
+    assert m["final_return_asg_mean"] <= -1.0
+    assert m["final_return_ps4_mean"] <= -1.0
+    assert m["nodes_asg"] > 2
+    assert sorted(p.name for p in result.figures) == ["ch3_arm3_curves.png",
+                                                       "ch3_arm3_trajectory.png"]
