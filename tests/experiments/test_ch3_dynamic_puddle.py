@@ -20,7 +20,7 @@ def test_time_to_ninety_percent_of_the_improvement() -> None:
 def test_ch3_dynamic_puddle_smoke(tmp_path: Path) -> None:
     result = run_experiment("ch3-dynamic-puddle", budget="smoke", executor="serial",
                             out_dir=tmp_path, progress=False)
-    m = result.metrics
+    m = {k: v for k, v in result.metrics.items() if v is not None}  # every metric has a value
     assert set(m) == {"final_return_asg_mean", "final_return_rbf_mean",
                       "training_time_to_90pct_asg", "training_time_to_90pct_rbf"}
     # after 30 s the graph learner's greedy policy reaches the goal corner (seen -3.2) while

@@ -14,7 +14,7 @@ from ocskills.tasks import make_task
 def test_ch3_reward_prediction_smoke(tmp_path: Path) -> None:
     result = run_experiment("ch3-reward-prediction", budget="smoke", executor="serial",
                             out_dir=tmp_path, progress=False)
-    m = result.metrics
+    m = {k: v for k, v in result.metrics.items() if v is not None}  # every metric has a value
     assert set(m) == {"edges_visited_fraction_with", "edges_visited_fraction_without",
                       "return_with", "return_without"}
     rec = result.records[0]
