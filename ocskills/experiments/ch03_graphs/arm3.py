@@ -25,7 +25,7 @@ from scipy.optimize import least_squares
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
-from ocskills.experiments.ch03_graphs.curves import learning_curve
+from ocskills.experiments.ch03_graphs.curves import check_checkpoints, learning_curve
 from ocskills.experiments.ch03_graphs.figures import arm3_figures
 from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
 from ocskills.experiments.framework.experiment import Experiment
@@ -144,13 +144,6 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     return out
 
 
-def check_config(config: Mapping[str, Any]) -> None:
-    """Checkpoints strictly increasing."""
-    times = [float(t) for t in config["checkpoints"]]
-    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-        raise ConfigError(f"checkpoints must increase strictly, got {config['checkpoints']}")
-
-
 register(
     Experiment(
         name="ch3-arm3",
@@ -166,7 +159,7 @@ register(
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=arm3_figures,
-        check_config=check_config,
+        check_config=check_checkpoints,
         schema=SCHEMA,
         reference={"passage_found_asg": 1.0},
         thesis_location="ch. 3.5.2 (Figs. 3.6, 3.7)",

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol
+
+from ocskills.core.exceptions import ConfigError
 
 
 class Learner(Protocol):
@@ -44,3 +46,16 @@ def first_reaching(
     """The first checkpoint whose return is at least ``threshold`` (``None`` if none is)."""
     hit = [float(t) for t, r in zip(checkpoints, returns, strict=True) if r >= threshold]
     return hit[0] if hit else None
+
+
+def check_checkpoints(config: Mapping[str, Any]) -> None:
+    """Refuse the budget's ``checkpoints`` [s] unless they increase strictly.
+
+    Raises
+    ------
+    ConfigError
+        Naming the checkpoints.
+    """
+    times = [float(t) for t in config["checkpoints"]]
+    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        raise ConfigError(f"checkpoints must increase strictly, got {config['checkpoints']}")

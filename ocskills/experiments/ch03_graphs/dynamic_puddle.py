@@ -22,8 +22,11 @@ from typing import Any
 import numpy as np
 
 from ocskills.control.local import BangBangController
-from ocskills.experiments.ch03_graphs.arm3 import check_config
-from ocskills.experiments.ch03_graphs.curves import first_reaching, learning_curve
+from ocskills.experiments.ch03_graphs.curves import (
+    check_checkpoints,
+    first_reaching,
+    learning_curve,
+)
 from ocskills.experiments.ch03_graphs.figures import dynamic_puddle_figures
 from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
 from ocskills.experiments.framework.experiment import Experiment
@@ -105,7 +108,7 @@ register(
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=dynamic_puddle_figures,
-        check_config=check_config,
+        check_config=check_checkpoints,
         schema=SCHEMA,
         thesis_location="ch. 3.5.3 (Fig. 3.8)",
     )

@@ -35,11 +35,19 @@ def make_figures(
         ax.set_title(f"t = {snap['training_time']:.0f} s, {len(nodes)} nodes ({snap['phase']})",
                      fontsize=9)
     paths = [save_figure(fig, out_dir / "ch3_puddle_graph.png")]
-    curves = {"ASG": [r["asg"]["returns"] for r in records]}
-    curves.update({f"PS {n}x{n}": [r["ps"][n] for r in records] for n in records[0]["ps"]})
-    paths.append(learning_curves(records[0]["checkpoints"], curves,
-                                 out_dir / "ch3_puddle_curves.png"))
+    paths.append(asg_vs_ps_curves(records, "x{n}", out_dir / "ch3_puddle_curves.png"))
     return paths
+
+
+def asg_vs_ps_curves(records: Sequence[Mapping[str, Any]], cells: str, path: Path) -> Path:
+    """Learning curves of the graph learner and of PS per grid size ``n`` ("PS n" + ``cells``).
+
+    ``cells`` may name ``{n}`` again, e.g. ``"x{n}"`` for ``n x n`` grids.
+    """
+    curves = {"ASG": [r["asg"]["returns"] for r in records]}
+    curves.update({f"PS {n}" + cells.format(n=n): [r["ps"][n] for r in records]
+                   for n in records[0]["ps"]})
+    return learning_curves(records[0]["checkpoints"], curves, path)
 
 
 def draw_puddles(ax: Axes, task_name: str) -> None:
@@ -121,10 +129,7 @@ def arm3_figures(
     ax.set_xlim(-1.0, 1.5)
     ax.set_ylim(-0.2, 1.6)
     paths = [save_figure(fig, out_dir / "ch3_arm3_trajectory.png")]
-    curves = {"ASG": [r["asg"]["returns"] for r in records]}
-    curves.update({f"PS {n}^3": [r["ps"][n] for r in records] for n in records[0]["ps"]})
-    paths.append(learning_curves(records[0]["checkpoints"], curves,
-                                 out_dir / "ch3_arm3_curves.png"))
+    paths.append(asg_vs_ps_curves(records, "^3", out_dir / "ch3_arm3_curves.png"))
     return paths
 
 

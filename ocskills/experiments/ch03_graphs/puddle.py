@@ -23,7 +23,11 @@ import numpy as np
 
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
-from ocskills.experiments.ch03_graphs.curves import first_reaching, learning_curve
+from ocskills.experiments.ch03_graphs.curves import (
+    check_checkpoints,
+    first_reaching,
+    learning_curve,
+)
 from ocskills.experiments.ch03_graphs.figures import make_figures
 from ocskills.experiments.ch03_graphs.snapshots import graph_snapshot
 from ocskills.experiments.framework.experiment import Experiment
@@ -45,9 +49,8 @@ SCHEMA: Schema = {
 
 def check_config(config: Mapping[str, Any]) -> None:
     """Checkpoints strictly increasing; every snapshot within the training time."""
+    check_checkpoints(config)
     times = [float(t) for t in config["checkpoints"]]
-    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-        raise ConfigError(f"checkpoints must increase strictly, got {config['checkpoints']}")
     late = [t for t in config["snapshot_times"] if float(t) > times[-1]]
     if late:
         raise ConfigError(f"snapshot_times must not exceed the last checkpoint {times[-1]:g} s, "
