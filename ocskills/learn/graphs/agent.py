@@ -59,7 +59,16 @@ class Episode(NamedTuple):
     training_time: float
 
 
-def _state_check(task: EpisodicTask, name: str, x: FloatArray) -> FloatArray:
+def state_check(task: EpisodicTask, name: str, x: FloatArray) -> FloatArray:
+    """``x`` as a finite (n_x,) state inside the task's bounds and outside its obstacles.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, BoundsError
+        For a state of the wrong shape, not finite or outside the state bounds.
+    ConfigError
+        For a state inside an obstacle (the task's ``in_collision``, if it has one).
+    """
     lo, hi = task.state_bounds
     xv = check_in_bounds(name, check_array(name, x, (task.n_x,)), lo, hi)
     in_collision = getattr(task, "in_collision", None)
@@ -126,8 +135,8 @@ class GraphAgent:
             raise ConfigError(f"controller dt {controller.dt} differs from task dt {task.dt}")
         self.rng = make_rng(rng)
         x_s = task.initial_state(self.rng) if start is None else start
-        self.start = _state_check(task, "start", x_s)
-        self.goal = _state_check(task, "goal", default_goal(task) if goal is None else goal)
+        self.start = state_check(task, "start", x_s)
+        self.goal = state_check(task, "goal", default_goal(task) if goal is None else goal)
         self.graph = StateGraph(self.start, self.goal, scale)
         self.queue = ExplorationQueue()
         self.visited_nodes: set[int] = set()

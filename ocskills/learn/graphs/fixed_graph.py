@@ -21,9 +21,9 @@ import numpy as np
 
 from ocskills.control.local.local_plan import LocalController
 from ocskills.core.seeding import SeedLike
-from ocskills.core.shapes import check_array, check_in_bounds
+from ocskills.core.shapes import check_array
 from ocskills.core.types import BoolArray, FloatArray, IntArray
-from ocskills.learn.graphs.agent import GraphAgent
+from ocskills.learn.graphs.agent import GraphAgent, state_check
 from ocskills.learn.graphs.config import AsgConfig
 from ocskills.learn.graphs.environment import execute_controls
 from ocskills.learn.graphs.state_graph import GOAL, START
@@ -42,7 +42,8 @@ class FixedGraphAgent(GraphAgent):
     task, controller, config, start, goal, scale, rng
         As for :class:`~ocskills.learn.graphs.agent.GraphAgent`.
     nodes : array_like, shape (n_nodes, n_x)
-        The sample states, each a finite state inside the task's state bounds.
+        The sample states, each a finite state inside the task's state bounds and outside its
+        obstacles.
 
     Raises
     ------
@@ -67,18 +68,13 @@ class FixedGraphAgent(GraphAgent):
         self.queue.items.clear()
         self.phase = FIXED_PHASE
         for k, x in enumerate(xs):
-            self._add_node(_node_check(task, k, x))
+            self._add_node(state_check(task, f"nodes[{k}]", x))
 
     @property
     def visited_fraction(self) -> float:
         """Fraction of the live edges traversed at least once."""
         live = self.graph.live_edges()
         return float(np.mean(self.graph.visited[live])) if live.size else 0.0
-
-
-def _node_check(task: EpisodicTask, k: int, x: FloatArray) -> FloatArray:
-    lo, hi = task.state_bounds
-    return check_in_bounds(f"nodes[{k}]", x, lo, hi)
 
 
 class EdgeOutcomes(NamedTuple):
