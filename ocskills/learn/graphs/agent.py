@@ -9,7 +9,8 @@ executes its control law and inserts the reached state as a new node, connected 
 controllers to its neighbors. A traversal replaces an edge's prediction by the experienced
 reward, or deletes the edge if it does not arrive. Values are re-planned whenever nodes, edges or
 an unpredicted reward arrive. The phase ends when no candidate scores above the best known path;
-then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2).
+then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2). If failed traversals
+delete the last path to the goal during refinement, the agent explores again.
 """
 
 from __future__ import annotations
@@ -394,6 +395,10 @@ class GraphAgent:
 
     # -- phases ------------------------------------------------------------------------------
     def _update_phase(self) -> None:
+        if self.phase == "refine" and not np.isfinite(self.best_path_value):
+            # failed traversals deleted the last path to the goal: explore again
+            self.phase, self._dirty = "explore", True
+            return
         if self.phase != "explore":
             return
         best = self.best_path_value

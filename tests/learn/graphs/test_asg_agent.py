@@ -126,3 +126,15 @@ def test_without_prediction_unvisited_edges_keep_the_controller_estimate() -> No
     live = h.live_edges()
     unvisited = live[~h.visited[live]]
     assert np.any(np.abs(h.reward[unvisited] + h.time[unvisited]) > 1e-6)  # some were updated
+
+
+def test_losing_the_last_path_during_refinement_returns_to_exploration() -> None:
+    # seed 0; a refining agent without any path to the goal (as after failed traversals
+    # deleted its last one) explores again instead of stalling at the start
+    task = make_task("puddle-static", puddles=())
+    agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt), AsgConfig(), rng=0)
+    agent.phase = "refine"
+    assert not np.isfinite(agent.best_path_value)
+    agent.train(5.0)
+    assert agent.training_time >= 5.0
+    assert agent.graph.n_nodes > 2
