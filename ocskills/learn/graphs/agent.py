@@ -9,7 +9,8 @@ executes its control law and inserts the reached state as a new node, connected 
 controllers to its neighbors. A traversal replaces an edge's prediction by the experienced
 reward, or deletes the edge if it does not arrive. Values are re-planned whenever nodes, edges or
 an unpredicted reward arrive. The phase ends when no candidate scores above the best known path;
-then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2).
+then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2). If failed traversals
+delete the last path to the goal during refinement, the agent explores again.
 """
 
 from __future__ import annotations
@@ -59,7 +60,16 @@ class Episode(NamedTuple):
     training_time: float
 
 
-def _state_check(task: EpisodicTask, name: str, x: FloatArray) -> FloatArray:
+def state_check(task: EpisodicTask, name: str, x: FloatArray) -> FloatArray:
+    """``x`` as a finite (n_x,) state inside the task's bounds and outside its obstacles.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, BoundsError
+        For a state of the wrong shape, not finite or outside the state bounds.
+    ConfigError
+        For a state inside an obstacle (the task's ``in_collision``, if it has one).
+    """
     lo, hi = task.state_bounds
     xv = check_in_bounds(name, check_array(name, x, (task.n_x,)), lo, hi)
     in_collision = getattr(task, "in_collision", None)
@@ -126,8 +136,8 @@ class GraphAgent:
             raise ConfigError(f"controller dt {controller.dt} differs from task dt {task.dt}")
         self.rng = make_rng(rng)
         x_s = task.initial_state(self.rng) if start is None else start
-        self.start = _state_check(task, "start", x_s)
-        self.goal = _state_check(task, "goal", default_goal(task) if goal is None else goal)
+        self.start = state_check(task, "start", x_s)
+        self.goal = state_check(task, "goal", default_goal(task) if goal is None else goal)
         self.graph = StateGraph(self.start, self.goal, scale)
         self.queue = ExplorationQueue()
         self.visited_nodes: set[int] = set()
@@ -342,7 +352,7 @@ class GraphAgent:
         if greedy:
             assert self._real is not None
             return int(self._real.action[i])
-        if self.phase == "refine" and self.rng.random() < self.config.epsilon:
+        if self.phase != "explore" and self.rng.random() < self.config.epsilon:
             out = self.graph.out_edges(i)
             if out:
                 return int(out[self.rng.integers(len(out))])
@@ -385,6 +395,10 @@ class GraphAgent:
 
     # -- phases ------------------------------------------------------------------------------
     def _update_phase(self) -> None:
+        if self.phase == "refine" and not np.isfinite(self.best_path_value):
+            # failed traversals deleted the last path to the goal: explore again
+            self.phase, self._dirty = "explore", True
+            return
         if self.phase != "explore":
             return
         best = self.best_path_value
