@@ -84,7 +84,8 @@ def test_swingup_executed_in_mujoco(swingup: Swingup) -> None:
     n = X.shape[1] // 2
     assert np.all(np.abs(_wrap(X[-1, :n])) < 0.02) and np.all(np.abs(X[-1, n:]) < 0.05)
     mujoco_cost = cost.total(X, U)
-    assert abs(mujoco_cost - plan.cost) < 0.02 * plan.cost  # within 2 % of the prediction
+    # MuJoCo's Euler step is the model's semi-implicit Euler map: the costs agree to round-off
+    assert abs(mujoco_cost - plan.cost) < 1e-9 * plan.cost
 
 
 def test_feedback_rejects_a_perturbed_start_in_mujoco(swingup: Swingup) -> None:
@@ -118,7 +119,7 @@ def test_swingup_with_a_non_quadratic_casadi_cost() -> None:
     assert abs(_wrap(plan.x[-1, :1])[0]) < 0.02 and abs(plan.x[-1, 1]) < 0.05  # upright
     X, U, n_clamped = _run_mujoco("pendulum", plan, x0)
     assert n_clamped == 0
-    assert abs(cost.total(X, U) - plan.cost) < 0.02 * plan.cost  # within 2 % in MuJoCo
+    assert abs(cost.total(X, U) - plan.cost) < 1e-9 * plan.cost  # the same map: round-off
 
 
 def test_balancer4_push_recovery_in_mujoco() -> None:
@@ -155,7 +156,7 @@ def test_balancer4_push_recovery_in_mujoco() -> None:
     low, high = np.array([-0.8, -0.05, -2.0, -0.6]), np.array([0.8, 2.5, 0.1, 3.0])
     assert np.all(Xa[:, :4] >= low) and np.all(Xa[:, :4] <= high)  # never falls (Table 8.6)
     assert np.all(np.abs(Xa[-1]) < 0.01)  # back upright at rest, 0.01 rad and rad/s
-    assert abs(cost.total(Xa, Ua) - plan.cost) < 0.02 * plan.cost  # within 2 %
+    assert abs(cost.total(Xa, Ua) - plan.cost) < 1e-9 * plan.cost  # the same map: round-off
 
 
 def _rollout(dyn: Dynamics, x0: np.ndarray, U: np.ndarray) -> np.ndarray:

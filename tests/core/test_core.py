@@ -90,7 +90,11 @@ def test_bounds_checks() -> None:
 
 
 def test_seeding_is_reproducible_and_independent() -> None:
-    assert spawn_seeds(3, 4) == spawn_seeds(3, 4)
+    # trial i's seed is the first word of the i-th child of SeedSequence(root): derived here
+    # independently, so a changed derivation (another child, another word) fails
+    children = np.random.SeedSequence(3).spawn(4)
+    assert spawn_seeds(3, 4) == [int(c.generate_state(1, dtype=np.uint32)[0]) for c in children]
+    assert spawn_seeds(3, 4) != spawn_seeds(4, 4)  # the root seed matters
     assert spawn_seeds(3, 6)[:4] == spawn_seeds(3, 4)  # trial i's seed does not depend on n
     assert len(set(spawn_seeds(3, 100))) == 100
     a = make_rng(5).normal(size=3)

@@ -19,5 +19,6 @@ def test_double_pendulum_swingup_in_mujoco(planner: str) -> None:
     final = report.mujoco.states[-1]
     assert np.max(np.abs(final)) < 0.01  # upright at rest: 0.01 rad and rad/s
     assert report.applied_violation == 0.0 and report.commanded_violation == 0.0
-    assert report.mujoco_cost == pytest.approx(report.model_cost, rel=0.02)  # within 2 %
+    # the model and MuJoCo integrate the same map: the costs agree to round-off
+    assert report.mujoco_cost == pytest.approx(report.model_cost, rel=1e-9)
     assert np.max(np.abs(report.mujoco.controls)) > 9.9  # the 10 Nm limit is used

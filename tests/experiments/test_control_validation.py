@@ -22,7 +22,7 @@ def test_control_validation_smoke(tmp_path: Path) -> None:
         assert m[f"{tag}_converged"] == 1.0, tag
         assert m[f"{tag}_fallen"] == 0.0, tag
         assert m[f"{tag}_final_state_err"] < 0.05, tag  # upright at rest: 0.05 rad, rad/s
-        assert m[f"{tag}_cost_gap"] < 0.02, tag  # MuJoCo within 2 % of the model
+        assert m[f"{tag}_cost_gap"] < 1e-9, tag  # the same map in MuJoCo: round-off
     assert m["swingup_mujoco_cost"] == m["pendulum-swingup_ilqg_mujoco_cost"]
     names = sorted(p.name for p in result.figures)
     assert names == ["control_validation_convergence.png", "control_validation_trajectories.png"]

@@ -115,6 +115,7 @@ def test_desired_trajectory_grid_and_shapes() -> None:
 def test_vector_round_trip_positions_and_durations() -> None:
     rng = np.random.default_rng(6)
     times, points = _random_viapoints(rng, m=5, n_dof=2)
+    times = times + 0.4  # a primitive that starts at t_0 = 0.4 s keeps its start time
     prim = SplinePrimitive(times, points, fix_start=True, fix_end=True, learn_durations=True,
                            position_lower=-5.0, position_upper=5.0,
                            duration_lower=0.01, duration_upper=1.0)
@@ -130,6 +131,7 @@ def test_vector_round_trip_positions_and_durations() -> None:
     w_new = rng.uniform(lo, np.minimum(hi, 1.0))
     moved = prim.from_vector(w_new)
     np.testing.assert_array_equal(moved.points[[0, -1]], points[[0, -1]])
+    assert moved.times[0] == 0.4
     np.testing.assert_allclose(moved.to_vector(), w_new, atol=1e-14)
     y, _, _ = moved.evaluate(moved.times)
     np.testing.assert_allclose(y, moved.points, atol=1e-12)  # still interpolates; 1e-12

@@ -92,6 +92,18 @@ def test_coefficients_for_given_synergies() -> None:
     signed = M @ np.random.default_rng(5).normal(size=(K, 50))
     c = synergy_coefficients(M, signed, nonnegative=False)
     np.testing.assert_allclose(M @ c, signed, atol=1e-10)  # least squares, exact data
+    # data outside the cone of M: the constrained optimum differs from clipped least squares,
+    # checked against an independent bounded least-squares solver (scipy's lsq_linear)
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(6)
+    outside = np.abs(rng.normal(size=(M.shape[0], 20)))
+    c_nn = synergy_coefficients(M, outside)
+    ref = np.stack([lsq_linear(M, outside[:, j], bounds=(0.0, np.inf), tol=1e-12).x
+                    for j in range(20)], axis=1)
+    np.testing.assert_allclose(c_nn, ref, atol=1e-8)  # two solvers of one convex problem
+    clipped = np.clip(np.linalg.lstsq(M, outside, rcond=None)[0], 0.0, None)
+    assert np.any(c_nn == 0.0) and np.max(np.abs(clipped - c_nn)) > 1e-3
 
 
 def test_synthesize_and_vaf() -> None:

@@ -58,6 +58,12 @@ def test_vector_round_trip_bounds_and_policy() -> None:
     assert isinstance(prim, Policy)
     np.testing.assert_array_equal(prim.act(np.zeros(5), 3), prim.activation()[3])
     np.testing.assert_array_equal(prim.act(np.zeros(5), N + 4), np.zeros(D))  # past the episode
+    # a synergy still active in the last sample: past the episode the primitive is silent
+    # (not holding that last sample)
+    late = SynergyPrimitive(W, np.array([1.0, 1.0, 1.0]), np.array([0.0, 5.0, N - 3.0]), N)
+    assert np.all(late.activation()[-1] > 0.0)
+    np.testing.assert_array_equal(late.act(np.zeros(5), N), np.zeros(D))
+    np.testing.assert_array_equal(late.act(np.zeros(5), N + 4), np.zeros(D))
 
 
 def test_bad_inputs_raise_package_errors() -> None:

@@ -77,6 +77,13 @@ def test_balance2_extrinsic_cost_of_ch10() -> None:
     assert fall.cost == pytest.approx(2000 * (t_fall - 5) ** 2, rel=1e-12)
     calm = rollout(make_task("balance2-push", push=0.0), np.full((500, 2), 0.0), noise=False)
     assert not calm.trajectory.terminated and calm.cost == 0.0
+    # non-zero torques: the control term 0.01 sum |a|^2 of ch. 10.5.1 counts (here it is all of
+    # the cost as long as the robot stands), checked against a hand sum
+    torques = np.tile([0.3, -0.4], (10, 1))  # |a|^2 = 0.25 per step
+    pushed = rollout(make_task("balance2-push", push=0.0, duration=0.1), torques, noise=False)
+    assert not pushed.trajectory.terminated
+    assert pushed.cost == pytest.approx(0.01 * 0.25 * 10, rel=1e-12)
+    assert pushed.cost == pytest.approx(balance2_reward_cost(pushed.trajectory, 0.1), rel=1e-12)
     penalised = make_task("balance2-push", push=25.0, fall_penalty=10000.0)
     assert rollout(penalised, np.zeros((500, 2)), noise=False).cost == pytest.approx(
         fall.cost + 10000.0)

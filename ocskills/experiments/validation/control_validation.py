@@ -48,6 +48,11 @@ from ocskills.sim.twin import MujocoTwin
 PLANNERS = ("ilqg", "aico")
 
 
+def _or_nan(value: float | None) -> float:
+    """A metric that was not measured is NaN (stored as null), never a passing 0."""
+    return float("nan") if value is None else float(value)
+
+
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
 
@@ -96,10 +101,10 @@ def _execution_record(tag: str, problem: ControlProblem, plan: Plan,
     n = problem.spec.n_joints
     final = report.mujoco.states[-1]
     metrics = {
-        f"{tag}_predicted_cost": float(report.predicted_cost or 0.0),
+        f"{tag}_predicted_cost": _or_nan(report.predicted_cost),
         f"{tag}_model_cost": report.model_cost,
-        f"{tag}_mujoco_cost": float(report.mujoco_cost or 0.0),
-        f"{tag}_cost_gap": float(report.cost_gap or 0.0),
+        f"{tag}_mujoco_cost": _or_nan(report.mujoco_cost),
+        f"{tag}_cost_gap": _or_nan(report.cost_gap),
         f"{tag}_final_state_err": float(np.max(np.abs(np.r_[_wrap(final[:n]), final[n:]]))),
         f"{tag}_fallen": float(fallen(report.mujoco.states, problem)),
         f"{tag}_iterations": float(plan.iterations),
