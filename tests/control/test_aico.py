@@ -363,11 +363,13 @@ class CrossCost(QuadraticCost):
 
 def test_bad_inputs_raise_package_errors() -> None:
     dyn, cost, x0 = lq_problem(8, False, T=5)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x0 must have shape \(4,\), got shape \(3,\)"):
         aico(dyn, cost, np.zeros(3))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"init states X must have shape \(6, 4\), got shape \(3, 4\)"):
         aico(dyn, cost, x0, X_init=np.zeros((3, 4)))
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"control bounds: lower bound 1 > upper bound 0 at index 0; each"):
         aico(dyn, cost, x0, u_low=[1.0, 0.0], u_high=[0.0, 1.0])
     with pytest.raises(ConfigError, match="eta"):
         aico(dyn, cost, x0, eta=0.0)
@@ -408,7 +410,8 @@ def test_diverging_iteration_raises() -> None:
     """Strongly unstable system with prohibitively expensive control: states explode."""
     dyn = LinearDynamics(5.0 * np.eye(2), np.array([[1.0], [0.0]]))
     cost = QuadraticCost(1e-12 * np.eye(2), 1e12 * np.eye(1), 30)
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"AICO iteration diverged: the simulated state at step 15 is"):
         aico(dyn, cost, np.ones(2))
 
 
@@ -421,7 +424,8 @@ class NanDynamics(LinearDynamics):
 def test_nan_dynamics_raise_divergence() -> None:
     dyn = NanDynamics(np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.0], [0.1]]))
     cost = QuadraticCost(np.eye(2), 1e-3 * np.eye(1), 10, x_ref=np.array([5.0, 0.0]))
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"AICO iteration diverged: the simulated state at step 1 is"):
         aico(dyn, cost, np.zeros(2), simulate="nonlinear")
 
 

@@ -197,7 +197,8 @@ def test_guard_recovers_a_diverging_iteration() -> None:
     """Plain AICO overshoots into the NaN region (|x| > 2); the guard's damped sweeps do not."""
     dyn = NanDynamics(np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.0], [0.1]]))
     cost = QuadraticCost(np.eye(2), 1e-3 * np.eye(1), 10, x_ref=np.array([5.0, 0.0]))
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"AICO iteration diverged: the simulated state at step 1 is"):
         aico(dyn, cost, np.zeros(2), simulate="nonlinear")
     plan = aico(dyn, cost, np.zeros(2), simulate="nonlinear", guard="on_failure")
     g = plan.info.guard

@@ -90,11 +90,13 @@ def test_indefinite_hessian_reported_not_raised() -> None:
 
 def test_bad_inputs() -> None:
     H = np.eye(2)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"box_qp: lower bound 1 > upper bound 0 at index 0; each lower bound"):
         box_qp(H, np.zeros(2), [1.0, 0.0], [0.0, 1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"g must have shape \(3,\), got shape \(2,\)"):
         box_qp(np.eye(3), np.zeros(2), [0.0, 0.0], [1.0, 1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"lower must have shape \(2,\), got shape \(3,\)"):
         box_qp(H, np.zeros(2), [0.0, 0.0, 0.0], [1.0, 1.0, 1.0])
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"g must be finite \(no NaN or inf\), found non-finite entries at"):
         box_qp(H, [np.nan, 0.0], [0.0, 0.0], [1.0, 1.0])

@@ -282,5 +282,6 @@ def test_sum_cost_adds_values_and_models() -> None:
         SumCost()
     with pytest.raises(ConfigError, match="not a TrajectoryCost"):
         SumCost(a, object())  # type: ignore[arg-type]
-    with pytest.raises(ShapeError):  # n_x mismatch between terms
+    with pytest.raises(ShapeError,
+                       match=r"X must have shape \(7, 3\), got"):  # n_x mismatch between terms
         SumCost(a, QuadraticCost(np.eye(3), [[0.1]], T)).quadratize(X, U)

@@ -109,9 +109,9 @@ def test_plan_is_executed_with_its_prediction(pendulum: Pendulum) -> None:
     batch = execute_batch(plan, dyn, cost, seeds=[0], twin=twin)
     assert batch.predicted_cost == plan.cost
     assert batch.model_costs[0] == pytest.approx(plan.cost, rel=1e-12)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"the plan has 150 steps but the"):
         execute(plan, dyn, QuadraticCost(Q, R, T - 1))  # horizons differ
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"the plan has 150 steps but the"):
         execute_batch(plan, dyn, QuadraticCost(Q, R, T - 1), seeds=[0])
 
 
@@ -167,27 +167,30 @@ def test_bad_inputs(pendulum: Pendulum) -> None:
     _, dyn, twin = pendulum
     cost = QuadraticCost(Q, R, 10)
     pol = _lqr_policy(dyn)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x0 must have shape \(2,\), got shape \(3,\)"):
         execute(pol, dyn, cost, [0.1, 0.0, 0.0])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"x0 is required unless a Plan is executed"):
         execute(pol, dyn, cost)  # no x0
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"policy must have act\(x, t\), got object"):
         execute(object(), dyn, cost, [0.1, 0.0])  # type: ignore[arg-type]
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"noise_std must be >= 0, got \[-1\.\]"):
         execute(pol, dyn, cost, [0.1, 0.0], noise_std=-1.0)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"control: lower bound 1 > upper bound -1 at index 0; each lower"):
         execute(pol, dyn, cost, [0.1, 0.0], u_low=1.0, u_high=-1.0)
     with pytest.raises(ConfigError):
         execute(pol, dyn, cost, [0.1, 0.0], twin=MujocoTwin.from_spec(robot_spec("pendulum"),
                                                                       0.003))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"twin must be a MujocoTwin or a simulator with reset\(x\) and"):
         execute(pol, dyn, cost, [0.1, 0.0], twin="mujoco")  # type: ignore[arg-type]
 
     class _Wrong:
         def act(self, x: np.ndarray, t: int) -> np.ndarray:
             return np.zeros(2)
 
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"policy output at step 0 must have shape \(1,\), got shape \(2,\)"):
         execute(_Wrong(), dyn, cost, [0.1, 0.0], twin=twin)
 
 
@@ -219,9 +222,11 @@ def test_batched_execution_equals_single_executions(pendulum: Pendulum) -> None:
                            u_high=5.0, noise_std=0.2)
     assert looped.model_states.shape == (2, 61, 2) and looped.mujoco_costs is not None
     np.testing.assert_allclose(looped.mujoco_costs, looped.model_costs, rtol=1e-8)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"seeds must be a non-empty sequence of non-negative ints, got \[\]"):
         execute_batch(pol, dyn, cost, [0.3, 0.0], seeds=[])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"seeds must be a non-empty sequence of non-negative ints, got"):
         execute_batch(pol, dyn, cost, [0.3, 0.0], seeds=[-1])
 
 
@@ -239,8 +244,10 @@ class _Exploding:
 
 def test_diverging_model_raises_divergence_error(pendulum: Pendulum) -> None:
     _, dyn, _ = pendulum
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"execution on the model produced a non-finite state at step 3"):
         execute(_lqr_policy(dyn), _Exploding(), QuadraticCost(Q, R, 20), [0.1, 0.0])
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"batched execution produced a non-finite state at step 3"):
         execute_batch(_lqr_policy(dyn), _Exploding(), QuadraticCost(Q, R, 20), [0.1, 0.0],
                       seeds=[0, 1])

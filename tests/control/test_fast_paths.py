@@ -191,10 +191,12 @@ def test_non_finite_results_are_decided_by_the_protocol() -> None:
     """The fast paths fall back to ``step`` / ``jacobians``, which raise DivergenceError."""
     dyn = OdeDynamics(lambda x, u: x**2 + u, 1, 1, 1.0, "euler", name="blowup")
     U = np.zeros((20, 1))
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"dynamics step produced non-finite states from finite inputs"):
         rollout_open_loop(dyn, np.array([2.0]), U)
     X = np.array([[1e300]] * 21)  # finite states whose step overflows
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"dynamics step produced non-finite states from finite inputs"):
         linearize_trajectory(dyn, X, U)
 
 
@@ -298,7 +300,8 @@ def test_backward_messages_singular_system_raises_solver_error() -> None:
     Q_bar = np.array([[[1.0, 0.0], [0.0, 0.0]]])
     R = np.zeros((2, n, n))
     R[1] = np.array([[-1.0, 0.0], [0.0, 0.0]])  # I + Q_bar V_bar singular
-    with pytest.raises(SolverError):
+    with pytest.raises(SolverError,
+                       match=r"AICO: I \+ Q_bar V_bar \(backward message\) is singular"):
         gm.backward_messages(np.zeros((2, n)), R, np.eye(n)[None], np.zeros((1, n)), Q_bar)
 
 

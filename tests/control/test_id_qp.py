@@ -173,19 +173,22 @@ def test_problem_is_an_inspectable_qpsolvers_problem() -> None:
 
 def test_infeasible_bounds_carry_the_problem() -> None:
     M, n, z = np.eye(2), np.zeros(2), np.ones(2)
-    with pytest.raises(InfeasibleIdQpError) as info:
+    with pytest.raises(InfeasibleIdQpError,
+                       match=r"inverse-dynamics QP is infeasible: torque: lower bound 2") as info:
         build_id_qp(M, n, z, None, [-1.0, 2.0], [1.0, 1.0])
     err = info.value
     assert isinstance(err, BoundsError) and isinstance(err, SolverError)
     assert isinstance(err.problem, IdQpProblem) and err.cause == "infeasible_bounds"
     assert err.problem.lb is not None and err.problem.lb[1] == 2.0
     assert "index 1" in str(err)
-    with pytest.raises(InfeasibleIdQpError):
+    with pytest.raises(InfeasibleIdQpError,
+                       match=r"inverse-dynamics QP is infeasible: torque bounds must not be NaN"):
         build_id_qp(M, n, z, None, [np.nan, -1.0], 1.0)
     # a problem edited after building is checked again before solving
     problem = build_id_qp(M, n, z, None, -1.0, 1.0)
     problem.ub = np.array([1.0, -3.0])
-    with pytest.raises(InfeasibleIdQpError) as info2:
+    with pytest.raises(InfeasibleIdQpError,
+                       match=r"inverse-dynamics QP is infeasible: torque: lower bound") as info2:
         solve_id_qp(problem)
     assert info2.value.problem is problem
 
@@ -200,22 +203,23 @@ def test_solver_failures_raise_package_errors() -> None:
         solve_id_qp(problem, eps_abs=-1.0)  # OSQP rejects the settings (OSQPException)
     assert info2.value.cause == "solver_exception" and info2.value.problem is problem
     assert info2.value.__cause__ is not None
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown QP solver"):
         solve_id_qp(problem, solver="no_such_solver")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"solve_id_qp needs an IdQpProblem from build_id_qp, got Problem"):
         solve_id_qp(qpsolvers.Problem(np.eye(2), np.zeros(2)))  # type: ignore[arg-type]
 
 
 def test_bad_inputs() -> None:
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"n must have shape \(2,\), got shape \(3,\)"):
         build_id_qp(np.eye(2), np.zeros(3), np.zeros(2), None, -1.0, 1.0)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"S must have shape \(2, any\), got shape \(3, 3\)"):
         build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), np.eye(3), -1.0, 1.0)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"u_min must have shape \(2,\), got shape \(3,\)"):
         build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), None, [-1.0, -1.0, -1.0], 1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"mass matrix M must be positive definite"):
         build_id_qp(-np.eye(2), np.zeros(2), np.zeros(2), None, -1.0, 1.0)  # not PD
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"mass matrix M must be symmetric"):
         build_id_qp(np.array([[1.0, 0.5], [0.0, 1.0]]), np.zeros(2), np.zeros(2), None, -1, 1)
 
 
@@ -242,9 +246,10 @@ def test_constrained_policy_respects_limits_and_matches_id() -> None:
         assert tight.last_solution is not None
         n_active += len(tight.last_solution.active_set)
     assert n_active > 0
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"feedforward=True needs desired accelerations: build the trajectory"):
         ConstrainedInverseDynamicsPolicy(model, DesiredTrajectory(y, y), 1.0, 1.0, -1.0, 1.0)
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown QP solver"):
         ConstrainedInverseDynamicsPolicy(model, traj, 1.0, 1.0, -1.0, 1.0, solver="nope")
 
 

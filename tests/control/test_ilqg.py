@@ -107,9 +107,9 @@ def test_backward_pass_regularization_and_failure() -> None:
     assert fail.failed_step == T - 1
     fail_box = backward_pass(A, B, bad, U, -np.ones(2), np.ones(2))
     assert fail_box.failed_step == T - 1
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"regularization mu must be finite and >= 0, got -1\.0"):
         backward_pass(A, B, model, U, mu=-1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"reg_type must be one of"):
         backward_pass(A, B, model, U, reg_type="levenberg")
 
 
@@ -279,25 +279,28 @@ def test_divergence_and_regularization_overflow() -> None:
 def test_bad_inputs_raise_package_errors() -> None:
     dyn, cost, x0 = random_lq_problem(31)
     U0 = np.zeros((20, 2))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"init controls U \(one row per step of the"):
         ilqg(dyn, cost, x0, np.zeros((19, 2)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"init controls U \(one row per step of the"):
         ilqg(dyn, cost, x0, np.zeros((20, 3)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x0 must have shape \(4,\), got shape \(3,\)"):
         ilqg(dyn, cost, np.zeros(3), U0)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"control bounds: lower bound 1 > upper bound 0 at index 0; each"):
         ilqg(dyn, cost, x0, U0, [1.0, -1.0], [0.0, 1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"control bounds lower bound must have shape \(2,\), got shape"):
         ilqg(dyn, cost, x0, U0, [-1.0, -1.0, -1.0], [1.0, 1.0, 1.0])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"ILQGOptions\.max_iter must be an integer >= 1, got 0"):
         ILQGOptions(max_iter=0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"ILQGOptions\.alphas must be a non-empty tuple of step sizes in"):
         ILQGOptions(alphas=(1.0, 2.0))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"ILQGOptions\.reg_type must be one of"):
         ILQGOptions(reg_type="other")
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"state_cov must have shape \(4, 4\), got shape \(3, 3\)"):
         ilqg(dyn, cost, x0, U0, noise=NoiseModel(state_cov=np.eye(3)))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"control_multiplicative_std must be non-negative"):
         ilqg(dyn, cost, x0, U0, noise=NoiseModel(control_multiplicative_std=np.array([-1.0, 0.0])))
     # scalar limits broadcast to every control
     plan = ilqg(dyn, cost, x0, U0, -0.1, 0.1)

@@ -23,13 +23,14 @@ def test_step_and_jacobians_single_and_batched() -> None:
 
 
 def test_bad_input() -> None:
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"A must have shape \(2, 2\), got shape \(2, 3\)"):
         LinearDynamics(np.zeros((2, 3)), np.zeros((2, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"B must have shape \(2, any\), got shape \(3, 1\)"):
         LinearDynamics(np.eye(2), np.zeros((3, 1)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"A must be finite \(no NaN or inf\), found non-finite entries at"):
         LinearDynamics(np.full((2, 2), np.nan), np.zeros((2, 1)))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"dt must be a positive time step \[s\], got 0\.0"):
         LinearDynamics(np.eye(2), np.zeros((2, 1)), dt=0.0)
 
 

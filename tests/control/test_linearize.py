@@ -64,13 +64,14 @@ def test_final_state_optional_and_single_step(double_pendulum_dynamics: OdeDynam
 
 def test_bad_shapes_and_divergence() -> None:
     dyn = AffineDynamics(np.eye(2), np.ones((2, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"X must have shape \(any, 2\), got shape \(5, 3\)"):
         linearize_trajectory(dyn, np.zeros((5, 3)), np.zeros((4, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"X must have shape \(5, 2\), got shape \(7, 2\)"):
         linearize_trajectory(dyn, np.zeros((7, 2)), np.zeros((4, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"U must have shape \(any, 1\), got shape \(4, 2\)"):
         linearize_trajectory(dyn, np.zeros((5, 2)), np.zeros((4, 2)))
     nan_dyn = AffineDynamics(np.eye(2), np.ones((2, 1)))
     nan_dyn.A = np.full((2, 2), np.nan)  # a model that turns NaN (the constructor rejects NaN)
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"linearization produced non-finite Jacobians or states"):
         linearize_trajectory(nan_dyn, np.zeros((5, 2)), np.zeros((4, 1)))

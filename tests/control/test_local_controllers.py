@@ -42,11 +42,13 @@ def test_straight_line_reaches_target_on_the_velocity_model() -> None:
 def test_straight_line_rejects_far_targets_and_bad_input() -> None:
     ctrl = StraightLineController(np.ones(2), 0.05, max_steps=4)
     assert ctrl.plan(np.zeros(2), np.array([1.0, 0.0])) is None
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"start must be finite \(no NaN or inf\), found non-finite entries"):
         ctrl.plan(np.array([np.nan, 0.0]), np.zeros(2))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"start must have shape \(2,\), got shape \(3,\)"):
         ctrl.plan(np.zeros(3), np.zeros(2))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"max_speed must be positive per coordinate, got \[1\. 0\.\]"):
         StraightLineController(np.array([1.0, 0.0]), 0.05)
 
 

@@ -80,10 +80,12 @@ def test_linearize_checks_equilibrium() -> None:
 
 
 def test_errors_are_package_errors() -> None:
-    with pytest.raises(SolverError) as info:  # uncontrollable unstable mode
+    with pytest.raises(SolverError,
+                       match=r"lqr failed: Failed to") as info:  # uncontrollable unstable mode
         lqr(np.diag([1.0, -1.0]), [[0.0], [1.0]], np.eye(2), [[1.0]])
     assert info.value.__cause__ is not None
-    with pytest.raises(SolverError):
+    with pytest.raises(SolverError,
+                       match=r"dlqr failed: Failed to find a finite solution\.; \(A, B\) must be"):
         dlqr(np.diag([2.0, 0.5]), [[0.0], [1.0]], np.eye(2), [[1.0]])
     with pytest.raises(ShapeError, match="B"):
         lqr(np.eye(2), np.ones((3, 1)), np.eye(2), [[1.0]])

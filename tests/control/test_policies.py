@@ -65,7 +65,7 @@ def test_scheduled_inverse_dynamics() -> None:
     x = np.array([0.0, 0.0, 0.0, 0.0])
     assert np.all(np.abs(ScheduledInverseDynamics(model, traj, 1e5 * k_pos, k_vel, -lim, lim)
                          .act(x, 0)) <= lim)  # clipped to the torque limits
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"k_vel must have shape \(6, 2\), got shape \(5, 2\)"):
         ScheduledInverseDynamics(model, traj, k_pos, k_vel[:-1], -lim, lim)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"k_pos must have shape \(any, 2\), got shape \(6, 1\)"):
         ScheduledInverseDynamics(model, traj, k_pos[:, :1], k_vel, -lim, lim)

@@ -149,35 +149,43 @@ def test_desired_trajectory_from_positions() -> None:
     assert traj.ydd is not None
     np.testing.assert_allclose(traj.ydd, np.tile([6.0, -2.0], (11, 1)), atol=1e-9)
     assert traj.horizon == 10 and traj.n_q == 2
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"y needs at least 3 rows \(time steps\) to differentiate, got 2"):
         DesiredTrajectory.from_positions(y[:2], dt)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"dt must be a positive time step \[s\], got -1\.0"):
         DesiredTrajectory.from_positions(y, -1.0)
 
 
 def test_bad_inputs_raise_package_errors(acrobot: SymbolicModel) -> None:
     traj = _trajectory(2, 5, 0.01)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"yd must have shape \(3, 2\), got shape \(4, 2\)"):
         DesiredTrajectory(np.zeros((3, 2)), np.zeros((4, 2)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"y must be finite \(no NaN or inf\), found non-finite entries at"):
         DesiredTrajectory(np.full((3, 2), np.nan), np.zeros((3, 2)))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"actuated must list distinct joint indices in 0\.\.1, got \[2\]"):
         PDPolicy(traj, 1.0, 1.0, actuated=[2])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"gains must have shape \(2,\), got shape \(3,\)"):
         PDPolicy(traj, [1.0, 2.0, 3.0], 1.0)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"control: lower bound 2 > upper bound 1 at index 0; each lower"):
         PDPolicy(traj, 1.0, 1.0, u_low=2.0, u_high=1.0)
     pol = PDPolicy(traj, 1.0, 1.0)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x must have shape \(4,\), got shape \(3,\)"):
         pol.act(np.zeros(3), 0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"time step must be a non-negative integer, got -1"):
         pol.act(np.zeros(4), -1)
     no_acc = DesiredTrajectory(traj.y, traj.yd)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"feedforward=True needs desired accelerations: build the trajectory"):
         InverseDynamicsPolicy(acrobot, no_acc, 1.0, 1.0)  # feedforward needs ydd
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"model actuation matrix must have shape \(3, any\), got shape \(2,"):
         InverseDynamicsPolicy(acrobot, _trajectory(3, 5, 0.01), 1.0, 1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"weight W must be positive semi-definite; its smallest eigenvalue"):
         acceleration_weight(np.array([[1.0, 0.0], [0.0, -1.0]]), 2)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"the actuation matrix S \(with the weight W\) must have full"):
         inverse_dynamics_torque(np.eye(2), np.zeros(2), np.zeros(2), np.zeros((2, 1)))

@@ -71,9 +71,10 @@ def test_check_array_shapes_and_values() -> None:
     assert str(err) == "q must be numeric with shape (2,), got str 'a'"
     with pytest.raises(NonFiniteError, match="x must be finite"):
         check_array("x", [1.0, np.nan], (2,))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"x must be finite \(no NaN or inf\), found non-finite entries at"):
         check_array("x", [np.inf], (1,))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x must be numeric with shape \(2,\), got list"):
         check_array("x", ["a", "b"], (2,))
     assert np.isnan(check_array("x", [np.nan], (1,), finite=False)[0])
 
@@ -85,7 +86,7 @@ def test_bounds_checks() -> None:
         check_bounds("u", [0, 3], [1, 1])
     with pytest.raises(BoundsError, match=r"u\[0\] = 5 lies outside its bounds \[-1, 1\]"):
         check_in_bounds("u", [5.0], [-1.0], [1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"u upper bound must have shape \(2,\), got shape \(1,\)"):
         check_bounds("u", [0, 1], [1])
 
 
@@ -100,9 +101,10 @@ def test_seeding_is_reproducible_and_independent() -> None:
     a = make_rng(5).normal(size=3)
     b = make_rng(5).normal(size=3)
     np.testing.assert_array_equal(a, b)  # exact equality: same seed, same stream
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"seed must be a non-negative integer, got -1"):
         make_rng(-1)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"seed must be an int, a SeedSequence, a Generator or None, got"):
         make_rng("seed")  # type: ignore[arg-type]
 
 
@@ -131,7 +133,7 @@ def test_output_error_for_impossible_folder(tmp_path: Path) -> None:
         ensure_dir(blocker / "sub")
     with pytest.raises(OutputError, match="not a folder"):
         ensure_dir(blocker)
-    with pytest.raises(OutputError):
+    with pytest.raises(OutputError, match=r"cannot create output folder"):
         atomic_write_json("/proc/ocskills-forbidden/r.json", {})
 
 
@@ -139,5 +141,5 @@ def test_trajectory_record_checks_lengths() -> None:
     traj = Trajectory(np.zeros((4, 2)), np.zeros((3, 1)), 0.1, np.ones(3))
     assert traj.n_steps == 3 and traj.total_step_cost == 3.0
     np.testing.assert_allclose(traj.times, [0.0, 0.1, 0.2, 0.3], rtol=0, atol=1e-15)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"states must have shape \(4, any\), got shape \(3, 2\)"):
         Trajectory(np.zeros((3, 2)), np.zeros((3, 1)), 0.1, np.ones(3))

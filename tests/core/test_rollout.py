@@ -144,7 +144,7 @@ def test_bad_arguments() -> None:
         simulate(_Dyn(), Wrong(), X0)  # nothing fixes the horizon
     with pytest.raises(ConfigError, match="n_steps"):
         simulate(_Dyn(), np.zeros((3, 1)), X0, n_steps=-1)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"controls must have shape \(4, 1\), got shape \(3, 1\)"):
         simulate(_Dyn(), np.zeros((3, 1)), X0, n_steps=4)  # fewer controls than steps
     with pytest.raises(ConfigError, match="step must be"):
         simulate("model", np.zeros((3, 1)), X0)  # type: ignore[arg-type]
@@ -152,7 +152,8 @@ def test_bad_arguments() -> None:
         simulate(_Dyn(), Wrong(), np.zeros((2, 2)), n_steps=3)
     with pytest.raises(ConfigError, match="termination"):
         simulate(_Dyn(), np.zeros((2, 3, 1)), X0, terminated=lambda x: False)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"batch \(x0, noise, controls\) must have shape \(3,\), got shape"):
         simulate(_Dyn(), np.zeros((2, 3, 1)), np.zeros((3, 2)))  # batch sizes 2 and 3
     with pytest.raises(ShapeError, match="policy gains K"):
         simulate(_Dyn(), _law(3), np.zeros((2, 3)))  # gains for n_x = 2, states with n_x = 3

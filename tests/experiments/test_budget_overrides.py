@@ -130,11 +130,11 @@ def test_non_finite_numbers_are_refused(given: Any) -> None:
 
 
 def test_unknown_key_lists_the_budget_keys() -> None:
-    with pytest.raises(UnknownNameError) as info:
+    with pytest.raises(UnknownNameError, match=r"unknown config key") as info:
         apply_overrides(TYPED, {"sampels": 3}, WHERE)
     assert info.value.name == "sampels" and set(info.value.valid) == set(TYPED)
     assert "unknown config key 'sampels'; valid config key names: empty, flag," in str(info.value)
-    with pytest.raises(UnknownNameError) as info:
+    with pytest.raises(UnknownNameError, match=r"unknown config key") as info:
         apply_overrides(TYPED, {"budget": "paper"}, WHERE)  # added by the runner, not a size
     assert any("--budget" in note for note in info.value.__notes__)
 
@@ -200,7 +200,7 @@ def test_resume_with_another_override_is_refused(tmp_path: Path) -> None:
     kwargs: dict[str, Any] = {"budget": "smoke", "executor": "serial", "out_dir": tmp_path}
     first = run_experiment("toy-mean", **kwargs, overrides={"samples": 300})
     for other in ({"samples": 400}, None):
-        with pytest.raises(ConfigError) as info:
+        with pytest.raises(ConfigError, match=r"results\.json in") as info:
             run_experiment("toy-mean", **kwargs, overrides=other)
         now = 400 if other else 200
         assert f"samples 300 here, {now} in this run" in str(info.value)

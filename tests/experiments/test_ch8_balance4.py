@@ -84,7 +84,8 @@ def test_pmp_rejects_bad_theta_and_holds_its_law() -> None:
     task = make_balance_task({"duration": 0.4})
     pmp = Balance4Pmp(task, plan_dt=0.02, aico_iterations=2)
     assert pmp.dim == 29 and pmp.horizon == 20
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"theta\[0\] \(d1\) = nan must be a finite parameter in \[0\.1,"):
         pmp.primitive.check(np.full(pmp.dim, np.nan))
     plan = pmp.plan(0.5 * (pmp.lower + pmp.upper))
     assert plan is not None
@@ -102,9 +103,11 @@ def test_only_numerical_plan_failures_count_as_no_controller(
     task = make_balance_task({"duration": 0.4})
     pmp = Balance4Pmp(task, plan_dt=0.02, aico_iterations=2)
     theta = 0.5 * (pmp.lower + pmp.upper)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"PMP theta \(eq\. \(8\.4\) without the fixed final goal and"):
         pmp.plan(theta[:-1])  # one entry short
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"theta\[0\] \(d1\) = 1\.3 must be a finite parameter in \[0\.1,"):
         pmp.policy(np.where(np.arange(pmp.dim) == 0, pmp.upper + 1.0, theta))
 
     def raising(exc: Exception) -> Callable[[np.ndarray], None]:

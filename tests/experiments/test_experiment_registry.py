@@ -99,7 +99,7 @@ def test_register_as_decorator() -> None:
 
 
 def test_unknown_experiment_lists_valid_names() -> None:
-    with pytest.raises(UnknownNameError) as info:
+    with pytest.raises(UnknownNameError, match=r"unknown experiment") as info:
         get_experiment("no-such-experiment")
     assert "toy-mean" in str(info.value)
     assert isinstance(info.value, LookupError)

@@ -93,7 +93,7 @@ def test_serial_equals_ray(tmp_path: Path) -> None:
 def test_failing_trial_keeps_finished_trials_and_writes_no_results(
     tmp_path: Path, executor: str
 ) -> None:
-    with pytest.raises(TrialError) as info:
+    with pytest.raises(TrialError, match=r"trial 2 \(seed 3241444873\) of experiment") as info:
         run_experiment("toy-fail", budget="smoke", executor=executor, out_dir=tmp_path)
     err = info.value
     assert (err.trial_index, err.trial_seed) == (2, spawn_seeds(0, 5)[2])
@@ -126,7 +126,7 @@ def _inline(run_trial: Any) -> Experiment:
 
 
 def test_ocskills_error_from_trial_is_kept_with_a_note(tmp_path: Path) -> None:
-    with pytest.raises(BoundsError) as info:
+    with pytest.raises(BoundsError, match=r"torque above its limit") as info:
         run_experiment(_inline(_raises_bounds), budget="smoke", executor="serial",
                        out_dir=tmp_path)
     assert info.value.trial_index == 0  # type: ignore[attr-defined]

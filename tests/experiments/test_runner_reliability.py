@@ -121,13 +121,13 @@ def test_resume_removes_a_killed_runs_figure_folder(tmp_path: Path) -> None:
 
 def test_a_failing_first_trial_leaves_no_folders(tmp_path: Path) -> None:
     out = tmp_path / "new" / "out"
-    with pytest.raises(TrialError):
+    with pytest.raises(TrialError, match=r"trial 0 \(seed 3757552657\) of experiment"):
         _run(out, experiment="toy-fail", overrides={"fail_at": 0}, trials=1)
     assert not (tmp_path / "new").exists()  # every folder the run created is gone
 
 
 def test_a_failing_later_trial_keeps_the_finished_ones(tmp_path: Path) -> None:
-    with pytest.raises(TrialError):
+    with pytest.raises(TrialError, match=r"trial 2 \(seed 3241444873\) of experiment"):
         _run(tmp_path, experiment="toy-fail")
     trials = sorted(p.name for p in (tmp_path / "toy-fail" / "trials").iterdir())
     assert trials == ["trial_0000.json", "trial_0001.json"]
@@ -165,7 +165,7 @@ def test_truncated_results_file_is_reported_as_damaged(tmp_path: Path) -> None:
 
 def test_refusal_names_each_difference_once(tmp_path: Path) -> None:
     _run(tmp_path, trials=2)
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(ConfigError, match=r"results\.json in") as info:
         _run(tmp_path, trials=3, overrides={"samples": 300})
     text = str(info.value)
     assert "trials 2 here, 3 in this run" in text
@@ -176,7 +176,7 @@ def test_refusal_names_each_difference_once(tmp_path: Path) -> None:
 def test_refusal_for_another_budget_lists_the_trial_count_once(tmp_path: Path) -> None:
     """Another budget changes the trial count twice over (run and budget default)."""
     _run(tmp_path)
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(ConfigError, match=r"results\.json in") as info:
         _run(tmp_path, budget="default")
     text = str(info.value)
     assert "budget 'smoke' here, 'default' in this run" in text
@@ -189,7 +189,7 @@ def test_the_other_runs_trial_files_are_not_touched(tmp_path: Path) -> None:
     _run(tmp_path, trials=2)
     trials = tmp_path / "toy-mean" / "trials"
     before = {p.name: p.read_bytes() for p in trials.iterdir()}
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"results\.json in"):
         _run(tmp_path, trials=1, seed=1)
     assert {p.name: p.read_bytes() for p in trials.iterdir()} == before
 

@@ -231,7 +231,8 @@ def test_suggest_bandwidth() -> None:
     z = np.column_stack([np.arange(10.0), np.full(10, 3.0)])
     np.testing.assert_allclose(suggest_bandwidth(z, 0.5), [0.5 * np.std(np.arange(10.0)), 1.0],
                                rtol=1e-12)  # a constant input gets bandwidth 1
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"suggest_bandwidth needs at least one sample and fraction > 0"):
         suggest_bandwidth(np.zeros((0, 2)))
 
 
@@ -365,7 +366,7 @@ def test_bad_inputs_raise_package_errors() -> None:
         model.jacobians(np.zeros((3, 2)), np.zeros((3, 1)))
     with pytest.raises(ConfigError, match="bandwidth"):
         LwrDynamics(2, 1, 0.05, bandwidth=[0.5, 0.0, 1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"bandwidth must have shape \(3,\), got shape \(2,\)"):
         LwrDynamics(2, 1, 0.05, bandwidth=[0.5, 0.5])
     with pytest.raises(ConfigError, match="dt"):
         LwrDynamics(2, 1, 0.0, bandwidth=0.5)
@@ -377,19 +378,21 @@ def test_bad_inputs_raise_package_errors() -> None:
         SampleBuffer(2, 1, capacity=0)
     rng = np.random.default_rng(11)
     x, u = rng.standard_normal((20, 2)), rng.standard_normal((20, 1))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x_dot must have shape \(20, 2\), got shape \(20, 3\)"):
         model.add_samples(x, u, np.zeros((20, 3)))
     bad = x.copy()
     bad[3, 1] = np.nan
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"x must be finite \(no NaN or inf\), found non-finite entries at"):
         model.add_samples(bad, u, x)
     assert len(model.buffer) == 0  # rejected samples are not stored
     model.add_samples(x, u, x)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x must have shape \(2,\), got shape \(3,\)"):
         model.step(np.zeros(3), np.zeros(1))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"u must have shape \(4, 1\), got shape \(3, 1\)"):
         model.jacobians(np.zeros((4, 2)), np.zeros((3, 1)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"x must be finite \(no NaN or inf\), found non-finite entries at"):
         model.step(np.array([np.inf, 0.0]), np.zeros(1))
     states = rng.standard_normal((6, 2))
     with pytest.raises(ConfigError, match="differs"):

@@ -175,7 +175,8 @@ def test_bad_inputs() -> None:
         dmp_rollout(np.zeros((2, 9)), [0, 0], [1, 1], CFG, 0.01, 10)
     with pytest.raises(ShapeError, match="goal"):
         dmp_rollout(w, [0, 0], [1, 1, 1], CFG, 0.01, 10)
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"start must be finite \(no NaN or inf\), found non-finite entries"):
         dmp_rollout(w, [0, np.nan], [1, 1], CFG, 0.01, 10)
     with pytest.raises(ConfigError, match="dt"):
         dmp_rollout(w, [0, 0], [1, 1], CFG, 0.0, 10)
@@ -191,7 +192,7 @@ def test_bad_inputs() -> None:
         DmpConfig(form="ijspeert")
     with pytest.raises(ConfigError, match="n_basis"):
         DmpConfig(n_basis=0)
-    with pytest.raises(OcskillsError):
+    with pytest.raises(OcskillsError, match=r"unknown DMP basis spacing"):
         DmpConfig(spacing="log")
 
 

@@ -34,9 +34,10 @@ def test_pd_affine_law_is_the_pd_law() -> None:
             if acc is not None:
                 u += acc[t]
             assert (k[t] + K[t] @ x)[0] == pytest.approx(u, abs=1e-12)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"y must have shape \(51,\), got shape \(49,\)"):
         pd_affine_law(y[: T - 1], yd, 1.0, 1.0, T)  # shorter than the horizon
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"gains k_pos, k_vel must have shape \(50,\), got shape \(49,\)"):
         pd_affine_law(y, yd, np.ones(T - 1), 1.0, T)  # a schedule of the wrong length
 
 
@@ -58,5 +59,6 @@ def test_dmp_affine_law_is_the_dmp_policy(feedforward: bool) -> None:
     if feedforward:
         expected = expected + traj.ydd[:T, 0]
     np.testing.assert_allclose(k[:, 0], expected, rtol=1e-12, atol=1e-12)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"DMP theta \[w, k_pos, k_vel\] must have shape \(12,\), got shape"):
         dmp_affine_law(theta[:-1], VIAPOINT_DMP_CONFIG, 0.0, 1.0, DT, T)

@@ -199,7 +199,8 @@ def test_imitation_bad_inputs() -> None:
         imitate(demo, DT, CFG, velocities=np.zeros((10, 1)))
     with pytest.raises(ConfigError, match="one array per demonstration"):
         imitate([demo, demo], DT, CFG, velocities=[demo])
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"demonstrations\[0\] must be finite \(no NaN or inf\), found"):
         imitate(np.where(np.arange(501)[:, None] == 3, np.nan, demo), DT, CFG)
     with pytest.raises(ConfigError, match="regularization"):
         imitate(demo, DT, CFG, regularization=-1.0)

@@ -61,7 +61,8 @@ def test_bad_vectors() -> None:
     bad[0] = 1e3
     assert DmpParameters.from_vector(bad, 2, 10, check_bounds=False).weights[0, 0] == 1e3
     bad[0] = np.inf
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"theta must be finite \(no NaN or inf\), found non-finite entries"):
         DmpParameters.from_vector(bad, 2, 10, check_bounds=False)
     with pytest.raises(ConfigError, match="n_dofs"):
         DmpParameters.from_vector(good, 0, 10)

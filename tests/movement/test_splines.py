@@ -178,37 +178,43 @@ def test_bad_inputs_raise_package_errors() -> None:
         fit_cubic_spline([0.0, 0.5, 0.5], np.zeros((3, 1)))
     with pytest.raises(ConfigError, match="strictly increasing"):
         fit_cubic_spline([0.0, 0.6, 0.5], np.zeros((3, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"points must have shape \(3, any\), got shape \(2, 1\)"):
         fit_cubic_spline([0.0, 0.5, 1.0], np.zeros((2, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"times must have shape \(any,\), got shape \(1,\)"):
         fit_cubic_spline([0.0], np.zeros((1, 1)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"start_velocity must have shape \(2,\), got shape \(3,\)"):
         fit_cubic_spline([0.0, 1.0], np.zeros((2, 2)), start_velocity=np.zeros(3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"times must be finite \(no NaN or inf\), found non-finite entries"):
         fit_cubic_spline([0.0, np.nan, 1.0], np.zeros((3, 1)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"points must be finite \(no NaN or inf\), found non-finite entries"):
         fit_cubic_spline([0.0, 0.5, 1.0], [[0.0], [np.nan], [1.0]])
     with pytest.raises(ConfigError, match="boundary"):
         fit_cubic_spline([0.0, 1.0], np.zeros((2, 1)), boundary="periodic")  # type: ignore[arg-type]
     prim = SplinePrimitive(np.array([0.0, 0.5, 1.0]), np.zeros((3, 2)), position_lower=-1.0,
                            position_upper=1.0)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"w must have shape \(4,\), got shape \(3,\)"):
         prim.from_vector(np.zeros(3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"w must be finite \(no NaN or inf\), found non-finite entries at"):
         prim.from_vector([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(BoundsError, match="outside its bounds"):
         prim.from_vector([0.0, 2.0, 0.0, 0.0])
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"via-point position: lower bound 1 > upper bound 0 at index 0; each"):
         SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), position_lower=1.0,
                         position_upper=0.0)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"duration_lower must be a finite positive duration \[s\], got 0\.0"):
         SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), learn_durations=True,
                         duration_lower=0.0)
     with pytest.raises(BoundsError, match="initial spline parameters"):
         SplinePrimitive(np.array([0.0, 1.0]), np.array([[0.0], [3.0]]), position_upper=1.0)
     with pytest.raises(ConfigError, match="no parameters"):
         SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), fix_end=True)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"dt must be a positive time step \[s\], got 0\.0"):
         prim.desired_trajectory(0.0, 10)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"T must be a non-negative number of steps, got -1"):
         prim.desired_trajectory(0.01, -1)

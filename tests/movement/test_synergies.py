@@ -120,9 +120,11 @@ def test_bad_inputs_raise_package_errors() -> None:
     signed = A - A.mean()
     with pytest.raises(BoundsError, match="non-negative"):
         fit_synergies_nmf(signed, 2)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"non-negative synergies need non-negative data \(muscle"):
         vaf_curve(signed, 3, "nmf")
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"non-negative synergies need non-negative data \(muscle"):
         synergy_coefficients(np.ones((D, 2)), signed)
     with pytest.raises(ConfigError, match="n_synergies"):
         fit_synergies_nmf(A, 0)
@@ -130,23 +132,26 @@ def test_bad_inputs_raise_package_errors() -> None:
         fit_synergies_pca(A, D + 1)
     with pytest.raises(ConfigError, match="method"):
         fit_synergies(A, 2, method="ica")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"NMF needs data with at least one positive entry; A is all zero"):
         fit_synergies_nmf(np.zeros((3, 4)), 1)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"the VAF is undefined for all-zero data A"):
         vaf(np.zeros((3, 4)), np.zeros((3, 4)))
     with pytest.raises(ConfigError, match="threshold"):
         choose_n_synergies(A, threshold=1.5)
     bad = A.copy()
     bad[0, 0] = np.nan
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"A must be finite \(no NaN or inf\), found non-finite entries at"):
         fit_synergies_nmf(bad, 2)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"A must have shape \(any, any\), got shape \(300,\)"):
         fit_synergies_pca(A[0], 1)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"c must have shape \(3,\), got shape \(4,\)"):
         synchronous_activation(np.ones((D, 3)), np.ones(4))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"A must have shape \(13, any\), got shape \(12, 300\)"):
         synergy_coefficients(np.ones((D + 1, 2)), A)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"A_hat must have shape \(12, 300\), got shape \(12, 299\)"):
         vaf(A, A[:, :-1])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"synergies to match must be non-zero columns"):
         match_synergies(np.zeros((D, 2)), np.ones((D, 2)))

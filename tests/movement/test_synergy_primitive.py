@@ -71,19 +71,22 @@ def test_bad_inputs_raise_package_errors() -> None:
     prim = SynergyPrimitive(W, np.ones(K), np.zeros(K), N)
     with pytest.raises(BoundsError, match="outside its bounds"):
         prim.from_vector([1.0, -0.1, 1.0, 0.0, 0.0, 0.0])  # negative scaling
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"synergy primitive parameters\[4\] = 30 lies outside its bounds"):
         prim.from_vector([1.0, 1.0, 1.0, 0.0, float(N), 0.0])  # shift past the episode
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"w must have shape \(6,\), got shape \(3,\)"):
         prim.from_vector(np.zeros(K))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"w must be finite \(no NaN or inf\), found non-finite entries at"):
         prim.from_vector([1.0, 1.0, 1.0, 0.0, np.nan, 0.0])
     with pytest.raises(BoundsError, match="non-negative"):
         SynergyPrimitive(-W, np.ones(K), np.zeros(K), N)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"coefficients must have shape \(3,\), got shape \(4,\)"):
         SynergyPrimitive(W, np.ones(K + 1), np.zeros(K), N)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"n_samples must be a positive integer, got 0"):
         SynergyPrimitive(W, np.ones(K), np.zeros(K), 0)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"coefficient_upper must be a finite positive bound, got 0\.0"):
         SynergyPrimitive(W, np.ones(K), np.zeros(K), N, coefficient_upper=0.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"time step must be a non-negative integer, got -1"):
         prim.act(np.zeros(2), -1)

@@ -169,19 +169,20 @@ def test_bad_inputs_raise_package_errors() -> None:
     W, C, onsets, X = _episodes(11)
     with pytest.raises(BoundsError, match="non-negative"):
         fit_time_varying_synergies(X - 0.1, 3, 15)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError, match=r"time-varying synergies W must be non-negative"):
         time_varying_activation(-W, C, onsets, 60)
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError, match=r"synergy coefficients must be non-negative"):
         time_varying_activation(W, -C, onsets, 60)
     with pytest.raises(BoundsError, match="onsets"):
         time_varying_activation(W, C, onsets + 60, 60)
     with pytest.raises(ConfigError, match="integers"):
         time_varying_activation(W, C, onsets + 0.5, 60)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"onsets must have shape \(20, 3\), got shape \(20, 2\)"):
         time_varying_activation(W, C, onsets[:, :2], 60)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"coefficients must have shape \(any, 3\), got shape \(20, 2\)"):
         time_varying_activation(W, C[:, :2], onsets[:, :2], 60)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"n_samples must be a positive integer, got 0"):
         time_varying_activation(W, C, onsets, 0)
     with pytest.raises(ConfigError, match="duration"):
         fit_time_varying_synergies(X, 3, 61)
@@ -189,11 +190,12 @@ def test_bad_inputs_raise_package_errors() -> None:
         fit_time_varying_synergies(X, 0, 15)
     with pytest.raises(ConfigError, match="max_shift"):
         fit_time_varying_synergies(X, 3, 15, max_shift=15)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"X is all zero; there is nothing to decompose"):
         fit_time_varying_synergies(np.zeros((2, 3, 20)), 1, 5)
     bad = X.copy()
     bad[0, 0, 0] = np.nan
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"X must be finite \(no NaN or inf\), found non-finite entries at"):
         fit_time_varying_synergies(bad, 3, 15)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"X must have shape \(any, any, any\), got shape \(60,\)"):
         fit_time_varying_synergies(X[0, 0], 1, 5)

@@ -95,7 +95,8 @@ def test_errors() -> None:
         joint_permutation(["a", "b"], ["a", "c"])
     with pytest.raises(ValueError, match="not permutations"):
         joint_permutation(["a", "b"], ["a", "a"])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"qpos \(7 free-flyer \+ n joint coordinates\) must have shape"):
         pinocchio_from_mujoco_q(np.zeros(5))
     with pytest.raises(ValueError, match="permutation of range"):
         velocity_map(_random_qpos(np.random.default_rng(0), 2), np.array([0, 0]))

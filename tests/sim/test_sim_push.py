@@ -46,9 +46,9 @@ def test_push_on_point_mass_pendulum() -> None:
 
 def test_push_bad_inputs() -> None:
     model = PinocchioModel.from_spec(robot_spec("acrobot"))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"impulse must have shape \(3,\), got shape \(2,\)"):
         push_velocity_jump(model, [0.0, 0.0], "link2_tip", [1.0, 0.0])
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown frame"):
         push_velocity_jump(model, [0.0, 0.0], "hand", [1.0, 0.0, 0.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x must have shape \(4,\), got shape \(2,\)"):
         push_state(model, [0.0, 0.0], "link2_tip", [1.0, 0.0, 0.0])

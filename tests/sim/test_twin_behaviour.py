@@ -121,19 +121,22 @@ def test_bad_inputs_raise_package_errors() -> None:
     twin = MujocoTwin.from_spec(robot_spec("acrobot"), dt=0.01)
     with pytest.raises(ShapeError, match=r"x must have shape \(4,\)"):
         twin.set_state(np.zeros(3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"x must be finite \(no NaN or inf\), found non-finite entries at"):
         twin.set_state([0.0, np.nan, 0.0, 0.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"u must have shape \(1,\), got shape \(2,\)"):
         twin.step([1.0, 2.0])  # the acrobot has one motor
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"u must be finite \(no NaN or inf\), found non-finite entries at"):
         twin.step([np.inf])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"U must have shape \(any, 1\), got shape \(5, 2\)"):
         twin.rollout(np.zeros(4), np.zeros((5, 2)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"U must have shape \(3, 5, 1\), got shape \(2, 5, 1\)"):
         twin.batch_rollout(np.zeros((3, 4)), np.zeros((2, 5, 1)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"qd must be finite \(no NaN or inf\), found non-finite entries at"):
         twin.forward_dynamics([0.0, 0.0], [np.nan, 0.0], [0.0, 0.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"q must have shape \(2,\), got shape \(3,\)"):
         twin.mass_matrix(np.zeros(3))
     with pytest.raises(UnknownNameError, match="valid frame names: .*link2_tip"):
         twin.frame_position("hand", np.zeros(2))

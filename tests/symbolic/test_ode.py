@@ -170,7 +170,7 @@ def test_bad_inputs_raise() -> None:
         dyn.jacobians(np.zeros((4, 2)), np.zeros((3, 2)))
     with pytest.raises(ShapeError, match="x must have shape"):
         dyn.step(np.zeros((4, 3)), np.zeros((4, 2)))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"x must have shape \(2,\), got shape \(2, 2, 2\)"):
         dyn.step(np.zeros((2, 2, 2)), good_u)
     with pytest.raises(NonFiniteError, match="x must be finite"):
         dyn.step(np.array([0.0, np.nan]), good_u)

@@ -58,7 +58,9 @@ def test_buffer_evaluation_equals_the_public_functions(index: int, n: int) -> No
 
 def test_non_finite_step_still_raises() -> None:
     dyn = OdeDynamics(lambda x, u: x**2 + u, 1, 1, 1.0, "euler", name="blowup")
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"dynamics step produced non-finite states from finite inputs"):
         dyn.step(np.array([1e300]), np.zeros(1))
-    with pytest.raises(DivergenceError):
+    with pytest.raises(DivergenceError,
+                       match=r"dynamics step produced non-finite states from finite inputs"):
         dyn.step(np.array([[1.0], [1e300]]), np.zeros((2, 1)))

@@ -167,15 +167,17 @@ def test_bad_inputs_raise_package_errors() -> None:
     model = PinocchioModel.from_spec(robot_spec("arm3"))
     with pytest.raises(ShapeError, match=r"q must have shape \(3,\)"):
         model.mass_matrix(np.zeros(2))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"q must have shape \(3,\), got shape \(3, 1\)"):
         model.bias(np.zeros((3, 1)), np.zeros(3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"q must be finite \(no NaN or inf\), found non-finite entries at"):
         model.forward_dynamics([0.0, np.nan, 0.0], np.zeros(3), np.zeros(3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"q must be finite \(no NaN or inf\), found non-finite entries at"):
         model.com([0.0, np.inf, 0.0])
     with pytest.raises(UnknownNameError, match="valid frame names: .*link3_tip"):
         model.frame_position("hand", np.zeros(3))
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown joint"):
         PinocchioModel.from_urdf(robot_spec("arm3").to_urdf(), actuated=["elbow"])
     with pytest.raises(ModelError, match="malformed URDF"):
         PinocchioModel.from_urdf("<robot><link name='a'></robot>")

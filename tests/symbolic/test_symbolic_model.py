@@ -83,7 +83,7 @@ def test_numpy_methods_check_shapes_and_finiteness() -> None:
         model.bias(q, [0.0, np.nan])
     with pytest.raises(UnknownNameError, match="unknown frame 'hand'"):
         model.frame_position("hand", q)
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown frame"):
         model.frame_jacobian_fn("hand")
 
 
@@ -114,7 +114,8 @@ def test_discrete_dynamics_is_a_dynamics() -> None:
     assert dyn.step(x, np.zeros(2)).shape == (4,)
     with pytest.raises(UnknownNameError, match="unknown integrator 'rk45'"):
         model.discrete(0.01, "rk45")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"time step dt must be a positive finite number \[s\], got 0\.0"):
         model.discrete(0.0)
 
 

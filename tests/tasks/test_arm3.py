@@ -80,7 +80,8 @@ def test_collision_blocks_motion() -> None:
 
 
 def test_bad_start_is_rejected() -> None:
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"start \(-1\.2, 0\.0, 0\.0\) must be a collision-free configuration"):
         make_task("arm3-reach", start=(-1.2, 0.0, 0.0))  # inside the wall
 
 

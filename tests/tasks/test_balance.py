@@ -62,9 +62,9 @@ def test_balance2_context_ranges_and_fall() -> None:
     assert task.terminated(np.array([0.0, 1.51, 0.0, 0.0]))
     assert not task.terminated(np.array([0.39, 1.49, 5.0, 5.0]))
     np.testing.assert_array_equal(task.control_bounds[1], [70.0, 500.0])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"ranges must be one of ch7\.5\.2, ch10\.5\.1, got"):
         make_task("balance2-push", ranges="ch99")
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"context must have shape \(1,\), got shape \(2,\)"):
         rollout(task, np.zeros((10, 2)), context=[1.0, 2.0])
 
 
@@ -121,7 +121,8 @@ def test_balance4_cost_eq_8_6() -> None:
     assert balance4_cost(task, traj) == pytest.approx(expected, rel=1e-12)
     # the step and event costs sum to the same value
     assert traj.total_step_cost == pytest.approx(expected, rel=1e-12)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"arm_target must lie in the arm range \[-0\.6, 3\.0\] rad, got 3\.5"):
         make_task("balance4-push", arm_target=3.5)
 
 
@@ -160,9 +161,9 @@ def test_balance4_physical_push() -> None:
     assert (pin_model.mass_matrix(zero) @ qd)[0] == pytest.approx(moment, rel=1e-9)
     x0 = task.initial_state(np.random.default_rng(0), f)
     np.testing.assert_allclose(x0[4:], qd, rtol=1e-12)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"push_range applies to"):
         make_task("balance4-push", push_model="physical", push_range=(0.0, 1.0))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"push must have shape \(4,\), got shape \(2,\)"):
         make_task("balance4-push", push_model="physical", push=(1.0, 2.0))
 
 

@@ -44,7 +44,8 @@ def test_unknown_task_lists_valid_names() -> None:
 def test_bad_option_names_and_values_raise_config_error() -> None:
     with pytest.raises(ConfigError, match="valid options"):
         make_task("viapoint-1d", bogus=1)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"via_time \(0\.305 s\) must be a positive multiple of dt \(0\.01"):
         make_task("viapoint-1d", via_time=0.305)  # not a multiple of dt
     with pytest.raises(ConfigError):
         make_task("puddle-dynamic-2d", dim=3)  # fixed by the name
@@ -93,17 +94,20 @@ def test_termination_stops_the_episode() -> None:
 
 def test_bad_inputs_raise_package_errors() -> None:
     task = make_task("viapoint-1d")
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"controls must have shape \(any, 1\), got shape \(50, 2\)"):
         rollout(task, np.zeros((50, 2)))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"controls must be finite \(no NaN or inf\), found non-finite"):
         rollout(task, np.full((50, 1), np.nan))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"policy output at step 0 must have shape \(1,\), got shape \(3,\)"):
         rollout(task, ConstantPolicy(np.zeros(3)))
     with pytest.raises(ConfigError, match="valid backends"):
         rollout(task, np.zeros((50, 1)), backend="bullet")
     with pytest.raises(ConfigError, match="valid backends: symbolic"):
         rollout(task, np.zeros((50, 1)), backend="mujoco")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"n_steps must be a positive integer, got 0"):
         rollout(task, ConstantPolicy(np.zeros(1)), n_steps=0)
     with pytest.raises(ConfigError):
         rollout(task, np.zeros((50, 1)), context=[1.0])  # task without context

@@ -73,9 +73,11 @@ def test_every_target_is_reachable() -> None:
 
 def test_bad_inputs() -> None:
     task = make_task("cannon")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"context must have shape \(2,\) or \(N, 2\), got \(3,\)"):
         task.cost([1.0, 2.0, 3.0], [0.1, 1.0])
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"context must be finite \(no NaN or inf\), found non-finite"):
         task.cost([1.0, np.nan], [0.1, 1.0])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"cannon needs mass > 0, gravity > 0 and weight >= 0"):
         make_task("cannon", mass=0.0)

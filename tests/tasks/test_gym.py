@@ -56,7 +56,8 @@ def test_mujoco_backend_env() -> None:
 
 
 def test_adapter_errors(monkeypatch: pytest.MonkeyPatch) -> None:
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"as_gym_env needs a sequential EpisodicTask, got CannonTask"):
         as_gym_env(make_task("cannon"))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="valid backends"):
         as_gym_env(make_task("viapoint-1d"), backend="mujoco")

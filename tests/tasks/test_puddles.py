@@ -21,9 +21,9 @@ def test_sutton_puddle_depth_by_hand() -> None:
 
 
 def test_puddle_validation() -> None:
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"puddle start and end must have the same dimension"):
         Puddle((0.0, 0.0), (1.0, 1.0, 1.0))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"puddle radius must be positive, got 0\.0"):
         Puddle((0.0, 0.0), (1.0, 1.0), radius=0.0)
 
 

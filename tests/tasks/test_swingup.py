@@ -64,11 +64,11 @@ def test_two_link_settings(name: str, n_x: int, dt: float, horizon: int,
 
 
 def test_swingup_bad_options() -> None:
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"pendulum-swingup: c2 must be >= 0, got -1\.0"):
         make_task("pendulum-swingup", c2=-1.0)
     with pytest.raises(ConfigError):
         make_task("pendulum-swingup", robot="acrobot")  # fixed by the name
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"unknown integrator"):
         make_task("acrobot-swingup", integrator="leapfrog")
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"substeps must be a positive integer, got 0"):
         make_task("acrobot-swingup", substeps=0)

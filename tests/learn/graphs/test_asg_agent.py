@@ -80,9 +80,10 @@ def test_goal_unreachable_is_an_error_not_a_hang() -> None:
 def test_bad_start_and_goal() -> None:
     task = make_task("puddle-static")
     ctrl = StraightLineController(np.ones(2), task.dt)
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"start must be finite \(no NaN or inf\), found non-finite entries"):
         GraphAgent(task, ctrl, start=np.array([np.nan, 0.1]))
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError, match=r"goal\[0\] = 1\.5 lies outside its bounds \[0, 1\]"):
         GraphAgent(task, ctrl, goal=np.array([1.5, 0.5]))
     with pytest.raises(ConfigError, match="dt"):
         GraphAgent(task, StraightLineController(np.ones(2), 0.1))
@@ -92,7 +93,7 @@ def test_bad_start_and_goal() -> None:
                    start=np.array([-1.2, -1.2, 0.0]), goal=np.zeros(3))
     with pytest.raises(ConfigError, match="goal="):
         GraphAgent(arm, StraightLineController(np.ones(3), arm.dt))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"gamma must lie in \(0, 1\], got 0\.0"):
         AsgConfig(gamma=0.0)
 
 

@@ -134,5 +134,5 @@ def test_new_edge_predicted_from_known_paths() -> None:
 def test_bad_config() -> None:
     with pytest.raises(ConfigError, match="valid: a, b, c, d"):
         PredictionConfig(cases=("e",))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"reward prediction radii eps_s, eps_t must be positive"):
         PredictionConfig(start_radius=0.0)

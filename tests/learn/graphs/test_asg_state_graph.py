@@ -21,11 +21,12 @@ def test_starts_with_start_and_goal_and_deletes_edges() -> None:
     g.delete_edge(e1)
     assert g.n_edges == 1 and g.out_edges(START) == [] and g.find_edge(START, n) is None
     np.testing.assert_array_equal(g.live_edges(), [e2])
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown edge"):
         g.delete_edge(e1)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"edge \(2, 2\) needs two distinct nodes of 0\.\.2"):
         g.add_edge(n, n, 1.0, 0.0, 0.1)
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"node state must be finite \(no NaN or inf\), found non-finite"):
         g.add_node(np.array([np.nan, 0.0]))
 
 

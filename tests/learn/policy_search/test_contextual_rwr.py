@@ -91,9 +91,11 @@ def test_linear_gaussian_policy_moments_and_density() -> None:
     np.testing.assert_allclose(pol.log_density(s[:1], x[:1]), [ref], atol=1e-12)
     with pytest.raises(BoundsError, match="semi-definite"):
         LinearGaussianPolicy(np.zeros((2, 3)), np.array([[1.0, 0.0], [0.0, -1.0]]))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"covariance must have shape \(2, 2\), got shape \(3, 3\)"):
         LinearGaussianPolicy(np.zeros((2, 3)), np.eye(3))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError,
+                       match=r"contexts must have shape \(any, 2\), got shape \(2, 3\)"):
         pol.mean(np.zeros((2, 3)))
 
 

@@ -107,24 +107,25 @@ def test_bad_tell_arguments_give_clear_errors() -> None:
     costs[2] = np.nan
     with pytest.raises(NonFiniteError, match=r"costs\[2\] = nan"):
         s.tell(x, costs)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"costs must have shape \(7,\), got shape \(6,\)"):
         s.tell(x, np.ones(x.shape[0] - 1))
     bad = x.copy()
     bad[1, 2] = 1.5
     with pytest.raises(BoundsError, match=r"params\[1\]\[2\] .*= 1.5 lies outside"):
         s.tell(bad, np.ones(x.shape[0]))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"params must have shape \(any, 3\), got shape \(7, 2\)"):
         s.tell(x[:, :2], np.ones(x.shape[0]))
     assert s.iteration == 0  # nothing was told
 
 
 def test_configuration_errors() -> None:
     space = BoxSpace.uniform(2, 0.0, 1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"exploration_rate must be > 0, got 0\.0"):
         CMAES(space, exploration_rate=0.0)
     with pytest.raises(ConfigError, match="bounds"):
         CMAES(space, options={"bounds": [None, None]})
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"mean\[1\] \(theta_1\) = 2 lies outside its range \[0, 1\]"):
         CMAES(space, mean=[0.5, 2.0])
     other = CMAES(BoxSpace.uniform(2, 0.0, 2.0))
     with pytest.raises(ConfigError, match="different search space"):

@@ -73,14 +73,14 @@ def test_evaluator_errors() -> None:
         AveragedEvaluator()
     with pytest.raises(ConfigError, match="exactly one"):
         AveragedEvaluator(noisy_episode, batch_cost=noisy_batch)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"n_rollouts must be a positive integer, got 0"):
         AveragedEvaluator(noisy_episode, n_rollouts=0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"seed must be a non-negative integer, got -1"):
         AveragedEvaluator(noisy_episode, seed=-1)
     ev = AveragedEvaluator(noisy_episode, space=SPACE)
     with pytest.raises(BoundsError, match=r"params\[0\]\[1\] .*= 3"):
         ev(np.array([[0.0, 3.0, 0.0]]))
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"params must have shape \(any, 3\), got shape \(2, 4\)"):
         ev(np.zeros((2, 4)))
     bad = AveragedEvaluator(batch_cost=lambda p, r, k: np.zeros(len(p)), n_rollouts=2)
     with pytest.raises(ShapeError, match="batch_cost"):
@@ -137,7 +137,7 @@ def test_loop_plain_callable_callback_and_resume() -> None:
     assert s.iteration == 5 and res2.iterations == 2
     with pytest.raises(ConfigError, match="budget"):
         optimize(s, lambda p: np.zeros(len(p)))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"n_iterations must be a positive integer, got -1"):
         optimize(s, lambda p: np.zeros(len(p)), n_iterations=-1)
 
 

@@ -109,7 +109,7 @@ def test_non_finite_costs_raise_a_new_error_from_the_original() -> None:
     assert err.indices == (1, 2)
     again = pickle.loads(pickle.dumps(err))  # crosses process pools intact
     assert str(again) == str(err) and again.values.keys() == {1, 2}
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"costs must have shape \(3,\), got shape \(2,\)"):
         check_costs([1.0, 2.0], 3)
 
 

@@ -203,20 +203,21 @@ def test_state_dict_round_trip_continues_identically() -> None:
 def test_bad_rollouts_give_clear_errors() -> None:
     pi2 = PI2(SPACE, 3, popsize=2, seed=0)
     p, n = pi2.ask_steps()
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"rollouts must have shape \(2,\), got shape \(1,\)"):
         pi2.tell_rollouts(p, [StepRollout(np.ones(3), n[0])])
     with pytest.raises(ConfigError, match="basis"):
         pi2.tell_rollouts(p, [StepRollout(np.ones(3), n[0], basis=np.ones((3, N_BASIS))),
                               StepRollout(np.ones(3), n[1])])
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"step_costs must be finite \(no NaN or inf\), found non-finite"):
         StepRollout(np.array([1.0, np.nan, 0.0]), n[0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"noise must have shape \(3, any\), got shape \(4, 6\)"):
         StepRollout(np.ones(3), np.ones((4, N_BASIS)))
     with pytest.raises(ConfigError, match="episode-wise"):
         optimize(CMAES(SPACE), RolloutEvaluator(toy_rollout), n_iterations=1)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"a parameter may belong to one block only"):
         PI2(SPACE, 3, blocks=[[0, 1], [1, 2]])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"noise must be"):
         PI2(SPACE, 3, noise="sometimes")
 
 

@@ -68,7 +68,7 @@ def test_check_wrong_length_and_nan() -> None:
     bad[3] = np.nan
     with pytest.raises(NonFiniteError, match="finite"):
         space.check(bad)
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"params must have shape \(any, 12\), got shape \(3, 5\)"):
         space.check_batch(np.zeros((3, 5)))
     batch = np.tile(space.center, (3, 1))
     batch[2, 0] = -101.0
@@ -81,7 +81,7 @@ def test_invalid_boxes() -> None:
         BoxSpace([0.0, 2.0], [1.0, 2.0])  # lower == upper
     with pytest.raises(BoundsError, match="finite"):
         BoxSpace([0.0], [np.inf])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"upper bound must have shape \(2,\), got shape \(1,\)"):
         BoxSpace([0.0, 0.0], [1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"names must have shape \(1,\), got shape \(2,\)"):
         BoxSpace([0.0], [1.0], names=["a", "b"])

@@ -35,7 +35,7 @@ def test_metric_bandwidth_reproduces_the_thesis_kernel() -> None:
         metric_bandwidth([1.0, 0.0])
     with pytest.raises(ConfigError, match="diagonal"):
         metric_bandwidth([[1.0, 0.1], [0.1, 1.0]])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"metric D must have shape \(3,\), got shape \(2,\)"):
         metric_bandwidth([1.0, 1.0], d=3)
 
 

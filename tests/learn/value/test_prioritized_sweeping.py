@@ -86,7 +86,8 @@ def test_grid_and_actions() -> None:
     assert acts.shape == (8, 2) and not np.any(np.all(acts == 0, axis=1))
     with pytest.raises(ConfigError, match=">= 1"):
         Grid(np.zeros(2), np.ones(2), (0, 5))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"grid box must be finite and non-empty, got \[\[0\. 0\.\], \[0\."):
         Grid(np.zeros(2), np.zeros(2), (3, 3))
 
 

@@ -20,9 +20,10 @@ def test_features_are_normalized_and_peak_at_the_center() -> None:
         assert phi.sum() == pytest.approx(1.0, abs=1e-12) and np.all(phi >= 0)
     # the feature of the center (0.5, 1.0) is the largest at that point
     assert int(np.argmax(f(np.array([0.5, 1.0])))) == 2 * 3 + 2
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"counts must have 2 entries >= 1, got \(0, 3\)"):
         RbfFeatures(np.zeros(2), np.ones(2), (0, 3))
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError,
+                       match=r"state must be finite \(no NaN or inf\), found non-finite entries"):
         f(np.array([np.nan, 0.0]))
 
 

@@ -88,7 +88,7 @@ def test_advantage_statistics_two_readings() -> None:
         m, sd = advantage_statistics(idx, adv, center)
         np.testing.assert_allclose(m, np.repeat([2.5, 0.0], 4), atol=1e-12)
         np.testing.assert_allclose(sd, np.repeat([np.std(adv[:4]), 1.0], 4), atol=1e-12)
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown variance center"):
         advantage_statistics(idx, adv, "median")
 
 
@@ -117,7 +117,7 @@ def test_lawer_errors() -> None:
         Lawer(2, [-1.0], [1.0], D=[30.0, 3.0], D_A=[2.0, 2.0])  # wrong action dimension
     with pytest.raises(ConfigError, match="tau"):
         Lawer(2, [-1.0], [1.0], D=[30.0, 3.0], D_A=[2.0], tau=-1.0)
-    with pytest.raises(UnknownNameError):
+    with pytest.raises(UnknownNameError, match=r"unknown value target"):
         Lawer(2, [-1.0], [1.0], D=[30.0, 3.0], D_A=[2.0], value_targets="best")
     with pytest.raises(ConfigError, match="empty"):
         Lawer(2, [-1.0], [1.0], D=[30.0, 3.0], D_A=[2.0]).fit()

@@ -17,7 +17,8 @@ def test_forgetting_removes_old_samples_of_dense_regions_only() -> None:
     keep = keep_mask(np.vstack([dense, lonely]), max_newer=5, radius=0.5)
     # sample i of the cluster has 19 - i newer copies: removed while 19 - i >= 5
     np.testing.assert_array_equal(keep, [False] * 15 + [True] * 5 + [True, True])
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"forgetting needs max_newer >= 1 and radius > 0, got 0, 0\.5"):
         keep_mask(dense, max_newer=0, radius=0.5)
 
 

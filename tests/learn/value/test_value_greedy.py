@@ -64,7 +64,9 @@ def test_ce_configuration_errors() -> None:
         CrossEntropyMax(-np.ones(4), np.ones(4))
     with pytest.raises(ConfigError, match="finite"):
         CrossEntropyMax(np.array([-np.inf]), np.array([1.0]))
-    with pytest.raises(BoundsError):
+    with pytest.raises(BoundsError,
+                       match=r"action: lower bound 1 > upper bound -1 at index 0; each lower"):
         CrossEntropyMax(np.array([1.0]), np.array([-1.0]))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"CE needs iterations >= 1 and elite_fraction in \(0, 1\]"):
         CrossEntropyMax(np.array([-1.0]), np.array([1.0]), iterations=0)

@@ -57,7 +57,7 @@ def test_bad_input_gives_clear_errors() -> None:
                     np.zeros(2, bool), np.zeros(2, np.int64))
     with pytest.raises(ShapeError, match="next_states"):
         Transitions.flat(states, np.zeros((2, 1)), np.zeros(2), np.zeros((3, 2)))
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"concatenate needs at least one block of transitions"):
         concatenate()
 
 
@@ -73,7 +73,8 @@ def test_collection_from_fixed_and_random_starts() -> None:
     np.testing.assert_allclose(data.next_states, data.states + 0.05, rtol=0, atol=1e-15)
     expect = -0.1 * (data.states[:, 0] ** 2 + 0.1 * 0.25)
     np.testing.assert_allclose(data.rewards, expect, rtol=1e-14)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match=r"need n_fixed >= 0, n_random >= 0 and at least one episode, got 0,"):
         collect_transitions(task, ConstantPolicy(0.0), n_fixed=0, n_random=0)
 
 
