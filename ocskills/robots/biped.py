@@ -56,18 +56,32 @@ def _leg(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec], list[Co
                  _joint(f"{p}ankle_pitch", (0.0, 1.0, 0.0), (0.0, 0.0, -0.10), -1.06, 1.06),
                  box_inertial(0.3, (SOLE_SIZE[0], SOLE_SIZE[1], 0.02), com=(0.0, 0.0, -0.03))),
     ]
-    sole = f"{p}sole"
-    frames = [FrameSpec(sole, f"{p}foot", (0.0, 0.0, -SOLE_DEPTH))]
+    frames, contacts, sensors = sole_parts(side, f"{p}foot")
+    return bodies, frames, contacts, sensors
+
+
+def sole_parts(side: str, foot: str) -> tuple[list[FrameSpec], list[ContactBoxSpec],
+                                              list[SensorSpec]]:
+    """Sole frame, corner frames, contact box and sensors of the foot body ``foot``.
+
+    Frames ``{side}_sole`` (:data:`SOLE_DEPTH` below the foot origin, foot axes) and
+    ``{side}_sole_{corner}`` at the four corners of the :data:`SOLE_SIZE` rectangle, a touch
+    sensor ``..._touch`` (radius 1 cm) at each corner, a force sensor ``{side}_sole_force`` at
+    the sole, and the contact box ``{side}_sole_box`` (:data:`SOLE_THICKNESS` thick) whose
+    bottom face is the sole.
+    """
+    sole = f"{side}_sole"
+    frames = [FrameSpec(sole, foot, (0.0, 0.0, -SOLE_DEPTH))]
     sensors = []
     for corner, (fx, fy) in CORNERS.items():
         name = f"{sole}_{corner}"
-        frames.append(FrameSpec(name, f"{p}foot", (fx * SOLE_SIZE[0] / 2, fy * SOLE_SIZE[1] / 2,
-                                                   -SOLE_DEPTH)))
+        frames.append(FrameSpec(name, foot, (fx * SOLE_SIZE[0] / 2, fy * SOLE_SIZE[1] / 2,
+                                             -SOLE_DEPTH)))
         sensors.append(SensorSpec(f"{name}_touch", name, "touch", radius=0.01))
     sensors.append(SensorSpec(f"{sole}_force", sole, "force"))
     contact = ContactBoxSpec(f"{sole}_box", sole, (SOLE_SIZE[0], SOLE_SIZE[1], SOLE_THICKNESS),
                              xyz=(0.0, 0.0, SOLE_THICKNESS / 2))
-    return bodies, frames, [contact], sensors
+    return frames, [contact], sensors
 
 
 def small_biped() -> TreeSpec:

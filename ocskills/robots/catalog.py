@@ -13,6 +13,7 @@ import numpy as np
 from ocskills.core.registry import Registry
 from ocskills.robots.biped import small_biped
 from ocskills.robots.chain_spec import POINT_INERTIA, LinkSpec, PlanarChainSpec
+from ocskills.robots.hoap2 import hoap2
 from ocskills.robots.tree_spec import TreeSpec
 
 
@@ -182,9 +183,11 @@ def robot_spec(name: str) -> PlanarChainSpec:
     return ROBOTS.get(name)()
 
 
-#: Kinematic trees (:class:`~ocskills.robots.tree_spec.TreeSpec`); not thesis robots yet.
+#: Kinematic trees (:class:`~ocskills.robots.tree_spec.TreeSpec`): the test biped and the
+#: HOAP-2-like humanoid of ch. 6.
 TREE_ROBOTS: Registry[Callable[[], TreeSpec]] = Registry("tree robot", sort=False)
 TREE_ROBOTS.add("small_biped", small_biped)
+TREE_ROBOTS.add("hoap2", hoap2)
 
 
 def tree_robot_names() -> tuple[str, ...]:

@@ -172,9 +172,9 @@ def test_planar_chain_is_a_tree_with_the_same_urdf() -> None:
 
 
 def test_tree_catalogue() -> None:
-    assert tree_robot_names() == ("small_biped",)
+    assert tree_robot_names() == ("small_biped", "hoap2")
     spec = tree_robot_spec("small_biped")
     assert spec.floating_base and spec.total_mass == pytest.approx(4.9, abs=1e-12)
     assert len([s for s in spec.sensors if s.kind == "touch"]) == 8
-    with pytest.raises(UnknownNameError, match="valid tree robot names: small_biped"):
-        tree_robot_spec("hoap2")
+    with pytest.raises(UnknownNameError, match="valid tree robot names: hoap2, small_biped"):
+        tree_robot_spec("hoap3")
