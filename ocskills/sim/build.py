@@ -5,7 +5,9 @@
 unchanged) and then adds in code what a URDF cannot say:
 
 - options: time step, gravity ``(0, 0, -g)``, integrator (``"euler"``: MuJoCo's semi-implicit
-  Euler ``qd' = qd + dt qdd, q' = q + dt qd'``; ``"rk4"``: classic Runge-Kutta 4);
+  Euler ``qd' = qd + dt qdd, q' = q + dt qd'``; ``"rk4"``: classic Runge-Kutta 4;
+  ``"implicitfast"``: Euler with the velocity derivatives of actuators and damping taken
+  implicitly, for stiff position servos);
 - a floor plane and capsules along the links, **for display only**: every geom has
   ``contype = conaffinity = 0`` and zero mass, so there are no contacts and the dynamics are
   exactly those of the URDF (the thesis' models have no contacts);
@@ -42,7 +44,8 @@ MUJOCO_URDF_BLOCK = (
     "</mujoco>"
 )
 
-INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 #: Radius [m] of the display capsules.
 LINK_RADIUS = 0.03
@@ -192,7 +195,7 @@ def build_mjspec(
         A robot spec (its ``to_urdf()`` is used) or URDF text.
     dt : float
         Time step [s], > 0.
-    integrator : {"euler", "rk4"}
+    integrator : {"euler", "rk4", "implicitfast"}
         MuJoCo integrator.
     actuated : list of str, optional
         Joints that get a motor; by default those with a positive URDF effort limit.

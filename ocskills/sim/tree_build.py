@@ -145,7 +145,7 @@ def build_tree_mjspec(
         The robot.
     dt : float
         Time step [s], > 0.
-    integrator : {"euler", "rk4"}
+    integrator : {"euler", "rk4", "implicitfast"}
         MuJoCo integrator.
     servo_kp : float, optional
         Position gain [Nm/rad] of position-servo actuators; ``None`` gives torque motors.

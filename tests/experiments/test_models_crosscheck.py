@@ -21,8 +21,11 @@ def test_models_crosscheck_smoke(tmp_path: Path) -> None:
     for key in TREE_QUANTITIES:
         # Pinocchio (free-flyer) vs MuJoCo (free joint) on the floating-base trees: 1e-9 absolute
         assert 0.0 <= m[f"tree_{key}_err"] < 1e-9, key
-    assert m["tree_max_err"] == max(m[f"tree_{key}_err"] for key in TREE_QUANTITIES)
-    assert m["trees"] == 1.0
+        # the HOAP-2-like humanoid under its own names (same tolerance)
+        assert 0.0 <= m[f"hoap2_{key}_err"] < 1e-9, key
+    for prefix in ("tree", "hoap2"):
+        assert m[f"{prefix}_max_err"] == max(m[f"{prefix}_{key}_err"] for key in TREE_QUANTITIES)
+    assert m["trees"] == 1.0  # the test trees behind tree_*
     assert m["max_err"] == max(m[f"{key}_err"] for key in QUANTITIES)
     saved = read_results(result.results_path)
     assert saved["metrics"]["max_err"] == result.metrics["max_err"]
@@ -30,4 +33,4 @@ def test_models_crosscheck_smoke(tmp_path: Path) -> None:
     # trial 0 nominal, trial 1 random parameters: both compared for every robot
     assert [r["nominal"] for r in result.records] == [True, False]
     assert len(result.records[1]["per_robot"]) == 6
-    assert list(result.records[1]["per_tree"]) == ["small_biped"]
+    assert list(result.records[1]["per_tree"]) == ["small_biped", "hoap2"]

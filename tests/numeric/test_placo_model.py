@@ -11,24 +11,27 @@ from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.numeric.placo_model import load_placo, set_placo_configuration
 from ocskills.robots.biped import small_biped
 from ocskills.robots.floating_base import joint_permutation, pinocchio_from_mujoco_q
+from ocskills.robots.hoap2 import hoap2
+from ocskills.robots.tree_spec import TreeSpec
 
 SEED = 7
 SPEC = small_biped()
 
 
-def test_placo_com_frames_and_mass_matrix_equal_pinocchio() -> None:
+@pytest.mark.parametrize("spec", [SPEC, hoap2()], ids=lambda s: s.name)
+def test_placo_com_frames_and_mass_matrix_equal_pinocchio(spec: TreeSpec) -> None:
     # the same URDF loaded twice with a free-flyer: CoM, every frame pose and the mass matrix
     # agree to round-off (1e-12) at seeded random configurations set by name in placo
-    pino = PinocchioModel.from_spec(SPEC)
-    robot = load_placo(SPEC)
-    perm = joint_permutation(SPEC.joint_names, pino.joint_names)
+    pino = PinocchioModel.from_spec(spec)
+    robot = load_placo(spec)
+    perm = joint_permutation(spec.joint_names, pino.joint_names)
     rng = np.random.default_rng(SEED)
     for _ in range(5):
-        q = pinocchio_from_mujoco_q(random_tree_qpos(SPEC, rng), perm)
+        q = pinocchio_from_mujoco_q(random_tree_qpos(spec, rng), perm)
         base = pino.frame_placement("pelvis", q)
         set_placo_configuration(robot, base, dict(zip(pino.joint_names, q[7:], strict=True)))
         np.testing.assert_allclose(robot.com_world(), pino.com(q), atol=1e-12)
-        for frame in SPEC.frame_names:
+        for frame in spec.frame_names:
             np.testing.assert_allclose(robot.get_T_world_frame(frame),
                                        pino.frame_placement(frame, q), atol=1e-12)
         names = list(robot.joint_names())

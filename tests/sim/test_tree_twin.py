@@ -10,6 +10,8 @@ from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.experiments.validation.models_crosscheck import compare_tree, random_tree_qpos
 from ocskills.robots.biped import SOLE_DEPTH, small_biped
 from ocskills.robots.catalog import robot_spec
+from ocskills.robots.hoap2 import hoap2
+from ocskills.robots.tree_spec import TreeSpec
 from ocskills.sim.tree_twin import TreeTwin
 from ocskills.sim.twin import MujocoTwin
 
@@ -19,10 +21,11 @@ SPEC = small_biped()
 STANDING_HEIGHT = 0.055 + 0.10 + 0.10 + SOLE_DEPTH
 
 
-def test_pinocchio_and_mujoco_agree_on_the_floating_tree() -> None:
+@pytest.mark.parametrize("spec", [SPEC, hoap2()], ids=lambda s: s.name)
+def test_pinocchio_and_mujoco_agree_on_the_floating_tree(spec: TreeSpec) -> None:
     # mass matrix and CoM Jacobian in MuJoCo's velocity coordinates, CoM, all frame poses:
     # tolerance 1e-9 absolute (DESIGN.md); both compute the same quantities, typically 1e-15
-    errors = compare_tree(SPEC, np.random.default_rng(SEED), n_states=10)
+    errors = compare_tree(spec, np.random.default_rng(SEED), n_states=10)
     assert set(errors) == {"mass_matrix", "com", "com_jacobian", "frame_pose"}
     for key, err in errors.items():
         assert 0.0 <= err < 1e-9, key

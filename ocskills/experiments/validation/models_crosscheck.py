@@ -17,8 +17,10 @@ compared between Pinocchio (free-flyer) and MuJoCo (free joint) at random config
 position in [-1, 1]^3 m, a uniformly random orientation, joints inside their ranges): the mass
 matrix and the CoM Jacobian in MuJoCo's velocity coordinates (``M_mj = T^T M_pin T``,
 ``J_mj = J_pin T``, :mod:`ocskills.robots.floating_base`), the CoM and the pose (4, 4) of every
-frame; metrics ``tree_{quantity}_err`` and their maximum ``tree_max_err`` (``max_err`` covers the
-chains). The thesis has no such numbers: this is the foundation every reproduction stands on.
+frame; metrics ``tree_{quantity}_err`` and their maximum ``tree_max_err`` over the test trees
+(``max_err`` covers the chains), and ``{name}_{quantity}_err``, ``{name}_max_err`` for each
+humanoid of :data:`HUMANOIDS`. The thesis has no such numbers: this is the foundation every
+reproduction stands on.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ if TYPE_CHECKING:
 QUANTITIES = ("mass_matrix", "bias", "forward_dynamics", "com", "com_jacobian", "step")
 #: Quantities compared on the kinematic trees (Pinocchio against MuJoCo).
 TREE_QUANTITIES = ("mass_matrix", "com", "com_jacobian", "frame_pose")
+#: Trees reported under their own metric names (``{name}_{quantity}_err``), not in ``tree_*``.
+HUMANOIDS = ("hoap2",)
 #: Time step of the compared integration step [s].
 STEP_DT = 0.01
 
@@ -177,8 +181,9 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         name: compare_tree(tree_robot_spec(name), rng, int(config["states"]))
         for name in tree_robot_names()
     }
-    for key in TREE_QUANTITIES:
-        metrics[f"tree_{key}_err"] = max(errs[key] for errs in per_tree.values())
+    for prefix, names in _tree_groups():
+        for key in TREE_QUANTITIES:
+            metrics[f"{prefix}_{key}_err"] = max(per_tree[n][key] for n in names)
     return {"metrics": metrics, "per_robot": per_robot, "per_tree": per_tree,
             "nominal": trial_index == 0}
 
@@ -190,11 +195,22 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     }
     metrics["max_err"] = max(metrics.values())
     metrics["robots"] = float(len(robot_names()))
-    for key in TREE_QUANTITIES:
-        metrics[f"tree_{key}_err"] = max(float(r["metrics"][f"tree_{key}_err"]) for r in records)
-    metrics["tree_max_err"] = max(metrics[f"tree_{key}_err"] for key in TREE_QUANTITIES)
-    metrics["trees"] = float(len(tree_robot_names()))
+    groups = _tree_groups()
+    for prefix, _ in groups:
+        for key in TREE_QUANTITIES:
+            name = f"{prefix}_{key}_err"
+            metrics[name] = max(float(r["metrics"][name]) for r in records)
+    for prefix, _ in groups:
+        metrics[f"{prefix}_max_err"] = max(metrics[f"{prefix}_{key}_err"]
+                                           for key in TREE_QUANTITIES)
+    metrics["trees"] = float(len(groups[0][1]))
     return metrics
+
+
+def _tree_groups() -> list[tuple[str, tuple[str, ...]]]:
+    """Metric prefixes and their trees: ``tree`` (the test trees), then each of HUMANOIDS."""
+    tests = tuple(n for n in tree_robot_names() if n not in HUMANOIDS)
+    return [("tree", tests), *((name, (name,)) for name in HUMANOIDS)]
 
 
 def _bars(ax: Axes, records: Sequence[Mapping[str, Any]], group: str,
