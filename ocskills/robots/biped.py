@@ -9,6 +9,8 @@ placo and MuJoCo on a tree with a floating base and rotated frames.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ocskills.robots.tree_elements import (
     BodySpec,
     ContactBoxSpec,
@@ -30,6 +32,9 @@ EFFORT, VELOCITY = 9.0, 6.0
 CORNERS = {"front_left": (1, 1), "front_right": (1, -1), "back_left": (-1, 1),
            "back_right": (-1, -1)}
 
+#: Parts of one leg: bodies, frames, contact boxes, sensors.
+LegParts = tuple[list[BodySpec], list[FrameSpec], list[ContactBoxSpec], list[SensorSpec]]
+
 
 def _joint(name: str, axis: tuple[float, float, float], xyz: tuple[float, float, float],
            lower: float, upper: float) -> JointSpec:
@@ -37,8 +42,7 @@ def _joint(name: str, axis: tuple[float, float, float], xyz: tuple[float, float,
                      velocity=VELOCITY)
 
 
-def _leg(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec], list[ContactBoxSpec],
-                                        list[SensorSpec]]:
+def _leg(side: str, sign: int) -> LegParts:
     """Bodies, frames, sole contact and sensors of one leg (``sign`` +1 left, -1 right)."""
     p = f"{side}_"
     bodies = [
@@ -58,6 +62,12 @@ def _leg(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec], list[Co
     ]
     frames, contacts, sensors = sole_parts(side, f"{p}foot")
     return bodies, frames, contacts, sensors
+
+
+def both_legs(leg: Callable[[str, int], LegParts]) -> LegParts:
+    """The parts of ``leg("left", 1)`` followed by those of ``leg("right", -1)``, list by list."""
+    left, right = leg("left", 1), leg("right", -1)
+    return left[0] + right[0], left[1] + right[1], left[2] + right[2], left[3] + right[3]
 
 
 def sole_parts(side: str, foot: str) -> tuple[list[FrameSpec], list[ContactBoxSpec],
@@ -103,14 +113,9 @@ def small_biped() -> TreeSpec:
         FrameSpec("torso_top", "torso", (0.0, 0.0, 0.16)),
         FrameSpec("imu", "torso", (0.02, -0.01, 0.1), (0.1, -0.2, 0.3)),
     ]
-    contacts: list[ContactBoxSpec] = []
-    sensors: list[SensorSpec] = []
-    for side, sign in (("left", 1), ("right", -1)):
-        b, f, c, s = _leg(side, sign)
-        bodies += b
-        frames += f
-        contacts += c
-        sensors += s
+    leg_bodies, leg_frames, contacts, sensors = both_legs(_leg)
+    bodies += leg_bodies
+    frames += leg_frames
     return TreeSpec(
         "small_biped", tuple(bodies), tuple(frames), tuple(contacts), tuple(sensors),
         floating_base=True,

@@ -24,14 +24,12 @@ from __future__ import annotations
 
 import math
 
-from ocskills.robots.biped import sole_parts
+from ocskills.robots.biped import LegParts, both_legs, sole_parts
 from ocskills.robots.tree_elements import (
     BodySpec,
-    ContactBoxSpec,
     FrameSpec,
     InertialSpec,
     JointSpec,
-    SensorSpec,
     Vec3,
     box_inertial,
 )
@@ -101,8 +99,7 @@ def _link(mass: float, size: Vec3, com: Vec3 = (0.0, 0.0, 0.0)) -> InertialSpec:
     return box_inertial(mass, size, com)
 
 
-def _leg(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec], list[ContactBoxSpec],
-                                        list[SensorSpec]]:
+def _leg(side: str, sign: int) -> LegParts:
     """Bodies, sole frames, sole contact and sensors of one leg (``sign`` +1 left, -1 right)."""
     m = LEG_SPLIT
     p = f"{side}_"
@@ -164,14 +161,9 @@ def hoap2() -> TreeSpec:
                  _link(TORSO_MASS, (0.08, 0.16, 0.13), (0.0, 0.0, 0.065))),
     ]
     frames = [FrameSpec("torso_top", "torso", (0.0, 0.0, NECK_Z))]
-    contacts: list[ContactBoxSpec] = []
-    sensors: list[SensorSpec] = []
-    for side, sign in (("left", 1), ("right", -1)):
-        b, f, c, s = _leg(side, sign)
-        bodies += b
-        frames += f
-        contacts += c
-        sensors += s
+    leg_bodies, leg_frames, contacts, sensors = both_legs(_leg)
+    bodies += leg_bodies
+    frames += leg_frames
     for side, sign in (("left", 1), ("right", -1)):
         b, f = _arm(side, sign)
         bodies += b
