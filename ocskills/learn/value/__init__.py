@@ -26,6 +26,12 @@ from ocskills.learn.value.greedy import CrossEntropyMax, FiniteMax, GreedyOperat
 from ocskills.learn.value.history import History, Transitions, concatenate
 from ocskills.learn.value.lawer import Lawer
 from ocskills.learn.value.policies import GaussianPolicy
+from ocskills.learn.value.smdp_collect import (
+    collect_template_transitions,
+    discounted_reward,
+    episode_smdp_transitions,
+    smdp_gamma,
+)
 
 __all__ = [
     "AwrFqi",
@@ -49,10 +55,14 @@ __all__ = [
     "ce_lwr",
     "ce_net",
     "ce_tree",
+    "collect_template_transitions",
     "collect_transitions",
     "concatenate",
+    "discounted_reward",
+    "episode_smdp_transitions",
     "episode_transitions",
     "fit_awr_policy",
     "identity",
     "random_start_task",
+    "smdp_gamma",
 ]
