@@ -32,6 +32,13 @@ from ocskills.learn.value.smdp_collect import (
     episode_smdp_transitions,
     smdp_gamma,
 )
+from ocskills.learn.value.smdp_fqi import (
+    SmdpFqi,
+    TemplateDecider,
+    TemplateValueModel,
+    softmax_selection,
+)
+from ocskills.learn.value.tabular_value import TabularValue
 
 __all__ = [
     "AwrFqi",
@@ -47,6 +54,10 @@ __all__ = [
     "GreedyResult",
     "History",
     "Lawer",
+    "SmdpFqi",
+    "TabularValue",
+    "TemplateDecider",
+    "TemplateValueModel",
     "Transitions",
     "WrappedAngles",
     "ZeroFunction",
@@ -65,4 +76,5 @@ __all__ = [
     "identity",
     "random_start_task",
     "smdp_gamma",
+    "softmax_selection",
 ]
