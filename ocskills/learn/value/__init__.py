@@ -26,6 +26,19 @@ from ocskills.learn.value.greedy import CrossEntropyMax, FiniteMax, GreedyOperat
 from ocskills.learn.value.history import History, Transitions, concatenate
 from ocskills.learn.value.lawer import Lawer
 from ocskills.learn.value.policies import GaussianPolicy
+from ocskills.learn.value.smdp_collect import (
+    collect_template_transitions,
+    discounted_reward,
+    episode_smdp_transitions,
+    smdp_gamma,
+)
+from ocskills.learn.value.smdp_fqi import (
+    SmdpFqi,
+    TemplateDecider,
+    TemplateValueModel,
+    softmax_selection,
+)
+from ocskills.learn.value.tabular_value import TabularValue
 
 __all__ = [
     "AwrFqi",
@@ -41,6 +54,10 @@ __all__ = [
     "GreedyResult",
     "History",
     "Lawer",
+    "SmdpFqi",
+    "TabularValue",
+    "TemplateDecider",
+    "TemplateValueModel",
     "Transitions",
     "WrappedAngles",
     "ZeroFunction",
@@ -49,10 +66,15 @@ __all__ = [
     "ce_lwr",
     "ce_net",
     "ce_tree",
+    "collect_template_transitions",
     "collect_transitions",
     "concatenate",
+    "discounted_reward",
+    "episode_smdp_transitions",
     "episode_transitions",
     "fit_awr_policy",
     "identity",
     "random_start_task",
+    "smdp_gamma",
+    "softmax_selection",
 ]
