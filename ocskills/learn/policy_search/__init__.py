@@ -14,7 +14,8 @@ Notation: parameters ``theta`` (dim,) of a movement primitive inside a box ``[lo
   e.g. :class:`AveragedEvaluator`, ``K``-roll-out averages) and :class:`StepEvaluator`
   (per-step roll-outs, e.g. :class:`RolloutEvaluator`).
 - :func:`optimize`: the one loop, with the learning curve.
-- :class:`CMAES` (pycma) and :class:`PI2` (Theodorou et al. 2010).
+- Episode-based (Sec. 9.3): :class:`CMAES` (pycma), :class:`FiniteDifference`,
+  :class:`PGPE`, :class:`CEM`; step-based (Sec. 9.2): :class:`PI2` (Theodorou et al. 2010).
 - :mod:`~ocskills.learn.policy_search.contextual`: searches over a conditional policy
   ``pi(w | s)`` for changing situations (ch. 9.4, 10): :class:`ContextualPolicySearch`,
   :func:`optimize_contextual`, :class:`RWR`.
@@ -39,6 +40,7 @@ their update.
 
 from ocskills.learn.policy_search.base import PolicySearch, SearchBase, check_costs
 from ocskills.learn.policy_search.budget import Budget
+from ocskills.learn.policy_search.cem import CEM, cem_refit
 from ocskills.learn.policy_search.cmaes import CMAES
 from ocskills.learn.policy_search.contextual import (
     RWR,
@@ -68,18 +70,22 @@ from ocskills.learn.policy_search.evaluator import (
     StepEvaluator,
     as_evaluator,
 )
+from ocskills.learn.policy_search.fd import FiniteDifference, fd_gradient
 from ocskills.learn.policy_search.loop import (
     IterationInfo,
     LearningCurve,
     SearchResult,
     optimize,
 )
+from ocskills.learn.policy_search.pgpe import PGPE, pgpe_gradients
 from ocskills.learn.policy_search.pi2 import PI2, pi2_delta, pi2_probabilities, project_noise
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
 
 __all__ = [
+    "CEM",
     "CMAES",
+    "PGPE",
     "PI2",
     "RWR",
     "AveragedEvaluator",
@@ -97,6 +103,7 @@ __all__ = [
     "EpisodeCost",
     "EpisodeEvaluator",
     "EpisodeRollouts",
+    "FiniteDifference",
     "Evaluator",
     "IterationInfo",
     "LearningCurve",
@@ -110,9 +117,12 @@ __all__ = [
     "StepOutcome",
     "StepRollout",
     "as_evaluator",
+    "cem_refit",
     "check_costs",
+    "fd_gradient",
     "optimize",
     "optimize_contextual",
+    "pgpe_gradients",
     "pi2_delta",
     "pi2_probabilities",
     "project_noise",
