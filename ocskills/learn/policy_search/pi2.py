@@ -55,6 +55,7 @@ from ocskills.core.seeding import SeedLike
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
+from ocskills.learn.policy_search.unit_gaussian import noise_inside
 
 IntArray = NDArray[np.intp]
 
@@ -176,18 +177,6 @@ def pi2_delta(
     return np.divide(num, den, out=np.zeros(dim), where=den > 0)
 
 
-def _noise_inside(space: BoxSpace, theta: FloatArray, executed: FloatArray) -> FloatArray:
-    """``eps = executed - theta``, nudged by ulps so that ``theta + eps`` stays in the box."""
-    eps = executed - theta
-    for _ in range(4):  # rounding of (theta + (x - theta)) is off by at most a few ulps
-        y = theta + eps
-        hi, lo = y > space.upper, y < space.lower
-        if not (hi.any() or lo.any()):
-            break
-        eps = np.where(hi, np.nextafter(eps, -np.inf), np.where(lo, np.nextafter(eps, np.inf), eps))
-    return eps
-
-
 class PI2(StepBasedSearch):
     """PI2 with per-step (or per-episode) Gaussian exploration of the parameters.
 
@@ -299,7 +288,7 @@ class PI2(StepBasedSearch):
         eps = self._rng.standard_normal((n, steps, self.dim)) * std
         eps = np.broadcast_to(eps, (n, n_steps, self.dim))
         # clip the executed parameters into the box; record the effective noise
-        return _noise_inside(self.space, self._theta, self.space.clip(self._theta + eps))
+        return noise_inside(self.space, self._theta, self.space.clip(self._theta + eps))
 
     def _decay(self) -> None:
         self._sigma = np.maximum(self._sigma * self.decay, self.min_exploration)

@@ -15,7 +15,7 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
 
-__all__ = ["check_positive", "check_rate", "initial_unit_mean"]
+__all__ = ["check_positive", "check_rate", "initial_unit_mean", "noise_inside"]
 
 
 def initial_unit_mean(space: BoxSpace, mean: ArrayLike | None) -> FloatArray:
@@ -52,3 +52,15 @@ def check_positive(name: str, value: float) -> float:
     if not (np.isfinite(value) and value > 0):
         raise ConfigError(f"{name} must be finite and > 0, got {value!r}")
     return float(value)
+
+
+def noise_inside(space: BoxSpace, theta: FloatArray, executed: FloatArray) -> FloatArray:
+    """``eps = executed - theta``, nudged by ulps so that ``theta + eps`` stays in the box."""
+    eps = executed - theta
+    for _ in range(4):  # rounding of (theta + (x - theta)) is off by at most a few ulps
+        y = theta + eps
+        hi, lo = y > space.upper, y < space.lower
+        if not (hi.any() or lo.any()):
+            break
+        eps = np.where(hi, np.nextafter(eps, -np.inf), np.where(lo, np.nextafter(eps, np.inf), eps))
+    return eps
