@@ -15,7 +15,9 @@ Notation: parameters ``theta`` (dim,) of a movement primitive inside a box ``[lo
   (per-step roll-outs, e.g. :class:`RolloutEvaluator`).
 - :func:`optimize`: the one loop, with the learning curve.
 - Episode-based (Sec. 9.3): :class:`CMAES` (pycma), :class:`FiniteDifference`,
-  :class:`PGPE`, :class:`CEM`; step-based (Sec. 9.2): :class:`PI2` (Theodorou et al. 2010).
+  :class:`PGPE`, :class:`CEM`; step-based (Sec. 9.2): :class:`PI2` (Theodorou et al. 2010),
+  :class:`REINFORCE`, :class:`GPOMDP`, :class:`ENAC`, :class:`PoWER` (on
+  :class:`GaussianStepSearch`).
 - :mod:`~ocskills.learn.policy_search.contextual`: searches over a conditional policy
   ``pi(w | s)`` for changing situations (ch. 9.4, 10): :class:`ContextualPolicySearch`,
   :func:`optimize_contextual`, :class:`RWR`.
@@ -53,6 +55,7 @@ from ocskills.learn.policy_search.contextual import (
     LinearGaussianPolicy,
     optimize_contextual,
 )
+from ocskills.learn.policy_search.enac import ENAC, enac_gradient
 from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.evaluation import (
     AveragedEvaluator,
@@ -71,6 +74,8 @@ from ocskills.learn.policy_search.evaluator import (
     as_evaluator,
 )
 from ocskills.learn.policy_search.fd import FiniteDifference, fd_gradient
+from ocskills.learn.policy_search.gaussian_step import GaussianStepSearch
+from ocskills.learn.policy_search.gpomdp import GPOMDP, gpomdp_gradient
 from ocskills.learn.policy_search.loop import (
     IterationInfo,
     LearningCurve,
@@ -79,14 +84,19 @@ from ocskills.learn.policy_search.loop import (
 )
 from ocskills.learn.policy_search.pgpe import PGPE, pgpe_gradients
 from ocskills.learn.policy_search.pi2 import PI2, pi2_delta, pi2_probabilities, project_noise
+from ocskills.learn.policy_search.power import PoWER, power_delta, power_weights
+from ocskills.learn.policy_search.reinforce import REINFORCE, optimal_baseline, reinforce_gradient
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
 
 __all__ = [
     "CEM",
     "CMAES",
+    "ENAC",
+    "GPOMDP",
     "PGPE",
     "PI2",
+    "REINFORCE",
     "RWR",
     "AveragedEvaluator",
     "BatchEpisodeCost",
@@ -104,10 +114,12 @@ __all__ = [
     "EpisodeEvaluator",
     "EpisodeRollouts",
     "FiniteDifference",
+    "GaussianStepSearch",
     "Evaluator",
     "IterationInfo",
     "LearningCurve",
     "LinearGaussianPolicy",
+    "PoWER",
     "PolicySearch",
     "RolloutEvaluator",
     "SearchBase",
@@ -119,12 +131,18 @@ __all__ = [
     "as_evaluator",
     "cem_refit",
     "check_costs",
+    "enac_gradient",
     "fd_gradient",
+    "gpomdp_gradient",
+    "optimal_baseline",
     "optimize",
     "optimize_contextual",
     "pgpe_gradients",
     "pi2_delta",
     "pi2_probabilities",
+    "power_delta",
+    "power_weights",
     "project_noise",
+    "reinforce_gradient",
     "task_episode_cost",
 ]
