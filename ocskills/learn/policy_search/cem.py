@@ -25,7 +25,7 @@ from ocskills.core.seeding import SeedLike
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.search_space import BoxSpace
-from ocskills.learn.policy_search.unit_gaussian import check_rate, initial_unit_mean
+from ocskills.learn.policy_search.unit_gaussian import UnitMean, check_rate, initial_unit_mean
 
 __all__ = ["CEM", "cem_refit"]
 
@@ -54,7 +54,7 @@ def cem_refit(samples: ArrayLike, costs: ArrayLike, n_elite: int) -> tuple[Float
     return mean, d.T @ d / n_elite
 
 
-class CEM(EpisodeBasedSearch):
+class CEM(UnitMean, EpisodeBasedSearch):
     """Cross-entropy search with a full covariance.
 
     Parameters
@@ -127,12 +127,9 @@ class CEM(EpisodeBasedSearch):
         self._u = np.clip((1.0 - lam) * self._u + lam * mean, 0.0, 1.0)
         self._cov = (1.0 - lam) * self._cov + lam * (cov + self.ridge * np.eye(self.dim))
 
-    def _mean(self) -> FloatArray:
-        return self.space.from_unit(self._u)
-
     def _get_state(self) -> dict[str, Any]:
-        return {"u": self._u.copy(), "cov": self._cov.copy()}
+        return {**super()._get_state(), "cov": self._cov.copy()}
 
     def _set_state(self, state: dict[str, Any]) -> None:
-        self._u = np.array(state["u"], dtype=np.float64)
+        super()._set_state(state)
         self._cov = np.array(state["cov"], dtype=np.float64)

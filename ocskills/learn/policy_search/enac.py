@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ShapeError
-from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
+from ocskills.learn.policy_search.gaussian_step import check_step_data
 from ocskills.learn.policy_search.reinforce import REINFORCE
 
 __all__ = ["ENAC", "enac_gradient"]
@@ -45,9 +45,8 @@ def enac_gradient(e: ArrayLike, q: ArrayLike, sigma: ArrayLike) -> tuple[FloatAr
     g_nac : ndarray, shape (dim,)
     baseline : float
     """
-    eps = check_array("e", e, (None, None, None))
-    cost = check_array("q", q, eps.shape[:2]).sum(axis=1)
-    s = check_array("sigma", sigma, (eps.shape[2],))
+    eps, step_q, s = check_step_data(e, q, sigma)
+    cost = step_q.sum(axis=1)
     n_k, _, dim = eps.shape
     if n_k < dim + 1:
         raise ShapeError("e (eNAC needs at least dim + 1 roll-outs)", (dim + 1, None, dim),

@@ -18,8 +18,6 @@ and the step live in unit-cube coordinates (:mod:`~ocskills.learn.policy_search.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -30,6 +28,7 @@ from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.unit_gaussian import (
+    UnitMean,
     check_positive,
     check_rate,
     initial_unit_mean,
@@ -59,7 +58,7 @@ def fd_gradient(perturbations: ArrayLike, cost_differences: ArrayLike) -> FloatA
     return np.asarray(grad, dtype=np.float64)
 
 
-class FiniteDifference(EpisodeBasedSearch):
+class FiniteDifference(UnitMean, EpisodeBasedSearch):
     """Finite-difference policy gradient: Gaussian perturbations, least squares, gradient step.
 
     Parameters
@@ -132,12 +131,3 @@ class FiniteDifference(EpisodeBasedSearch):
         u = self.space.to_unit(params)
         grad = fd_gradient(u[1:] - u[0], costs[1:] - costs[0])
         self._u = np.clip(u[0] - self.learning_rate * grad, 0.0, 1.0)
-
-    def _mean(self) -> FloatArray:
-        return self.space.from_unit(self._u)
-
-    def _get_state(self) -> dict[str, Any]:
-        return {"u": self._u.copy()}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._u = np.array(state["u"], dtype=np.float64)

@@ -22,19 +22,39 @@ and the basis activations.
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.seeding import SeedLike
+from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.step_based import StepBasedSearch, StepRollout
-from ocskills.learn.policy_search.unit_gaussian import check_rate, initial_unit_mean, noise_inside
+from ocskills.learn.policy_search.unit_gaussian import (
+    UnitMean,
+    check_rate,
+    initial_unit_mean,
+    noise_inside,
+)
 
-__all__ = ["GaussianStepSearch", "step_arrays"]
+__all__ = ["GaussianStepSearch", "check_step_data", "step_arrays"]
+
+
+def check_step_data(
+    e: ArrayLike, q: ArrayLike, sigma: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Validate noise ``e`` (K, T, dim), step costs ``q`` (K, T) and ``sigma`` (dim,).
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        Wrong shapes or non-finite entries.
+    """
+    eps = check_array("e", e, (None, None, None))
+    costs = check_array("q", q, eps.shape[:2])
+    return eps, costs, check_array("sigma", sigma, (eps.shape[2],))
 
 
 def step_arrays(
@@ -71,7 +91,7 @@ def step_arrays(
     return e, q, basis
 
 
-class GaussianStepSearch(StepBasedSearch):
+class GaussianStepSearch(UnitMean, StepBasedSearch):
     """Per-step Gaussian exploration around a mean; subclasses supply the update.
 
     Parameters
@@ -141,12 +161,3 @@ class GaussianStepSearch(StepBasedSearch):
         offset = (self.space.to_unit(params) - self._u)[:, None, :]
         delta = self._delta(e + offset, q, basis)
         self._u = np.clip(self._u + delta, 0.0, 1.0)
-
-    def _mean(self) -> FloatArray:
-        return self.space.from_unit(self._u)
-
-    def _get_state(self) -> dict[str, Any]:
-        return {"u": self._u.copy()}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._u = np.array(state["u"], dtype=np.float64)

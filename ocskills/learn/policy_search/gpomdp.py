@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
+from ocskills.learn.policy_search.gaussian_step import check_step_data
 from ocskills.learn.policy_search.reinforce import REINFORCE, optimal_baseline
 
 __all__ = ["GPOMDP", "gpomdp_gradient"]
@@ -44,9 +44,7 @@ def gpomdp_gradient(e: ArrayLike, q: ArrayLike, sigma: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (dim,)
     """
-    eps = check_array("e", e, (None, None, None))
-    costs = check_array("q", q, eps.shape[:2])
-    s = check_array("sigma", sigma, (eps.shape[2],))
+    eps, costs, s = check_step_data(e, q, sigma)
     psi_cum = np.cumsum(eps, axis=1) / s**2  # sum_{j <= t} psi_j, (K, T, dim)
     b = optimal_baseline(psi_cum, costs)  # (T, dim)
     terms = np.sum(psi_cum * (costs[:, :, None] - b[None]), axis=1)  # (K, dim)

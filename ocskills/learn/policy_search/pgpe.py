@@ -32,6 +32,7 @@ from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.episode_based import EpisodeBasedSearch
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.unit_gaussian import (
+    UnitMean,
     check_positive,
     check_rate,
     initial_unit_mean,
@@ -72,7 +73,7 @@ def pgpe_gradients(
     return grad_mu, grad_sigma
 
 
-class PGPE(EpisodeBasedSearch):
+class PGPE(UnitMean, EpisodeBasedSearch):
     """PGPE with symmetric sampling and a moving-average baseline (Sehnke et al. 2010).
 
     Parameters
@@ -166,13 +167,10 @@ class PGPE(EpisodeBasedSearch):
                 self.min_exploration)
         self._baseline += self.baseline_rate * (mean_cost - self._baseline)
 
-    def _mean(self) -> FloatArray:
-        return self.space.from_unit(self._u)
-
     def _get_state(self) -> dict[str, Any]:
-        return {"u": self._u.copy(), "sigma": self._sigma.copy(), "baseline": self._baseline}
+        return {**super()._get_state(), "sigma": self._sigma.copy(), "baseline": self._baseline}
 
     def _set_state(self, state: dict[str, Any]) -> None:
-        self._u = np.array(state["u"], dtype=np.float64)
+        super()._set_state(state)
         self._sigma = np.array(state["sigma"], dtype=np.float64)
         self._baseline = state["baseline"]

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 from ocskills.core.seeding import SeedLike
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
-from ocskills.learn.policy_search.gaussian_step import GaussianStepSearch
+from ocskills.learn.policy_search.gaussian_step import GaussianStepSearch, check_step_data
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.unit_gaussian import check_positive
 
@@ -63,9 +63,7 @@ def power_delta(
     h : float
         Sharpness of the reward transformation.
     """
-    eps = check_array("e", e, (None, None, None))
-    costs = check_array("q", q, eps.shape[:2])
-    s = check_array("sigma", sigma, (eps.shape[2],))
+    eps, costs, s = check_step_data(e, q, sigma)
     weights = power_weights(np.cumsum(costs[:, ::-1], axis=1)[:, ::-1], h)  # (K, T)
     if basis is None:
         w = np.ones_like(eps)

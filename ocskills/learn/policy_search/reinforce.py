@@ -19,9 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.seeding import SeedLike
-from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
-from ocskills.learn.policy_search.gaussian_step import GaussianStepSearch
+from ocskills.learn.policy_search.gaussian_step import GaussianStepSearch, check_step_data
 from ocskills.learn.policy_search.search_space import BoxSpace
 from ocskills.learn.policy_search.unit_gaussian import check_positive
 
@@ -55,9 +54,8 @@ def reinforce_gradient(e: ArrayLike, q: ArrayLike, sigma: ArrayLike) -> FloatArr
     -------
     ndarray, shape (dim,)
     """
-    eps = check_array("e", e, (None, None, None))
-    cost = check_array("q", q, eps.shape[:2]).sum(axis=1)
-    s = check_array("sigma", sigma, (eps.shape[2],))
+    eps, step_q, s = check_step_data(e, q, sigma)
+    cost = step_q.sum(axis=1)
     psi = eps.sum(axis=1) / s**2  # (K, dim)
     b = optimal_baseline(psi, cost)
     return np.asarray(np.mean(psi * (cost[:, None] - b), axis=0), dtype=np.float64)

@@ -8,6 +8,8 @@ CMA-ES (Tables 8.3, 8.4, 8.7).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -15,7 +17,27 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.search_space import BoxSpace
 
-__all__ = ["check_positive", "check_rate", "initial_unit_mean", "noise_inside"]
+__all__ = ["UnitMean", "check_positive", "check_rate", "initial_unit_mean", "noise_inside"]
+
+
+class UnitMean:
+    """Mixin of a search whose mean ``_u`` (dim,) is kept in unit-cube coordinates.
+
+    Supplies ``_mean`` (the mean in parameter units) and the ``u`` part of ``_get_state`` /
+    ``_set_state``; a search with more state extends these with ``super()``.
+    """
+
+    space: BoxSpace
+    _u: FloatArray
+
+    def _mean(self) -> FloatArray:
+        return self.space.from_unit(self._u)
+
+    def _get_state(self) -> dict[str, Any]:
+        return {"u": self._u.copy()}
+
+    def _set_state(self, state: dict[str, Any]) -> None:
+        self._u = np.array(state["u"], dtype=np.float64)
 
 
 def initial_unit_mean(space: BoxSpace, mean: ArrayLike | None) -> FloatArray:
