@@ -8,11 +8,12 @@ the task stores (an ``int`` number of steps, a ``(lower, upper)`` pair of floats
 from __future__ import annotations
 
 import math
-from typing import Any, TypeGuard
+from typing import Any
 
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.options import is_real
 
 #: Tolerance [steps] within which ``duration / dt`` counts as a whole number of steps.
 STEP_TOLERANCE = 1e-9
@@ -21,12 +22,6 @@ STEP_TOLERANCE = 1e-9
 def _label(owner: object) -> str:
     name = getattr(owner, "name", "")
     return str(name) if name else type(owner).__name__
-
-
-def _is_real(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
 
 
 def check_nonnegative(owner: object, *keys: str) -> None:
@@ -39,7 +34,7 @@ def check_nonnegative(owner: object, *keys: str) -> None:
     """
     for key in keys:
         val = getattr(owner, key)
-        if not (_is_real(val) and np.isfinite(val) and val >= 0):
+        if not (is_real(val) and np.isfinite(val) and val >= 0):
             raise ConfigError(f"{_label(owner)}: {key} must be >= 0, got {val!r}")
 
 
@@ -53,7 +48,7 @@ def check_positive(owner: object, *keys: str) -> None:
     """
     for key in keys:
         val = getattr(owner, key)
-        if not (_is_real(val) and np.isfinite(val) and val > 0):
+        if not (is_real(val) and np.isfinite(val) and val > 0):
             raise ConfigError(f"{_label(owner)}: {key} must be positive and finite, got {val!r}")
 
 
@@ -67,7 +62,7 @@ def check_steps(name: str, value: Any) -> int:
     ConfigError
         If ``value`` is not a whole number >= 1.
     """
-    whole = _is_real(value) and math.isfinite(value) and float(value).is_integer()
+    whole = is_real(value) and math.isfinite(value) and float(value).is_integer()
     if not whole or value < 1:
         raise ConfigError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
@@ -84,9 +79,9 @@ def duration_steps(name: str, duration: object, dt: object) -> int:
         If ``dt`` is not a positive finite time step, or ``duration`` is not a positive
         multiple of it.
     """
-    if not (_is_real(dt) and np.isfinite(dt) and dt > 0):
+    if not (is_real(dt) and np.isfinite(dt) and dt > 0):
         raise ConfigError(f"dt must be a positive finite time step [s], got {dt!r}")
-    if not (_is_real(duration) and np.isfinite(duration) and duration > 0):
+    if not (is_real(duration) and np.isfinite(duration) and duration > 0):
         raise ConfigError(f"{name} ({duration!r} s) must be a positive multiple of dt ({dt} s)")
     steps = float(duration) / float(dt)
     if abs(steps - round(steps)) > STEP_TOLERANCE or round(steps) < 1:
