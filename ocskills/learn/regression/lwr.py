@@ -304,6 +304,7 @@ def neighbour_weights(
     *,
     k: int | None = None,
     weight_cutoff: float = DEFAULT_WEIGHT_CUTOFF,
+    workers: int = 1,
 ) -> tuple[IntArray, FloatArray]:
     """The ``k`` nearest data points of each query within the kernel cut-off, and their weights.
 
@@ -317,6 +318,8 @@ def neighbour_weights(
         Neighbours per query (default :func:`default_neighbours`; capped at ``N``).
     weight_cutoff : float
         Kernel weight ``w_min`` below which points are left out.
+    workers : int
+        Threads of the KD-tree search (``scipy``'s ``workers``; the result does not depend on it).
 
     Returns
     -------
@@ -332,7 +335,8 @@ def neighbour_weights(
     k_eff = min(k_eff, n)
     n_q = scaled_query.shape[0]
     dist, idx = index.tree.query(
-        scaled_query, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff)
+        scaled_query, k=k_eff, distance_upper_bound=cutoff_radius(weight_cutoff),
+        workers=workers,
     )
     dist = np.asarray(dist, dtype=np.float64).reshape(n_q, k_eff)
     idx = np.asarray(idx, dtype=np.int64).reshape(n_q, k_eff)  # missing: idx == n

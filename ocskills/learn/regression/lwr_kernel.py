@@ -10,18 +10,46 @@ equations of :mod:`~ocskills.learn.regression.lwr`,
 in one pass over the neighbours (no ``(Q, k, d + 1)`` temporaries) and a Cholesky solve of the
 ``(d + 1) x (d + 1)`` system, the matrix being positive definite for ``lambda > 0``. It is the
 same mathematics as :func:`~ocskills.learn.regression.lwr.solve_local_fits` with the sums in
-another order, so the two agree to round-off (tested).
+another order, so the two agree to round-off (tested). The queries are solved in parallel
+(``numba.prange``) on the threads that :func:`numba_threads` allows (numba's default: all
+cores); each query's
+arithmetic is the same on any number of threads. :func:`gather_dot` is the data part of
+:func:`~ocskills.learn.regression.lwr_smoother.smooth`, ``sum_j c_qj y_{idx_qj}``.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+from collections.abc import Iterator
+from contextlib import contextmanager
 
+import numba
+import numpy as np
+from numba import njit, prange
+
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray, IntArray
 
 
-@njit(cache=True, nogil=True)
+@contextmanager
+def numba_threads(threads: int) -> Iterator[None]:
+    """Run the block with the compiled kernels on ``threads`` threads (capped at the cores).
+
+    Raises
+    ------
+    ConfigError
+        If ``threads`` is not a positive integer.
+    """
+    if int(threads) != threads or threads < 1:
+        raise ConfigError(f"threads must be a positive integer, got {threads!r}")
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
+@njit(cache=True, nogil=True, parallel=True)
 def _weighted_fits(
     idx: IntArray,
     kernel: FloatArray,
@@ -34,9 +62,9 @@ def _weighted_fits(
 ) -> FloatArray:  # pragma: no cover - compiled; tested through weighted_local_fits
     n_q, k, d1 = rows.shape
     coef = np.empty((n_q, d1))
-    G = np.empty((d1, d1))
-    r = np.empty(d1)
-    for q in range(n_q):
+    for q in prange(n_q):  # pylint: disable=not-an-iterable
+        G = np.empty((d1, d1))
+        r = np.empty(d1)
         for a in range(d1):
             r[a] = ridge * (prior_value[q] if a == 0 else prior_slope[a - 1])
             for b in range(a + 1):
@@ -121,3 +149,25 @@ def weighted_local_fits(
         float(ridge),
     )
     return coef[:, 0], coef[:, 1:]
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _gather_dot(
+    idx: IntArray, coef: FloatArray, values: FloatArray
+) -> FloatArray:  # pragma: no cover - compiled; tested through gather_dot
+    n_q, k = idx.shape
+    out = np.empty(n_q)
+    for q in prange(n_q):  # pylint: disable=not-an-iterable
+        s = 0.0
+        for j in range(k):
+            s += coef[q, j] * values[idx[q, j]]
+        out[q] = s
+    return out
+
+
+def gather_dot(idx: IntArray, coef: FloatArray, values: FloatArray) -> FloatArray:
+    """``sum_j coef_qj values_{idx_qj}`` per query (Q,); ``values`` (N + 1,) padded."""
+    return _gather_dot(
+        np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(coef, dtype=np.float64),
+        np.ascontiguousarray(values, dtype=np.float64),
+    )

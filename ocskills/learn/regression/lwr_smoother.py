@@ -99,13 +99,31 @@ def build_smoother(
     return LwrSmoother(idx, data_coef, ridge * a, inputs, query, h, u)
 
 
-def smooth(smoother: LwrSmoother, targets: FloatArray) -> FloatArray:
-    """LWR predictions (Q,) at the smoother's queries for scalar targets (N,)."""
+def smooth(
+    smoother: LwrSmoother,
+    targets: FloatArray,
+    compiled: bool = False,
+    prior: LinearModel | None = None,
+) -> FloatArray:
+    """LWR predictions (Q,) at the smoother's queries for scalar targets (N,).
+
+    ``compiled=True`` sums ``c_q^T y_{N(q)}`` with the kernel of
+    :mod:`~ocskills.learn.regression.lwr_kernel` (round-off from the numpy sum). ``prior`` is the
+    global linear fit of these targets (with the smoother's sample weights) if the caller has it
+    already; otherwise it is fitted here.
+    """
     y = check_array("targets", targets, (smoother.inputs.shape[0],))
-    prior = global_linear_fit(smoother.inputs, y[:, None], smoother.sample_weights)
+    if prior is None:
+        prior = global_linear_fit(smoother.inputs, y[:, None], smoother.sample_weights)
     y_g = prior(smoother.query)[:, 0]
     s_g = prior.jacobian[0] * smoother.bandwidth
-    data = np.sum(smoother.data_coef * np.append(y, 0.0)[smoother.idx], axis=1)
+    y_pad = np.append(y, 0.0)
+    if compiled:  # numba is imported on first use: it takes seconds to load
+        from ocskills.learn.regression.lwr_kernel import gather_dot
+
+        data = gather_dot(smoother.idx, smoother.data_coef, y_pad)
+    else:
+        data = np.sum(smoother.data_coef * y_pad[smoother.idx], axis=1)
     return np.asarray(data + smoother.prior_coef[:, 0] * y_g + smoother.prior_coef[:, 1:] @ s_g)
 
 

@@ -44,12 +44,14 @@ from ocskills.learn.value.advantages import (
 from ocskills.learn.value.awr_policy import AwrPolicyModel, fit_awr_policy
 from ocskills.learn.value.ce_fqi import ZeroFunction
 from ocskills.learn.value.collect import Observation
-from ocskills.learn.value.fqi import FittedQIteration
+from ocskills.learn.value.fqi import FitResult, FittedQIteration
 from ocskills.learn.value.history import Transitions
 from ocskills.learn.value.policies import GaussianPolicy
 
 #: Readings of the values the weighted V-regression is fitted to.
 VALUE_TARGETS = ("targets", "fitted")
+#: Kernel weight above which a sample counts for the bound of ``V`` (ch. 4.4.1: 0.001).
+VALUE_BOUND_THRESHOLD = 1e-3
 
 
 class AwrFqi(FittedQIteration):
@@ -81,6 +83,13 @@ class AwrFqi(FittedQIteration):
         Weight of ``sigma_init^2`` (thesis: 3).
     neighbours : int, optional
         ``k`` of the kernel sums and the policy fit.
+    compiled : bool
+        Compute the kernel statistics of eq. (4.14) and the bound with the compiled kernels of
+        :mod:`~ocskills.learn.value.advantage_kernel` (round-off from the numpy reference
+        arithmetic of :mod:`~ocskills.learn.value.advantages`, the default here).
+    threads : int
+        Threads of the neighbour searches and the compiled kernels (results do not depend on
+        it; experiments run trials side by side with 1 each).
     gamma, iterations, seed
         See :class:`~ocskills.learn.value.fqi.FittedQIteration`.
     """
@@ -101,6 +110,8 @@ class AwrFqi(FittedQIteration):
         sigma_init: ArrayLike | None = None,
         alpha0: float = 3.0,
         neighbours: int | None = None,
+        compiled: bool = False,
+        threads: int = 1,
         gamma: float = 0.99,
         iterations: int = 50,
         seed: SeedLike = None,
@@ -127,6 +138,9 @@ class AwrFqi(FittedQIteration):
             raise ConfigError(f"sigma_init must be finite and >= 0, got {sig.tolist()}")
         self.alpha0 = float(alpha0)
         self.neighbours = neighbours
+        if int(threads) != threads or threads < 1:
+            raise ConfigError(f"threads must be a positive integer, got {threads!r}")
+        self.compiled, self.threads = bool(compiled), int(threads)
         self.q: Predictor = ZeroFunction()
         self.v: Predictor = ZeroFunction()
         self.weights: FloatArray = np.zeros(0)
@@ -150,7 +164,8 @@ class AwrFqi(FittedQIteration):
         )
         self._query_rows = rows.reshape(-1)
         self._near = neighbour_weights(
-            self._index, self._queries / self.state_bandwidth, k=self.neighbours
+            self._index, self._queries / self.state_bandwidth, k=self.neighbours,
+            workers=self.threads,
         )
         at_states = self._query_rows[: data.n]
         self._near_states = (self._near[0][at_states], self._near[1][at_states])
@@ -174,22 +189,45 @@ class AwrFqi(FittedQIteration):
             raise ConfigError("AwrFqi.iterate needs start(data) first (FittedQIteration.fit)")
         q_fit = self.fit_q(data, targets)
         adv = q_fit - self._v_states
-        m_a, s_a = advantage_statistics(index, adv, self.variance_center, near=at_states)
+        if self.compiled:  # numba is imported on first use: it takes seconds to load
+            from ocskills.learn.value.advantage_kernel import advantage_statistics_on
+
+            m_a, s_a = advantage_statistics_on(*at_states, adv, self.variance_center == "own")
+        else:
+            m_a, s_a = advantage_statistics(index, adv, self.variance_center, near=at_states)
         u = advantage_weights(adv, m_a, s_a, self.tau)
         y = targets if self.value_targets == "targets" else q_fit
         values = self.fit_v(data, y, u)
         if self.bound_value:
-            values = np.minimum(values, value_bound(index, self._queries, y, near=near))
+            values = np.minimum(values, self._bound(index, y, near))
         values = values[self._query_rows]
         self.weights = u
         self._v_states = values[: data.n]
         return values[data.n:]
+
+    def _bound(self, index: LwrIndex, values: FloatArray, near: Neighbours) -> FloatArray:
+        """The bound of ``V`` (ch. 4.4.1) at the unique rows of ``[s_i; s'_i]``."""
+        if self.compiled:
+            from ocskills.learn.value.advantage_kernel import value_bound_on
+
+            return value_bound_on(*near, values, VALUE_BOUND_THRESHOLD)
+        return value_bound(index, self._queries, values, VALUE_BOUND_THRESHOLD, near=near)
+
+    def fit(self) -> FitResult:
+        """:meth:`FittedQIteration.fit` with the compiled kernels on ``threads`` threads."""
+        if not self.compiled:
+            return super().fit()
+        from ocskills.learn.regression.lwr_kernel import numba_threads
+
+        with numba_threads(self.threads):
+            return super().fit()
 
     def improve(self, data: Transitions) -> None:
         """Fit the policy of eq. (4.17) with the last advantage weights."""
         self.policy_model = fit_awr_policy(
             data.states, data.actions, self.weights, self.state_bandwidth,
             self.policy_model.sigma_init, self.alpha0, self.neighbours,
+            near=self._near_states,
         )
 
     def policy(self, observe: Observation, explore: bool) -> GaussianPolicy:

@@ -22,8 +22,9 @@ from ocskills.learn.regression.lwr import (
     LwrIndex,
     build_index,
     lwr_predict,
+    lwr_predict_on,
 )
-from ocskills.learn.value.advantages import kernel_mean
+from ocskills.learn.value.advantages import Neighbours, kernel_mean
 
 
 @dataclass(frozen=True)
@@ -82,10 +83,19 @@ def fit_awr_policy(
     alpha0: float = 3.0,
     neighbours: int | None = None,
     ridge: float = DEFAULT_RIDGE,
+    near: Neighbours | None = None,
 ) -> AwrPolicyModel:
-    """Fit eq. (4.17) to states (N, n_s), actions (N, n_a) and weights ``u`` (N,)."""
+    """Fit eq. (4.17) to states (N, n_s), actions (N, n_a) and weights ``u`` (N,).
+
+    ``near`` are the neighbour sets of the data states under ``bandwidth`` and ``neighbours``
+    (:func:`~ocskills.learn.regression.lwr.neighbour_weights`) if the caller has them already
+    (fitted Q-iteration finds them once per run); otherwise they are searched here.
+    """
     index = build_index(states, actions, bandwidth, weights)
-    mu = lwr_predict(index, states, k=neighbours, ridge=ridge).value
+    if near is None:
+        mu = lwr_predict(index, states, k=neighbours, ridge=ridge).value
+    else:
+        mu = lwr_predict_on(index, states, near[0], near[1], ridge).value
     return AwrPolicyModel(
         np.asarray(sigma_init, dtype=np.float64), float(alpha0), index, (actions - mu) ** 2,
         weights, neighbours, ridge,

@@ -76,11 +76,13 @@ class Lawer(AwrFqi):
     neighbours : int, optional
         ``k`` of all LWR fits and kernel sums.
     compiled : bool
-        Solve the weighted ``V`` fits with the compiled kernel (default) or with the numpy
-        reference arithmetic (:func:`~ocskills.learn.regression.lwr_smoother.refit`).
+        Solve the weighted ``V`` fits, the ``Q`` smoother's sums and the kernel statistics with
+        the compiled kernels (default; round-off from the numpy reference arithmetic of
+        :func:`~ocskills.learn.regression.lwr_smoother.refit`, ``smooth`` and
+        :mod:`~ocskills.learn.value.advantages`).
     **options
-        ``value_targets``, ``variance_center``, ``sigma_init``, ``alpha0``, ``gamma``,
-        ``iterations``, ``seed`` of :class:`~ocskills.learn.value.awr.AwrFqi`.
+        ``value_targets``, ``variance_center``, ``sigma_init``, ``alpha0``, ``threads``,
+        ``gamma``, ``iterations``, ``seed`` of :class:`~ocskills.learn.value.awr.AwrFqi`.
     """
 
     def __init__(
@@ -105,14 +107,13 @@ class Lawer(AwrFqi):
         super().__init__(
             n_s, lower, upper, d_s,
             LwrRegression(self.q_metric, neighbours), LwrRegression(d_s, neighbours), tau,
-            bound_value=True, neighbours=neighbours, **options,
+            bound_value=True, neighbours=neighbours, compiled=compiled, **options,
         )
         if forget_max_newer is not None:
             keep_mask(np.zeros((0, 1)), forget_max_newer, forget_radius)  # validates
         self.forget_max_newer = forget_max_newer
         self.forget_radius = float(forget_radius)
         self.lwr_ridge = LwrRegression(d_s).ridge
-        self.compiled = bool(compiled)
         self._q_index: LwrIndex | None = None
         self._q_smoother: LwrSmoother | None = None
         self._v_design: LwrDesign | None = None
@@ -124,18 +125,17 @@ class Lawer(AwrFqi):
         inputs = data.state_actions
         self._v_design = None  # built at the first V fit, reused for the L iterations
         self._q_index = build_index(inputs, np.zeros((data.n, 1)), h_q)
-        near = neighbour_weights(self._q_index, inputs / h_q, k=self.neighbours)
+        near = neighbour_weights(self._q_index, inputs / h_q, k=self.neighbours,
+                                 workers=self.threads)
         self._q_smoother = build_smoother(self._q_index, inputs, inputs, *near, self.lwr_ridge)
 
     def fit_q(self, data: Transitions, targets: FloatArray) -> FloatArray:
         """LWR ``Q_{k+1}`` of eq. (4.15) at the data pairs (precomputed smoother)."""
         if self._q_index is None or self._q_smoother is None:
             raise ConfigError("Lawer.fit_q needs start(data) first (FittedQIteration.fit)")
-        self.q = LwrFunction(
-            with_targets(self._q_index, data.state_actions, targets[:, None]),
-            self.neighbours, self.lwr_ridge,
-        )
-        return smooth(self._q_smoother, targets)
+        index = with_targets(self._q_index, data.state_actions, targets[:, None])
+        self.q = LwrFunction(index, self.neighbours, self.lwr_ridge)
+        return smooth(self._q_smoother, targets, self.compiled, index.prior)
 
     def fit_v(self, data: Transitions, values: FloatArray, weights: FloatArray) -> FloatArray:
         """Weighted LWR ``V_{k+1}`` of eq. (4.16) at ``[s_i; s'_i]``, cached neighbour sets."""
