@@ -148,6 +148,19 @@ def test_single_episode_input() -> None:
     assert fit.W.shape == W.shape
 
 
+def test_fit_is_scale_equivariant_down_to_tiny_data() -> None:
+    """Data times 1e-200 (squares would underflow to 0) give the same fit, scaled (seed 14)."""
+    W, C, onsets, X = _episodes(14, K=2, S=4)
+    ref = fit_time_varying_synergies(X, 2, W.shape[2], seed=0, n_init=1, max_iter=8)
+    tiny = fit_time_varying_synergies(X * 1e-200, 2, W.shape[2], seed=0, n_init=1, max_iter=8)
+    np.testing.assert_array_equal(tiny.onsets, ref.onsets)
+    # 1e-200 is no power of two: the data differ from X by round-off, so do the fits
+    np.testing.assert_allclose(tiny.W, ref.W, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(tiny.coefficients * 1e200, ref.coefficients, rtol=1e-9)
+    assert tiny.r2 == pytest.approx(ref.r2, abs=1e-12)
+    assert ref.r2 > 0.5  # a real fit (8 iterations), not a degenerate one
+
+
 def test_shift_synergy_moves_content_and_compensates_onsets() -> None:
     W, _, onsets, _ = _episodes(9)
     Wn, on = shift_synergy(W, onsets, 1, 2, 60)

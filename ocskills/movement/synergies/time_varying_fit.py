@@ -290,6 +290,10 @@ def fit_time_varying_synergies(
     if not (np.isfinite(tol) and tol >= 0.0):
         raise ConfigError(f"tol must be a non-negative number, got {tol}")
     rng = make_rng(seed)
+    # Fit at a power-of-two scale of the data (exact in floating point, so data of ordinary size
+    # give the same bits): squared errors of data near 1e-200 would underflow to 0 otherwise.
+    scale = float(2.0 ** np.floor(np.log2(np.max(Xa))))
+    Xa = Xa / scale
     shape = (int(n_synergies), Xa.shape[1], int(duration))
     flat = np.moveaxis(Xa, 1, 0).reshape(Xa.shape[1], -1)
     sst = float(np.sum((flat - flat.mean(axis=1, keepdims=True)) ** 2))
@@ -303,4 +307,4 @@ def fit_time_varying_synergies(
             best = run
     W, C, onsets, _, it, conv = best
     r2 = r_squared(Xa, time_varying_activation(W, C, onsets, N))
-    return TimeVaryingFit(W, C, onsets, r2, it, conv)
+    return TimeVaryingFit(W, C * scale, onsets, r2, it, conv)
