@@ -38,6 +38,9 @@ def cache_key(setup: SynergySetup, backend: str, intervals: int, tol: float, foo
     h.update(np.ascontiguousarray(setup.q_init).tobytes())
     h.update(repr((CACHE_VERSION, backend, intervals, tol, foot_tol, max_iter,
                    setup.left_foot, setup.right_foot, setup.upright)).encode())
+    if not setup.double_support:  # single support: its own joints and polygon
+        h.update(repr((setup.synergy_joints, setup.polygon.center.tolist(),
+                       setup.polygon.half.tolist())).encode())
     return h.hexdigest()
 
 

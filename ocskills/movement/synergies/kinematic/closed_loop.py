@@ -8,13 +8,18 @@ kinematic.balance.BalanceController` turns its error into joint targets, and the
 control the targets stay at the start posture. The robot is first held at its start posture
 for ``settle`` seconds (the contacts build up; time 0 is the end of it). A
 ``perturb(twin, t)`` hook runs before every simulation step (platform motion, forces on the
-torso). The robot counts as fallen when its upright frame tilts by more than ``fall_tilt``.
+torso). The robot counts as fallen when its upright frame (or ``fall_body``) tilts by more than
+``fall_tilt``. A ``motion(t, targets)`` hook moves joints outside the synergies (an internal
+perturbation, e.g. the kick of :mod:`~ocskills.movement.synergies.kinematic.joint_motion`); a
+``controller`` other than the synergies' (the online JPI loop of :mod:`~ocskills.movement.
+synergies.kinematic.online_jpi`) may replace :class:`BalanceController`.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import mujoco
 import numpy as np
@@ -36,6 +41,18 @@ from ocskills.sim.tree_twin import TreeTwin
 Reference = Callable[[float], FloatArray]
 #: Called before every simulation step with the twin and the time [s].
 Perturbation = Callable[[TreeTwin, float], None]
+#: Maps the time [s] and the controller's joint targets (n,) to the targets sent (n,) [rad].
+Motion = Callable[[float, FloatArray], FloatArray]
+
+
+class CopController(Protocol):
+    """A balance controller: CoP in, joint targets out, with its synergy parameters ``s``."""
+
+    s: FloatArray
+
+    def update(self, cop: ArrayLike, reference: ArrayLike) -> FloatArray:
+        """One control step: joint targets (n,) [rad] for the CoP and reference (2,) [m]."""
+
 #: Servo gains of the twin [Nm/rad], [Nm s/rad] (implicitfast integration) and the rotor
 #: inertia reflected through the servo gears (armature) [kg m^2] of every joint.
 SERVO_KP, SERVO_KV, ARMATURE = 300.0, 5.0, 0.02
@@ -59,6 +76,8 @@ class BalanceRun(NamedTuple):
         Time [s] of the fall, ``None`` if the robot stayed up.
     qpos : ndarray, shape (T, nq)
         The twin's ``qpos`` at the control steps.
+    control_time : float
+        Wall-clock time [s] spent in the controller's updates (0 without control).
     """
 
     t: FloatArray
@@ -67,6 +86,7 @@ class BalanceRun(NamedTuple):
     s: FloatArray
     fall_time: float | None
     qpos: FloatArray
+    control_time: float = 0.0
 
     @property
     def fell(self) -> bool:
@@ -151,6 +171,9 @@ def run_balance(
     fall_tilt: float = 0.5,
     settle: float = 0.5,
     cop_filter: float = 0.0,
+    motion: Motion | None = None,
+    controller: CopController | None = None,
+    fall_body: str | None = None,
 ) -> BalanceRun:
     """Stand the robot at ``q(s0)`` and run the loop for ``duration`` [s].
 
@@ -179,16 +202,26 @@ def run_balance(
     cop_filter : float
         Time constant [s] of a first-order low-pass filter on the measured CoP before the
         controller (0: none), ``y <- y + dt / (T + dt) (y_meas - y)``.
+    motion : callable, optional
+        ``motion(t, targets) -> targets`` applied to the joint targets at every control step
+        (and to the start posture at ``t = 0``).
+    controller : CopController, optional
+        Used instead of the synergies' :class:`BalanceController` (with ``gains`` not ``None``);
+        its ``s`` at the start gives the start posture ``q(s)`` of ``synergies``.
+    fall_body : str, optional
+        Body whose tilt is watched instead of ``setup.upright``.
     """
     substeps = control_substeps(control_dt, float(twin.model.opt.timestep))
     ref: Reference = reference if reference is not None else (lambda t: np.zeros(2))
-    controller = BalanceController(synergies, gains or Gains(0.0, 0.0), control_dt, s0)
+    if controller is None:
+        controller = BalanceController(synergies, gains or Gains(0.0, 0.0), control_dt, s0)
+    move: Motion = motion if motion is not None else (lambda t, q: q)
     order = [setup.spec.joint_names.index(n) for n in twin.joint_names]
-    q0 = synergies.joint_targets(controller.s)
+    q0 = move(0.0, synergies.joint_targets(controller.s))
     twin.set_state(standing_qpos(setup, q0, twin))
     for _ in range(int(round(settle / float(twin.model.opt.timestep)))):
         twin.step(q0[order])
-    upright = int(twin.model.body(setup.upright).id)
+    upright = int(twin.model.body(fall_body or setup.upright).id)
     steps = int(round(duration / control_dt))
     ts: list[float] = []
     cops: list[FloatArray] = []
@@ -198,6 +231,7 @@ def run_balance(
     targets = q0
     fall_time: float | None = None
     alpha = control_dt / (cop_filter + control_dt)
+    spent = 0.0
     filtered = np.zeros(2)
     for k in range(steps):
         t = k * control_dt
@@ -217,12 +251,14 @@ def run_balance(
             break
         filtered = cop if k == 0 else filtered + alpha * (cop - filtered)
         if gains is not None:
+            start = time.perf_counter()
             targets = controller.update(filtered, y_ref)
-        ctrl = targets[order]
+            spent += time.perf_counter() - start
+        ctrl = move(t, targets)[order]
         for i in range(substeps):
             if perturb is not None:
                 perturb(twin, t + i * float(twin.model.opt.timestep))
             twin.step(ctrl)
     return BalanceRun(np.array(ts), np.array(cops).reshape(-1, 2),
                       np.array(refs).reshape(-1, 2), np.array(ss).reshape(-1, 2), fall_time,
-                      np.array(states).reshape(-1, twin.nq))
+                      np.array(states).reshape(-1, twin.nq), spent)

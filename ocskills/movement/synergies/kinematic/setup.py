@@ -55,6 +55,10 @@ class SynergySetup:
         Pose of the right sole in the left sole's frame at ``q_init``.
     upright_rotation : ndarray, shape (3, 3)
         World orientation of ``upright`` at ``q_init``.
+    double_support : bool
+        Whether the right sole must keep ``right_in_left`` (step 2 of Fig. 6.4); ``False`` for
+        single-support synergies on the left sole (:mod:`~ocskills.movement.synergies.
+        kinematic.single_support`), whose polygon is that sole's.
     """
 
     spec: TreeSpec
@@ -69,6 +73,7 @@ class SynergySetup:
     left_pose: FloatArray
     right_in_left: FloatArray
     upright_rotation: FloatArray
+    double_support: bool = True
 
     def joints(self, q: FloatArray) -> dict[str, float]:
         """Joint angles (n,) [rad] as a dict by name."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, SolverError
@@ -43,7 +44,8 @@ class SynergyTable:
     pcom : ndarray, shape (k, 2)
         pCoM reached at each entry, relative to the polygon's centre [m].
     residuals : ndarray, shape (k, 3)
-        pCoM [m], right-foot (log6 norm) and torso-tilt [rad] residuals of each entry.
+        pCoM [m], right-foot (log6 norm; in single support the support sole's drift) and
+        torso-tilt [rad] residuals of each entry.
     iterations : ndarray, shape (k,)
         Step-1/step-2 pairs spent on each entry.
     """
@@ -94,16 +96,30 @@ def parameter_grid(intervals: int) -> FloatArray:
     return np.linspace(-1.0, 1.0, intervals + 1)
 
 
+def _residuals(setup: SynergySetup, poses: Poses, target: FloatArray) -> Residuals:
+    """The residuals; in single support the foot residual is the left (support) sole's drift."""
+    res = residuals(poses, target, setup.right_in_left, setup.upright_rotation)
+    if setup.double_support:
+        return res
+    drift = pin.log6(pin.SE3(np.linalg.inv(setup.left_pose) @ poses.left)).vector
+    return res._replace(foot=float(np.linalg.norm(drift)))
+
+
 def _reach(setup: SynergySetup, backend: TwoStepIK, target: FloatArray, tol: float,
            foot_tol: float, max_iter: int) -> tuple[Poses, Residuals, int] | None:
-    """Alternate step 1 and step 2 until ``target`` is reached; ``None`` if it is not."""
+    """Alternate step 1 and step 2 until ``target`` is reached; ``None`` if it is not.
+
+    In single support (``setup.double_support`` false) there is no step 2; the foot residual is
+    then the support sole's drift from its rest pose.
+    """
     for it in range(1, max_iter + 1):
         backend.step_pcom(target)
-        backend.step_foot()
+        if setup.double_support:
+            backend.step_foot()
         poses = backend.poses()
         if not np.all(np.isfinite(poses.q)):
             return None
-        res = residuals(poses, target, setup.right_in_left, setup.upright_rotation)
+        res = _residuals(setup, poses, target)
         if res.pcom < tol and res.foot < foot_tol:
             return poses, res, it
     return None
@@ -159,7 +175,7 @@ def build_table(
     entries: dict[int, tuple[FloatArray, FloatArray, FloatArray, int]] = {}
     backend.reset(setup.q_init)
     start = backend.poses()
-    res0 = residuals(start, setup.polygon.center, setup.right_in_left, setup.upright_rotation)
+    res0 = _residuals(setup, start, setup.polygon.center)
     entries[mid] = (start.q, start.pcom - setup.polygon.center, np.array(res0), 0)
     for direction in (1, -1):
         backend.reset(setup.q_init)

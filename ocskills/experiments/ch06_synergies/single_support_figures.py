@@ -1,0 +1,75 @@
+"""Figures of ``ch6-single-support`` (thesis Figs. 6.12(b), 6.13, 6.14)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.exceptions import RenderError
+from ocskills.experiments.framework.figures import new_figure, save_figure
+from ocskills.sim.tree_render import render_tree_offscreen
+
+#: Run label and line style of each mode.
+STYLES = {"ds": ("DS-KS", "b-"), "ss": ("SS-KS", "g-"), "none": ("without control", "r--")}
+
+
+def single_support_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
+                           out_dir: Path) -> list[Path]:
+    """``ch6_single_support.png`` (Fig. 6.14), ``ch6_kick.png`` (Fig. 6.12(b)), snapshots.
+
+    ``ch6_single_support_snapshots.png`` (Fig. 6.13) is skipped where no OpenGL context can be
+    made.
+    """
+    rec = records[0]
+    fig = new_figure(figsize=(11, 6.5))
+    labels = ("x (forward)", "y (sideways; the thesis' z)")
+    for col in range(2):
+        top = fig.add_subplot(2, 2, col + 1)
+        bottom = fig.add_subplot(2, 2, col + 3)
+        for mode, (label, style) in STYLES.items():
+            run = rec[mode]
+            t = np.array(run["t"])
+            if mode != "none":
+                top.plot(t, np.array(run["s"]).reshape(-1, 2)[:, col], style, label=label)
+            bottom.plot(t, np.array(run["error"]).reshape(-1, 2)[:, col] * 100, style,
+                        label=label)
+            if run["fall_time"] is not None:
+                bottom.axvspan(run["fall_time"], t[-1] if t.size else run["fall_time"],
+                               color="r", alpha=0.1)
+        top.set_title(labels[col])
+        top.set_ylabel("s")
+        bottom.set_ylabel("error e [cm]")
+        bottom.set_xlabel("t [s]")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+    paths = [save_figure(fig, out_dir / "ch6_single_support.png")]
+    kick = rec["kick"]
+    fig = new_figure(figsize=(7, 3.5))
+    ax = fig.add_subplot(1, 1, 1)
+    angles = np.array(kick["angles"]).reshape(len(kick["t"]), -1)
+    for j, name in enumerate(kick["joints"]):
+        ax.plot(kick["t"], angles[:, j], label=name)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("joint angle [rad]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(save_figure(fig, out_dir / "ch6_kick.png"))
+    shots = rec["snapshots"]
+    if shots["t"]:
+        try:
+            frames = render_tree_offscreen("hoap2", np.array(shots["qpos"]))
+        except RenderError as exc:  # no OpenGL here: the plots only
+            print(f"ch6-single-support: no snapshots rendered ({exc})")
+            return paths
+        fig = new_figure(figsize=(2.6 * len(frames), 3.0))
+        for i, (frame, t) in enumerate(zip(frames, shots["t"], strict=True)):
+            ax = fig.add_subplot(1, len(frames), i + 1)
+            ax.imshow(frame)
+            ax.set_title(f"t = {t:.1f} s (SS-KS)", fontsize=9)
+            ax.axis("off")
+        paths.append(save_figure(fig, out_dir / "ch6_single_support_snapshots.png"))
+    return paths
