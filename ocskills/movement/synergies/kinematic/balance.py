@@ -55,6 +55,21 @@ def synergy_rate(error: ArrayLike, previous: ArrayLike, dt: float, gains: Gains)
     return np.asarray(gains.kp * e + gains.kd * (e - e_prev) / dt, dtype=float)
 
 
+def step_parameters(s: FloatArray, error: FloatArray, previous: FloatArray, dt: float,
+                    gains: Gains) -> FloatArray:
+    """``clip(s + s_dot dt, -1, 1)`` (2,) with ``s_dot`` of :func:`synergy_rate`."""
+    return np.asarray(np.clip(s + synergy_rate(error, previous, dt, gains) * dt, -1.0, 1.0),
+                      dtype=float)
+
+
+def check_loop(gains: Gains, dt: float) -> None:
+    """Raise :class:`ConfigError` unless the gains are finite and >= 0 and ``dt`` [s] > 0."""
+    if not (gains.kp >= 0 and gains.kd >= 0 and np.isfinite(gains.kp + gains.kd)):
+        raise ConfigError(f"gains must be finite and >= 0, got {gains}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ConfigError(f"control step must be > 0 [s], got {dt}")
+
+
 class BalanceController:
     """Two independent PD loops on the synergy parameters (see the module docstring).
 
@@ -72,10 +87,7 @@ class BalanceController:
 
     def __init__(self, synergies: KinematicSynergies, gains: Gains, dt: float,
                  s0: ArrayLike = (0.0, 0.0)) -> None:
-        if not (gains.kp >= 0 and gains.kd >= 0 and np.isfinite(gains.kp + gains.kd)):
-            raise ConfigError(f"gains must be finite and >= 0, got {gains}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ConfigError(f"control step must be > 0 [s], got {dt}")
+        check_loop(gains, dt)
         self.synergies = synergies
         self.gains = gains
         self.dt = float(dt)
@@ -91,6 +103,5 @@ class BalanceController:
         error = check_array("reference", reference, (2,)) - check_array("cop", cop, (2,))
         previous = error if self._previous is None else self._previous
         self._previous = error
-        rate = synergy_rate(error, previous, self.dt, self.gains)
-        self.s = np.clip(self.s + rate * self.dt, -1.0, 1.0)
+        self.s = step_parameters(self.s, error, previous, self.dt, self.gains)
         return self.synergies.joint_targets(self.s)

@@ -77,7 +77,7 @@ class BalanceRun(NamedTuple):
     qpos : ndarray, shape (T, nq)
         The twin's ``qpos`` at the control steps.
     control_time : float
-        Wall-clock time [s] spent in the controller's updates (0 without control).
+        CPU time [s] of the process spent in the controller's updates (0 without control).
     """
 
     t: FloatArray
@@ -251,9 +251,9 @@ def run_balance(
             break
         filtered = cop if k == 0 else filtered + alpha * (cop - filtered)
         if gains is not None:
-            start = time.perf_counter()
+            start = time.process_time()
             targets = controller.update(filtered, y_ref)
-            spent += time.perf_counter() - start
+            spent += time.process_time() - start
         ctrl = move(t, targets)[order]
         for i in range(substeps):
             if perturb is not None:
