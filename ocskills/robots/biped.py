@@ -70,27 +70,28 @@ def both_legs(leg: Callable[[str, int], LegParts]) -> LegParts:
     return left[0] + right[0], left[1] + right[1], left[2] + right[2], left[3] + right[3]
 
 
-def sole_parts(side: str, foot: str) -> tuple[list[FrameSpec], list[ContactBoxSpec],
-                                              list[SensorSpec]]:
+def sole_parts(side: str, foot: str, scale: float = 1.0) -> tuple[
+        list[FrameSpec], list[ContactBoxSpec], list[SensorSpec]]:
     """Sole frame, corner frames, contact box and sensors of the foot body ``foot``.
 
     Frames ``{side}_sole`` (:data:`SOLE_DEPTH` below the foot origin, foot axes) and
     ``{side}_sole_{corner}`` at the four corners of the :data:`SOLE_SIZE` rectangle, a touch
     sensor ``..._touch`` (radius 1 cm) at each corner, a force sensor ``{side}_sole_force`` at
     the sole, and the contact box ``{side}_sole_box`` (:data:`SOLE_THICKNESS` thick) whose
-    bottom face is the sole.
+    bottom face is the sole. ``scale`` multiplies every length (sizes, depth, radius).
     """
     sole = f"{side}_sole"
-    frames = [FrameSpec(sole, foot, (0.0, 0.0, -SOLE_DEPTH))]
+    depth, size, thick = scale * SOLE_DEPTH, (scale * SOLE_SIZE[0], scale * SOLE_SIZE[1]), \
+        scale * SOLE_THICKNESS
+    frames = [FrameSpec(sole, foot, (0.0, 0.0, -depth))]
     sensors = []
     for corner, (fx, fy) in CORNERS.items():
         name = f"{sole}_{corner}"
-        frames.append(FrameSpec(name, foot, (fx * SOLE_SIZE[0] / 2, fy * SOLE_SIZE[1] / 2,
-                                             -SOLE_DEPTH)))
-        sensors.append(SensorSpec(f"{name}_touch", name, "touch", radius=0.01))
+        frames.append(FrameSpec(name, foot, (fx * size[0] / 2, fy * size[1] / 2, -depth)))
+        sensors.append(SensorSpec(f"{name}_touch", name, "touch", radius=0.01 * scale))
     sensors.append(SensorSpec(f"{sole}_force", sole, "force"))
-    contact = ContactBoxSpec(f"{sole}_box", sole, (SOLE_SIZE[0], SOLE_SIZE[1], SOLE_THICKNESS),
-                             xyz=(0.0, 0.0, SOLE_THICKNESS / 2))
+    contact = ContactBoxSpec(f"{sole}_box", sole, (size[0], size[1], thick),
+                             xyz=(0.0, 0.0, thick / 2))
     return frames, [contact], sensors
 
 

@@ -23,7 +23,9 @@ with touch sensors, a force sensor and a contact box (:func:`~ocskills.robots.bi
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.robots.biped import LegParts, both_legs, sole_parts
 from ocskills.robots.tree_elements import (
     BodySpec,
@@ -86,23 +88,32 @@ Y: Vec3 = (0.0, 1.0, 0.0)
 Z: Vec3 = (0.0, 0.0, 1.0)
 
 
-def _joint(side: str, kind: str, axis: Vec3, xyz: Vec3 = (0.0, 0.0, 0.0)) -> JointSpec:
-    lower, upper = RANGES[kind]
-    if side == "right" and kind in MIRRORED:
-        lower, upper = -upper, -lower
-    name = f"{side}_{kind}" if side else kind
-    return JointSpec(name, axis=axis, xyz=xyz, lower=lower, upper=upper, effort=EFFORT,
-                     velocity=VELOCITY)
+class _Scale(NamedTuple):
+    """Multipliers of the lengths, the masses and the servo torque limit."""
+
+    length: float
+    mass: float
+
+    def vec(self, v: Vec3) -> Vec3:
+        return (self.length * v[0], self.length * v[1], self.length * v[2])
+
+    def joint(self, side: str, kind: str, axis: Vec3, xyz: Vec3 = (0.0, 0.0, 0.0)) -> JointSpec:
+        lower, upper = RANGES[kind]
+        if side == "right" and kind in MIRRORED:
+            lower, upper = -upper, -lower
+        name = f"{side}_{kind}" if side else kind
+        return JointSpec(name, axis=axis, xyz=self.vec(xyz), lower=lower, upper=upper,
+                         effort=EFFORT * self.mass * self.length, velocity=VELOCITY)
+
+    def link(self, mass: float, size: Vec3, com: Vec3 = (0.0, 0.0, 0.0)) -> InertialSpec:
+        return box_inertial(self.mass * mass, self.vec(size), self.vec(com))
 
 
-def _link(mass: float, size: Vec3, com: Vec3 = (0.0, 0.0, 0.0)) -> InertialSpec:
-    return box_inertial(mass, size, com)
-
-
-def _leg(side: str, sign: int) -> LegParts:
+def _leg(side: str, sign: int, k: _Scale) -> LegParts:
     """Bodies, sole frames, sole contact and sensors of one leg (``sign`` +1 left, -1 right)."""
     m = LEG_SPLIT
     p = f"{side}_"
+    _joint, _link = k.joint, k.link
     bodies = [
         BodySpec(f"{p}hip_yaw_link", "pelvis",
                  _joint(side, "hip_yaw", Z, (0.0, sign * HIP_Y, -HIP_Z)),
@@ -119,14 +130,15 @@ def _leg(side: str, sign: int) -> LegParts:
         BodySpec(f"{p}foot", f"{p}ankle_link", _joint(side, "ankle_roll", X),
                  _link(m[5], (0.095, 0.065, 0.03), (0.0, 0.0, -0.025))),
     ]
-    frames, contacts, sensors = sole_parts(side, f"{p}foot")
+    frames, contacts, sensors = sole_parts(side, f"{p}foot", k.length)
     return bodies, frames, contacts, sensors
 
 
-def _arm(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec]]:
+def _arm(side: str, sign: int, k: _Scale) -> tuple[list[BodySpec], list[FrameSpec]]:
     """Bodies and the hand frame of one arm (``sign`` +1 left, -1 right)."""
     m = ARM_SPLIT
     p = f"{side}_"
+    _joint, _link = k.joint, k.link
     bodies = [
         BodySpec(f"{p}shoulder_link", "torso",
                  _joint(side, "shoulder_pitch", Y, (0.0, sign * SHOULDER_Y, SHOULDER_Z)),
@@ -140,10 +152,10 @@ def _arm(side: str, sign: int) -> tuple[list[BodySpec], list[FrameSpec]]:
         BodySpec(f"{p}hand_link", f"{p}forearm", _joint(side, "hand", Y, (0.0, 0.0, -FOREARM)),
                  _link(m[4], (0.03, 0.05, 0.06), (0.0, 0.0, -0.03))),
     ]
-    return bodies, [FrameSpec(f"{p}hand_tip", f"{p}hand_link", (0.0, 0.0, -HAND_TIP))]
+    return bodies, [FrameSpec(f"{p}hand_tip", f"{p}hand_link", k.vec((0.0, 0.0, -HAND_TIP)))]
 
 
-def hoap2() -> TreeSpec:
+def hoap2(length_factor: float = 1.0, mass_factor: float = 1.0) -> TreeSpec:
     """The HOAP-2-like humanoid: 25 revolute joints, 7.15 kg, about 0.5 m tall.
 
     Bodies: ``pelvis`` (free-flyer root), ``torso`` (``waist``), per leg ``{side}_hip_yaw_link``,
@@ -153,19 +165,39 @@ def hoap2() -> TreeSpec:
     Frames: ``{side}_sole``, ``{side}_sole_{front,back}_{left,right}``, ``{side}_hand_tip``,
     ``torso_top`` (at the neck joints). With ``q = 0`` the soles are
     ``HIP_Z + THIGH + SHANK + SOLE_DEPTH = 0.2955`` m below the pelvis origin.
+
+    Parameters
+    ----------
+    length_factor : float
+        Multiplies every length (joint and frame placements, box sizes, the soles and their
+        sensors), > 0 (thesis Sec. 6.4.3).
+    mass_factor : float
+        Multiplies every mass, > 0; the inertias follow from the scaled boxes and masses.
+        The servo torque limit is multiplied by ``mass_factor * length_factor``, the scale of
+        the gravity torques, so that a scaled robot can hold itself as the original does.
+
+    Raises
+    ------
+    ConfigError
+        If a factor is not a finite number > 0.
     """
+    for name, factor in (("length_factor", length_factor), ("mass_factor", mass_factor)):
+        if not (math.isfinite(factor) and factor > 0):
+            raise ConfigError(f"hoap2: {name} must be a finite number > 0, got {factor!r}")
+    k = _Scale(float(length_factor), float(mass_factor))
+    _joint, _link = k.joint, k.link
     bodies = [
         BodySpec("pelvis", inertial=_link(PELVIS_MASS, (0.06, 0.12, 0.05), (0.0, 0.0, -0.02))),
         BodySpec("torso", "pelvis",
                  _joint("", "waist", Y),
                  _link(TORSO_MASS, (0.08, 0.16, 0.13), (0.0, 0.0, 0.065))),
     ]
-    frames = [FrameSpec("torso_top", "torso", (0.0, 0.0, NECK_Z))]
-    leg_bodies, leg_frames, contacts, sensors = both_legs(_leg)
+    frames = [FrameSpec("torso_top", "torso", k.vec((0.0, 0.0, NECK_Z)))]
+    leg_bodies, leg_frames, contacts, sensors = both_legs(lambda side, sign: _leg(side, sign, k))
     bodies += leg_bodies
     frames += leg_frames
     for side, sign in (("left", 1), ("right", -1)):
-        b, f = _arm(side, sign)
+        b, f = _arm(side, sign, k)
         bodies += b
         frames += f
     bodies += [
@@ -174,11 +206,14 @@ def hoap2() -> TreeSpec:
         BodySpec("head", "neck_link", _joint("", "neck_pitch", Y),
                  _link(HEAD_SPLIT[1], (0.06, 0.06, 0.06), (0.0, 0.0, 0.03))),
     ]
+    scaled = (length_factor, mass_factor) != (1.0, 1.0)
     return TreeSpec(
-        "hoap2", tuple(bodies), tuple(frames), tuple(contacts), tuple(sensors),
+        f"hoap2_l{length_factor:g}_m{mass_factor:g}" if scaled else "hoap2", tuple(bodies),
+        tuple(frames), tuple(contacts), tuple(sensors),
         floating_base=True,
         description="HOAP-2-like humanoid of ch. 6 (25 joints, 7.15 kg; public figures of "
-                    "issue 12, box inertias)",
+                    "issue 12, box inertias)" + (f", lengths x {length_factor:g}, masses x "
+                                                 f"{mass_factor:g}" if scaled else ""),
     )
 
 
