@@ -53,6 +53,17 @@ KICK_SCHEMA: Schema = {
 }
 
 
+#: The budgets' lifted leg and kick.
+KICK: dict[str, Any] = {
+    # the lifted right leg (foot 2.6 cm above the floor) and the kick (our choices, see README)
+    "lift": {"right_hip_pitch": -0.6, "right_knee": 1.2, "right_ankle_pitch": -0.6},
+    "kick_times": [0.0, 2.0, 5.0, 6.5, 6.65, 6.8, 8.5, 11.0],
+    "kick": {"waist": [0.0, 0.0, 0.72, 1.2, 1.2, 1.2, 1.2, 0.0],
+             "right_hip_pitch": [0.0, 0.0, 0.0, 0.5, -0.8, -0.8, -0.8, 0.0],
+             "right_knee": [0.0, 0.0, 0.0, 0.0, 0.0, -1.1, -1.1, 0.0]},
+}
+
+
 @dataclass(frozen=True, eq=False)
 class KickTask:
     """Everything the kick runs need.

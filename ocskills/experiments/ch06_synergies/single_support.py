@@ -21,6 +21,7 @@ import numpy as np
 
 from ocskills.experiments.ch06_synergies.common import SYNERGY_SCHEMA
 from ocskills.experiments.ch06_synergies.kick_task import (
+    KICK,
     KICK_SCHEMA,
     KICKED,
     MODES,
@@ -86,16 +87,8 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
     return {key: trial_mean(records, key) for key in keys}
 
 
-_KICK = {
-    # the lifted right leg (foot 2.6 cm above the floor) and the kick (our choices, see README)
-    "lift": {"right_hip_pitch": -0.6, "right_knee": 1.2, "right_ankle_pitch": -0.6},
-    "kick_times": [0.0, 2.0, 5.0, 6.5, 6.65, 6.8, 8.5, 11.0],
-    "kick": {"waist": [0.0, 0.0, 0.72, 1.2, 1.2, 1.2, 1.2, 0.0],
-             "right_hip_pitch": [0.0, 0.0, 0.0, 0.5, -0.8, -0.8, -0.8, 0.0],
-             "right_knee": [0.0, 0.0, 0.0, 0.0, 0.0, -1.1, -1.1, 0.0]},
-}
 _SIZES = {
-    "backend": "placo", **_KICK, "kp": 50.0, "kd": 0.0, "cop_filter": 0.4, "sim_dt": 0.002,
+    "backend": "placo", **KICK, "kp": 50.0, "kd": 0.0, "cop_filter": 0.4, "sim_dt": 0.002,
     "control_dt": 0.008, "trace_every": 5,
 }
 #: Fig. 6.13: every second from the 2nd to the 12th.

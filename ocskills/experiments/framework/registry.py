@@ -45,6 +45,7 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch06_synergies.linearity",
     "ocskills.experiments.ch06_synergies.surfboard",
     "ocskills.experiments.ch06_synergies.single_support",
+    "ocskills.experiments.ch06_synergies.robustness",
     "ocskills.experiments.ch06_synergies.vs_jpi",
     "ocskills.experiments.ch10_vip.cannon",
     "ocskills.experiments.ch07_templates.swingup1",

@@ -18,7 +18,7 @@ synergies.kinematic.online_jpi`) may replace :class:`BalanceController`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import NamedTuple, Protocol
 
 import mujoco
@@ -32,6 +32,7 @@ from ocskills.movement.synergies.kinematic.jpi_ik import JpiTwoStep
 from ocskills.movement.synergies.kinematic.setup import SynergySetup
 from ocskills.movement.synergies.kinematic.synergies import KinematicSynergies
 from ocskills.sim.foot_pressure import center_of_pressure, foot_pressure
+from ocskills.sim.loads import add_load
 from ocskills.sim.stepping import control_substeps
 from ocskills.sim.surfboard import add_platform
 from ocskills.sim.tree_build import build_tree_mjspec
@@ -132,7 +133,7 @@ def feet_cop(twin: TreeTwin, setup: SynergySetup) -> FloatArray:
 
 def synergy_twin(setup: SynergySetup, dt: float = 0.002, *, servo_kp: float = SERVO_KP,
                  servo_kv: float = SERVO_KV, armature: float = ARMATURE,
-                 platform: bool = False) -> TreeTwin:
+                 platform: bool = False, loads: Mapping[str, float] | None = None) -> TreeTwin:
     """The robot's twin with position servos and geared-servo armature on every joint.
 
     Parameters
@@ -147,11 +148,16 @@ def synergy_twin(setup: SynergySetup, dt: float = 0.002, *, servo_kp: float = SE
         Reflected rotor inertia [kg m^2] added to every joint (``dof_armature``), >= 0.
     platform : bool
         Stand the robot on the tilting platform of :mod:`ocskills.sim.surfboard`.
+    loads : mapping of str to float, optional
+        Masses [kg] carried at these bodies or frames (:func:`~ocskills.sim.loads.add_load`,
+        MuJoCo only: the synergies do not know them).
     """
     mjspec = build_tree_mjspec(setup.spec, dt, "implicitfast", servo_kp=servo_kp,
                                servo_kv=servo_kv)
     if platform:
         add_platform(mjspec)
+    for body, mass in (loads or {}).items():
+        add_load(mjspec, body, mass)
     twin = TreeTwin(setup.spec, mjspec)
     twin.model.dof_armature[6:] = float(armature)
     return twin
