@@ -8,9 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import RenderError
+from ocskills.experiments.ch06_synergies.snapshots import snapshot_figure
 from ocskills.experiments.framework.figures import new_figure, save_figure
-from ocskills.sim.tree_render import render_tree_offscreen
 
 #: Run label and line style of each mode.
 STYLES = {"ds": ("DS-KS", "b-"), "ss": ("SS-KS", "g-"), "none": ("without control", "r--")}
@@ -60,16 +59,8 @@ def single_support_figures(records: Sequence[Mapping[str, Any]], metrics: Mappin
     paths.append(save_figure(fig, out_dir / "ch6_kick.png"))
     shots = rec["snapshots"]
     if shots["t"]:
-        try:
-            frames = render_tree_offscreen("hoap2", np.array(shots["qpos"]))
-        except RenderError as exc:  # no OpenGL here: the plots only
-            print(f"ch6-single-support: no snapshots rendered ({exc})")
-            return paths
-        fig = new_figure(figsize=(2.6 * len(frames), 3.0))
-        for i, (frame, t) in enumerate(zip(frames, shots["t"], strict=True)):
-            ax = fig.add_subplot(1, len(frames), i + 1)
-            ax.imshow(frame)
-            ax.set_title(f"t = {t:.1f} s (SS-KS)", fontsize=9)
-            ax.axis("off")
-        paths.append(save_figure(fig, out_dir / "ch6_single_support_snapshots.png"))
+        path = snapshot_figure("ch6-single-support", np.array(shots["qpos"]), shots["t"],
+                               "SS-KS", out_dir / "ch6_single_support_snapshots.png",
+                               size=(2.6, 3.0), fontsize=9)
+        paths += [path] if path is not None else []
     return paths

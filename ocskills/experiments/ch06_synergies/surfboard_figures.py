@@ -8,9 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import RenderError
+from ocskills.experiments.ch06_synergies.snapshots import snapshot_figure
 from ocskills.experiments.framework.figures import new_figure, save_figure
-from ocskills.sim.tree_render import render_tree_offscreen
 
 
 def surfboard_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
@@ -49,17 +48,8 @@ def surfboard_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str
     paths = [save_figure(fig, out_dir / "ch6_surfboard.png")]
     shots = rec["snapshots"]
     if shots["t"]:
-        try:
-            frames = render_tree_offscreen("hoap2", np.array(shots["qpos"]),
-                                           np.array(shots["platform_quat"]))
-        except RenderError as exc:  # no OpenGL here: the plots only
-            print(f"ch6-surfboard: no snapshots rendered ({exc})")
-            return paths
-        fig = new_figure(figsize=(3 * len(frames), 3.3))
-        for i, (frame, t) in enumerate(zip(frames, shots["t"], strict=True)):
-            ax = fig.add_subplot(1, len(frames), i + 1)
-            ax.imshow(frame)
-            ax.set_title(f"t = {t:.1f} s (with control)")
-            ax.axis("off")
-        paths.append(save_figure(fig, out_dir / "ch6_surfboard_snapshots.png"))
+        path = snapshot_figure("ch6-surfboard", np.array(shots["qpos"]), shots["t"],
+                               "with control", out_dir / "ch6_surfboard_snapshots.png",
+                               np.array(shots["platform_quat"]))
+        paths += [path] if path is not None else []
     return paths

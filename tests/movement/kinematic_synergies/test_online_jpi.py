@@ -27,7 +27,7 @@ def test_online_steps_reproduce_the_jpi_table_on_its_path(
     start = int(np.flatnonzero(table.s == 0.0)[0])
     for k in range(start + 1, table.s.size):
         ctrl.iterations = int(table.iterations[k])
-        q = ctrl.command([table.s[k], 0.0])
+        q = ctrl.targets([table.s[k], 0.0])
         np.testing.assert_allclose(q, setup.q_init + table.offsets[k], atol=1e-12)
 
 
@@ -38,7 +38,7 @@ def test_online_steps_converge_to_the_pcom_target_off_the_axes(setup: SynergySet
     s = np.array([0.4, -0.3])
     ctrl = OnlineJpiController(setup, JpiTwoStep(setup), Gains(50.0, 0.0), 0.008, setup.q_init,
                                iterations=30)
-    q = ctrl.command(s)
+    q = ctrl.targets(s)
     kin = JpiTwoStep(setup)
     kin.reset(q)
     poses = kin.poses()

@@ -13,6 +13,7 @@ goes to the position servos. The two loops are independent.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
@@ -20,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.movement.synergies.kinematic.polygon import check_synergy_parameters
 from ocskills.movement.synergies.kinematic.synergies import KinematicSynergies
 
 
@@ -70,7 +72,43 @@ def check_loop(gains: Gains, dt: float) -> None:
         raise ConfigError(f"control step must be > 0 [s], got {dt}")
 
 
-class BalanceController:
+class ParameterLoop(ABC):
+    """The two PD loops of eq. (6.7) on ``s`` and its integration; subclasses map ``s`` to joints.
+
+    Parameters
+    ----------
+    gains : Gains
+        ``K_P`` [1/(m s)], ``K_D`` [1/m], >= 0.
+    dt : float
+        Control step [s], > 0.
+    s0 : array_like, shape (2,)
+        Initial parameters, in [-1, 1].
+    """
+
+    def __init__(self, gains: Gains, dt: float, s0: ArrayLike = (0.0, 0.0)) -> None:
+        check_loop(gains, dt)
+        self.gains = gains
+        self.dt = float(dt)
+        self.s = check_synergy_parameters(check_array("s0", s0, (2,)), "s0").copy()
+        self._previous: FloatArray | None = None
+
+    @abstractmethod
+    def targets(self, s: FloatArray) -> FloatArray:
+        """Joint targets (n,) [rad] of the parameters ``s`` (2,)."""
+
+    def update(self, cop: ArrayLike, reference: ArrayLike) -> FloatArray:
+        """One control step: the joint targets (n,) [rad] for the measured ``cop`` (2,) [m].
+
+        ``cop`` and ``reference`` (2,) are relative to the polygon's centre [m].
+        """
+        error = check_array("reference", reference, (2,)) - check_array("cop", cop, (2,))
+        previous = error if self._previous is None else self._previous
+        self._previous = error
+        self.s = step_parameters(self.s, error, previous, self.dt, self.gains)
+        return self.targets(self.s)
+
+
+class BalanceController(ParameterLoop):
     """Two independent PD loops on the synergy parameters (see the module docstring).
 
     Parameters
@@ -87,21 +125,9 @@ class BalanceController:
 
     def __init__(self, synergies: KinematicSynergies, gains: Gains, dt: float,
                  s0: ArrayLike = (0.0, 0.0)) -> None:
-        check_loop(gains, dt)
+        super().__init__(gains, dt, s0)
         self.synergies = synergies
-        self.gains = gains
-        self.dt = float(dt)
-        self.s = check_array("s0", s0, (2,)).copy()
-        synergies.joint_targets(self.s)  # validates s0 in [-1, 1]
-        self._previous: FloatArray | None = None
 
-    def update(self, cop: ArrayLike, reference: ArrayLike) -> FloatArray:
-        """One control step: the joint targets (n,) [rad] for the measured ``cop`` (2,) [m].
-
-        ``cop`` and ``reference`` (2,) are relative to the polygon's centre [m].
-        """
-        error = check_array("reference", reference, (2,)) - check_array("cop", cop, (2,))
-        previous = error if self._previous is None else self._previous
-        self._previous = error
-        self.s = step_parameters(self.s, error, previous, self.dt, self.gains)
-        return self.synergies.joint_targets(self.s)
+    def targets(self, s: FloatArray) -> FloatArray:
+        """The look-up ``q_init + dq_x(s_x) + dq_y(s_y)`` (n,) [rad]."""
+        return self.synergies.joint_targets(s)

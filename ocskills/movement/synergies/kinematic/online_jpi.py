@@ -20,13 +20,12 @@ from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
-from ocskills.movement.synergies.kinematic.balance import Gains, check_loop, step_parameters
-from ocskills.movement.synergies.kinematic.polygon import check_synergy_parameters
+from ocskills.movement.synergies.kinematic.balance import Gains, ParameterLoop
 from ocskills.movement.synergies.kinematic.setup import SynergySetup
 from ocskills.movement.synergies.kinematic.two_step import TwoStepIK
 
 
-class OnlineJpiController:
+class OnlineJpiController(ParameterLoop):
     """PD on the CoP, then the JPI steps online (see the module docstring).
 
     Parameters
@@ -49,20 +48,16 @@ class OnlineJpiController:
 
     def __init__(self, setup: SynergySetup, backend: TwoStepIK, gains: Gains, dt: float,
                  q0: ArrayLike, s0: ArrayLike = (0.0, 0.0), iterations: int = 1) -> None:
-        check_loop(gains, dt)
+        super().__init__(gains, dt, s0)
         if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
             raise ConfigError(f"iterations per control step must be an int >= 1, got "
                               f"{iterations!r}")
         self.setup = setup
         self.backend = backend
-        self.gains = gains
-        self.dt = float(dt)
         self.iterations = iterations
-        self.s = check_synergy_parameters(check_array("s0", s0, (2,))).copy()
         backend.reset(check_array("q0", q0, (setup.spec.n_joints,)))
-        self._previous: FloatArray | None = None
 
-    def command(self, s: ArrayLike) -> FloatArray:
+    def targets(self, s: ArrayLike) -> FloatArray:
         """Joint angles (n,) [rad] after the JPI steps towards the pCoM of ``s`` (2,)."""
         target = self.setup.polygon.target(s)
         for _ in range(self.iterations):
@@ -70,14 +65,3 @@ class OnlineJpiController:
             if self.setup.double_support:
                 self.backend.step_foot()
         return np.asarray(self.backend.poses().q, dtype=float)
-
-    def update(self, cop: ArrayLike, reference: ArrayLike) -> FloatArray:
-        """One control step: the joint targets (n,) [rad] for the measured ``cop`` (2,) [m].
-
-        ``cop`` and ``reference`` (2,) are relative to the polygon's centre [m].
-        """
-        error = check_array("reference", reference, (2,)) - check_array("cop", cop, (2,))
-        previous = error if self._previous is None else self._previous
-        self._previous = error
-        self.s = step_parameters(self.s, error, previous, self.dt, self.gains)
-        return self.command(self.s)
