@@ -453,4 +453,5 @@ def test_control_noise_enters_as_b_sigma_b_transpose() -> None:
     via_std = aico(dyn, cost, x0, process_noise=0.0, control_noise_std=std)
     Qu = dyn.B @ np.diag(std**2) @ dyn.B.T
     explicit = aico(dyn, cost, x0, process_noise=Qu)
-    assert rel(via_std.K, explicit.K) < 1e-12 and rel(via_std.k, explicit.k) < 1e-12
+    # the two Q_t differ by round-off (einsum against matmul), the messages amplify it: 1e-11
+    assert rel(via_std.K, explicit.K) < 1e-11 and rel(via_std.k, explicit.k) < 1e-11

@@ -10,9 +10,10 @@ from ocskills.control.ilqg.backward import NoiseModel, backward_pass
 from ocskills.control.qp.box_qp import box_qp, box_qp_core
 from ocskills.core.types import BoolArray, FloatArray
 
-#: relative tolerance (to each array's largest entry): the recursion performs the same
-#: floating-point operations as the reference (equal bit for bit with numpy's BLAS here);
-#: the margin only allows another BLAS to round differently
+#: relative tolerance (to each array's largest entry): the reference recursion performs the
+#: same floating-point operations as the plain equations (equal bit for bit with numpy's BLAS
+#: here), the compiled kernel sums the same terms in index order (about 1e-15 here); the margin
+#: allows another BLAS to round differently
 RTOL = 1e-12
 
 #: (k, K, dV, Vx, Vxx, free, noise weights, noise constant, failed step)
@@ -87,13 +88,14 @@ def _problem(seed: int, n_x: int, n_u: int, T: int, limit: float) -> tuple[
 @pytest.mark.parametrize(("mu", "reg_type"), [(0.0, "control"), (1e-2, "control"),
                                               (1e-2, "state")])
 @pytest.mark.parametrize("noisy", [False, True])
+@pytest.mark.parametrize("compiled", [True, False])
 def test_recursion_equals_the_plain_equations(seed: int, n_x: int, n_u: int, mu: float,
-                                              reg_type: str, noisy: bool) -> None:
+                                              reg_type: str, noisy: bool, compiled: bool) -> None:
     A, B, model, U, lo, hi, rng = _problem(seed, n_x, n_u, T=40, limit=1.0)
     k_warm = rng.standard_normal(U.shape)
     noise = NoiseModel(1e-3 * np.eye(n_x), 0.1 * np.ones(n_u), 0.2 * np.ones(n_u)) \
         if noisy else None
-    bp = backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise)
+    bp = backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise, compiled)
     ref = _plain_backward_pass(A, B, model, U, lo, hi, mu, reg_type, k_warm, noise)
     assert bp.failed_step is None and ref[-1] is None
     assert 0 < int((~bp.free).sum()) < bp.free.size  # the limits are active somewhere
@@ -104,7 +106,7 @@ def test_recursion_equals_the_plain_equations(seed: int, n_x: int, n_u: int, mu:
     assert bp.noise_constant == pytest.approx(ref[7], rel=RTOL)
     # unlimited: the box QP is never needed, the step is the Newton step of the plain pass
     inf = np.full(n_u, np.inf)
-    bp_free = backward_pass(A, B, model, U, -inf, inf, mu, reg_type, None, noise)
+    bp_free = backward_pass(A, B, model, U, -inf, inf, mu, reg_type, None, noise, compiled)
     ref_free = _plain_backward_pass(A, B, model, U, -inf, inf, mu, reg_type,
                                     np.zeros_like(U), noise)
     assert bp_free.free.all()
@@ -114,13 +116,14 @@ def test_recursion_equals_the_plain_equations(seed: int, n_x: int, n_u: int, mu:
 
 
 @pytest.mark.parametrize("limited", [False, True])
-def test_failure_returns_the_steps_done_so_far(limited: bool) -> None:
+@pytest.mark.parametrize("compiled", [True, False])
+def test_failure_returns_the_steps_done_so_far(limited: bool, compiled: bool) -> None:
     A, B, model, U, lo, hi, _ = _problem(3, 4, 2, T=20, limit=1.0)
     luu = model.luu.copy()
     luu[7] -= 50.0 * np.eye(2)  # Q_uu indefinite at step 7 (and no box-QP rescue)
     bad = model._replace(luu=luu)
-    bounds = (lo, hi) if limited else (None, None)
-    bp = backward_pass(A, B, bad, U, *bounds)
+    bp = backward_pass(A, B, bad, U, lo if limited else None, hi if limited else None,
+                       compiled=compiled)
     ref = _plain_backward_pass(A, B, bad, U, lo if limited else -np.full(2, np.inf),
                                hi if limited else np.full(2, np.inf), 0.0, "control",
                                np.zeros_like(U), None)

@@ -94,15 +94,21 @@ def test_warm_start_forms_for_ilqg_and_aico() -> None:
     assert d.cost_history == e.cost_history
 
 
+#: iLQG on the reference path: at the optimum of :func:`_box_problem` (``k ~ 1e-17``) the last
+#: line search accepts or rejects on round-off (the compiled path accepts it), and the tests
+#: below pin the rejection and the gradient stop that follows
+ILQG_REFERENCE = ILQGOptions(compiled=False)
+
+
 def _box_problem() -> OptimalControlProblem:
-    """Unstable LQ problem with |u| <= 0.3: iLQG 7 iterations (one step rejected), AICO 8
-    sweeps, guarded AICO 8 sweeps (one rejected)."""
+    """Unstable LQ problem with |u| <= 0.3: iLQG 7 iterations (one step rejected on the
+    reference path), AICO 8 sweeps, guarded AICO 8 sweeps (one rejected)."""
     dyn, cost, x0 = random_lq_problem(2, unstable=True)
     return OptimalControlProblem(dyn, cost, x0, u_bounds=(-0.3, 0.3))
 
 
 @pytest.mark.parametrize(("options", "rejections"),
-                         [(ILQGOptions(), True), (AicoOptions(), False),
+                         [(ILQG_REFERENCE, True), (AicoOptions(), False),
                           (AicoOptions(guard="always"), True)], ids=["ilqg", "aico", "guard"])
 def test_callback_sees_every_iteration(options: Any, rejections: bool) -> None:
     problem = _box_problem()
@@ -158,7 +164,7 @@ def test_riccati_calls_the_callback_once_and_reports_noise() -> None:
 
 def test_info_records_are_typed_and_complete() -> None:
     problem = _box_problem()
-    ilqg_plan = solve(problem, ILQGOptions())
+    ilqg_plan = solve(problem, ILQG_REFERENCE)
     info = ilqg_plan.info
     n = ilqg_plan.iterations
     assert isinstance(info, ILQGInfo) and info.stop_reason == "gradient"
@@ -179,8 +185,8 @@ def test_info_records_are_typed_and_complete() -> None:
 def test_gradient_threshold_is_an_option() -> None:
     """gradient_mu_max (Tassa's ``lambda < 1e-5``) gates the small-gradient stop."""
     problem = _box_problem()
-    assert solve(problem, ILQGOptions()).info.stop_reason == "gradient"
-    never = solve(problem, ILQGOptions(gradient_mu_max=0.0))
+    assert solve(problem, ILQG_REFERENCE).info.stop_reason == "gradient"
+    never = solve(problem, ILQGOptions(gradient_mu_max=0.0, compiled=False))
     assert never.info.stop_reason != "gradient"
 
 

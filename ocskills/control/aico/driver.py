@@ -208,7 +208,7 @@ def solve_aico(
         t0 = time.perf_counter()
         with np.errstate(all="ignore"):
             sw = message_sweep(A, a, B, R, r, H_hat, h, Qk, x0v, opts.prior_precision,
-                               opts.compute_beliefs)
+                               opts.compute_beliefs, opts.compiled)
         timer.add("backward", t0)
         if not (np.all(np.isfinite(sw.o)) and np.all(np.isfinite(sw.O))):
             raise DivergenceError(

@@ -80,6 +80,11 @@ class AicoOptions:
     max_state : float
         A simulated mode whose state exceeds this magnitude counts as diverged, ``> 0``
         (ours: 1e10).
+    compiled : bool
+        Run the message passes as the numba kernels of
+        :mod:`~ocskills.control.aico.riccati_kernel` (ours, default), or the numpy / LAPACK
+        reference loops of :mod:`~ocskills.control.aico.riccati_messages`; plans agree to
+        round-off.
     """
 
     eta: float = 1.0
@@ -98,6 +103,7 @@ class AicoOptions:
     max_proximal_weight: float = MAX_PROXIMAL_WEIGHT
     min_proximal_ratio: float = MIN_PROXIMAL_RATIO
     max_state: float = BLOWUP
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         check_real(self, "eta", 0.0, 1.0, low_open=True)
@@ -121,3 +127,4 @@ class AicoOptions:
         check_real(self, "proximal_factor", 1.0, low_open=True)
         check_real(self, "min_proximal_ratio", 0.0, 1.0, high_open=True)
         check_real(self, "max_state", 0.0, low_open=True)
+        check_flag(self, "compiled")

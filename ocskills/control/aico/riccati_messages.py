@@ -21,6 +21,17 @@ from ocskills.control.aico.gaussian_messages import Controller
 from ocskills.core.exceptions import SolverError
 from ocskills.core.types import FloatArray
 
+#: The singular systems of the passes by failure code (see ``riccati_kernel``).
+_SINGULAR_BACKWARD = {1: "AICO: I + V_bar Q (backward pass) is singular",
+                      2: "AICO: M_t = H_hat + B^T V_* B (backward pass) is singular"}
+_FORWARD_SYSTEMS = {1: "I + S_bar W_Q (forward pass)", 2: "H_hat + B^T S_Q B (forward pass)"}
+_SINGULAR_FORWARD = {code: f"AICO: {what} is singular" for code, what in _FORWARD_SYSTEMS.items()}
+
+
+def _contiguous(x: FloatArray) -> FloatArray:
+    """A C-contiguous float64 array (``x`` itself if it is one) for the kernels."""
+    return np.ascontiguousarray(x, dtype=np.float64)
+
 
 def backward_pass(
     r: FloatArray,
@@ -31,6 +42,7 @@ def backward_pass(
     H_hat: FloatArray,
     h: FloatArray,
     Q: FloatArray,
+    compiled: bool = True,
 ) -> tuple[FloatArray, FloatArray, Controller]:
     r"""Backward messages and controller in Riccati form, without ``Q_bar`` or ``H_hat^{-1}``.
 
@@ -74,6 +86,9 @@ def backward_pass(
         Control priors (eq. (8.17)).
     Q : ndarray, shape (T, n_x, n_x)
         Process noise ``Q_t``.
+    compiled : bool
+        Run the numba kernel of :mod:`~ocskills.control.aico.riccati_kernel` (default) or the
+        numpy / LAPACK loop of this function (the reference); they agree to round-off.
 
     Returns
     -------
@@ -100,6 +115,15 @@ def backward_pass(
     R_sym = _sym(np.asarray(R, dtype=np.float64))
     H_sym = _sym(np.asarray(H_hat, dtype=np.float64))
     noisy = np.any(Q != 0.0, axis=(-2, -1))  # Q_t = 0: G = I, V_* = V_bar, y = v_bar
+    if compiled:
+        from ocskills.control.aico import riccati_kernel as rk
+
+        c = _contiguous
+        code, _ = rk.backward_kernel(c(r), R_sym, c(A), c(a), c(B), H_sym, c(h), c(Q), noisy,
+                                     v, V, o, O, M)
+        if code != rk.OK:
+            raise SolverError(_SINGULAR_BACKWARD[code])
+        return v, V, Controller(o, O, M)
     for t in range(T - 1, -1, -1):
         V_bar = V[t + 1] + R_sym[t + 1]
         v_bar = v[t + 1] + r[t + 1]
@@ -107,7 +131,7 @@ def backward_pass(
             # [V_*, y] = (I + V_bar Q)^{-1} [V_bar, v_bar] in one LAPACK call
             _, _, X, info = lapack.dgesv(eye + V_bar @ Q[t], np.column_stack([V_bar, v_bar]))
             if info != 0:
-                raise SolverError("AICO: I + V_bar Q (backward pass) is singular")
+                raise SolverError(_SINGULAR_BACKWARD[1])
             V_star, y = 0.5 * (X[:, :n] + X[:, :n].T), X[:, n]
         else:
             V_star, y = V_bar, v_bar
@@ -119,7 +143,7 @@ def backward_pass(
         rhs = np.column_stack([BtV @ A[t], Bt @ y - BtV @ a[t] + h[t]])
         _, _, X, info = lapack.dgesv(Mt, rhs)
         if info != 0:
-            raise SolverError("AICO: M_t = H_hat + B^T V_* B (backward pass) is singular")
+            raise SolverError(_SINGULAR_BACKWARD[2])
         O[t], o[t], M[t] = -X[:, :n], X[:, n], Mt
         A_cl = A[t] + B[t] @ O[t]
         Vt = A_cl.T @ V_star @ A_cl + O[t].T @ H_sym[t] @ O[t]
@@ -139,6 +163,7 @@ def forward_pass(
     H_hat: FloatArray,
     h: FloatArray,
     Q: FloatArray,
+    compiled: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     r"""Forward messages ``alpha_t``, ``t = 0 .. T``, without ``Q_bar`` or ``H_hat^{-1}``.
 
@@ -178,6 +203,9 @@ def forward_pass(
         Control priors (eq. (8.17)).
     Q : ndarray, shape (T, n_x, n_x)
         Process noise.
+    compiled : bool
+        Run the numba kernel of :mod:`~ocskills.control.aico.riccati_kernel` (default) or the
+        numpy loop of this function (the reference); they agree to round-off.
 
     Returns
     -------
@@ -198,17 +226,24 @@ def forward_pass(
     R_sym = _sym(np.asarray(R, dtype=np.float64))
     H_sym = _sym(np.asarray(H_hat, dtype=np.float64))
     W = A_inv @ Q @ _t(A_inv)
+    if compiled:
+        from ocskills.control.aico import riccati_kernel as rk
+
+        c = _contiguous
+        code, _ = rk.forward_kernel(c(r), R_sym, c(A_inv), c(a), c(B), H_sym, c(h), c(W), s, S)
+        if code != rk.OK:
+            raise SolverError(_SINGULAR_FORWARD[code])
+        return s, S
     for t in range(1, T + 1):
         S_bar = S[t - 1] + R_sym[t - 1]
         s_bar = s[t - 1] + r[t - 1]
         Ai, Bt = A_inv[t - 1], B[t - 1]
-        C = _t(_solve(eye + W[t - 1] @ S_bar, Ai, "I + S_bar W_Q (forward pass)"))
+        C = _t(_solve(eye + W[t - 1] @ S_bar, Ai, _FORWARD_SYSTEMS[1]))
         S_Q = _sym(C @ S_bar @ Ai)
         s_Q = _mv(C, s_bar + _mv(S_bar @ Ai, a[t - 1]))
         SB = S_Q @ Bt
         N = _sym(H_sym[t - 1] + Bt.T @ SB)
-        S_t = S_Q - SB @ _solve(N, SB.T, "H_hat + B^T S_Q B (forward pass)")
+        S_t = S_Q - SB @ _solve(N, SB.T, _FORWARD_SYSTEMS[2])
         S[t] = 0.5 * (S_t + S_t.T)
-        s[t] = s_Q - SB @ _solve_vec(N, _mv(Bt.T, s_Q) - h[t - 1],
-                                     "H_hat + B^T S_Q B (forward pass)")
+        s[t] = s_Q - SB @ _solve_vec(N, _mv(Bt.T, s_Q) - h[t - 1], _FORWARD_SYSTEMS[2])
     return s, S

@@ -74,6 +74,7 @@ def message_sweep(
     x0: FloatArray,
     prior_precision: float = 1e10,
     compute_beliefs: bool = True,
+    compiled: bool = True,
 ) -> Sweep:
     r"""Forward messages, backward messages and controller of one linearization.
 
@@ -96,18 +97,22 @@ def message_sweep(
     compute_beliefs : bool
         Compute forward messages and beliefs (they need invertible ``A_t``; the controller
         does not use them).
+    compiled : bool
+        Run the message passes as the numba kernels of
+        :mod:`~ocskills.control.aico.riccati_kernel` (default) or as the numpy reference loops;
+        they agree to round-off.
 
     Returns
     -------
     Sweep
     """
     T, n_x = a.shape
-    v, V, ctrl = rm.backward_pass(r, R, A, a, B, H_hat, h, Q)
+    v, V, ctrl = rm.backward_pass(r, R, A, a, B, H_hat, h, Q, compiled)
     s = S = mean = cov = None
     if compute_beliefs:
         A_inv = gm.invert_transition(A)
         S0 = prior_precision * np.eye(n_x)
-        s, S = rm.forward_pass(S0 @ x0, S0, r, R, A_inv, a, B, H_hat, h, Q)
+        s, S = rm.forward_pass(S0 @ x0, S0, r, R, A_inv, a, B, H_hat, h, Q, compiled)
         mean, cov = gm.belief(s, S, v, V, r, R)
     return Sweep(ctrl.o, ctrl.O, ctrl.M, s, S, v, V, r, R, h, H_hat, mean, cov)
 

@@ -135,6 +135,7 @@ def backward_pass(
     reg_type: str = "control",
     k_warm: ArrayLike | None = None,
     noise: NoiseModel | None = None,
+    compiled: bool = True,
 ) -> BackwardPass:
     """Box-constrained, regularized iLQG backward pass (equations in the module docstring).
 
@@ -157,6 +158,9 @@ def backward_pass(
         Warm start of the box QPs (the previous iteration's ``k``).
     noise : NoiseModel, optional
         Noise model (validated for the dimensions here).
+    compiled : bool
+        Run the compiled kernel (default) or the numpy reference loop (see
+        :func:`~ocskills.control.ilqg.recursion.backward_recursion`).
 
     Returns
     -------
@@ -190,4 +194,4 @@ def backward_pass(
     kw = None if k_warm is None else check_array("k_warm", k_warm, (T, n_u))
     nz = None if noise is None else noise.checked(n_x, n_u)
     return backward_recursion(Aa, Ba, model, Ua, lo, hi, float(mu), reg_type, kw,
-                              *noise_terms(nz))
+                              *noise_terms(nz), compiled=compiled)

@@ -168,7 +168,8 @@ def _backward(A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray
     terms = noise_terms(noise)
     while True:
         start = time.perf_counter()
-        bp = backward_recursion(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, *terms)
+        bp = backward_recursion(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, *terms,
+                                compiled=opts.compiled)
         timer.add("backward", start)
         if bp.failed_step is None:
             return bp, mu, dmu

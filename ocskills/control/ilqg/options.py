@@ -58,6 +58,10 @@ class ILQGOptions:
     noise : NoiseModel or None
         iLQG's noise model (Todorov & Li 2005): multiplicative control noise changes the plan,
         every part raises the expected cost ``plan.info.expected_cost`` (default none).
+    compiled : bool
+        Run the backward pass (with its box QPs) as the numba kernel of
+        :mod:`~ocskills.control.ilqg.recursion_kernel` (ours, default), or the numpy / LAPACK
+        reference loop of :mod:`~ocskills.control.ilqg.recursion`; plans agree to round-off.
     """
 
     max_iter: int = 100
@@ -74,6 +78,7 @@ class ILQGOptions:
     parallel_line_search: bool = True
     max_state: float = 1e8
     noise: NoiseModel | None = None
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         check_integer(self, "max_iter", 1)
@@ -89,6 +94,7 @@ class ILQGOptions:
         check_real(self, "z_min")
         check_flag(self, "parallel_line_search")
         check_real(self, "max_state", 0.0, low_open=True)
+        check_flag(self, "compiled")
         if self.noise is not None and not isinstance(self.noise, NoiseModel):
             raise ConfigError(f"ILQGOptions.noise must be a NoiseModel or None, got "
                               f"{type(self.noise).__name__}")

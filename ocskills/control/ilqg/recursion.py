@@ -92,6 +92,20 @@ def _stacked_blocks(
     return F, lzz, lz
 
 
+def expected_change(k: FloatArray, Qu: FloatArray, Quu_k: FloatArray,
+                    failed: int | None) -> FloatArray:
+    """``dV = (sum_t k^T Q_u, sum_t 1/2 k^T Q_uu k)`` over the steps done, from ``t = T-1`` down.
+
+    ``k``, ``Qu`` and ``Quu_k`` (T, n_u); a failed pass sums the steps after ``failed`` only.
+    """
+    done = 0 if failed is None else failed + 1
+    ks = k[done:, None, :]
+    d0 = np.matmul(ks, Qu[done:, :, None])[::-1, 0, 0]
+    d1 = np.matmul(0.5 * ks, Quu_k[done:, :, None])[::-1, 0, 0]
+    return np.array([np.cumsum(d0)[-1] if d0.size else 0.0,
+                     np.cumsum(d1)[-1] if d1.size else 0.0])
+
+
 def backward_recursion(
     A: FloatArray,
     B: FloatArray,
@@ -105,6 +119,7 @@ def backward_recursion(
     sig_m2: FloatArray | None = None,
     sig_a2: FloatArray | None = None,
     state_cov: FloatArray | None = None,
+    compiled: bool = True,
 ) -> BackwardPass:
     r"""The backward pass on validated float64 arrays (no input checks: the hot path).
 
@@ -131,11 +146,70 @@ def backward_recursion(
         :mod:`ocskills.control.ilqg.backward`).
     state_cov : ndarray, shape (n_x, n_x), optional
         Covariance ``W`` of the additive state noise.
+    compiled : bool
+        Run the numba kernel of :mod:`~ocskills.control.ilqg.recursion_kernel` (default), or
+        the numpy / LAPACK reference loop of this module; they agree to round-off.
 
     Returns
     -------
     BackwardPass
         On failure (``failed_step`` set) the arrays hold the steps done so far.
+    """
+    if compiled:
+        return _compiled_recursion(A, B, model, U, lo, hi, mu, reg_type, k_warm, sig_m2,
+                                   sig_a2, state_cov)
+    return reference_recursion(A, B, model, U, lo, hi, mu, reg_type, k_warm, sig_m2, sig_a2,
+                               state_cov)
+
+
+def _compiled_recursion(
+    A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray, lo: FloatArray,
+    hi: FloatArray, mu: float, reg_type: str, k_warm: FloatArray | None,
+    sig_m2: FloatArray | None, sig_a2: FloatArray | None, state_cov: FloatArray | None,
+) -> BackwardPass:
+    """:func:`backward_recursion` through the numba kernel (imported on first use)."""
+    from ocskills.control.ilqg.recursion_kernel import backward_kernel
+
+    T, n_x, n_u = B.shape
+    F, lzz, lz = _stacked_blocks(A, B, model)
+    Vx = np.zeros((T + 1, n_x))
+    Vxx = np.zeros((T + 1, n_x, n_x))
+    Vx[T] = model.lx[T]
+    Vxx[T] = 0.5 * (model.lxx[T] + model.lxx[T].T)
+    k, K = np.zeros((T, n_u)), np.zeros((T, n_u, n_x))
+    free = np.ones((T, n_u), dtype=bool)
+    wts, Qu, Quu_k = np.zeros((T, n_u)), np.zeros((T, n_u)), np.zeros((T, n_u))
+    none_u = np.zeros(n_u)
+    failed, const = backward_kernel(
+        F, lzz, lz, np.ascontiguousarray(U), lo, hi, float(mu), reg_type == "state",
+        np.zeros((T, n_u)) if k_warm is None else np.ascontiguousarray(k_warm),
+        none_u if sig_m2 is None else sig_m2, none_u if sig_a2 is None else sig_a2,
+        np.zeros((n_x, n_x)) if state_cov is None else np.ascontiguousarray(state_cov),
+        sig_m2 is not None, sig_a2 is not None, state_cov is not None,
+        k, K, Vx, Vxx, free, wts, Qu, Quu_k)
+    fail = None if failed < 0 else int(failed)
+    return BackwardPass(k, K, expected_change(k, Qu, Quu_k, fail), Vx, Vxx, free, wts,
+                        float(const), fail)
+
+
+def reference_recursion(
+    A: FloatArray,
+    B: FloatArray,
+    model: QuadraticModel,
+    U: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    mu: float,
+    reg_type: str,
+    k_warm: FloatArray | None,
+    sig_m2: FloatArray | None = None,
+    sig_a2: FloatArray | None = None,
+    state_cov: FloatArray | None = None,
+) -> BackwardPass:
+    """:func:`backward_recursion` as numpy / LAPACK calls per step (the reference path).
+
+    Arguments as :func:`backward_recursion`; the implementation notes are in the module
+    docstring.
     """
     T, n_x, n_u = B.shape
     n_z = n_x + n_u
@@ -197,14 +271,8 @@ def backward_recursion(
             kK_all[failed] = 0.0  # the failed step keeps no gains
         k = np.ascontiguousarray(kK_all[:, 0, :])
         K = np.ascontiguousarray(np.swapaxes(kK_all[:, 1:, :], 1, 2))
-        # dV summed step by step from t = T - 1 down, as the recursion would
-        done = 0 if failed is None else failed + 1
-        ks = k[done:, None, :]
-        d0 = np.matmul(ks, Qu_all[done:, :, None])[::-1, 0, 0]
-        d1 = np.matmul(0.5 * ks, Quu_k_all[done:, :, None])[::-1, 0, 0]
-        dV = np.array([np.cumsum(d0)[-1] if d0.size else 0.0,
-                       np.cumsum(d1)[-1] if d1.size else 0.0])
-        return BackwardPass(k, K, dV, Vx, Vxx, free, wts, const, failed)
+        return BackwardPass(k, K, expected_change(k, Qu_all, Quu_k_all, failed), Vx, Vxx,
+                            free, wts, const, failed)
 
     for t in range(T - 1, -1, -1):
         Ft, Vxn, Vxxn = F_l[t], Vx_l[t + 1], Vxx_l[t + 1]
