@@ -1,9 +1,12 @@
 r"""Planner benchmark: our iLQG and AICO against crocoddyl 3.1.0 BoxFDDP, measured in one run.
 
-All planners solve the same problem (:mod:`bench_problem`: ``balancer4``, ``T = 500``,
+All planners solve the same problem (:mod:`bench_problem`: by default ``balancer4``, ``T = 500``,
 ``dt = 10 ms``, semi-implicit Euler, push ``F = 10 N s``, quadratic regulation cost, torque
-limits 70/500/500/250 N m, the clipped-LQR initial guess); the peer is built in
-:mod:`crocoddyl_peer`.
+limits 70/500/500/250 N m, the clipped-LQR initial guess; ``--robots`` and ``--horizons`` run
+a grid of such problems on ``balancer4``, ``balancer2`` and ``pendulum``); the peer is built in
+:mod:`crocoddyl_peer`. Our planners run on their compiled path (the default) and, as the rows
+``... reference``, on the numpy reference path. ``--batch N`` also plans a policy search's
+batch of ``N`` PMP candidates on both paths (:mod:`planner_batch`).
 
 Measured per planner (medians over ``--repeats`` timed rounds after one warm-up run; the
 planners take turns within each round): wall time per iteration (solve time / iterations) and
@@ -15,7 +18,8 @@ spent in linearization (dynamics and cost derivatives), the backward pass (AICO:
 sweep) and the forward pass / line search (AICO: simulation of the new mode). Timings are for
 reading only; nothing asserts on them.
 
-Run ``python benchmarks/bench_planners.py [--quick] [--no-peer] [--out results.json]``.
+Run ``python benchmarks/bench_planners.py [--quick] [--no-peer] [--robots ...] [--horizons ...]
+[--batch N] [--out results.json]``.
 """
 
 from __future__ import annotations
@@ -33,8 +37,9 @@ from importlib import metadata
 from typing import NamedTuple
 
 import numpy as np
-from bench_problem import QUICK, ROBOT, BenchConfig, BenchProblem, Run, build_problem, evaluate
+from bench_problem import QUICK, ROBOTS, BenchConfig, BenchProblem, Run, build_problem, evaluate
 from crocoddyl_peer import load_crocoddyl, run_crocoddyl
+from planner_batch import format_batch, run_batch
 
 from ocskills.control import (
     AicoOptions,
@@ -84,18 +89,19 @@ def phases_of(timings: PhaseTimings) -> dict[str, float]:
             "backward": timings.backward, "forward": timings.forward}
 
 
-def run_ilqg(problem: BenchProblem) -> Run:
+def run_ilqg(problem: BenchProblem, compiled: bool = True) -> Run:
     """iLQG with box limits; phases from ``plan.info.timings``."""
     lim = problem.u_limit
     ocp = OptimalControlProblem(problem.dynamics, problem.cost, problem.x0, u_bounds=(-lim, lim))
     start = time.perf_counter()
-    plan = solve(ocp, ILQGOptions(max_iter=problem.config.max_iter), init=problem.U0)
+    plan = solve(ocp, ILQGOptions(max_iter=problem.config.max_iter, compiled=compiled),
+                 init=problem.U0)
     wall = time.perf_counter() - start
     return Run(plan.x, plan.u, plan.iterations, plan.converged, plan.cost,
                list(plan.cost_history), wall, phases_of(plan.info.timings))
 
 
-def run_aico(problem: BenchProblem) -> Run:
+def run_aico(problem: BenchProblem, compiled: bool = True) -> Run:
     """AICO with the torque-limit extension (beliefs off: the controller does not need them).
 
     Phases from ``plan.info.timings``: the dynamics' linearization and the local cost model
@@ -104,7 +110,8 @@ def run_aico(problem: BenchProblem) -> Run:
     """
     lim = problem.u_limit
     ocp = OptimalControlProblem(problem.dynamics, problem.cost, problem.x0, u_bounds=(-lim, lim))
-    options = AicoOptions(max_iter=problem.config.max_iter, compute_beliefs=False)
+    options = AicoOptions(max_iter=problem.config.max_iter, compute_beliefs=False,
+                          compiled=compiled)
     start = time.perf_counter()
     plan = solve(ocp, options, init=(problem.X0, problem.U0))
     wall = time.perf_counter() - start
@@ -219,7 +226,7 @@ def describe(problem: BenchProblem, env: dict[str, str]) -> str:
     """One paragraph naming the problem, the measurement and the environment."""
     c = problem.config
     versions = ", ".join(f"{k} {v}" for k, v in env.items())
-    return (f"{ROBOT}: T = {c.horizon}, dt = {1e3 * c.dt:g} ms, semi-implicit Euler, push "
+    return (f"{c.robot}: T = {c.horizon}, dt = {1e3 * c.dt:g} ms, semi-implicit Euler, push "
             f"F = {c.push:g} N s, |u| <= {problem.u_limit.tolist()} N m; cost dt*diag("
             f"{c.angle_weight:g}, {c.velocity_weight:g}) / dt*{c.control_weight:g} I / final "
             f"diag({c.final_angle_weight:g}, {c.final_velocity_weight:g}); init: clipped LQR.\n"
@@ -236,12 +243,32 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--no-peer", action="store_true",
                         help="run only our planners (crocoddyl not needed)")
     parser.add_argument("--repeats", type=int, default=None, help="timed runs per planner")
+    parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=None,
+                        help="robots of the grid (default balancer4)")
+    parser.add_argument("--horizons", nargs="+", type=int, default=None,
+                        help="horizons T of the grid (default 500; --quick: 20)")
+    parser.add_argument("--no-reference", action="store_true",
+                        help="skip the reference-path rows of our planners")
+    parser.add_argument("--batch", type=int, default=0,
+                        help="also plan a batch of this many PMP candidates on both paths")
     parser.add_argument("--out", default=None, help="write the results as JSON to this path")
     return parser.parse_args(argv)
 
 
+def planners_of(args: argparse.Namespace) -> list[Planner]:
+    """Our planners (compiled, and the reference path unless ``--no-reference``), the peer."""
+    planners = [Planner("iLQG", run_ilqg), Planner("AICO", run_aico)]
+    if not args.no_reference:
+        planners += [Planner("iLQG reference", functools.partial(run_ilqg, compiled=False)),
+                     Planner("AICO reference", functools.partial(run_aico, compiled=False))]
+    if not args.no_peer:
+        planners.append(Planner(PEER, run_crocoddyl, functools.partial(run_crocoddyl,
+                                                                        profile=True)))
+    return planners
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark and print the table; exit code 2 if crocoddyl is missing."""
+    """Run the benchmark and print the tables; exit code 2 if crocoddyl is missing."""
     args = parse_args(argv)
     config = QUICK if args.quick else BenchConfig()
     if args.repeats is not None:
@@ -252,19 +279,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         except MissingDependencyError as exc:
             print(f"{exc}; or run with --no-peer", file=sys.stderr)
             return 2
-    problem = build_problem(config)
-    planners = [Planner("iLQG", run_ilqg), Planner("AICO", run_aico)]
-    if not args.no_peer:
-        planners.append(Planner(PEER, run_crocoddyl, functools.partial(run_crocoddyl,
-                                                                        profile=True)))
-    results = measure(planners, problem)
-    finish(results)
     env = environment(not args.no_peer)
-    print(describe(problem, env))
-    print(format_table(results))
+    cases = []
+    for robot in args.robots or [config.robot]:
+        for horizon in args.horizons or [config.horizon]:
+            case = BenchConfig(**{**asdict(config), "robot": robot, "horizon": horizon})
+            problem = build_problem(case)
+            results = measure(planners_of(args), problem)
+            finish(results)
+            print(describe(problem, env))
+            print(format_table(results), end="\n\n", flush=True)
+            cases.append({"config": asdict(case), "results": [asdict(m) for m in results]})
+    batch = None
+    if args.batch > 0:
+        result = run_batch(args.batch, config.repeats)
+        print(format_batch(result))
+        batch = asdict(result)
     if args.out:
-        atomic_write_json(args.out, {"config": asdict(config), "environment": env,
-                                     "results": [asdict(m) for m in results]})
+        atomic_write_json(args.out, {"environment": env, "cases": cases, "batch": batch})
     return 0
 
 

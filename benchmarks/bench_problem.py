@@ -38,6 +38,13 @@ from ocskills.tasks.balance4 import TABLE_8_6_VELOCITY
 FloatArray = NDArray[np.float64]
 
 ROBOT = "balancer4"
+#: Robots of the benchmark: the 4-link balancer (the default), the 2-link balancer and the
+#: pendulum, all regulated to upright after a push.
+ROBOTS = ("balancer4", "balancer2", "pendulum")
+#: Joint velocities per unit push [rad/s per N s]: Table 8.6 for balancer4, its first two
+#: entries for balancer2 (ankle, hip), the ankle entry for the pendulum.
+PUSH_VELOCITY = {"balancer4": TABLE_8_6_VELOCITY, "balancer2": TABLE_8_6_VELOCITY[:2],
+                 "pendulum": TABLE_8_6_VELOCITY[:1]}
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,7 @@ class BenchConfig:
     """Size and budget of one benchmark run."""
 
     horizon: int = 500
+    robot: str = ROBOT
     dt: float = 0.01  # [s]
     push: float = 10.0  # [N s]
     max_iter: int = 100
@@ -107,7 +115,7 @@ def lqr_initial_guess(dynamics: Dynamics, Q: FloatArray, R: FloatArray, x0: Floa
 
 def build_problem(config: BenchConfig) -> BenchProblem:
     """Dynamics, cost, push state, limits and initial guess of the benchmark."""
-    spec = robot_spec(ROBOT)
+    spec = robot_spec(config.robot)
     dynamics = SymbolicModel.from_spec(spec).discrete(config.dt, "semi_implicit_euler")
     n_q = len(spec.links)
     Q = config.dt * np.r_[[config.angle_weight] * n_q, [config.velocity_weight] * n_q]
@@ -115,7 +123,7 @@ def build_problem(config: BenchConfig) -> BenchProblem:
     Q_final = np.r_[[config.final_angle_weight] * n_q, [config.final_velocity_weight] * n_q]
     cost = QuadraticCost(np.diag(Q), np.diag(R), config.horizon, Q_final=np.diag(Q_final))
     limit = np.array([link.effort for link in spec.links])
-    x0 = np.r_[np.zeros(n_q), config.push * TABLE_8_6_VELOCITY]
+    x0 = np.r_[np.zeros(n_q), config.push * PUSH_VELOCITY[config.robot]]
     X0, U0 = lqr_initial_guess(dynamics, Q, R, x0, limit, config.horizon)
     return BenchProblem(config, dynamics, cost, x0, limit, X0, U0, Q, R, Q_final)
 

@@ -20,7 +20,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
-from bench_problem import ROBOT, BenchProblem, FloatArray, Run
+from bench_problem import BenchProblem, FloatArray, Run
 
 from ocskills.core.exceptions import MissingDependencyError, ModelError
 from ocskills.robots.catalog import robot_spec
@@ -57,7 +57,7 @@ def build_crocoddyl_problem(croc: ModuleType, problem: BenchProblem) -> Any:
     from ocskills.numeric.pinocchio_model import PinocchioModel
 
     dt = problem.config.dt
-    model = PinocchioModel.from_spec(robot_spec(ROBOT)).model
+    model = PinocchioModel.from_spec(robot_spec(problem.config.robot)).model
     state = croc.StateMultibody(model)
     actuation = croc.ActuationModelFull(state)
     nu = actuation.nu
@@ -86,7 +86,8 @@ def check_crocoddyl_problem(running: Any, shooting: Any, problem: BenchProblem) 
         running.calcDiff(data, X[t], U[t])
         A, B = problem.dynamics.jacobians(X[t], U[t])
         err = max(float(np.max(np.abs(data.xnext - X[t + 1]))),
-                  float(np.max(np.abs(data.Fx - A))), float(np.max(np.abs(data.Fu - B))))
+                  float(np.max(np.abs(data.Fx - A))),
+                  float(np.max(np.abs(np.reshape(data.Fu, B.shape) - B))))  # nu = 1: (n_x,)
         if err > 1e-9:
             raise ModelError(f"crocoddyl's dynamics differ from ours by {err:.3g} at step "
                              f"{t}; use crocoddyl 3.1.0 with pin 3.8.0")

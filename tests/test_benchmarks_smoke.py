@@ -30,11 +30,20 @@ def _run(tmp_path: Path, *flags: str) -> tuple[str, dict[str, Any]]:
     return proc.stdout, json.loads(out.read_text())
 
 
+OURS = ["iLQG", "AICO", "iLQG reference", "AICO reference"]
+
+
 def _check_rows(stdout: str, report: dict[str, Any], planners: list[str]) -> None:
     assert HEADER.search(stdout), stdout
-    assert [r["planner"] for r in report["results"]] == planners
-    assert report["config"]["horizon"] == 20 and report["config"]["max_iter"] == 2
-    for r in report["results"]:
+    (case,) = report["cases"]  # --quick: one problem
+    assert [r["planner"] for r in case["results"]] == planners
+    assert case["config"]["horizon"] == 20 and case["config"]["max_iter"] == 2
+    assert case["config"]["robot"] == "balancer4" and report["batch"] is None
+    by_name = {r["planner"]: r for r in case["results"]}
+    for name in ("iLQG", "AICO"):  # the compiled and the reference path: the same plan
+        assert by_name[name]["cost"] == pytest.approx(by_name[f"{name} reference"]["cost"],
+                                                      rel=1e-12)
+    for r in case["results"]:
         assert r["planner"] in stdout
         assert r["iterations"] == 2  # the --quick budget; none converges in 2 iterations
         assert math.isfinite(r["cost"]) and r["cost"] > 0
@@ -45,9 +54,10 @@ def _check_rows(stdout: str, report: dict[str, Any], planners: list[str]) -> Non
 
 def test_runs_without_the_peer(tmp_path: Path) -> None:
     stdout, report = _run(tmp_path, "--no-peer")
-    _check_rows(stdout, report, ["iLQG", "AICO"])
-    assert all(r["ratio_to_peer"] is None for r in report["results"])
-    ilqg = report["results"][0]
+    _check_rows(stdout, report, OURS)
+    results = report["cases"][0]["results"]
+    assert all(r["ratio_to_peer"] is None for r in results)
+    ilqg = results[0]
     # iLQG's trajectory is a rollout of its controls, which stay within the limits (1e-9)
     assert ilqg["defect"] < 1e-9 and ilqg["limit_excess"] == 0.0
     assert ilqg["cost"] == pytest.approx(ilqg["native_cost"], rel=1e-12)
@@ -56,8 +66,8 @@ def test_runs_without_the_peer(tmp_path: Path) -> None:
 def test_runs_against_crocoddyl(tmp_path: Path) -> None:
     pytest.importorskip("crocoddyl", reason="crocoddyl (extra `bench`) is not installed")
     stdout, report = _run(tmp_path)
-    _check_rows(stdout, report, ["iLQG", "AICO", "crocoddyl BoxFDDP"])
-    peer = report["results"][2]
+    _check_rows(stdout, report, [*OURS, "crocoddyl BoxFDDP"])
+    peer = report["cases"][0]["results"][4]
     assert peer["ratio_to_peer"] == pytest.approx(1.0, rel=1e-12)
     # crocoddyl's own cost equals our cost function on its trajectory (weights converted, 1e-9)
     assert peer["cost"] == pytest.approx(peer["native_cost"], rel=1e-9)
