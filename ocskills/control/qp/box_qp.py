@@ -188,7 +188,7 @@ def box_qp_core(
     """
     Ha, ga = H, g
     n = ga.shape[0]
-    minimum, maximum, sqrt = np.minimum, np.maximum, math.sqrt
+    sqrt = math.sqrt
     lo_l, hi_l = lo.tolist(), hi.tolist()
 
     def clamped_flags(x: FloatArray, grad: FloatArray) -> list[bool]:
@@ -230,41 +230,70 @@ def box_qp_core(
         if sqrt(grad_free.dot(grad_free)) < min_grad:  # ||grad_f|| as np.linalg.norm computes it
             status = BoxQPStatus.SMALL_GRADIENT
             break
-        grad_clamped = ga + Ha.dot(np.where(clamped, x, 0.0))
-        if some_clamped:
-            search = np.zeros(n)
-            search[free] = -dpotrs(L, grad_clamped[free], lower=1)[0] - x[free]
-        else:
-            search = -dpotrs(L, grad_clamped, lower=1)[0] - x
+        search = _newton_direction(Ha, ga, x, clamped, free, L, some_clamped)
         sdotg = float(search.dot(grad))
         if sdotg >= 0:
             # with H_ff positive definite, sdotg = -grad_f^T H_ff^-1 grad_f < 0 unless the free
             # gradient vanishes: a non-negative value is round-off at the optimum
             status = BoxQPStatus.SMALL_GRADIENT
             break
-        step = 1.0
-        xc = minimum(maximum(x + step * search, lo), hi)  # projection onto the box
-        vc = float(xc.dot(ga) + (0.5 * xc).dot(Ha).dot(xc))
-        while (vc - old_value) / (step * sdotg) < armijo:
-            step *= step_dec
-            xc = minimum(maximum(x + step * search, lo), hi)
-            vc = float(xc.dot(ga) + (0.5 * xc).dot(Ha).dot(xc))
-            if step < min_step:
-                status = BoxQPStatus.STEP_TOO_SMALL
-                break
-        if status == BoxQPStatus.STEP_TOO_SMALL:
+        found = _projected_line_search(Ha, ga, lo, hi, x, search, sdotg, old_value, step_dec,
+                                       min_step, armijo)
+        if found is None:
+            status = BoxQPStatus.STEP_TOO_SMALL
             break
-        x, value = xc, vc
+        x, value = found
     if status != BoxQPStatus.NOT_POSITIVE_DEFINITE:
         # make the free set and its factor consistent with the returned point
         final_flags = clamped_flags(x, ga + Ha.dot(x))
         if final_flags != flags:
             free = ~np.array(final_flags, dtype=bool)
-            factor = (np.zeros((0, 0)) if not free.any() else
-                      _cholesky(Ha.compress(free, 0).compress(free, 1) if not free.all()
-                                else Ha))
+            factor = _free_factor(Ha, free)
             if factor is None:
                 status = BoxQPStatus.NOT_POSITIVE_DEFINITE
             else:
                 L = factor
     return BoxQPResult(x, free, L, status, it, value)  # value = objective at x
+
+
+def _newton_direction(H: FloatArray, g: FloatArray, x: FloatArray, clamped: BoolArray,
+                      free: BoolArray, L: FloatArray, some_clamped: bool) -> FloatArray:
+    """``-H_ff^{-1} (g_f + H_fc x_c) - x_f`` on the free dimensions, zero on the clamped ones.
+
+    ``L`` is the lower Cholesky factor of ``H_ff``.
+    """
+    grad_clamped = g + H.dot(np.where(clamped, x, 0.0))
+    if not some_clamped:
+        return np.asarray(-dpotrs(L, grad_clamped, lower=1)[0] - x, dtype=np.float64)
+    search = np.zeros(x.shape[0])
+    search[free] = -dpotrs(L, grad_clamped[free], lower=1)[0] - x[free]
+    return search
+
+
+def _free_factor(H: FloatArray, free: BoolArray) -> FloatArray | None:
+    """Cholesky factor of ``H_ff`` (empty if nothing is free), None if not positive definite."""
+    if not free.any():
+        return np.zeros((0, 0))
+    return _cholesky(H.compress(free, 0).compress(free, 1) if not free.all() else H)
+
+
+def _projected_line_search(
+    H: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, x: FloatArray,
+    search: FloatArray, sdotg: float, old_value: float, step_dec: float, min_step: float,
+    armijo: float,
+) -> tuple[FloatArray, float] | None:
+    """Armijo backtracking along the projected path ``clip(x + step search, lo, hi)``.
+
+    Returns the accepted point and its objective, or None once ``step < min_step``.
+    """
+    minimum, maximum = np.minimum, np.maximum
+    step = 1.0
+    xc = minimum(maximum(x + step * search, lo), hi)  # projection onto the box
+    vc = float(xc.dot(g) + (0.5 * xc).dot(H).dot(xc))
+    while (vc - old_value) / (step * sdotg) < armijo:
+        step *= step_dec
+        xc = minimum(maximum(x + step * search, lo), hi)
+        vc = float(xc.dot(g) + (0.5 * xc).dot(H).dot(xc))
+        if step < min_step:
+            return None
+    return xc, vc
