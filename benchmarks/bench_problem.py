@@ -42,9 +42,10 @@ ROBOT = "balancer4"
 #: pendulum, all regulated to upright after a push.
 ROBOTS = ("balancer4", "balancer2", "pendulum")
 #: Joint velocities per unit push [rad/s per N s]: Table 8.6 for balancer4, its first two
-#: entries for balancer2 (ankle, hip), the ankle entry for the pendulum.
+#: entries for balancer2 (ankle, hip); for the pendulum 0.2 (Table 8.6's ankle entry, 0.012,
+#: hardly saturates its 5 N m; 0.3 makes it fall).
 PUSH_VELOCITY = {"balancer4": TABLE_8_6_VELOCITY, "balancer2": TABLE_8_6_VELOCITY[:2],
-                 "pendulum": TABLE_8_6_VELOCITY[:1]}
+                 "pendulum": np.array([0.2])}
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ relative unless stated (the paths differ only in the summation order of products
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 import casadi as ca
@@ -20,6 +19,7 @@ import pytest
 
 from ocskills.control.aico import gaussian_messages as gm
 from ocskills.control.aico.driver import aico
+from ocskills.control.aico.rollout import BLOWUP, simulate_mode
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.control.dynamics.linear_dynamics import LinearDynamics
@@ -32,8 +32,6 @@ from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
 
 RTOL = 1e-12
-#: the module (``ocskills.control.aico.driver`` as an attribute is the re-exported function)
-aico_module = importlib.import_module("ocskills.control.aico.driver")
 
 
 def rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -254,7 +252,7 @@ def _closed_loop_problem(seed: int, T: int, gain: float) -> tuple[np.ndarray, ..
 
 def test_aico_linear_simulation_equals_the_step_by_step_loop() -> None:
     x0, o, O, A, a, B = _closed_loop_problem(0, 200, 2.0)  # noqa: E741
-    X, U = aico_module.simulate_mode(LinearDynamics(np.eye(4), np.ones((4, 2))), x0, o, O, A, a, B,
+    X, U = simulate_mode(LinearDynamics(np.eye(4), np.ones((4, 2))), x0, o, O, A, a, B,
                                  True)
     Xr, Ur = _simulate_reference(x0, o, O, A, a, B)
     assert rel(X, Xr) < RTOL and rel(U, Ur) < RTOL  # 1e-12 relative
@@ -264,10 +262,10 @@ def test_aico_linear_simulation_reports_the_first_diverging_step() -> None:
     x0, o, O, A, a, B = _closed_loop_problem(1, 400, 0.0)  # noqa: E741
     A = 3.0 * A  # grows by ~3 per step: exceeds 1e10 after ~21 steps, overflows later
     Xr, _ = _simulate_reference(x0, o, O, A, a, B)
-    first = int(np.argmax(np.abs(Xr).max(axis=1) > aico_module.BLOWUP))
+    first = int(np.argmax(np.abs(Xr).max(axis=1) > BLOWUP))
     dyn = LinearDynamics(np.eye(4), np.ones((4, 2)))
     with pytest.raises(DivergenceError, match=f"at step {first} "):
-        aico_module.simulate_mode(dyn, x0, o, O, A, a, B, True)
+        simulate_mode(dyn, x0, o, O, A, a, B, True)
 
 
 @pytest.mark.parametrize("noise", [0.0, 1e-2])

@@ -55,8 +55,8 @@ corrections of the printed equations are in :mod:`ocskills.control.aico.gaussian
 
 from __future__ import annotations
 
-import time
-from typing import Any, Literal
+from collections.abc import Callable
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -71,8 +71,9 @@ from ocskills.control.aico.guard import (
     settled,
 )
 from ocskills.control.aico.info import AicoInfo, GuardInfo
+from ocskills.control.aico.iteration import AicoIteration
 from ocskills.control.aico.options import AicoOptions
-from ocskills.control.aico.rollout import BLOWUP, simulate_mode
+from ocskills.control.aico.rollout import BLOWUP
 from ocskills.control.aico.sweep import (
     Limits,
     Sweep,
@@ -82,7 +83,6 @@ from ocskills.control.aico.sweep import (
     process_noise_covariance,
 )
 from ocskills.control.costs.trajectory_cost import TrajectoryCost
-from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.control.info import (
     IterationCallback,
     IterationRecord,
@@ -168,105 +168,47 @@ def solve_aico(
         A singular system in a message update (e.g. singular ``A_t`` with beliefs on).
     """
     opts = AicoOptions() if options is None else options
-    dynamics, cost, x0v = problem.dynamics, problem.cost, problem.x0
-    n_x, n_u, T = problem.n_x, problem.n_u, problem.T
+    x0v, n_x, n_u, T = problem.x0, problem.n_x, problem.n_u, problem.T
     limits = limit_terms(problem.u_low, problem.u_high, opts.torque_limit_weight,
                          problem.x_low, problem.x_high, opts.state_limit_weight, n_u, n_x)
-    ul, uh = limits.u_low, limits.u_high
     Q0 = process_noise_covariance(opts.process_noise, T, n_x)
-    noisy = opts.control_noise_std is not None
     sig2 = (check_array("control_noise_std", opts.control_noise_std, (n_u,)) ** 2
-            if opts.control_noise_std is not None else np.zeros(n_u))
+            if opts.control_noise_std is not None else None)
     start = warm_start(problem, init)
     X = np.repeat(x0v[None], T + 1, axis=0) if start.X is None else start.X
     X[0] = x0v
     U = np.zeros((T, n_u)) if start.U is None else start.U
     X_start, U_start = X.copy(), U.copy()
-    eta, linear = float(opts.eta), opts.simulate == "linear"
     timer = PhaseTimer()
-
-    def intrinsic(Xk: FloatArray, Uk: FloatArray) -> float:
-        return float(cost.total(Xk, Uk)) + limits.penalty(Xk, Uk)
-
-    def initial(Xk: FloatArray, Uk: FloatArray) -> Iterate:
-        return Iterate(Xk, Uk, np.zeros((T, n_u)), np.zeros((T, n_u, n_x)), intrinsic(Xk, Uk),
-                       None, Q0)
-
-    def step(state: Iterate, first: bool, lam: float, it: int) -> Iterate:
-        """One iteration of Algorithm 2 from ``state``, proximal weight ``lam``."""
-        Xk, Uk = state.X, state.U
-        t0 = time.perf_counter()
-        A, B, a = linearize_trajectory(dynamics, Xk, Uk)
-        timer.add("linearize", t0)
-        Qk = Q0 if not noisy else Q0 + np.einsum("tiu,u,tju->tij", B, sig2, B)
-        t0 = time.perf_counter()
-        R, r, prior = local_model(cost, Xk, Uk, limits)
-        timer.add("cost_expansion", t0)
-        H_hat, h = prior.H_hat, prior.h
-        if lam > 0.0:
-            H_hat, h = proximal_prior(H_hat, h, Uk, lam)
-        t0 = time.perf_counter()
-        with np.errstate(all="ignore"):
-            sw = message_sweep(A, a, B, R, r, H_hat, h, Qk, x0v, opts.prior_precision,
-                               opts.compute_beliefs, opts.compiled)
-        timer.add("backward", t0)
-        if not (np.all(np.isfinite(sw.o)) and np.all(np.isfinite(sw.O))):
-            raise DivergenceError(
-                f"AICO messages became non-finite in iteration {it}; the cost or dynamics "
-                "produce an ill-posed local problem"
-            )
-        if first:  # first iteration: o_hat = o, O_hat = O
-            o_new, O_new = sw.o.copy(), sw.O.copy()
-        else:
-            o_new = (1.0 - eta) * state.o + eta * sw.o
-            O_new = (1.0 - eta) * state.O + eta * sw.O
-        t0 = time.perf_counter()
-        Xn, Un = simulate_mode(dynamics, x0v, o_new, O_new, A, a, B, linear, opts.max_state)
-        timer.add("forward", t0)
-        L = intrinsic(Xn, Un)
-        if not np.isfinite(L):
-            raise DivergenceError(f"AICO intrinsic cost became non-finite in iteration {it}")
-        return Iterate(Xn, Un, o_new, O_new, L, sw, Qk)
-
+    step = AicoIteration(problem, opts, limits, Q0, sig2, timer)
     before = [PhaseTimings()]
 
     def report(index: int, L: float, lam: float, accepted: bool) -> bool:
-        record = IterationRecord(index, L, lam, eta, accepted, timings_since(timer, before[0]))
+        record = IterationRecord(index, L, lam, float(opts.eta), accepted,
+                                 timings_since(timer, before[0]))
         before[0] = timer.timings()
         return stop_requested(callback, record)
 
     warm = start.plan
     if warm is None:
-        state = initial(X, U)
+        state = step.initial(X, U)
     else:
-        state = Iterate(X, U, warm.k.copy(), warm.K.copy(), intrinsic(X, U), None, Q0)
-    history = [state.L]
-    converged, stop, iterations = False, "max_iterations", 0
+        state = Iterate(X, U, warm.k.copy(), warm.K.copy(), step.intrinsic(X, U), None, Q0)
     guard = GuardInfo(mode=opts.guard)
     plain = opts.guard != "always"
+    history, converged, stop, iterations = [state.L], False, "max_iterations", 0
     if plain:
-        try:
-            for k in range(opts.max_iter):
-                iterations = k + 1
-                state = step(state, k == 0 and warm is None, 0.0, k)
-                prev = history[-1]
-                history.append(state.L)
-                if (k >= 1 or warm is not None) and settled(state.L, prev, opts.tol):
-                    converged, stop = True, "relative_change"
-                if report(iterations, state.L, 0.0, True) and not converged:
-                    stop = "callback"
-                if stop != "max_iterations":
-                    break
-        except (SolverError, DivergenceError) as exc:
-            if opts.guard == "off":
-                raise
+        run0 = _plain_iterations(step, state, warm is not None, opts, report)
+        state, history, converged, stop, iterations = run0[:5]
+        if run0.failure is not None:
+            exc = run0.failure
             guard = GuardInfo(mode=opts.guard, restarted=True,
                               reason=f"{type(exc).__name__}: {exc}",
                               unguarded_history=tuple(history),
                               unguarded_iterations=iterations)
             plain = False
     if not plain:
-        run = proximal_iterations(step, initial(X_start, U_start), opts.max_iter,
+        run = proximal_iterations(step, step.initial(X_start, U_start), opts.max_iter,
                                   opts.proximal_weight, opts.tol, iterations,
                                   factor=opts.proximal_factor,
                                   max_weight=opts.max_proximal_weight,
@@ -278,17 +220,66 @@ def solve_aico(
                           unguarded_history=guard.unguarded_history,
                           unguarded_iterations=guard.unguarded_iterations,
                           accepted=run.accepted, rejected=run.rejected)
-    X, U, o_hat, O_hat, sweep, Q = state.X, state.U, state.o, state.O, state.sweep, state.Q
-    F = np.asarray(dynamics.step(X[:-1], U), dtype=np.float64).reshape(T, n_x)
-    info = AicoInfo(
+    info = _info(problem, limits, state, stop, timer, opts, guard)
+    return Plan(x=state.X, u=state.U, K=state.O, k=state.o, cost=history[-1],
+                cost_history=tuple(history), converged=converged, iterations=iterations,
+                u_low=limits.u_low, u_high=limits.u_high, info=info)
+
+
+class _PlainRun(NamedTuple):
+    """Result of :func:`_plain_iterations`; ``failure`` is set when the guard must restart."""
+
+    state: Iterate
+    history: list[float]
+    converged: bool
+    stop: str
+    iterations: int
+    failure: SolverError | DivergenceError | None
+
+
+def _plain_iterations(step: AicoIteration, state: Iterate, warm: bool, opts: AicoOptions,
+                      report: Callable[[int, float, float, bool], bool]) -> _PlainRun:
+    """Algorithm 2 as printed: up to ``max_iter`` sweeps until the cost has settled.
+
+    The convergence test applies from the second sweep on (from the first after a warm start
+    from a plan); ``report`` is called after every sweep and returns whether to stop. A
+    ``SolverError`` / ``DivergenceError`` is raised with ``guard="off"`` and returned as
+    ``failure`` otherwise.
+    """
+    history = [state.L]
+    converged, stop, iterations = False, "max_iterations", 0
+    try:
+        for k in range(opts.max_iter):
+            iterations = k + 1
+            state = step(state, k == 0 and not warm, 0.0, k)
+            prev = history[-1]
+            history.append(state.L)
+            if (k >= 1 or warm) and settled(state.L, prev, opts.tol):
+                converged, stop = True, "relative_change"
+            if report(iterations, state.L, 0.0, True) and not converged:
+                stop = "callback"
+            if stop != "max_iterations":
+                break
+    except (SolverError, DivergenceError) as exc:
+        if opts.guard == "off":
+            raise
+        return _PlainRun(state, history, False, stop, iterations, exc)
+    return _PlainRun(state, history, converged, stop, iterations, None)
+
+
+def _info(problem: OptimalControlProblem, limits: Limits, state: Iterate, stop: str,
+          timer: PhaseTimer, opts: AicoOptions, guard: GuardInfo) -> AicoInfo:
+    """The :class:`AicoInfo` record of the returned iterate."""
+    X, U = state.X, state.U
+    F = np.asarray(problem.dynamics.step(X[:-1], U), dtype=np.float64).reshape(
+        problem.T, problem.n_x)
+    return AicoInfo(
         stop_reason=stop, timings=timer.timings(), calls=timer.calls(),
-        task_cost=float(cost.total(X, U)), penalty=limits.penalty(X, U),
-        dynamics_defect=float(np.abs(F - X[1:]).max()), sweep=sweep,
-        u_limit_active=int(np.sum(np.any((U > uh) | (U < ul), axis=1))),
-        process_noise=Q, simulate=opts.simulate, eta=eta, guard=guard,
+        task_cost=float(problem.cost.total(X, U)), penalty=limits.penalty(X, U),
+        dynamics_defect=float(np.abs(F - X[1:]).max()), sweep=state.sweep,
+        u_limit_active=int(np.sum(np.any((U > limits.u_high) | (U < limits.u_low), axis=1))),
+        process_noise=state.Q, simulate=opts.simulate, eta=float(opts.eta), guard=guard,
     )
-    return Plan(x=X, u=U, K=O_hat, k=o_hat, cost=history[-1], cost_history=tuple(history),
-                converged=converged, iterations=iterations, u_low=ul, u_high=uh, info=info)
 
 
 def aico(

@@ -178,6 +178,28 @@ def _backward(A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray
             return None, mu, dmu
 
 
+def _initial_rollout(dynamics: Dynamics, cost: TrajectoryCost, x0: FloatArray, U: FloatArray,
+                     timer: PhaseTimer) -> tuple[FloatArray, float]:
+    """States (T + 1, n_x) and cost of the open-loop rollout of the initial controls.
+
+    Raises
+    ------
+    DivergenceError
+        Non-finite states or cost (iteration 0).
+    """
+    start = time.perf_counter()
+    try:
+        X = rollout_open_loop(dynamics, x0, U)
+    except DivergenceError as exc:
+        raise DivergenceError(f"iLQG iteration 0 (initial rollout): {exc}") from exc
+    timer.add("forward", start)
+    J = cost.total(X, U) if np.all(np.isfinite(X)) else float("nan")
+    if not np.isfinite(J):
+        raise DivergenceError("iLQG iteration 0: the initial rollout has non-finite states or "
+                              "cost; choose other initial controls")
+    return X, J
+
+
 def solve_ilqg(
     problem: OptimalControlProblem,
     options: ILQGOptions | None = None,
@@ -228,16 +250,7 @@ def solve_ilqg(
     U = np.clip(np.zeros((problem.T, problem.n_u)) if start_U is None else start_U, lo, hi)
     nz = None if opts.noise is None else opts.noise.checked(problem.n_x, problem.n_u)
     timer = PhaseTimer()
-    start = time.perf_counter()
-    try:
-        X = rollout_open_loop(dynamics, x0a, U)
-    except DivergenceError as exc:
-        raise DivergenceError(f"iLQG iteration 0 (initial rollout): {exc}") from exc
-    timer.add("forward", start)
-    J = cost.total(X, U) if np.all(np.isfinite(X)) else float("nan")
-    if not np.isfinite(J):
-        raise DivergenceError("iLQG iteration 0: the initial rollout has non-finite states or "
-                              "cost; choose other initial controls")
+    X, J = _initial_rollout(dynamics, cost, x0a, U, timer)
     mu, dmu = float(opts.mu_init), 1.0
     history, mus, alphas, gnorms, expected = [J], [], [], [], []
     stop, converged, it = "max_iterations", False, 0
@@ -288,7 +301,7 @@ def solve_ilqg(
         if stop_requested(callback, record):
             stop = "callback"
             break
-    if changed:
+    if changed:  # the gains at the returned trajectory
         A, B, model = _expand(dynamics, cost, X, U, it, timer)
         final, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                    None if bp is None else bp.k, timer)
