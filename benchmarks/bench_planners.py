@@ -48,6 +48,7 @@ from ocskills.control import (
     PhaseTimings,
     solve,
 )
+from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.core.exceptions import MissingDependencyError
 from ocskills.core.io import atomic_write_json
 
@@ -285,6 +286,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for horizon in args.horizons or [config.horizon]:
             case = BenchConfig(**{**asdict(config), "robot": robot, "horizon": horizon})
             problem = build_problem(case)
+            fast = compiled_dynamics(problem.dynamics)
+            if fast is not None:  # compile (or load) the C Jacobians before timing
+                fast.compile_c()
             results = measure(planners_of(args), problem)
             finish(results)
             print(describe(problem, env))

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.control.plan import Plan
 from ocskills.core.types import FloatArray
 from ocskills.experiments.ch08_pmp.balance4.policies import Balance4Pmp, make_balance_task
@@ -66,6 +67,9 @@ def run_batch(candidates: int, repeats: int, seed: int = 0) -> BatchResult:
     thetas = np.array([pmp.primitive.from_unit(u)
                        for u in rng.uniform(size=(candidates, pmp.dim))])
     paths = {True: _primitive(pmp, True), False: _primitive(pmp, False)}
+    lin = compiled_dynamics(pmp.primitive.dynamics)
+    if lin is not None:  # compile (or load) the C Jacobians before timing
+        lin.compile_c()
     _plan_all(paths[True], thetas[:1])  # warm-up (the kernels load from numba's cache)
     _plan_all(paths[False], thetas[:1])
     seconds: dict[bool, list[float]] = {True: [], False: []}

@@ -76,7 +76,7 @@ class AicoIteration:
         opts, timer, dynamics = self.options, self.timer, self.problem.dynamics
         Xk, Uk = state.X, state.U
         t0 = time.perf_counter()
-        A, B, a = linearize_trajectory(dynamics, Xk, Uk)
+        A, B, a = linearize_trajectory(dynamics, Xk, Uk, opts.compiled)
         timer.add("linearize", t0)
         Qk = self.process_noise
         if self.control_variance is not None:

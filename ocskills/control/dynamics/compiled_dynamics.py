@@ -16,7 +16,10 @@ as :class:`~ocskills.symbolic.ode.OdeDynamics` has) the hot loops are compiled i
   as one CasADi ``mapaccum`` over the horizon;
 - an open-loop rollout ``x_{t+1} = f(x_t, u_t)`` likewise;
 - the step together with its Jacobians ``A_t = df/dx``, ``B_t = df/du`` as one function
-  mapped over the horizon.
+  mapped over the horizon; once one dynamics object has been linearized
+  :data:`C_AFTER_CALLS` times (a planner run that iterates, a policy search), that function
+  is compiled to C (:mod:`~ocskills.control.dynamics.c_codegen`, same results bit for bit)
+  unless the caller asks for the virtual machine (``c_code=False``, the reference path).
 
 All are evaluated through ``Function.buffer()`` straight into numpy arrays. These functions do
 no validation: they return whatever the arithmetic gives (NaN/inf included) and the callers
@@ -35,9 +38,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ocskills.control.dynamics.c_codegen import compiled_c_function
 from ocskills.core.exceptions import OcskillsError
 from ocskills.core.protocols import Dynamics
 from ocskills.core.types import FloatArray
+
+#: Linearizations of one dynamics object after which its Jacobians are compiled to C.
+C_AFTER_CALLS = 20
 
 
 def _clip(u: ca.SX, lo: ca.SX, hi: ca.SX) -> ca.SX:
@@ -89,6 +96,16 @@ class CompiledDynamics:
         self._lin = ca.Function("lin", [x, u], [xn, ca.densify(ca.jacobian(xn, x).T),
                                                 ca.densify(ca.jacobian(xn, u).T)])
         self._cache: dict[tuple[str, int, int], ca.Function] = {}
+        self._lin_c: ca.Function | None = None
+        self._c_tried = False
+        self._linearizations = 0
+
+    def compile_c(self) -> bool:
+        """Compile the linearization to C now (once); whether the C function is in use."""
+        if not self._c_tried:
+            self._c_tried = True
+            self._lin_c = compiled_c_function(self._lin)
+        return self._lin_c is not None
 
     def _closed_loop_step(self, na: int) -> ca.Function:
         """One step of the clipped affine law for ``na`` step sizes (columns of ``x``)."""
@@ -112,6 +129,8 @@ class CompiledDynamics:
         if fn is None:
             if kind == "lin":
                 fn = self._lin.map(T, "serial")
+            elif kind == "lin_c" and self._lin_c is not None:
+                fn = self._lin_c.map(T, "serial")
             elif kind == "open":
                 fn = self._step.mapaccum("open_loop", T)
             else:
@@ -119,13 +138,20 @@ class CompiledDynamics:
             self._cache[key] = fn
         return fn
 
-    def linearize(self, X: FloatArray, U: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(F (T, n_x), A (T, n_x, n_x), B (T, n_x, n_u))`` at ``X`` (T, n_x), ``U`` (T, n_u)."""
+    def linearize(self, X: FloatArray, U: FloatArray, c_code: bool = True,
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(F (T, n_x), A (T, n_x, n_x), B (T, n_x, n_u))`` at ``X`` (T, n_x), ``U`` (T, n_u).
+
+        ``c_code`` allows the C-compiled function (module docstring); the results are the same.
+        """
         T = U.shape[0]
+        self._linearizations += 1
+        use_c = c_code and (self._lin_c is not None or (
+            self._linearizations > C_AFTER_CALLS and self.compile_c()))
         F = np.empty((T, self.n_x))
         A = np.empty((T, self.n_x, self.n_x))
         B = np.empty((T, self.n_x, self.n_u))
-        _evaluate(self._get("lin", T), [_c(X), _c(U)], [F, A, B])
+        _evaluate(self._get("lin_c" if use_c else "lin", T), [_c(X), _c(U)], [F, A, B])
         return F, A, B
 
     def rollout_open_loop(self, x0: FloatArray, U: FloatArray) -> FloatArray:

@@ -42,7 +42,8 @@ class Linearization(NamedTuple):
     c: FloatArray
 
 
-def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike) -> Linearization:
+def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike,
+                         c_code: bool = True) -> Linearization:
     """Linearize ``dynamics`` at every step of ``(X, U)``.
 
     Parameters
@@ -53,6 +54,10 @@ def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike) -> Line
         Nominal states (a final state, if given, is not used).
     U : array_like, shape (T, n_u)
         Nominal controls.
+    c_code : bool
+        Let a CasADi dynamics use its C-compiled Jacobians
+        (:mod:`~ocskills.control.dynamics.compiled_dynamics`; the same results), or keep
+        CasADi's virtual machine (the reference path).
 
     Returns
     -------
@@ -78,7 +83,7 @@ def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike) -> Line
     Xs = Xa[:T]
     fast = compiled_dynamics(dynamics) if T > 0 else None
     if fast is not None:
-        F, A, B = fast.linearize(Xs, Ua)
+        F, A, B = fast.linearize(Xs, Ua, c_code)
         with np.errstate(all="ignore"):  # non-finite values are handled below
             c = F - np.einsum("tij,tj->ti", A, Xs) - np.einsum("tij,tj->ti", B, Ua)
         if np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(c)):

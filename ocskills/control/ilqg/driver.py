@@ -138,10 +138,11 @@ def _line_search(
 
 
 def _expand(dynamics: Dynamics, cost: TrajectoryCost, X: FloatArray, U: FloatArray,
-            it: int, timer: PhaseTimer) -> tuple[FloatArray, FloatArray, QuadraticModel]:
+            it: int, timer: PhaseTimer, compiled: bool,
+            ) -> tuple[FloatArray, FloatArray, QuadraticModel]:
     start = time.perf_counter()
     try:
-        A, B, _ = linearize_trajectory(dynamics, X, U)
+        A, B, _ = linearize_trajectory(dynamics, X, U, compiled)
     except DivergenceError as exc:
         raise DivergenceError(f"iLQG iteration {it}: {exc}") from exc
     timer.add("linearize", start)
@@ -256,11 +257,11 @@ def solve_ilqg(
     stop, converged, it = "max_iterations", False, 0
     bp: BackwardPass | None = None
     before = timer.timings()
-    A, B, model = _expand(dynamics, cost, X, U, 0, timer)
+    A, B, model = _expand(dynamics, cost, X, U, 0, timer, opts.compiled)
     changed = False
     for it in range(1, opts.max_iter + 1):  # noqa: B007 - `it` is reported
         if changed:
-            A, B, model = _expand(dynamics, cost, X, U, it, timer)
+            A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
             changed = False
         new_bp, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                     None if bp is None else bp.k, timer)
@@ -302,7 +303,7 @@ def solve_ilqg(
             stop = "callback"
             break
     if changed:  # the gains at the returned trajectory
-        A, B, model = _expand(dynamics, cost, X, U, it, timer)
+        A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
         final, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                    None if bp is None else bp.k, timer)
         bp = final if final is not None else bp

@@ -1,0 +1,45 @@
+"""CasADi functions compiled to C give the virtual machine's results bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocskills.control.dynamics.c_codegen import c_compiler, compiled_c_function
+from ocskills.control.dynamics.compiled_dynamics import CompiledDynamics, compiled_dynamics
+from ocskills.robots.catalog import robot_spec
+from ocskills.symbolic.model import SymbolicModel
+
+
+def _acrobot() -> CompiledDynamics:
+    dyn = SymbolicModel.from_spec(robot_spec("acrobot")).discrete(0.02, "semi_implicit_euler")
+    fast = compiled_dynamics(dyn)
+    assert fast is not None
+    return fast
+
+
+def test_compiled_linearization_equals_the_virtual_machine(
+        tmp_path: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    if c_compiler() is None:
+        pytest.skip("no C compiler: the virtual machine is used")
+    monkeypatch.setenv("OCSKILLS_CACHE", str(tmp_path))
+    fast = _acrobot()
+    assert fast.compile_c()
+    rng = np.random.default_rng(0)
+    X, U = rng.standard_normal((30, 4)), 3.0 * rng.standard_normal((30, 2))
+    got = fast.linearize(X, U, c_code=True)
+    want = fast.linearize(X, U, c_code=False)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)  # the same operations in the same order
+    assert np.abs(want[1]).max() > 0 and np.abs(want[2]).max() > 0
+
+
+def test_disabled_or_failing_compilation_keeps_the_virtual_machine(
+        tmp_path: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("OCSKILLS_CACHE", str(tmp_path))
+    fast = _acrobot()
+    monkeypatch.setenv("OCSKILLS_CASADI_C", "0")
+    assert c_compiler() is None and compiled_c_function(fast._lin) is None
+    monkeypatch.setenv("OCSKILLS_CASADI_C", "1")
+    monkeypatch.setenv("CC", "false")  # a "compiler" that fails
+    assert compiled_c_function(fast._lin) is None
