@@ -32,6 +32,14 @@ def test_compiled_linearization_equals_the_virtual_machine(
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)  # the same operations in the same order
     assert np.abs(want[1]).max() > 0 and np.abs(want[2]).max() > 0
+    # the closed-loop rollouts of the line search, three step sizes, limits active
+    k, K = rng.standard_normal((30, 2)), 0.1 * rng.standard_normal((30, 2, 4))
+    alphas, lo, hi = np.array([1.0, 0.5, 0.1]), -np.ones(2), np.ones(2)
+    got_r = fast.rollout_feedback(X, U, k, K, alphas, lo, hi, c_code=True)
+    want_r = fast.rollout_feedback(X, U, k, K, alphas, lo, hi, c_code=False)
+    for g, w in zip(got_r, want_r, strict=True):
+        np.testing.assert_array_equal(g, w)
+    assert np.any(np.abs(want_r[1]) == 1.0)  # clipped somewhere
 
 
 def test_disabled_or_failing_compilation_keeps_the_virtual_machine(

@@ -105,7 +105,7 @@ class AicoIteration:
             O_new = (1.0 - eta) * state.O + eta * sw.O
         t0 = time.perf_counter()
         Xn, Un = simulate_mode(dynamics, self.problem.x0, o_new, O_new, A, a, B,
-                               opts.simulate == "linear", opts.max_state)
+                               opts.simulate == "linear", opts.max_state, opts.compiled)
         timer.add("forward", t0)
         L = self.intrinsic(Xn, Un)
         if not np.isfinite(L):

@@ -29,6 +29,7 @@ def simulate_mode(
     B: FloatArray,
     linear: bool,
     blowup: float = BLOWUP,
+    c_code: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     """Roll out ``u_t = o_t + O_t x_t`` on the linearized model or on ``dynamics``.
 
@@ -45,6 +46,8 @@ def simulate_mode(
         Simulate the linearized model (else ``dynamics``).
     blowup : float
         States beyond this magnitude count as diverged (default :data:`BLOWUP`).
+    c_code : bool
+        Allow the C-compiled rollout step of a CasADi dynamics (the same results).
 
     Returns
     -------
@@ -84,7 +87,7 @@ def simulate_mode(
         n_u = o.shape[1]
         Xn, Un = fast.rollout_feedback(np.zeros((T + 1, x0.shape[0])), o, np.zeros_like(o), O,
                                        np.zeros(1), np.full(n_u, -np.inf), np.full(n_u, np.inf),
-                                       x0=x0)
+                                       x0=x0, c_code=c_code)
         if np.all(np.isfinite(Xn)) and np.abs(Xn).max() <= blowup:
             return Xn[0], Un[0]
     return simulate_steps(dynamics, x0, o, O, blowup)

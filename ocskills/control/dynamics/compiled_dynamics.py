@@ -18,8 +18,9 @@ as :class:`~ocskills.symbolic.ode.OdeDynamics` has) the hot loops are compiled i
 - the step together with its Jacobians ``A_t = df/dx``, ``B_t = df/du`` as one function
   mapped over the horizon; once one dynamics object has been linearized
   :data:`C_AFTER_CALLS` times (a planner run that iterates, a policy search), that function
-  is compiled to C (:mod:`~ocskills.control.dynamics.c_codegen`, same results bit for bit)
-  unless the caller asks for the virtual machine (``c_code=False``, the reference path).
+  is compiled to C (:mod:`~ocskills.control.dynamics.c_codegen`, same results bit for bit),
+  and from then on the closed-loop rollout steps as well, unless the caller asks for the
+  virtual machine (``c_code=False``, the reference path).
 
 All are evaluated through ``Function.buffer()`` straight into numpy arrays. These functions do
 no validation: they return whatever the arithmetic gives (NaN/inf included) and the callers
@@ -97,6 +98,7 @@ class CompiledDynamics:
                                                 ca.densify(ca.jacobian(xn, u).T)])
         self._cache: dict[tuple[str, int, int], ca.Function] = {}
         self._lin_c: ca.Function | None = None
+        self._closed_c: dict[int, ca.Function] = {}
         self._c_tried = False
         self._linearizations = 0
 
@@ -123,6 +125,15 @@ class CompiledDynamics:
         return ca.Function("closed_loop", [X, xb, ub, k, Kt, alpha, lo, hi],
                            [ca.densify(ca.hcat(xs)), ca.densify(ca.hcat(us))])
 
+    def _closed_loop_c(self, na: int) -> ca.Function:
+        """:meth:`_closed_loop_step` compiled to C (the virtual machine's if that fails)."""
+        fn = self._closed_c.get(na)
+        if fn is None:
+            vm = self._closed_loop_step(na)
+            fn = compiled_c_function(vm) or vm
+            self._closed_c[na] = fn
+        return fn
+
     def _get(self, kind: str, T: int, na: int = 1) -> ca.Function:
         key = (kind, T, na)
         fn = self._cache.get(key)
@@ -133,6 +144,8 @@ class CompiledDynamics:
                 fn = self._lin_c.map(T, "serial")
             elif kind == "open":
                 fn = self._step.mapaccum("open_loop", T)
+            elif kind == "closed_c":
+                fn = self._closed_loop_c(na).mapaccum("closed_loop_acc", T)
             else:
                 fn = self._closed_loop_step(na).mapaccum("closed_loop_acc", T)
             self._cache[key] = fn
@@ -172,12 +185,14 @@ class CompiledDynamics:
         u_low: FloatArray,
         u_high: FloatArray,
         x0: FloatArray | None = None,
+        c_code: bool = True,
     ) -> tuple[FloatArray, FloatArray]:
         r"""Closed-loop rollouts of ``clip(U_t + alpha k_t + K_t (x - X_t))`` from ``X[0]``.
 
         ``X`` (T + 1, n_x) or (T, n_x) is the nominal trajectory, ``U`` (T, n_u), ``k``
         (T, n_u), ``K`` (T, n_u, n_x), ``alphas`` (n_alpha,), ``u_low``/``u_high`` (n_u,);
-        ``x0`` (n_x,) starts the rollouts elsewhere than ``X[0]``.
+        ``x0`` (n_x,) starts the rollouts elsewhere than ``X[0]``; ``c_code`` allows the
+        C-compiled step once the linearization is compiled (the same results).
 
         Returns
         -------
@@ -199,7 +214,8 @@ class CompiledDynamics:
         ]
         Xo = np.empty((T, na, n_x))
         Uo = np.empty((T, na, n_u))
-        _evaluate(self._get("closed", T, na), args, [Xo, Uo])
+        kind = "closed_c" if c_code and self._lin_c is not None else "closed"
+        _evaluate(self._get(kind, T, na), args, [Xo, Uo])
         Xn = np.empty((na, T + 1, n_x))
         Xn[:, 0] = start
         Xn[:, 1:] = Xo.transpose(1, 0, 2)

@@ -128,7 +128,8 @@ def _line_search(
                                      opts.parallel_line_search,
                                      compiled_dynamics(dynamics) is not None):
         start = time.perf_counter()
-        Xb, Ub = forward_pass(dynamics, X, U, bp.k, bp.K, batch, lo, hi, opts.max_state)
+        Xb, Ub = forward_pass(dynamics, X, U, bp.k, bp.K, batch, lo, hi, opts.max_state,
+                              opts.compiled)
         timer.add("forward", start)
         for i, alpha in enumerate(batch):
             J_new = accept(Xb[i], Ub[i], float(alpha))

@@ -57,6 +57,7 @@ def forward_pass(
     u_low: FloatArray,
     u_high: FloatArray,
     max_state: float = 1e8,
+    c_code: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     r"""Closed-loop rollouts for several step sizes at once.
 
@@ -67,7 +68,8 @@ def forward_pass(
 
     With a compiled step (see :mod:`ocskills.control.dynamics.compiled_dynamics`) and finite inputs,
     all rollouts run in one call over the horizon and are cut afterwards at their first
-    non-finite or too large state (for such dynamics ``step`` raises exactly there).
+    non-finite or too large state (for such dynamics ``step`` raises exactly there);
+    ``c_code`` allows its C-compiled step (the same results).
 
     Returns
     -------
@@ -77,7 +79,7 @@ def forward_pass(
     fast = compiled_dynamics(dynamics)
     if fast is not None and U.shape[0] > 0 and all(
             np.all(np.isfinite(v)) for v in (X, U, k, K, alphas)):
-        Xn, Un = fast.rollout_feedback(X, U, k, K, alphas, u_low, u_high)
+        Xn, Un = fast.rollout_feedback(X, U, k, K, alphas, u_low, u_high, c_code=c_code)
         with np.errstate(invalid="ignore"):
             bad = ~np.isfinite(Xn[:, 1:]).all(axis=2) | (np.abs(Xn[:, 1:]).max(axis=2)
                                                          > max_state)
