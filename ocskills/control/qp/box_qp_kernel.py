@@ -17,15 +17,16 @@ import numpy as np
 from numba import njit
 
 from ocskills.control.dense_kernels import cholesky_lower, cholesky_solve
+from ocskills.control.qp.box_qp import BoxQPStatus
 from ocskills.core.types import BoolArray, FloatArray, IntArray
 
-#: :class:`~ocskills.control.qp.box_qp.BoxQPStatus` values (numba takes no enums).
-NOT_POSITIVE_DEFINITE = -1
-MAX_ITERATIONS = 1
-STEP_TOO_SMALL = 2
-SMALL_IMPROVEMENT = 4
-SMALL_GRADIENT = 5
-ALL_CLAMPED = 6
+#: :class:`~ocskills.control.qp.box_qp.BoxQPStatus` values as ints (numba takes no enums).
+NOT_POSITIVE_DEFINITE = int(BoxQPStatus.NOT_POSITIVE_DEFINITE)
+MAX_ITERATIONS = int(BoxQPStatus.MAX_ITERATIONS)
+STEP_TOO_SMALL = int(BoxQPStatus.STEP_TOO_SMALL)
+SMALL_IMPROVEMENT = int(BoxQPStatus.SMALL_IMPROVEMENT)
+SMALL_GRADIENT = int(BoxQPStatus.SMALL_GRADIENT)
+ALL_CLAMPED = int(BoxQPStatus.ALL_CLAMPED)
 
 
 @njit(cache=True, nogil=True)
@@ -42,6 +43,17 @@ def objective(H: FloatArray, g: FloatArray, x: FloatArray) -> float:
             w += (0.5 * x[i]) * H[i, j]
         quad += w * x[j]
     return lin + quad
+
+
+@njit(cache=True, nogil=True)
+def _gradient(H: FloatArray, g: FloatArray, x: FloatArray, out: FloatArray) -> None:
+    """``out = g + H x``."""
+    n = g.shape[0]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += H[i, j] * x[j]
+        out[i] = g[i] + s
 
 
 @njit(cache=True, nogil=True)
@@ -142,11 +154,7 @@ def box_qp_kernel(
             status = SMALL_IMPROVEMENT
             break
         old_value = value
-        for i in range(n):
-            s = 0.0
-            for j in range(n):
-                s += H[i, j] * x[j]
-            grad[i] = g[i] + s
+        _gradient(H, g, x, grad)
         old[:] = clamped
         n_clamped = clamped_set(x, grad, lo, hi, clamped)
         if n_clamped == n:
@@ -201,11 +209,7 @@ def box_qp_kernel(
         value = vc
     if status != NOT_POSITIVE_DEFINITE:
         # the free set and its factor consistent with the returned point
-        for i in range(n):
-            s = 0.0
-            for j in range(n):
-                s += H[i, j] * x[j]
-            grad[i] = g[i] + s
+        _gradient(H, g, x, grad)
         old[:] = clamped
         clamped_set(x, grad, lo, hi, clamped)
         if status == ALL_CLAMPED or not _same(clamped, old):
