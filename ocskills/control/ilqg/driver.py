@@ -128,7 +128,8 @@ def _line_search(
                                      opts.parallel_line_search,
                                      compiled_dynamics(dynamics) is not None):
         start = time.perf_counter()
-        Xb, Ub = forward_pass(dynamics, X, U, bp.k, bp.K, batch, lo, hi, opts.max_state)
+        Xb, Ub = forward_pass(dynamics, X, U, bp.k, bp.K, batch, lo, hi, opts.max_state,
+                              opts.compiled)
         timer.add("forward", start)
         for i, alpha in enumerate(batch):
             J_new = accept(Xb[i], Ub[i], float(alpha))
@@ -138,10 +139,11 @@ def _line_search(
 
 
 def _expand(dynamics: Dynamics, cost: TrajectoryCost, X: FloatArray, U: FloatArray,
-            it: int, timer: PhaseTimer) -> tuple[FloatArray, FloatArray, QuadraticModel]:
+            it: int, timer: PhaseTimer, compiled: bool,
+            ) -> tuple[FloatArray, FloatArray, QuadraticModel]:
     start = time.perf_counter()
     try:
-        A, B, _ = linearize_trajectory(dynamics, X, U)
+        A, B, _ = linearize_trajectory(dynamics, X, U, compiled)
     except DivergenceError as exc:
         raise DivergenceError(f"iLQG iteration {it}: {exc}") from exc
     timer.add("linearize", start)
@@ -168,13 +170,36 @@ def _backward(A: FloatArray, B: FloatArray, model: QuadraticModel, U: FloatArray
     terms = noise_terms(noise)
     while True:
         start = time.perf_counter()
-        bp = backward_recursion(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, *terms)
+        bp = backward_recursion(A, B, model, U, lo, hi, mu, opts.reg_type, k_warm, *terms,
+                                compiled=opts.compiled)
         timer.add("backward", start)
         if bp.failed_step is None:
             return bp, mu, dmu
         mu, dmu = raise_regularization(mu, dmu, opts)
         if mu > opts.mu_max:
             return None, mu, dmu
+
+
+def _initial_rollout(dynamics: Dynamics, cost: TrajectoryCost, x0: FloatArray, U: FloatArray,
+                     timer: PhaseTimer) -> tuple[FloatArray, float]:
+    """States (T + 1, n_x) and cost of the open-loop rollout of the initial controls.
+
+    Raises
+    ------
+    DivergenceError
+        Non-finite states or cost (iteration 0).
+    """
+    start = time.perf_counter()
+    try:
+        X = rollout_open_loop(dynamics, x0, U)
+    except DivergenceError as exc:
+        raise DivergenceError(f"iLQG iteration 0 (initial rollout): {exc}") from exc
+    timer.add("forward", start)
+    J = cost.total(X, U) if np.all(np.isfinite(X)) else float("nan")
+    if not np.isfinite(J):
+        raise DivergenceError("iLQG iteration 0: the initial rollout has non-finite states or "
+                              "cost; choose other initial controls")
+    return X, J
 
 
 def solve_ilqg(
@@ -227,26 +252,17 @@ def solve_ilqg(
     U = np.clip(np.zeros((problem.T, problem.n_u)) if start_U is None else start_U, lo, hi)
     nz = None if opts.noise is None else opts.noise.checked(problem.n_x, problem.n_u)
     timer = PhaseTimer()
-    start = time.perf_counter()
-    try:
-        X = rollout_open_loop(dynamics, x0a, U)
-    except DivergenceError as exc:
-        raise DivergenceError(f"iLQG iteration 0 (initial rollout): {exc}") from exc
-    timer.add("forward", start)
-    J = cost.total(X, U) if np.all(np.isfinite(X)) else float("nan")
-    if not np.isfinite(J):
-        raise DivergenceError("iLQG iteration 0: the initial rollout has non-finite states or "
-                              "cost; choose other initial controls")
+    X, J = _initial_rollout(dynamics, cost, x0a, U, timer)
     mu, dmu = float(opts.mu_init), 1.0
     history, mus, alphas, gnorms, expected = [J], [], [], [], []
     stop, converged, it = "max_iterations", False, 0
     bp: BackwardPass | None = None
     before = timer.timings()
-    A, B, model = _expand(dynamics, cost, X, U, 0, timer)
+    A, B, model = _expand(dynamics, cost, X, U, 0, timer, opts.compiled)
     changed = False
     for it in range(1, opts.max_iter + 1):  # noqa: B007 - `it` is reported
         if changed:
-            A, B, model = _expand(dynamics, cost, X, U, it, timer)
+            A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
             changed = False
         new_bp, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                     None if bp is None else bp.k, timer)
@@ -287,8 +303,8 @@ def solve_ilqg(
         if stop_requested(callback, record):
             stop = "callback"
             break
-    if changed:
-        A, B, model = _expand(dynamics, cost, X, U, it, timer)
+    if changed:  # the gains at the returned trajectory
+        A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
         final, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                    None if bp is None else bp.k, timer)
         bp = final if final is not None else bp
