@@ -1,4 +1,4 @@
-"""Motion templates (ch. 5.2.3, 7.2): parametrized, temporally extended actions and their sets.
+"""Motion templates (ch. 5.2.3, 7.2, ch. 10 appendix): parametrized, temporally extended actions.
 
 This module only re-exports.
 """
@@ -28,9 +28,35 @@ from ocskills.movement.templates.swingup import (
 )
 from ocskills.movement.templates.template import MotionTemplate, PDBalancer, SigmoidTemplate
 from ocskills.movement.templates.template_set import TemplateSet
+from ocskills.movement.templates.velocity_profiles import (
+    M1Params,
+    M2Params,
+    ProfileConstants,
+    m1_constants,
+    m1_desired,
+    m2_constants,
+    m2_desired,
+)
+from ocskills.movement.templates.velocity_templates import (
+    M2_STARTS,
+    VelocityTemplatePolicy,
+    VelocityTemplates,
+    velocity_template_box,
+)
 
 __all__ = [
     "BALANCE_AFTER",
+    "M2_STARTS",
+    "M1Params",
+    "M2Params",
+    "ProfileConstants",
+    "VelocityTemplatePolicy",
+    "VelocityTemplates",
+    "m1_constants",
+    "m1_desired",
+    "m2_constants",
+    "m2_desired",
+    "velocity_template_box",
     "PEAK_ORDER",
     "START_READINGS",
     "SWINGUP_BOUNDS",
