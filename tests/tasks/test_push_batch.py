@@ -1,0 +1,78 @@
+"""A batch of push-balancing episodes equals the one-episode roll-outs of the task."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.shapes import FloatArray
+from ocskills.movement.templates import (
+    VelocityTemplatePolicy,
+    VelocityTemplates,
+    velocity_template_box,
+)
+from ocskills.tasks import rollout
+from ocskills.tasks.balance2 import Balance2Push
+from ocskills.tasks.balance4 import Balance4Push
+from ocskills.tasks.push_batch import run_push_batch
+
+
+def test_batch_equals_single_rollouts_and_the_reward_formula() -> None:
+    # random template parameters (most fall) and two holding PD laws (one keeps balance);
+    # same model step, so the costs agree to round-off (rtol 1e-10)
+    task = Balance2Push(ranges="ch10.5.1", duration=2.0)
+    lo, hi = velocity_template_box([-0.35, -0.05], [0.75, 1.55], [1000.0, 2000.0],
+                                   [200.0, 400.0])
+    templates = VelocityTemplates(np.zeros(2), lo, hi)
+    w = np.random.default_rng(4).uniform(lo, hi, (4, templates.k))
+    contexts = np.array([[25.0], [10.0], [2.0], [18.0]])
+    batch = run_push_batch(task, VelocityTemplatePolicy(templates, w, task.dt), contexts)
+    for i in range(4):
+        one = rollout(task, VelocityTemplatePolicy(templates, w[i], task.dt), context=contexts[i],
+                      noise=False)
+        assert batch.costs[i] == pytest.approx(one.cost, rel=1e-10)
+        assert batch.fallen[i] == one.trajectory.terminated
+        t_fall = one.trajectory.duration if one.trajectory.terminated else 2.0
+        assert batch.fall_times[i] == pytest.approx(t_fall, abs=1e-12)
+        torque = 0.01 * np.sum(np.square(one.trajectory.controls))
+        assert batch.costs[i] == pytest.approx(2000.0 * (t_fall - 2.0) ** 2 + torque, rel=1e-10)
+    assert batch.fallen.all()  # random templates fall within 2 s
+    held = run_push_batch(task, Holding(), [[5.0], [60.0]])
+    assert list(held.fallen) == [False, True]  # a small push is held, a huge one is not
+    assert held.costs[0] == pytest.approx(rollout(task, HoldingOne(), context=[5.0],
+                                                  noise=False).cost, rel=1e-10)
+
+
+class Holding:
+    """``u = -K x`` for every episode of the batch (a stiff upright PD law)."""
+
+    def __init__(self, n_u: int = 2) -> None:
+        self.n_u = n_u
+
+    def act_batch(self, x: FloatArray, t: int) -> FloatArray:
+        return -1000.0 * x[:, :2] - 300.0 * x[:, 2:]
+
+
+class HoldingOne:
+    """:class:`Holding` for one episode."""
+
+    def act(self, x: FloatArray, t: int) -> FloatArray:
+        return Holding().act_batch(x[None], t)[0]
+
+
+def test_bad_input() -> None:
+    task = Balance2Push(ranges="ch10.5.1", duration=0.5)
+    with pytest.raises(ConfigError, match="'ch10.5.1' cost mode"):
+        run_push_batch(Balance2Push(cost="ch7.5.2"), Holding(), [[1.0]])
+    with pytest.raises(ConfigError, match="'ch10.5.1' cost mode"):
+        run_push_batch(Balance4Push(), Holding(), [[1.0]])
+    with pytest.raises(ShapeError, match="contexts"):
+        run_push_batch(task, Holding(), [1.0])
+
+    class Wrong:
+        def act_batch(self, x: FloatArray, t: int) -> FloatArray:
+            return np.zeros((x.shape[0], 3))
+
+    with pytest.raises(ShapeError, match="policy torques at step 0"):
+        run_push_batch(task, Wrong(), [[1.0]])
