@@ -182,6 +182,23 @@ def test_vip_estimate_clamps_the_state_mean_at_each_situation() -> None:
     np.testing.assert_allclose(np.exp(est.log_v).max(axis=1), 1.0)
 
 
+def test_equal_situations_share_one_estimate() -> None:
+    # the policy solves each distinct situation once; the rows of a batch with repeated
+    # contexts equal those of the distinct contexts solved apart (round-off tolerance 1e-12)
+    rng = np.random.default_rng(8)
+    s = toy_contexts(rng, 60)
+    w = SPACE.sample_uniform(rng, 60)
+    z = np.hstack([CONTEXTS.to_unit(s), SPACE.to_unit(w)])
+    policy = VIPPolicy(z, toy_cost(s, w), SPACE, CONTEXTS, VIPSettings(n_iterations=3), 8)
+    a, b = [[0.2, -0.4]], [[-0.6, 0.5]]
+    both = policy.conditional(np.array(a + b + a + a))
+    apart = [policy.conditional(np.array(x)) for x in (a, b)]
+    for row, ref in zip((0, 1, 2, 3), (0, 1, 0, 0), strict=True):
+        np.testing.assert_allclose(both.mean[row], apart[ref].mean[0], atol=1e-12)
+        np.testing.assert_allclose(both.covariance[row], apart[ref].covariance[0], atol=1e-12)
+    assert not np.allclose(apart[0].mean, apart[1].mean)
+
+
 # -- bad input -------------------------------------------------------------------------------
 def test_bad_input_is_rejected() -> None:
     search = VIP(SPACE, 2, context_space=CONTEXTS, seed=0)

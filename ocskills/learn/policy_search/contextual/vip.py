@@ -103,6 +103,15 @@ class VIPPolicy:
         if self.samples.shape[0] < self.min_samples:
             raise ShapeError(f"VIP history (at least {self.min_samples} samples)",
                              (self.min_samples, None), self.samples.shape)
+        unique, inverse = np.unique(s, axis=0, return_inverse=True)
+        if unique.shape[0] < s.shape[0]:  # equal situations have equal estimates: solve once
+            cond = self._conditional_units(unique)
+            pick = inverse.reshape(-1)
+            return ConditionalGaussian(cond.mean[pick], cond.covariance[pick])
+        return self._conditional_units(s)
+
+    def _conditional_units(self, s: FloatArray) -> ConditionalGaussian:
+        """``pi(w | s_t)`` for unit contexts ``s`` (B, context_dim), in chunks of situations."""
         parts = [vip_estimate(self.samples, self.costs, s[i:i + _CHUNK], self.settings)
                  for i in range(0, s.shape[0], _CHUNK)]
         return condition_gaussian(np.concatenate([p.mean for p in parts]),
