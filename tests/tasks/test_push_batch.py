@@ -27,10 +27,11 @@ def test_batch_equals_single_rollouts_and_the_reward_formula() -> None:
     templates = VelocityTemplates(np.zeros(2), lo, hi)
     w = np.random.default_rng(4).uniform(lo, hi, (4, templates.k))
     contexts = np.array([[25.0], [10.0], [2.0], [18.0]])
-    batch = run_push_batch(task, VelocityTemplatePolicy(templates, w, task.dt), contexts)
+    steps = task.horizon_steps
+    batch = run_push_batch(task, VelocityTemplatePolicy(templates, w, task.dt, steps), contexts)
     for i in range(4):
-        one = rollout(task, VelocityTemplatePolicy(templates, w[i], task.dt), context=contexts[i],
-                      noise=False)
+        single = VelocityTemplatePolicy(templates, w[i], task.dt, steps)
+        one = rollout(task, single, context=contexts[i], noise=False)
         assert batch.costs[i] == pytest.approx(one.cost, rel=1e-10)
         assert batch.fallen[i] == one.trajectory.terminated
         t_fall = one.trajectory.duration if one.trajectory.terminated else 2.0

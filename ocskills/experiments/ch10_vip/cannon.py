@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import make_rng
 from ocskills.experiments.ch10_vip.figures import cannon_figures
+from ocskills.experiments.ch10_vip.vip_config import VIP_SCHEMA, check_config, vip_settings
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Choice, Count, Flag, Number, Schema
-from ocskills.learn.policy_search import CRKR, VIP, BoxSpace, VIPSettings
+from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.learn.policy_search import CRKR, VIP, BoxSpace
 from ocskills.learn.policy_search.contextual import ContextualPolicySearch
 from ocskills.tasks.cannon import CannonTask
 
@@ -32,36 +32,12 @@ METHODS = ("iproj", "mproj", "crkr")
 
 #: Budget values: episodes, evaluation, VIP's settings (Algorithm 3) and CRKR's.
 SCHEMA: Schema = {
-    "n_episodes": Count(1, 1_000_000),
-    "eval_every": Count(1, 100_000),
+    **VIP_SCHEMA,
     "n_test_contexts": Count(1, 10_000),
-    "popsize": Count(1, 10_000),
-    "n_history": Count(2, 100_000),
-    "n_iterations": Count(1, 1000),
-    "n_gradient_steps": Count(1, 10_000),
-    "n_act": Number(1.0, 1e6),
-    "penalty": Number(positive=True),
-    "penalty_reference": Choice(("none", "max", "sum")),
-    "target_weights": Choice(("v", "model")),
-    "start_from_target": Flag(),
-    "rho_scale": Number(positive=True),
-    "initial_std": Number(positive=True),
     "crkr_bandwidth": Number(positive=True),
     "crkr_ridge": Number(positive=True),
     "crkr_cost_scale": Number(positive=True),
 }
-
-
-def check_config(config: Mapping[str, Any]) -> None:
-    """Evaluations fall on iteration boundaries; VIP needs ``n_act`` samples in its history."""
-    if config["eval_every"] % config["popsize"]:
-        raise ConfigError(f"eval_every = {config['eval_every']} must be a multiple of popsize "
-                          f"= {config['popsize']}")
-    if config["n_episodes"] % config["eval_every"]:
-        raise ConfigError(f"n_episodes = {config['n_episodes']} must be a multiple of "
-                          f"eval_every = {config['eval_every']}")
-    if config["n_history"] < max(8, config["n_act"]):
-        raise ConfigError(f"n_history = {config['n_history']} must be at least max(8, n_act)")
 
 
 def make_search(
@@ -75,14 +51,7 @@ def make_search(
                     ridge=float(config["crkr_ridge"]),
                     cost_scale=float(config["crkr_cost_scale"]), popsize=int(config["popsize"]),
                     n_history=int(config["n_history"]), seed=seed)
-    settings = VIPSettings(
-        projection="i" if method == "iproj" else "m",
-        n_iterations=int(config["n_iterations"]),
-        n_gradient_steps=int(config["n_gradient_steps"]), n_act=float(config["n_act"]),
-        penalty=float(config["penalty"]), penalty_reference=config["penalty_reference"],
-        target_weights=config["target_weights"],
-        start_from_target=bool(config["start_from_target"]),
-        rho_scale=float(config["rho_scale"]), initial_std=float(config["initial_std"]))
+    settings = vip_settings(config, "i" if method == "iproj" else "m")
     return VIP(space, 2, context_space=contexts, settings=settings,
                popsize=int(config["popsize"]), n_history=int(config["n_history"]), seed=seed)
 

@@ -173,6 +173,7 @@ class VelocityTemplatePolicy:
 
     Call :meth:`act_batch` (or :meth:`act` for one vector) at the control steps ``0, 1, 2, ...``
     of one episode in order; step 0 takes the start state. A new episode needs a new policy.
+    m1's plan is computed at step 0, m2's when it starts, for the rest of the episode.
 
     Parameters
     ----------
@@ -182,28 +183,33 @@ class VelocityTemplatePolicy:
         Parameter vectors (checked against the box).
     dt : float
         Control step [s].
+    n_steps : int
+        Episode length in control steps.
     m2_start : {"measured", "planned"}
         Where m2's profile starts (module docstring).
     """
 
     def __init__(
-        self, templates: VelocityTemplates, params: ArrayLike, dt: float,
+        self, templates: VelocityTemplates, params: ArrayLike, dt: float, n_steps: int,
         m2_start: str = "measured",
     ) -> None:
         if m2_start not in M2_STARTS:
             raise ConfigError(f"unknown m2_start {m2_start!r}; valid: {', '.join(M2_STARTS)}")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"dt must be a step > 0 [s], got {dt}")
+        if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 1:
+            raise ConfigError(f"n_steps must be a positive integer, got {n_steps!r}")
         self.templates = templates
         self.m1, self.m2 = templates.split(params)
         self.dt = float(dt)
+        self.n_steps = int(n_steps)
         self.m2_start = m2_start
         n = templates.n_joints
         b = self.m1.p1.shape[0]
         # first control step of m2: the first step at or after d1 + d2
         self.switch_step = np.ceil((self.m1.d1 + self.m1.d2)[:, 0] / self.dt - 1e-9).astype(int)
-        self._start1 = (np.zeros((b, n)), np.zeros((b, n)))
-        self._start2 = (np.zeros((b, n)), np.zeros((b, n)))
+        self._q_plan = np.zeros((b, self.n_steps, n))
+        self._v_plan = np.zeros((b, self.n_steps, n))
         self._next = 0
 
     @property
@@ -211,41 +217,48 @@ class VelocityTemplatePolicy:
         """Number of parameter vectors ``B``."""
         return int(self.m1.p1.shape[0])
 
+    def _plan_m1(self, q: FloatArray, v: FloatArray) -> None:
+        last = min(int(self.switch_step.max()), self.n_steps)
+        t = (np.arange(last) * self.dt)[None, :, None]
+        m1 = M1Params(*(a[:, None] for a in self.m1))
+        qd, vd = m1_desired(t, q[:, None], v[:, None], m1)
+        self._q_plan[:, :last], self._v_plan[:, :last] = qd, vd
+
+    def _plan_m2(self, rows: np.ndarray, t: int, q: FloatArray, v: FloatArray) -> None:
+        tau = (np.arange(self.n_steps - t) * self.dt)[None, :, None]
+        m2 = M2Params(*(a[rows][:, None] for a in self.m2))
+        if self.m2_start == "planned":
+            q, v = self.m1.p1[rows], np.zeros_like(self.m1.p1[rows])
+        qd, vd = m2_desired(tau, q[:, None], v[:, None], self.templates.upright, m2)
+        self._q_plan[rows, t:], self._v_plan[rows, t:] = qd, vd
+
     def act_batch(self, x: ArrayLike, t: int) -> FloatArray:
         """Torques (B, n) [Nm] at step ``t`` for states ``x`` (B, 2 n) (unclipped).
 
         Raises
         ------
         ConfigError
-            Steps not called in the order ``0, 1, 2, ...``.
+            Steps not called in the order ``0, 1, 2, ...`` or past ``n_steps``.
         ShapeError
             States not of shape (B, 2 n).
         """
-        if t != self._next:
+        if t != self._next or t >= self.n_steps:
             raise ConfigError(f"VelocityTemplatePolicy is called at step {t} but expects step "
-                              f"{self._next} (steps 0, 1, 2, ... of one episode)")
+                              f"{self._next} (steps 0, 1, 2, ... < {self.n_steps} of one "
+                              "episode)")
         n = self.templates.n_joints
         xs = check_array("states", x, (self.batch_size, 2 * n))
         q, v = xs[:, :n], xs[:, n:]
         if t == 0:
-            self._start1 = (q.copy(), v.copy())
-        starting = self.switch_step == t
-        if np.any(starting):
-            q2, v2 = self._start2
-            if self.m2_start == "measured":
-                q2[starting], v2[starting] = q[starting], v[starting]
-            else:
-                q2[starting], v2[starting] = self.m1.p1[starting], 0.0
+            self._plan_m1(q, v)
+        starting = np.flatnonzero(self.switch_step == t)
+        if starting.size:
+            self._plan_m2(starting, t, q[starting], v[starting])
         self._next += 1
-        time1 = np.full((self.batch_size, 1), t * self.dt)
-        time2 = ((t - self.switch_step) * self.dt)[:, None]
-        qd1, vd1 = m1_desired(time1, *self._start1, self.m1)
-        qd2, vd2 = m2_desired(np.maximum(time2, 0.0), *self._start2, self.templates.upright,
-                              self.m2)
         first = (t < self.switch_step)[:, None]
-        u1 = self.m1.kp * (qd1 - q) + self.m1.kd * (vd1 - v)
-        u2 = self.m2.kp * (qd2 - q) + self.m2.kd * (vd2 - v)
-        return np.where(first, u1, u2)
+        kp = np.where(first, self.m1.kp, self.m2.kp)
+        kd = np.where(first, self.m1.kd, self.m2.kd)
+        return np.asarray(kp * (self._q_plan[:, t] - q) + kd * (self._v_plan[:, t] - v))
 
     def act(self, x: FloatArray, t: int) -> FloatArray:
         """Torque (n,) [Nm] at step ``t`` of a single parameter vector (``B = 1``)."""

@@ -101,7 +101,7 @@ def test_policy_is_pd_tracking_of_the_plan() -> None:
     templates, w = two_link(3)
     dt = 0.01
     x0 = np.array([0.0, 0.0, -0.6, 3.6])
-    policy = VelocityTemplatePolicy(templates, w, dt, m2_start="planned")
+    policy = VelocityTemplatePolicy(templates, w, dt, 400, m2_start="planned")
     switch = int(policy.switch_step[0])
     m1, m2 = templates.split(w)
     assert (switch - 1) * dt < float((m1.d1 + m1.d2)[0, 0]) <= switch * dt
@@ -124,8 +124,8 @@ def test_m2_measured_start_equals_planned_on_a_perfect_track() -> None:
     # the same torques at every later state; round-off tolerance 1e-12 Nm
     templates, w = two_link(5)
     m1, _ = templates.split(w)
-    measured = VelocityTemplatePolicy(templates, w, 0.01, "measured")
-    planned = VelocityTemplatePolicy(templates, w, 0.01, "planned")
+    measured = VelocityTemplatePolicy(templates, w, 0.01, 500, "measured")
+    planned = VelocityTemplatePolicy(templates, w, 0.01, 500, "planned")
     switch = int(measured.switch_step[0])
     x_end = np.concatenate([m1.p1[0], np.zeros(2)])
     rng = np.random.default_rng(2)
@@ -133,8 +133,8 @@ def test_m2_measured_start_equals_planned_on_a_perfect_track() -> None:
         x = x_end if t == switch else rng.normal(size=4)
         np.testing.assert_allclose(measured.act(x, t), planned.act(x, t), atol=1e-12)
     # a different state at the switch changes m2's profile under "measured" only
-    a = VelocityTemplatePolicy(templates, w, 0.01, "measured")
-    b = VelocityTemplatePolicy(templates, w, 0.01, "planned")
+    a = VelocityTemplatePolicy(templates, w, 0.01, 500, "measured")
+    b = VelocityTemplatePolicy(templates, w, 0.01, 500, "planned")
     for t in range(switch + 1):
         x = x_end + 0.1 if t == switch else np.zeros(4)
         ua, ub = a.act(x, t), b.act(x, t)
@@ -156,9 +156,15 @@ def test_bad_input() -> None:
     with pytest.raises(ShapeError, match="velocity-template parameters"):
         templates.split(w[:-1])
     with pytest.raises(ConfigError, match="unknown m2_start 'end'"):
-        VelocityTemplatePolicy(templates, w, 0.01, "end")
-    policy = VelocityTemplatePolicy(templates, w, 0.01)
+        VelocityTemplatePolicy(templates, w, 0.01, 500, "end")
+    with pytest.raises(ConfigError, match="n_steps must be a positive integer"):
+        VelocityTemplatePolicy(templates, w, 0.01, 0)
+    policy = VelocityTemplatePolicy(templates, w, 0.01, 2)
     with pytest.raises(ConfigError, match="expects step 0"):
         policy.act(np.zeros(4), 1)
     with pytest.raises(ShapeError, match="states"):
         policy.act(np.zeros(3), 0)
+    policy.act(np.zeros(4), 0)
+    policy.act(np.zeros(4), 1)
+    with pytest.raises(ConfigError, match=r"steps 0, 1, 2, ... < 2"):
+        policy.act(np.zeros(4), 2)

@@ -1,0 +1,171 @@
+r"""Shared parts of the ch. 10 balancing experiments (Sec. 10.5.1): templates, searches, runs.
+
+The 2-link balancer (``balance2-push``, fall ranges of ch. 10.5.1, reward ``-C`` of ch. 10.5.1)
+acts with the velocity-profile templates m1, m2 of the ch. 10 appendix (21 parameters in the box
+:data:`BALANCE2_BOX`). A learning run draws ``popsize`` push forces per iteration, asks the search
+for one parameter vector per force, runs the episodes as one batch on the symbolic model and tells
+the costs; every ``eval_every`` episodes the policy's mean is evaluated on fixed test forces (the
+recorded value is the mean reward ``-C`` over them).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from ocskills.core.seeding import make_rng
+from ocskills.core.types import FloatArray
+from ocskills.experiments.ch10_vip.vip_config import VIP_SCHEMA, vip_settings
+from ocskills.experiments.framework.schema import Choice, Count, Schema
+from ocskills.learn.policy_search import CMAES, VIP, BoxSpace
+from ocskills.movement.templates import (
+    M2_STARTS,
+    VelocityTemplatePolicy,
+    VelocityTemplates,
+    velocity_template_box,
+)
+from ocskills.tasks import rollout
+from ocskills.tasks.balance2 import Balance2Push
+from ocskills.tasks.push_batch import run_push_batch
+
+#: Parameter box of the 2-link templates (our choice; the thesis gives none): set-points inside
+#: the fall ranges of ch. 10.5.1 [rad], PD gains up to [Nm/rad], [Nm s/rad] per joint (ankle,
+#: hip); slopes, rates and durations as :func:`velocity_template_box`'s defaults.
+BALANCE2_BOX = {"set_point_lower": (-0.35, -0.05), "set_point_upper": (0.75, 1.55),
+                "kp_upper": (1000.0, 2000.0), "kd_upper": (200.0, 400.0)}
+
+#: Draws ``n`` push contexts (n, 1) [N s].
+ForceSampler = Callable[[np.random.Generator, int], FloatArray]
+
+#: Budget keys shared by the balancing experiments.
+SEARCH_SCHEMA: Schema = {
+    **{k: v for k, v in VIP_SCHEMA.items() if k != "popsize"},
+    "popsize": Count(2, 10_000),
+    "m2_start": Choice(M2_STARTS),
+}
+
+#: Algorithm 3's settings of Sec. 10.5.1: n_act = 5, P_z = 300, L = 10, 10 descent steps.
+VIP_BUDGET = {"n_iterations": 10, "n_gradient_steps": 10, "n_act": 5.0, "penalty": 300.0,
+              "penalty_reference": "none", "target_weights": "v", "start_from_target": True,
+              "rho_scale": 1.0, "initial_std": 1.0, "m2_start": "measured"}
+
+
+def balance2_task() -> Balance2Push:
+    """The 2-link push-balancing task of ch. 10.5.1 (its fall ranges and reward)."""
+    return Balance2Push(ranges="ch10.5.1", cost="ch10.5.1")
+
+
+def balance2_templates() -> VelocityTemplates:
+    """m1 + m2 for the 2-link balancer (12 + 9 parameters) in :data:`BALANCE2_BOX`."""
+    lower, upper = velocity_template_box(**BALANCE2_BOX)
+    return VelocityTemplates(np.zeros(2), lower, upper)
+
+
+def template_space(templates: VelocityTemplates) -> BoxSpace:
+    """The templates' parameter box as a search space."""
+    return BoxSpace(templates.lower, templates.upper, names=list(templates.parameter_names))
+
+
+def make_vip(
+    space: BoxSpace, context_space: BoxSpace, config: Mapping[str, Any], projection: str,
+    learn_sigma2: bool, seed: int,
+) -> VIP:
+    """VIP (Algorithm 3) on the template parameters from the budget."""
+    return VIP(space, 1, context_space=context_space,
+               settings=vip_settings(config, projection, learn_sigma2),
+               popsize=int(config["popsize"]), n_history=int(config["n_history"]), seed=seed)
+
+
+def rewards(
+    task: Balance2Push, templates: VelocityTemplates, params: FloatArray, forces: FloatArray,
+    m2_start: str,
+) -> FloatArray:
+    """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, 1)."""
+    policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps,
+                                        m2_start)
+    return -run_push_batch(task, policy, forces).costs
+
+
+def learn_vip(
+    search: VIP, task: Balance2Push, templates: VelocityTemplates, config: Mapping[str, Any],
+    draw: ForceSampler, tests: FloatArray, seed: int,
+) -> dict[str, Any]:
+    """One VIP learning run (module docstring); ``time_s`` is its wall time [s]."""
+    rng = make_rng(seed + 1)
+    m2 = str(config["m2_start"])
+    start = time.perf_counter()
+
+    def evaluate() -> float:
+        return float(np.mean(rewards(task, templates, search.mean(tests), tests, m2)))
+
+    episodes, curve = [0], [evaluate()]
+    for k in range(int(config["n_episodes"]) // search.popsize):
+        s = draw(rng, search.popsize)
+        w = search.ask(s)
+        search.tell(s, w, -rewards(task, templates, w, s, m2))
+        used = (k + 1) * search.popsize
+        if used % int(config["eval_every"]) == 0:
+            episodes.append(used)
+            curve.append(evaluate())
+    return {"episodes": episodes, "reward": curve, "final_params": search.mean(tests).tolist(),
+            "time_s": time.perf_counter() - start}
+
+
+def learn_cmaes(
+    task: Balance2Push, templates: VelocityTemplates, config: Mapping[str, Any],
+    draw: ForceSampler, tests: FloatArray, seed: int,
+) -> dict[str, Any]:
+    """CMA-ES, unaware of the push (each candidate runs at one drawn force).
+
+    ``reward``: the mean's test reward; ``best``: the largest reward of any episode so far (the
+    thesis' plot of CMA-ES, Fig. 10.4).
+    """
+    space = template_space(templates)
+    es = CMAES(space, exploration_rate=float(config["cmaes_sigma"]),
+               popsize=int(config["popsize"]), seed=seed)
+    rng = make_rng(seed + 1)
+    m2 = str(config["m2_start"])
+
+    def evaluate() -> float:
+        mean = np.tile(es.mean, (tests.shape[0], 1))
+        return float(np.mean(rewards(task, templates, mean, tests, m2)))
+
+    episodes, curve, best = [0], [evaluate()], [-np.inf]
+    top = -np.inf
+    for k in range(int(config["n_episodes"]) // es.popsize):
+        w = es.ask()
+        r = rewards(task, templates, w, draw(rng, w.shape[0]), m2)
+        es.tell(w, -r)
+        top = max(top, float(r.max()))
+        used = (k + 1) * es.popsize
+        if used % int(config["eval_every"]) == 0:
+            episodes.append(used)
+            curve.append(evaluate())
+            best.append(top)
+    best[0] = best[1] if len(best) > 1 else curve[0]
+    return {"episodes": episodes, "reward": curve, "best": best,
+            "final_params": np.tile(es.mean, (tests.shape[0], 1)).tolist()}
+
+
+def model_and_mujoco(
+    task: Balance2Push, templates: VelocityTemplates, params: FloatArray, force: float,
+    m2_start: str,
+) -> dict[str, Any]:
+    """Rewards of one parameter vector on the symbolic model and in MuJoCo, and the angles.
+
+    Returns ``model_reward``, ``mujoco_reward`` and ``angles`` (the model's joint angles every
+    50 ms, (n, 2) as lists) for the push ``force`` [N s].
+    """
+    out: dict[str, Any] = {"force": float(force)}
+    for backend in ("symbolic", "mujoco"):
+        policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps,
+                                        m2_start)
+        run = rollout(task, policy, context=[force], noise=False, backend=backend)
+        key = "model" if backend == "symbolic" else "mujoco"
+        out[f"{key}_reward"] = -float(run.cost)
+        if backend == "symbolic":
+            out["angles"] = run.trajectory.states[::5, :task.n_q].tolist()
+    return out

@@ -1,0 +1,49 @@
+"""The ch. 10 balancing experiments at the smoke budget: metrics, curves, the MuJoCo check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ocskills.experiments import run_experiment
+from ocskills.experiments.ch10_vip.balance_setup import (
+    balance2_task,
+    balance2_templates,
+    rewards,
+)
+
+
+def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
+    result = run_experiment("ch10-balance2-single", budget="smoke", executor="serial",
+                            out_dir=tmp_path, progress=False)
+    methods = ("vip_full", "vip_diag", "cmaes", "vip_diag_noisy", "cmaes_noisy")
+    assert set(result.metrics) == {*(f"final_reward_{m}" for m in methods),
+                                   "trial_time_vip_diag_s", "trial_time_vip_full_s",
+                                   "mujoco_reward_gap"}
+    rec = result.records[0]
+    task, templates = balance2_task(), balance2_templates()
+    for method in methods:
+        run = rec["runs"][method]
+        assert run["episodes"] == [0, 30, 60]
+        r = np.asarray(run["reward"])
+        # a reward is -C <= 0 and above the worst case: falling at once with saturated torques
+        assert np.all(r <= 0) and np.all(r > -2000.0 * 25 - 1e6)
+        # the recorded final reward is that of the recorded final parameters at the test forces
+        tests = (np.array([[25.0]]) if not method.endswith("noisy")
+                 else np.linspace(22.5, 25.0, 2)[:, None])
+        params = np.asarray(run["final_params"])
+        assert np.mean(rewards(task, templates, params, tests, "measured")) == \
+            pytest.approx(r[-1], rel=1e-12)
+        key = rec["curve_keys"][method]
+        assert result.metrics[f"final_reward_{method}"] == pytest.approx(run[key][-1])
+        # the model and MuJoCo agree on the final policy (same URDF, both RK4: round-off)
+        check = run["check"]
+        assert check["mujoco_reward"] == pytest.approx(check["model_reward"], rel=1e-6)
+    best = np.asarray(rec["runs"]["cmaes"]["best"])
+    assert np.all(np.diff(best) >= 0)  # the largest reward so far never decreases
+    assert result.metrics["trial_time_vip_diag_s"] > 0
+    assert [p.name for p in result.figures] == ["ch10_balance2_single.png",
+                                                "ch10_balance2_single_strategies.png"]
+    assert all(p.stat().st_size > 10_000 for p in result.figures)
