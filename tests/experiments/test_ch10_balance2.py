@@ -47,3 +47,29 @@ def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
     assert [p.name for p in result.figures] == ["ch10_balance2_single.png",
                                                 "ch10_balance2_single_strategies.png"]
     assert all(p.stat().st_size > 10_000 for p in result.figures)
+
+
+def test_ch10_balance2_multi_smoke(tmp_path: Path) -> None:
+    result = run_experiment("ch10-balance2-multi", budget="smoke", executor="serial",
+                            out_dir=tmp_path, progress=False)
+    assert set(result.metrics) == {"final_reward_iproj", "final_reward_mproj",
+                                   "final_reward_single", "trial_time_iproj_s",
+                                   "mujoco_reward_gap"}
+    rec = result.records[0]
+    assert rec["forces"] == [12.5, 25.0]  # 2 forces evenly spaced up to 25 N s
+    task, templates = balance2_task(), balance2_templates()
+    forces = np.asarray(rec["forces"])[:, None]
+    for method in ("iproj", "mproj", "single"):
+        run = rec["runs"][method]
+        assert run["episodes"] == [0, 30, 60]
+        assert result.metrics[f"final_reward_{method}"] == pytest.approx(run["reward"][-1])
+        # the final value is the mean reward of the final parameters at the evaluation forces
+        # (for "single": each learner's parameters at its own force)
+        params = np.asarray(run["final_params"])
+        assert np.mean(rewards(task, templates, params, forces, "measured")) == \
+            pytest.approx(run["reward"][-1], rel=1e-12)
+        assert [c["force"] for c in run["checks"]] == rec["forces"]
+        for c in run["checks"]:
+            assert c["mujoco_reward"] == pytest.approx(c["model_reward"], rel=1e-6)
+    assert [p.name for p in result.figures] == ["ch10_balance2_multi.png",
+                                                "ch10_balance2_multi_strategies.png"]

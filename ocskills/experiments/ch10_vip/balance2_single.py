@@ -31,12 +31,14 @@ from ocskills.experiments.ch10_vip.balance_figures import balance_figures
 from ocskills.experiments.ch10_vip.balance_setup import (
     SEARCH_SCHEMA,
     VIP_BUDGET,
+    aggregate_medians,
     balance2_task,
     balance2_templates,
     learn_cmaes,
     learn_vip,
     make_vip,
     model_and_mujoco,
+    reward_gap,
     template_space,
 )
 from ocskills.experiments.ch10_vip.vip_config import check_config
@@ -88,22 +90,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     metrics = {f"final_reward_{m}": float(runs[m][key[m]][-1]) for m in METHODS}
     metrics.update(trial_time_vip_diag_s=runs["vip_diag"]["time_s"],
                    trial_time_vip_full_s=runs["vip_full"]["time_s"],
-                   mujoco_reward_gap=max(_gap(r["check"]) for r in runs.values()))
+                   mujoco_reward_gap=max(reward_gap(r["check"]) for r in runs.values()))
     return {"metrics": metrics, "runs": runs, "curve_keys": key}
-
-
-def _gap(check: Mapping[str, Any]) -> float:
-    """``|R_mujoco - R_model| / max(1, |R_model|)``."""
-    model = float(check["model_reward"])
-    return abs(float(check["mujoco_reward"]) - model) / max(1.0, abs(model))
-
-
-def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
-    """Medians over the trials (the thesis' statistic); the largest MuJoCo gap."""
-    out = {k: float(np.median([r["metrics"][k] for r in records]))
-           for k in records[0]["metrics"] if k != "mujoco_reward_gap"}
-    out["mujoco_reward_gap"] = float(max(r["metrics"]["mujoco_reward_gap"] for r in records))
-    return out
 
 
 def figures(
@@ -132,7 +120,7 @@ register(
                       "n_test_forces": 5, "n_history": 1000},
         },
         run_trial=run_trial,
-        aggregate=aggregate,
+        aggregate=aggregate_medians,
         make_figures=figures,
         schema=SCHEMA,
         check_config=check_config,

@@ -11,7 +11,7 @@ recorded value is the mean reward ``-C`` over them).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -168,4 +168,20 @@ def model_and_mujoco(
         out[f"{key}_reward"] = -float(run.cost)
         if backend == "symbolic":
             out["angles"] = run.trajectory.states[::5, :task.n_q].tolist()
+    return out
+
+
+def reward_gap(check: Mapping[str, Any]) -> float:
+    """``|R_mujoco - R_model| / max(1, |R_model|)`` of a :func:`model_and_mujoco` result."""
+    model = float(check["model_reward"])
+    return abs(float(check["mujoco_reward"]) - model) / max(1.0, abs(model))
+
+
+def aggregate_medians(
+    records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]
+) -> dict[str, Any]:
+    """Medians over the trials (the thesis' statistic); the largest ``mujoco_reward_gap``."""
+    out = {k: float(np.median([r["metrics"][k] for r in records]))
+           for k in records[0]["metrics"] if k != "mujoco_reward_gap"}
+    out["mujoco_reward_gap"] = float(max(r["metrics"]["mujoco_reward_gap"] for r in records))
     return out
