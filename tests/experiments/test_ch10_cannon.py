@@ -41,3 +41,26 @@ def test_ch10_cannon_config_checks() -> None:
         check_config({**sizes, "eval_every": 55})
     with pytest.raises(ConfigError, match="must be a multiple of eval_every"):
         check_config({**sizes, "n_episodes": 620})
+
+
+def test_ch10_cannon_fd_baseline(tmp_path: Path) -> None:
+    # the FD policy gradient runs after the other methods: with it, their curves are those of
+    # the smoke run without it (same random streams), and it learns: 3000 episodes of the
+    # default settings bring the test miss distance well below the untrained RBF policy's
+    # (seeded; measured 3.3 m -> 0.62 m)
+    plain = run_experiment("ch10-cannon", budget="smoke", executor="serial",
+                           out_dir=tmp_path / "plain", progress=False)
+    with_fd = run_experiment("ch10-cannon", budget="smoke", executor="serial",
+                             out_dir=tmp_path / "fd", progress=False,
+                             overrides={"fd_episodes": 3000, "eval_every": 20})
+    assert "final_distance_fd" not in plain.metrics
+    for m in ("iproj", "mproj", "crkr"):
+        assert with_fd.records[0]["runs"][m]["distance"] == plain.records[0]["runs"][m]["distance"]
+    fd = with_fd.records[0]["runs"]["fd"]
+    assert with_fd.metrics["final_distance_fd"] == pytest.approx(fd["distance"][-1])
+    assert fd["episodes"][-1] >= 3000
+    assert fd["distance"][-1] < 0.5 * fd["distance"][0]
+    task = make_task("cannon")
+    tests = np.asarray(with_fd.records[0]["tests"])
+    assert np.mean(miss_distance(task, tests, np.asarray(fd["final_params"]))) == \
+        pytest.approx(fd["distance"][-1], rel=1e-12)

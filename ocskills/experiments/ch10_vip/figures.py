@@ -24,6 +24,8 @@ def cannon_figures(
         ax.plot(x, med, color=f"C{i}", label=method)
         ax.fill_between(x, lo, hi, color=f"C{i}", alpha=0.2)
     ax.set_yscale("log")
+    if "fd" in records[0]["runs"]:  # the FD gradient runs 1e4-1e5 episodes, VIP hundreds
+        ax.set_xscale("symlog", linthresh=100.0)
     ax.set_xlabel("episodes")
     ax.set_ylabel("mean miss distance on the test contexts [m]")
     ax.set_title(f"cannon, median over {len(records)} trial(s)")
