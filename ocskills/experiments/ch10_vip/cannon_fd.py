@@ -62,7 +62,7 @@ def learn_fd(
         thetas = search.ask()                                     # (J + 1, 2 n_f)
         s = task.sample_context(rng, k)
         w = policy(thetas, features(rbf, s, contexts))            # (J + 1, k, 2)
-        costs = task.cost(np.tile(s, (thetas.shape[0], 1)), w.reshape(-1, 2))
+        costs = np.asarray(task.cost(np.tile(s, (thetas.shape[0], 1)), w.reshape(-1, 2)))
         search.tell(thetas, costs.reshape(thetas.shape[0], k).mean(axis=1))
         used += thetas.shape[0] * k
         if used >= next_eval:
