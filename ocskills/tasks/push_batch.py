@@ -6,12 +6,12 @@ torques ``u^b_t = clip(policy.act_batch(x_t, t))`` and the model step
 ``x^b_{t+1} = f(x^b_t, u^b_t)`` for the episodes still standing; an episode ends at its first
 fallen state. The cost of each is
 
-.. math:: C = 2000\,(T_{fall} - T)^2 + 0.01 \sum_{t < T_{fall}/dt} u_t^\top u_t + P_{fall}
+.. math:: C = 2000\,(T_{fall} - T)^2 + 0.01 \sum_{t < T_{fall}/dt} u_t^\top u_t
 
-(``T_{fall}`` the time of the fallen state, ``T`` the duration if it stays up; ``P_fall`` the
-task's fall penalty, 0 by default), the negative of the reward of ch. 10.5.1 and the same number
-as the task's one-episode :func:`~ocskills.tasks.base.rollout` in its ``"ch10.5.1"`` cost mode
-(without control noise).
+(``T_{fall}`` the time of the fallen state, ``T`` the duration if it stays up), the negative of
+the reward of ch. 10.5.1 (:func:`~ocskills.tasks.balance2.balance2_reward_cost` of the episode),
+whatever the task's own cost; for ``balance2-push`` in its default ``"ch10.5.1"`` cost mode it
+is the same number as the one-episode :func:`~ocskills.tasks.base.rollout`'s cost.
 """
 
 from __future__ import annotations
@@ -62,22 +62,22 @@ def run_push_batch(
     Raises
     ------
     ConfigError
-        A task not in the ``"ch10.5.1"`` cost mode or with control noise.
+        A task with control noise (the batch is noise-free).
     ShapeError
         Contexts or policy outputs of the wrong shape.
     DivergenceError
         A non-finite state.
     """
-    if getattr(task, "cost", None) != "ch10.5.1" or float(getattr(task, "noise_std", 0.0)):
-        raise ConfigError(f"run_push_batch needs a noise-free task in the 'ch10.5.1' cost mode, "
-                          f"got {task.name!r}")
+    noise = float(getattr(task, "noise_std", 0.0))
+    if noise:
+        raise ConfigError(f"run_push_batch runs noise-free episodes: task {task.name!r} has "
+                          f"control noise {noise} (set noise_std=0)")
     s = check_array("contexts", contexts, (None, None))
     rng = np.random.default_rng(0)  # unused: the push context fixes the initial state
     x = np.array([task.initial_state(rng, c) for c in s])
     b, n_q = x.shape[0], task.n_q
     lo_u, hi_u = task.control_bounds
     lo_q, hi_q = task.joint_ranges
-    penalty = float(getattr(task, "penalty", 0.0))
     costs = np.zeros(b)
     fall_times = np.full(b, float(task.duration))
     alive = np.ones(b, dtype=bool)  # the push leaves the robot upright (q = 0)
@@ -96,7 +96,7 @@ def run_push_batch(
         costs[idx] += 0.01 * np.sum(u * u, axis=1)
         fell = np.any((x_next[:, :n_q] < lo_q) | (x_next[:, :n_q] > hi_q), axis=1)
         t_fall = (t + 1) * task.dt
-        costs[idx[fell]] += penalty + 2000.0 * (t_fall - task.duration) ** 2
+        costs[idx[fell]] += 2000.0 * (t_fall - task.duration) ** 2
         fall_times[idx[fell]] = t_fall
         alive[idx[fell]] = False
     return PushBatch(costs, fall_times, ~alive)

@@ -68,7 +68,7 @@ def test_ch10_balance2_multi_smoke(tmp_path: Path) -> None:
         params = np.asarray(run["final_params"])
         assert np.mean(rewards(task, templates, params, forces, "measured")) == \
             pytest.approx(run["reward"][-1], rel=1e-12)
-        assert [c["force"] for c in run["checks"]] == rec["forces"]
+        assert [c["context"] for c in run["checks"]] == [[f] for f in rec["forces"]]
         for c in run["checks"]:
             assert c["mujoco_reward"] == pytest.approx(c["model_reward"], rel=1e-6)
     assert [p.name for p in result.figures] == ["ch10_balance2_multi.png",

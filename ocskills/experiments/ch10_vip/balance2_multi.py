@@ -98,7 +98,7 @@ def figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, Any], out_dir: Path
 ) -> list[Path]:
     """Learning curves of the three methods; the I-projection's strategies per force."""
-    checks = [(f"F = {c['force']:.3g} Ns", c) for c in records[0]["runs"]["iproj"]["checks"]]
+    checks = [(f"F = {c['context'][0]:.3g} Ns", c) for c in records[0]["runs"]["iproj"]["checks"]]
     return balance_figures(records, "ch10_balance2_multi", (METHODS,),
                            ("F ~ U[0, 25] Ns",), out_dir, checks)
 

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ocskills.core.seeding import make_rng
 from ocskills.core.types import FloatArray
@@ -28,8 +29,9 @@ from ocskills.movement.templates import (
     velocity_template_box,
 )
 from ocskills.tasks import rollout
-from ocskills.tasks.balance2 import Balance2Push
+from ocskills.tasks.balance2 import Balance2Push, balance2_reward_cost
 from ocskills.tasks.push_batch import run_push_batch
+from ocskills.tasks.rigid import PushBalanceTask
 
 #: Parameter box of the 2-link templates (our choice; the thesis gives none): set-points inside
 #: the fall ranges of ch. 10.5.1 [rad], PD gains up to [Nm/rad], [Nm s/rad] per joint (ankle,
@@ -80,7 +82,7 @@ def make_vip(
 
 
 def rewards(
-    task: Balance2Push, templates: VelocityTemplates, params: FloatArray, forces: FloatArray,
+    task: PushBalanceTask, templates: VelocityTemplates, params: FloatArray, forces: FloatArray,
     m2_start: str,
 ) -> FloatArray:
     """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, 1)."""
@@ -90,7 +92,7 @@ def rewards(
 
 
 def learn_vip(
-    search: VIP, task: Balance2Push, templates: VelocityTemplates, config: Mapping[str, Any],
+    search: VIP, task: PushBalanceTask, templates: VelocityTemplates, config: Mapping[str, Any],
     draw: ForceSampler, tests: FloatArray, seed: int,
 ) -> dict[str, Any]:
     """One VIP learning run (module docstring); ``time_s`` is its wall time [s]."""
@@ -115,7 +117,7 @@ def learn_vip(
 
 
 def learn_cmaes(
-    task: Balance2Push, templates: VelocityTemplates, config: Mapping[str, Any],
+    task: PushBalanceTask, templates: VelocityTemplates, config: Mapping[str, Any],
     draw: ForceSampler, tests: FloatArray, seed: int,
 ) -> dict[str, Any]:
     """CMA-ES, unaware of the push (each candidate runs at one drawn force).
@@ -151,21 +153,22 @@ def learn_cmaes(
 
 
 def model_and_mujoco(
-    task: Balance2Push, templates: VelocityTemplates, params: FloatArray, force: float,
-    m2_start: str,
+    task: PushBalanceTask, templates: VelocityTemplates, params: FloatArray,
+    context: ArrayLike, m2_start: str,
 ) -> dict[str, Any]:
-    """Rewards of one parameter vector on the symbolic model and in MuJoCo, and the angles.
+    """Rewards ``-C`` of ch. 10.5.1 of one parameter vector on the model and in MuJoCo.
 
-    Returns ``model_reward``, ``mujoco_reward`` and ``angles`` (the model's joint angles every
-    50 ms, (n, 2) as lists) for the push ``force`` [N s].
+    Returns ``context`` (the push [N s] as a list), ``model_reward``, ``mujoco_reward`` and
+    ``angles`` (the model's joint angles every 50 ms, (n, n_q) as lists).
     """
-    out: dict[str, Any] = {"force": float(force)}
+    ctx = np.atleast_1d(np.asarray(context, dtype=np.float64))
+    out: dict[str, Any] = {"context": ctx.tolist()}
     for backend in ("symbolic", "mujoco"):
         policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps,
                                         m2_start)
-        run = rollout(task, policy, context=[force], noise=False, backend=backend)
+        run = rollout(task, policy, context=ctx, noise=False, backend=backend)
         key = "model" if backend == "symbolic" else "mujoco"
-        out[f"{key}_reward"] = -float(run.cost)
+        out[f"{key}_reward"] = -balance2_reward_cost(run.trajectory, task.duration)
         if backend == "symbolic":
             out["angles"] = run.trajectory.states[::5, :task.n_q].tolist()
     return out
