@@ -8,11 +8,15 @@ import numpy as np
 import pytest
 
 from ocskills.experiments import run_experiment
+from ocskills.experiments.ch10_vip.balance4_random import balance4_templates
 from ocskills.experiments.ch10_vip.balance_setup import (
     balance2_task,
     balance2_templates,
     rewards,
 )
+from ocskills.movement.templates import VelocityTemplatePolicy
+from ocskills.tasks.balance4 import Balance4Push
+from ocskills.tasks.push_batch import run_push_batch
 
 
 def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
@@ -73,3 +77,29 @@ def test_ch10_balance2_multi_smoke(tmp_path: Path) -> None:
             assert c["mujoco_reward"] == pytest.approx(c["model_reward"], rel=1e-6)
     assert [p.name for p in result.figures] == ["ch10_balance2_multi.png",
                                                 "ch10_balance2_multi_strategies.png"]
+
+
+def test_ch10_balance4_random_smoke(tmp_path: Path) -> None:
+    result = run_experiment("ch10-balance4-random", budget="smoke", executor="serial",
+                            out_dir=tmp_path, progress=False)
+    assert set(result.metrics) == {"final_success_rate", "final_reward", "mujoco_reward_gap"}
+    rec = result.records[0]
+    pushes = np.asarray(rec["pushes"])
+    # 3 push vectors of norm 25 N s
+    assert pushes.shape == (3, 4)
+    np.testing.assert_allclose(np.linalg.norm(pushes, axis=1), 25.0, rtol=1e-12)
+    run = rec["runs"]["iproj"]
+    assert run["episodes"] == [0, 50, 100]
+    templates = balance4_templates()
+    assert templates.k == 39
+    task = Balance4Push(push_model="physical", noise_std=0.0)
+    params = np.asarray(run["final_params"])
+    out = run_push_batch(task, VelocityTemplatePolicy(templates, params, task.dt,
+                                                      task.horizon_steps), pushes)
+    assert run["reward"][-1] == pytest.approx(-np.mean(out.costs), rel=1e-12)
+    assert run["success"][-1] == pytest.approx(np.mean(~out.fallen))
+    assert result.metrics["final_success_rate"] == pytest.approx(run["success"][-1])
+    for c in run["checks"]:
+        assert c["mujoco_reward"] == pytest.approx(c["model_reward"], rel=1e-6)
+    assert [p.name for p in result.figures] == ["ch10_balance4_random.png",
+                                                "ch10_balance4_random_strategies.png"]

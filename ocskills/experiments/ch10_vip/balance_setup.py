@@ -62,7 +62,9 @@ def balance2_task() -> Balance2Push:
 
 def balance2_templates() -> VelocityTemplates:
     """m1 + m2 for the 2-link balancer (12 + 9 parameters) in :data:`BALANCE2_BOX`."""
-    lower, upper = velocity_template_box(**BALANCE2_BOX)
+    box = BALANCE2_BOX
+    lower, upper = velocity_template_box(box["set_point_lower"], box["set_point_upper"],
+                                         box["kp_upper"], box["kd_upper"])
     return VelocityTemplates(np.zeros(2), lower, upper)
 
 
@@ -76,7 +78,7 @@ def make_vip(
     learn_sigma2: bool, seed: int,
 ) -> VIP:
     """VIP (Algorithm 3) on the template parameters from the budget."""
-    return VIP(space, 1, context_space=context_space,
+    return VIP(space, context_space.dim, context_space=context_space,
                settings=vip_settings(config, projection, learn_sigma2),
                popsize=int(config["popsize"]), n_history=int(config["n_history"]), seed=seed)
 
@@ -95,25 +97,36 @@ def learn_vip(
     search: VIP, task: PushBalanceTask, templates: VelocityTemplates, config: Mapping[str, Any],
     draw: ForceSampler, tests: FloatArray, seed: int,
 ) -> dict[str, Any]:
-    """One VIP learning run (module docstring); ``time_s`` is its wall time [s]."""
+    """One VIP learning run (module docstring); ``time_s`` is its wall time [s].
+
+    Records per evaluation the mean test reward (``reward``) and the fraction of test pushes
+    the mean policy keeps balance for the whole episode (``success``).
+    """
     rng = make_rng(seed + 1)
     m2 = str(config["m2_start"])
     start = time.perf_counter()
+    episodes: list[int] = []
+    curve: list[float] = []
+    success: list[float] = []
 
-    def evaluate() -> float:
-        return float(np.mean(rewards(task, templates, search.mean(tests), tests, m2)))
+    def evaluate(used: int) -> None:
+        policy = VelocityTemplatePolicy(templates, search.mean(tests), task.dt,
+                                        task.horizon_steps, m2)
+        out = run_push_batch(task, policy, tests)
+        episodes.append(used)
+        curve.append(-float(np.mean(out.costs)))
+        success.append(float(np.mean(~out.fallen)))
 
-    episodes, curve = [0], [evaluate()]
+    evaluate(0)
     for k in range(int(config["n_episodes"]) // search.popsize):
         s = draw(rng, search.popsize)
         w = search.ask(s)
         search.tell(s, w, -rewards(task, templates, w, s, m2))
         used = (k + 1) * search.popsize
         if used % int(config["eval_every"]) == 0:
-            episodes.append(used)
-            curve.append(evaluate())
-    return {"episodes": episodes, "reward": curve, "final_params": search.mean(tests).tolist(),
-            "time_s": time.perf_counter() - start}
+            evaluate(used)
+    return {"episodes": episodes, "reward": curve, "success": success,
+            "final_params": search.mean(tests).tolist(), "time_s": time.perf_counter() - start}
 
 
 def learn_cmaes(

@@ -47,6 +47,7 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch10_vip.cannon",
     "ocskills.experiments.ch10_vip.balance2_single",
     "ocskills.experiments.ch10_vip.balance2_multi",
+    "ocskills.experiments.ch10_vip.balance4_random",
     "ocskills.experiments.ch07_templates.swingup1",
     "ocskills.experiments.ch09_policy_search.benchmark",
 )
