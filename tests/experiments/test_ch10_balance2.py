@@ -49,7 +49,8 @@ def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
     assert np.all(np.diff(best) >= 0)  # the largest reward so far never decreases
     assert float(result.metrics["trial_time_vip_diag_s"] or 0.0) > 0
     assert [p.name for p in result.figures] == ["ch10_balance2_single.png",
-                                                "ch10_balance2_single_strategies.png"]
+                                                "ch10_balance2_single_strategies.png",
+                                                "ch10_velocity_profiles.png"]
     assert all(p.stat().st_size > 10_000 for p in result.figures)
 
 

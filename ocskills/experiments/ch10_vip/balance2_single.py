@@ -23,11 +23,12 @@ policies).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ocskills.experiments.ch10_vip.balance_figures import balance_figures
+from ocskills.experiments.ch10_vip.balance_figures import balance_figures, velocity_profiles
 from ocskills.experiments.ch10_vip.balance_setup import (
     SEARCH_SCHEMA,
     VIP_BUDGET,
@@ -95,12 +96,14 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
 
 
 def figures(
-    records: Sequence[Mapping[str, Any]], metrics: Mapping[str, Any], out_dir: Any
-) -> list[Any]:
-    """Learning curves of (a) and (b), and the final strategies at ``F = force``."""
-    return balance_figures(records, "ch10_balance2_single",
-                           (("vip_full", "vip_diag", "cmaes"), ("vip_diag_noisy", "cmaes_noisy")),
-                           ("(a) F fixed", "(b) F with noise known to VIP"), out_dir)
+    records: Sequence[Mapping[str, Any]], metrics: Mapping[str, Any], out_dir: Path
+) -> list[Path]:
+    """Learning curves of (a) and (b), the final strategies at ``F = force``, Fig. 10.7."""
+    return [*balance_figures(records, "ch10_balance2_single",
+                             (("vip_full", "vip_diag", "cmaes"),
+                              ("vip_diag_noisy", "cmaes_noisy")),
+                             ("(a) F fixed", "(b) F with noise known to VIP"), out_dir),
+            velocity_profiles(Path(out_dir) / "ch10_velocity_profiles.png")]
 
 
 _BUDGET = {**VIP_BUDGET, "force": 25.0, "force_noise": 2.5, "cmaes_sigma": 0.3,

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ocskills.experiments.framework.figures import new_figure, save_figure
+from ocskills.movement.templates import M1Params, M2Params, m1_desired, m2_desired
 
 #: Angle sample spacing of the stored strategies [s] (every 5th 10-ms step).
 ANGLE_DT = 0.05
@@ -88,3 +89,32 @@ def balance_figures(
     shown = list(checks) or [(m, records[0]["runs"][m]["check"]) for grp in groups for m in grp]
     return [learning_curves(records, groups, titles, out / f"{stem}.png", success),
             strategies(shown, out / f"{stem}_strategies.png")]
+
+
+def velocity_profiles(path: Path) -> Path:
+    """Fig. 10.7: desired velocities (top) and positions (bottom) of m1 and m2, one joint.
+
+    m1 from rest at 0 to ``p_1 = 0.5`` rad (``d_1 = 0.4``, ``d_2 = 0.6`` s), m2 from rest at
+    0.5 rad to upright (``d_1 = 0.3`` s), for three slopes ``c_1 = c_2`` (m1) or ``c_1`` with the
+    decay rates ``c_2`` (m2).
+    """
+    t = np.linspace(0.0, 2.0, 401)[:, None]
+    one = np.ones(1)
+    fig = new_figure(figsize=(9.0, 5.5))
+    axes = [[fig.add_subplot(2, 2, 1 + r * 2 + c) for c in range(2)] for r in range(2)]
+    for i, c in enumerate((0.3, 0.8, 1.5)):
+        m1 = M1Params(0.5 * one, c * one, c * one, one, one, 0.4 * one, 0.6 * one)
+        q1, v1 = m1_desired(t, 0.0 * one, 0.0 * one, m1)
+        m2 = M2Params(c * one, (2.0 + 2.0 * i) * one, one, one, 0.3 * one)
+        q2, v2 = m2_desired(t, 0.5 * one, 0.0 * one, 0.0 * one, m2)
+        for col, (q, v, label) in enumerate(((q1, v1, f"c1 = c2 = {c}"),
+                                             (q2, v2, f"c1 = {c}, c2 = {2 + 2 * i} 1/s"))):
+            axes[0][col].plot(t[:, 0], v[:, 0], color=f"C{i}", label=label)
+            axes[1][col].plot(t[:, 0], q[:, 0], color=f"C{i}")
+    for col, name in enumerate(("m1", "m2")):
+        axes[0][col].set_title(f"template {name}", fontsize=9)
+        axes[0][col].set_ylabel("desired velocity [rad/s]")
+        axes[1][col].set_ylabel("desired position [rad]")
+        axes[1][col].set_xlabel("time [s]")
+        axes[0][col].legend(fontsize=7)
+    return save_figure(fig, path)
