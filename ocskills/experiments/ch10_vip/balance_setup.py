@@ -1,6 +1,7 @@
 r"""Shared parts of the ch. 10 balancing experiments (Sec. 10.5.1): templates, searches, runs.
 
-The 2-link balancer (``balance2-push``, fall ranges of ch. 10.5.1, reward ``-C`` of ch. 10.5.1)
+The balancers act with the velocity-profile templates m1, m2 of the ch. 10 appendix; the 2-link
+balancer (``balance2-push``, fall ranges of ch. 10.5.1, reward ``-C`` of ch. 10.5.1)
 acts with the velocity-profile templates m1, m2 of the ch. 10 appendix (21 parameters in the box
 :data:`BALANCE2_BOX`). A learning run draws ``popsize`` push forces per iteration, asks the search
 for one parameter vector per force, runs the episodes as one batch on the symbolic model and tells
@@ -39,7 +40,7 @@ from ocskills.tasks.rigid import PushBalanceTask
 BALANCE2_BOX = {"set_point_lower": (-0.35, -0.05), "set_point_upper": (0.75, 1.55),
                 "kp_upper": (1000.0, 2000.0), "kd_upper": (200.0, 400.0)}
 
-#: Draws ``n`` push contexts (n, 1) [N s].
+#: Draws ``n`` push contexts (n, context_dim) [N s].
 ForceSampler = Callable[[np.random.Generator, int], FloatArray]
 
 #: Budget keys shared by the balancing experiments.
@@ -87,9 +88,8 @@ def rewards(
     task: PushBalanceTask, templates: VelocityTemplates, params: FloatArray, forces: FloatArray,
     m2_start: str,
 ) -> FloatArray:
-    """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, 1)."""
-    policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps,
-                                        m2_start)
+    """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, n_s)."""
+    policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps, m2_start)
     return -run_push_batch(task, policy, forces).costs
 
 
