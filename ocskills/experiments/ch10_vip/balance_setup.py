@@ -1,12 +1,11 @@
 r"""Shared parts of the ch. 10 balancing experiments (Sec. 10.5.1): templates, searches, runs.
 
 The balancers act with the velocity-profile templates m1, m2 of the ch. 10 appendix; the 2-link
-balancer (``balance2-push``, fall ranges of ch. 10.5.1, reward ``-C`` of ch. 10.5.1)
-acts with the velocity-profile templates m1, m2 of the ch. 10 appendix (21 parameters in the box
-:data:`BALANCE2_BOX`). A learning run draws ``popsize`` push forces per iteration, asks the search
-for one parameter vector per force, runs the episodes as one batch on the symbolic model and tells
-the costs; every ``eval_every`` episodes the policy's mean is evaluated on fixed test forces (the
-recorded value is the mean reward ``-C`` over them).
+balancer (``balance2-push``, fall ranges of ch. 10.5.1, reward ``-C`` of ch. 10.5.1) has 21
+parameters in the box :data:`BALANCE2_BOX`. A learning run draws ``popsize`` push forces per
+iteration, asks the search for one parameter vector per force, runs the episodes as one batch on
+the symbolic model and tells the costs; every ``eval_every`` episodes the policy's mean is
+evaluated on fixed test forces (the recorded value is the mean reward ``-C`` over them).
 """
 
 from __future__ import annotations
