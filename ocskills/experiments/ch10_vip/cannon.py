@@ -5,10 +5,12 @@ v]``, cost ``20 (x^* - d)^2``) with three contextual searches from the same seed
 I-projection (``iproj``), VIP with the M-projection (``mproj``) and CRKR (``crkr``). Every
 ``eval_every`` learning episodes the policy mean is evaluated on ``n_test_contexts`` random
 contexts drawn once per trial; the recorded value is the mean miss distance ``|x^* - d|`` [m].
+With ``fd_episodes > 0`` the finite-difference policy gradient with fixed basis functions
+(``fd``, :mod:`.cannon_fd`) runs after them for that many episodes (the thesis: about 1e5).
 
 Metrics: ``final_distance_<method>``, the median over the trials of the last evaluation's mean
 miss distance (the thesis reports medians over 20 trials: 0.08 m I-projection, 0.26 m
-M-projection, CRKR worse than the M-projection).
+M-projection, CRKR worse than the M-projection), and ``final_distance_fd`` if ``fd`` ran.
 """
 
 from __future__ import annotations
@@ -18,13 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import make_rng
+from ocskills.experiments.ch10_vip.cannon_fd import learn_fd
 from ocskills.experiments.ch10_vip.figures import cannon_figures
+from ocskills.experiments.ch10_vip.vip_config import VIP_SCHEMA, check_config, vip_settings
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Choice, Count, Flag, Number, Schema
-from ocskills.learn.policy_search import CRKR, VIP, BoxSpace, VIPSettings
+from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.learn.policy_search import CRKR, VIP, BoxSpace
 from ocskills.learn.policy_search.contextual import ContextualPolicySearch
 from ocskills.tasks.cannon import CannonTask
 
@@ -32,36 +35,18 @@ METHODS = ("iproj", "mproj", "crkr")
 
 #: Budget values: episodes, evaluation, VIP's settings (Algorithm 3) and CRKR's.
 SCHEMA: Schema = {
-    "n_episodes": Count(1, 1_000_000),
-    "eval_every": Count(1, 100_000),
+    **VIP_SCHEMA,
     "n_test_contexts": Count(1, 10_000),
-    "popsize": Count(1, 10_000),
-    "n_history": Count(2, 100_000),
-    "n_iterations": Count(1, 1000),
-    "n_gradient_steps": Count(1, 10_000),
-    "n_act": Number(1.0, 1e6),
-    "penalty": Number(positive=True),
-    "penalty_reference": Choice(("none", "max", "sum")),
-    "target_weights": Choice(("v", "model")),
-    "start_from_target": Flag(),
-    "rho_scale": Number(positive=True),
-    "initial_std": Number(positive=True),
     "crkr_bandwidth": Number(positive=True),
     "crkr_ridge": Number(positive=True),
     "crkr_cost_scale": Number(positive=True),
+    "fd_episodes": Count(0, 10_000_000),
+    "fd_centers": Count(1, 100),
+    "fd_width": Number(positive=True),
+    "fd_perturbation": Number(positive=True),
+    "fd_learning_rate": Number(positive=True),
+    "fd_contexts": Count(1, 10_000),
 }
-
-
-def check_config(config: Mapping[str, Any]) -> None:
-    """Evaluations fall on iteration boundaries; VIP needs ``n_act`` samples in its history."""
-    if config["eval_every"] % config["popsize"]:
-        raise ConfigError(f"eval_every = {config['eval_every']} must be a multiple of popsize "
-                          f"= {config['popsize']}")
-    if config["n_episodes"] % config["eval_every"]:
-        raise ConfigError(f"n_episodes = {config['n_episodes']} must be a multiple of "
-                          f"eval_every = {config['eval_every']}")
-    if config["n_history"] < max(8, config["n_act"]):
-        raise ConfigError(f"n_history = {config['n_history']} must be at least max(8, n_act)")
 
 
 def make_search(
@@ -75,14 +60,7 @@ def make_search(
                     ridge=float(config["crkr_ridge"]),
                     cost_scale=float(config["crkr_cost_scale"]), popsize=int(config["popsize"]),
                     n_history=int(config["n_history"]), seed=seed)
-    settings = VIPSettings(
-        projection="i" if method == "iproj" else "m",
-        n_iterations=int(config["n_iterations"]),
-        n_gradient_steps=int(config["n_gradient_steps"]), n_act=float(config["n_act"]),
-        penalty=float(config["penalty"]), penalty_reference=config["penalty_reference"],
-        target_weights=config["target_weights"],
-        start_from_target=bool(config["start_from_target"]),
-        rho_scale=float(config["rho_scale"]), initial_std=float(config["initial_std"]))
+    settings = vip_settings(config, "i" if method == "iproj" else "m")
     return VIP(space, 2, context_space=contexts, settings=settings,
                popsize=int(config["popsize"]), n_history=int(config["n_history"]), seed=seed)
 
@@ -116,20 +94,22 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     task = CannonTask()
     tests = task.sample_context(make_rng(seed), int(config["n_test_contexts"]))
     runs = {m: learning_run(m, task, config, tests, seed) for m in METHODS}
-    return {"metrics": {f"final_distance_{m}": runs[m]["distance"][-1] for m in METHODS},
+    if int(config["fd_episodes"]) > 0:  # after the others: their random streams are unchanged
+        runs["fd"] = learn_fd(task, config, tests, seed)
+    return {"metrics": {f"final_distance_{m}": r["distance"][-1] for m, r in runs.items()},
             "runs": runs, "tests": tests.tolist()}
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
     """Medians over the trials (the thesis' statistic)."""
-    return {f"final_distance_{m}": float(np.median([r["metrics"][f"final_distance_{m}"]
-                                                    for r in records])) for m in METHODS}
+    return {k: float(np.median([r["metrics"][k] for r in records])) for k in records[0]["metrics"]}
 
 
 _VIP = {"n_iterations": 10, "n_gradient_steps": 10, "n_act": 5.0, "penalty": 10.0,
         "penalty_reference": "none", "target_weights": "v", "start_from_target": True,
         "rho_scale": 1.0, "initial_std": 1.0, "crkr_bandwidth": 0.1, "crkr_ridge": 0.01,
-        "crkr_cost_scale": 1.0}
+        "crkr_cost_scale": 1.0, "fd_centers": 4, "fd_width": 0.7, "fd_perturbation": 0.05,
+        "fd_learning_rate": 1e-3, "fd_contexts": 5}
 
 register(
     Experiment(
@@ -138,11 +118,13 @@ register(
         budgets={
             "smoke": {"trials": 1, "n_episodes": 40, "eval_every": 20, "n_test_contexts": 5,
                       "popsize": 10, "n_history": 40,
-                      **_VIP, "n_iterations": 2, "n_gradient_steps": 3},
+                      **_VIP, "n_iterations": 2, "n_gradient_steps": 3, "fd_episodes": 0},
             "default": {"trials": 4, "n_episodes": 600, "eval_every": 50,
-                        "n_test_contexts": 20, "popsize": 10, "n_history": 300, **_VIP},
+                        "n_test_contexts": 20, "popsize": 10, "n_history": 300, **_VIP,
+                        "fd_episodes": 20_000},
             "paper": {"trials": 20, "n_episodes": 2000, "eval_every": 50,
-                      "n_test_contexts": 20, "popsize": 10, "n_history": 1000, **_VIP},
+                      "n_test_contexts": 20, "popsize": 10, "n_history": 1000, **_VIP,
+                      "fd_episodes": 100_000},
         },
         run_trial=run_trial,
         aggregate=aggregate,
@@ -150,7 +132,8 @@ register(
         schema=SCHEMA,
         check_config=check_config,
         reference={"final_distance_iproj": 0.08, "final_distance_mproj": 0.26,
-                   "final_distance_crkr": "> final_distance_mproj"},
+                   "final_distance_crkr": "> final_distance_mproj",
+                   "final_distance_fd": "converges after about 1e5 episodes"},
         thesis_location="ch. 10.5 (Fig. 10.3)",
     )
 )
