@@ -1,25 +1,28 @@
-r"""The learners of the ch. 7 swing-up comparison and one learning run of each.
+r"""The learners of the ch. 7 comparisons and one learning run of each.
 
-``mt_tree`` / ``mt_gauss``: :class:`~ocskills.learn.value.SmdpLawer` on the Table 7.1 templates
-with tree-based or Gaussian state kernels (``D`` for m0, m1, m3, m5 and ``D_ext`` for the
-extended states of m2, m4, Sec. 7.5.1.1), the parameter kernel ``D_W = param_scale / width^2``
-per parameter (our choice: the thesis gives none), run by
+``mt_tree`` / ``mt_gauss``: :class:`~ocskills.learn.value.SmdpLawer` on a
+:class:`~ocskills.experiments.ch07_templates.problems.TemplateProblem` (the Table 7.1 templates
+by default) with tree-based or Gaussian state kernels (``D`` for the templates on ``s`` and
+``D_ext`` for the extended states ``[s, u_t]`` of m2, m4, Sec. 7.5.1.1), the parameter kernel
+``D_W = param_scale / width^2`` per parameter (our choice: the thesis gives none), run by
 :func:`~ocskills.learn.value.learn_templates`. ``flat``: ch. 4's
 :class:`~ocskills.learn.value.Lawer` (``tau``, ``D``, ``D_A``) with ``gamma = exp(-beta dt)``.
-Every cycle collects ``episodes`` exploring episodes and one greedy episode from the bottom,
-fits, and records the greedy return; episodes last ``horizon`` seconds at most (the balancer m5
-holds until then). A run also returns the final greedy torques, their template decomposition
-and the same greedy policy's return on the MuJoCo twin.
+Every cycle collects ``episodes`` exploring episodes and one greedy episode from the start state
+of every task, fits, and records the greedy return (the mean over the tasks); episodes last
+``horizon`` seconds at most (the balancer holds until then). A run also returns the final
+greedy torques, their template decomposition, the greedy episodes on every task and the same
+greedy policy's return on the MuJoCo twin.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from ocskills.experiments.ch07_templates.problems import TemplateProblem, swingup1_problem
 from ocskills.learn.value import (
     Lawer,
     SmdpLawer,
@@ -31,26 +34,11 @@ from ocskills.learn.value import (
     learn_templates,
     smdp_gamma,
 )
-from ocskills.movement.templates import run_episode, swingup_templates
+from ocskills.movement.templates import Segment, TemplateEpisode, TemplateSet, run_episode
 from ocskills.tasks.base import EpisodicTask
 
-#: Method names of ``ch7-swingup1`` (the metric suffixes).
+#: Method names of the ch. 7 comparisons (the metric suffixes).
 METHODS = ("mt_tree", "mt_gauss", "flat")
-
-#: Initial parameter distributions (mean, std) per kind of template, "set intuitively" as in
-#: Sec. 7.5 (ours): strong, fairly sharp half peaks of about half a second, moderate PD gains.
-INITIAL: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    "peak": ((4.0, 5.0, 0.5), (1.0, 2.5, 0.25)),          # (a, o, d): m0, m1, m3
-    "from_last_torque": ((5.0, 0.5), (2.5, 0.25)),        # (o, d): m2, m4
-    "balancer": ((25.0, 8.0), (10.0, 4.0)),               # (k1, k2): m5
-}
-
-
-def initial_distribution(k: int, extends_state: bool) -> tuple[tuple[float, ...], ...]:
-    """:data:`INITIAL` of a swing-up template with ``k`` parameters."""
-    if extends_state:
-        return INITIAL["from_last_torque"]
-    return INITIAL["peak"] if k == 3 else INITIAL["balancer"]
 
 
 def horizon_steps(task: EpisodicTask, config: Mapping[str, Any]) -> int:
@@ -60,11 +48,14 @@ def horizon_steps(task: EpisodicTask, config: Mapping[str, Any]) -> int:
 
 def mt_learner(
     config: Mapping[str, Any], kernel: str, seed: int, lam: float | None = None,
-    n_min: int | None = None,
+    n_min: int | None = None, problem: TemplateProblem | None = None,
 ) -> SmdpLawer:
-    """:class:`SmdpLawer` on the swing-up templates (``lam`` / ``n_min`` override the budget)."""
-    templates = swingup_templates(str(config["balance_after"]), str(config["start_reading"]),
-                                  hold=float(config["horizon"]))
+    """:class:`SmdpLawer` on ``problem`` (default: the 1-link swing-up).
+
+    ``lam`` / ``n_min`` override the budget's values.
+    """
+    prob = swingup1_problem(config) if problem is None else problem
+    templates = prob.templates
     models = []
     for p, m in enumerate(templates.templates):
         width = m.upper - m.lower
@@ -78,19 +69,22 @@ def mt_learner(
             n_trees=int(config["n_trees"]), k_split=int(config["k_split"]),
             n_min=int(config["n_min"] if n_min is None else n_min),
             value_targets=str(config["value_targets"]), step_rule=str(config["step_rule"]),
+            advantage_q=str(config["advantage_q"]), unsupported=str(config["unsupported"]),
             start=str(config["activation_start"]),
             seed=seed * 10 + p,
         )
-        mean, std = initial_distribution(m.k, m.extends_state)
+        mean, std = prob.initial[p]
         models.append(TemplateLawer(m.lower, m.upper, settings, mean, std))
-    return SmdpLawer(templates, models, n_s=2, beta=float(config["beta"]), dt=0.05,
+    return SmdpLawer(templates, models, n_s=prob.n_s, beta=float(config["beta"]), dt=0.05,
                      iterations=int(config["iterations"]),
                      temperature=float(config["temperature"]), seed=seed)
 
 
-def decomposition(episode_segments: Any, dt: float) -> list[dict[str, Any]]:
+def decomposition(
+    episode_segments: Sequence[Segment], dt: float, templates: TemplateSet
+) -> list[dict[str, Any]]:
     """Start time [s], duration [s], template name and parameters of every executed template."""
-    names = swingup_templates().names
+    names = templates.names
     out, t = [], 0.0
     for seg in episode_segments:
         out.append({"template": names[seg.template], "start_s": t,
@@ -99,41 +93,68 @@ def decomposition(episode_segments: Any, dt: float) -> list[dict[str, Any]]:
     return out
 
 
+def episode_summary(episode: TemplateEpisode, templates: TemplateSet, dt: float
+                    ) -> dict[str, Any]:
+    """Return, torques (T, n_u), states (T + 1, n_x) and the template decomposition."""
+    return {"return": -float(np.sum(episode.step_costs)),
+            "torques": episode.controls.tolist(), "states": episode.states.tolist(),
+            "templates": decomposition(episode.segments, dt, templates)}
+
+
 def mt_run(
-    task: EpisodicTask, config: Mapping[str, Any], kernel: str, seed: int,
-    lam: float | None = None, n_min: int | None = None, mujoco: bool = False,
+    task: EpisodicTask | Sequence[EpisodicTask], config: Mapping[str, Any], kernel: str,
+    seed: int, lam: float | None = None, n_min: int | None = None, mujoco: bool = False,
+    problem: TemplateProblem | None = None,
 ) -> dict[str, Any]:
-    """One MT learning run: greedy returns per cycle, final torques and decomposition."""
-    learner = mt_learner(config, kernel, seed, lam, n_min)
-    n = horizon_steps(task, config)
+    """One MT learning run: greedy returns per cycle, final torques and decomposition.
+
+    With several tasks, ``final`` holds the final greedy episode of every task and
+    ``mujoco_returns`` their returns on the MuJoCo twin (``mujoco_return`` their mean).
+    """
+    tasks = [task] if isinstance(task, EpisodicTask) else list(task)
+    prob = swingup1_problem(config) if problem is None else problem
+    learner = mt_learner(config, kernel, seed, lam, n_min, prob)
+    n = horizon_steps(tasks[0], config)
     t0 = time.perf_counter()
-    records = learn_templates(learner, task, int(config["cycles"]), int(config["episodes"]),
-                              WrappedAngles(1), n, float(config["beta"]), seed)
+    records = learn_templates(learner, tasks if len(tasks) > 1 else tasks[0],
+                              int(config["cycles"]), int(config["episodes"]), prob.observe, n,
+                              float(config["beta"]), seed)
     final = records[-1].greedy_episode
+    dt = tasks[0].dt
     out: dict[str, Any] = {
         "returns": [r.greedy_return for r in records],
         "episodes": [r.n_episodes for r in records],
-        "torques": final.controls[:, 0].tolist(),
-        "templates": decomposition(final.segments, task.dt),
+        "torques": final.controls[:, 0].tolist() if final.controls.shape[1] == 1
+        else final.controls.tolist(),
+        "templates": decomposition(final.segments, dt, prob.templates),
         "wall_time_s": time.perf_counter() - t0,
     }
+    if len(tasks) > 1:
+        out["final"] = [episode_summary(e, prob.templates, dt)
+                        for e in records[-1].task_episodes]
     if mujoco:
-        ep = run_episode(task, learner.templates, learner.decider(WrappedAngles(1), False),
-                         seed, max_steps=n, backend="mujoco")
-        out["mujoco_return"] = -float(np.sum(ep.step_costs))
+        returns = [-float(np.sum(run_episode(
+            t, prob.templates, learner.decider(prob.observe, False), seed, max_steps=n,
+            backend="mujoco").step_costs)) for t in tasks]
+        out["mujoco_return"] = float(np.mean(returns))
+        if len(tasks) > 1:
+            out["mujoco_returns"] = returns
     return out
 
 
 def flat_run(
     task: EpisodicTask, config: Mapping[str, Any], seed: int, mujoco: bool = False
 ) -> dict[str, Any]:
-    """One flat LAWER run with the same collection scheme (``episodes`` + 1 greedy)."""
+    """One flat LAWER run with the same collection scheme (``episodes`` + 1 greedy).
+
+    The observation wraps the task's joint angles (the swing-ups).
+    """
     lo, hi = task.control_bounds
     gamma = smdp_gamma(float(config["beta"]), task.dt)
-    learner = Lawer(2, lo, hi, D=list(config["D"]), D_A=list(config["D_A"]),
+    learner = Lawer(task.n_x, lo, hi, D=list(config["D"]), D_A=list(config["D_A"]),
                     tau=float(config["tau"]), iterations=int(config["flat_iterations"]),
                     gamma=gamma, seed=seed)
-    obs, n = WrappedAngles(1), horizon_steps(task, config)
+    obs, n = WrappedAngles(task.n_x // 2), horizon_steps(task, config)
     rng = np.random.default_rng(seed)
     returns, episodes = [], []
     t0 = time.perf_counter()
@@ -144,9 +165,10 @@ def flat_run(
         learner.fit()
         returns.append(learner.evaluate(task, obs, n)[0])
         episodes.append((c + 1) * (int(config["episodes"]) + 1))
+    controls = learner.evaluate(task, obs, n)[1]
     out: dict[str, Any] = {
         "returns": returns, "episodes": episodes,
-        "torques": learner.evaluate(task, obs, n)[1][:, 0].tolist(),
+        "torques": controls[:, 0].tolist() if controls.shape[1] == 1 else controls.tolist(),
         "templates": [], "wall_time_s": time.perf_counter() - t0,
     }
     if mujoco:
@@ -155,9 +177,11 @@ def flat_run(
 
 
 def method_run(
-    method: str, task: EpisodicTask, config: Mapping[str, Any], seed: int, mujoco: bool
+    method: str, task: EpisodicTask, config: Mapping[str, Any], seed: int, mujoco: bool,
+    problem: TemplateProblem | None = None,
 ) -> dict[str, Any]:
     """:func:`mt_run` (``mt_tree``, ``mt_gauss``) or :func:`flat_run` (``flat``)."""
     if method == "flat":
         return flat_run(task, config, seed, mujoco)
-    return mt_run(task, config, "tree" if method == "mt_tree" else "gauss", seed, mujoco=mujoco)
+    return mt_run(task, config, "tree" if method == "mt_tree" else "gauss", seed, mujoco=mujoco,
+                  problem=problem)

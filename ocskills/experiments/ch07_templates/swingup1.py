@@ -31,6 +31,7 @@ from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.schema import Choice, Count, Flag, ListOf, Number, Schema
 from ocskills.learn.value.activations import ACTIVATION_STARTS, STEP_RULES
 from ocskills.learn.value.awr import VALUE_TARGETS
+from ocskills.learn.value.template_lawer import ADVANTAGE_Q, UNSUPPORTED_VALUES
 from ocskills.movement.templates import BALANCE_AFTER, START_READINGS
 from ocskills.tasks import make_task
 
@@ -126,6 +127,8 @@ SCHEMA: Schema = {
     "tau": _POSITIVE,  # flat LAWER
     "D_A": ListOf(_POSITIVE, min_len=1, max_len=1),  # flat LAWER's action kernel
     "value_targets": Choice(VALUE_TARGETS),
+    "advantage_q": Choice(ADVANTAGE_Q),  # Q(s_j, a_j) of eq. (7.8): fitted or the targets
+    "unsupported": Choice(UNSUPPORTED_VALUES),  # V^p where the template has no data nearby
     "step_rule": Choice(STEP_RULES),
     "activation_start": Choice(ACTIVATION_STARTS),
     "balance_after": Choice(BALANCE_AFTER),
@@ -139,7 +142,8 @@ _COMMON: dict[str, Any] = {
     "c2": 0.075, "sweep_c2": 0.025, "methods": list(METHODS), "horizon": 10.0, "beta": 0.2,
     "lam": 0.025, "eta_exp": 20.0, "n_trees": 80, "k_split": 20, "n_min": 7,
     "D": [30.0, 3.0], "D_ext": [30.0, 3.0, 1.0], "param_scale": 10.0, "temperature": 1.0,
-    "tau": 4.0, "D_A": [2.0], "value_targets": "fitted", "step_rule": "projected",
+    "tau": 4.0, "D_A": [2.0], "value_targets": "fitted", "advantage_q": "fitted",
+    "unsupported": "extrapolate", "step_rule": "projected",
     "activation_start": "uniform", "balance_after": "any", "start_reading": "start",
     "mujoco": True,
 }

@@ -115,13 +115,18 @@ class TemplateCycleRecord:
     n_samples : int
         SMDP transitions in the history.
     n_episodes : int
-        Episodes collected so far.
+        Episodes collected so far (over all tasks).
     greedy_return : float
-        Return of the greedy template policy (evaluation after the fit).
+        Return of the greedy template policy (evaluation after the fit; the mean over the
+        tasks).
     greedy_episode : TemplateEpisode
-        Its episode.
+        Its episode (on the first task).
     wall_time_s : float
         Wall time of the cycle [s].
+    task_returns : tuple of float
+        The greedy return on every task.
+    task_episodes : tuple of TemplateEpisode
+        The greedy episode on every task.
     """
 
     cycle: int
@@ -130,11 +135,13 @@ class TemplateCycleRecord:
     greedy_return: float
     greedy_episode: TemplateEpisode
     wall_time_s: float
+    task_returns: tuple[float, ...] = ()
+    task_episodes: tuple[TemplateEpisode, ...] = ()
 
 
 def learn_templates(
     learner: SmdpLawer,
-    task: EpisodicTask,
+    task: EpisodicTask | Sequence[EpisodicTask],
     cycles: int,
     n_explore: int,
     observe: Observation = identity,
@@ -144,29 +151,36 @@ def learn_templates(
 ) -> list[TemplateCycleRecord]:
     """Cycles of Sec. 7.5: ``n_explore`` exploring + 1 greedy episode, FQI, greedy evaluation.
 
+    With several tasks (e.g. one per push force, Sec. 7.5.2) every cycle collects the episodes
+    on each task in turn, then fits once and evaluates the greedy policy on each.
+
     Raises
     ------
     ConfigError
-        For ``cycles < 1`` or ``n_explore < 1``.
+        For ``cycles < 1``, ``n_explore < 1`` or no task.
     """
-    if cycles < 1 or n_explore < 1:
-        raise ConfigError(f"need cycles >= 1 and n_explore >= 1, got {cycles}, {n_explore}")
+    tasks = [task] if isinstance(task, EpisodicTask) else list(task)
+    if cycles < 1 or n_explore < 1 or not tasks:
+        raise ConfigError(f"need cycles >= 1, n_explore >= 1 and a task, got {cycles}, "
+                          f"{n_explore}, {len(tasks)} tasks")
     gen = make_rng(rng)
     templates = learner.templates
     records = []
     for c in range(cycles):
         t0 = time.perf_counter()
-        for n, explore in ((n_explore, True), (1, False)):
-            data, _ = collect_template_transitions(
-                task, templates, learner.decider(observe, explore), n, beta, gen, observe,
-                max_steps,
-            )
-            learner.add(data)
+        for t in tasks:
+            for n, explore in ((n_explore, True), (1, False)):
+                data, _ = collect_template_transitions(
+                    t, templates, learner.decider(observe, explore), n, beta, gen, observe,
+                    max_steps,
+                )
+                learner.add(data)
         learner.fit()
-        episode = run_episode(task, templates, learner.decider(observe, False), gen,
-                              max_steps=max_steps)
+        episodes = tuple(run_episode(t, templates, learner.decider(observe, False), gen,
+                                     max_steps=max_steps) for t in tasks)
+        returns = tuple(-float(np.sum(e.step_costs)) for e in episodes)
         records.append(TemplateCycleRecord(
-            c, len(learner.history), (c + 1) * (n_explore + 1),
-            -float(np.sum(episode.step_costs)), episode, time.perf_counter() - t0,
+            c, len(learner.history), (c + 1) * (n_explore + 1) * len(tasks),
+            float(np.mean(returns)), episodes[0], time.perf_counter() - t0, returns, episodes,
         ))
     return records

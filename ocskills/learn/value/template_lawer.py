@@ -53,6 +53,10 @@ from ocskills.learn.value.awr import VALUE_TARGETS
 STATE_KERNELS = ("tree", "gauss")
 #: Threshold of the local maximum bounding ``V^p`` (ch. 4.4.1).
 BOUND_THRESHOLD = 1e-3
+#: Readings of ``Q(s_j, a_j)`` in the advantages of eq. (7.8) (:class:`TemplateLawerSettings`).
+ADVANTAGE_Q = ("fitted", "targets")
+#: Values of ``V^p`` at states without data of the template nearby (:class:`TemplateLawerSettings`).
+UNSUPPORTED_VALUES = ("extrapolate", "worst")
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,15 @@ class TemplateLawerSettings:
     value_targets : {"fitted", "targets"}
         ``V^p`` regresses the fitted ``Q^p(s_i, w_i)`` (the advantages ``Q^p - V^p`` then
         compare like with like) or the targets ``Q~_i`` (as ch. 4's LAWER by default).
+    advantage_q : {"fitted", "targets"}
+        ``Q(s_j, a_j)`` of the advantages ``Q - V^p`` in eq. (7.8): the LWR fit ``Q^p(s_j, w_j)``
+        or the sample's own target ``Q~_j``.
+    unsupported : {"extrapolate", "worst"}
+        ``V^p`` at a state ``s`` without support, i.e. no data state with
+        ``exp(-(s_i - s)^T D (s_i - s)) > 0.001`` (``D = state_metric``, the threshold of
+        eq. (4.16)'s bound): the kernel's estimate (``"extrapolate"``; with the tree kernel the
+        values of the far samples sharing its leaves) or the worst target ``min_i Q~_i`` of the
+        template (``"worst"``).
     start : {"uniform", "ones"}
         Start of the first ascent (:func:`~ocskills.learn.value.activations.initial_activations`).
     step_rule : {"projected", "raw"}
@@ -108,6 +121,8 @@ class TemplateLawerSettings:
     alpha0: float = 3.0
     bound_value: bool = True
     value_targets: str = "fitted"
+    advantage_q: str = "fitted"
+    unsupported: str = "extrapolate"
     start: str = "uniform"
     step_rule: str = "projected"
     warm_start: bool = True
@@ -118,6 +133,10 @@ class TemplateLawerSettings:
             raise UnknownNameError("state kernel", self.kernel, STATE_KERNELS)
         if self.value_targets not in VALUE_TARGETS:
             raise UnknownNameError("value target", self.value_targets, VALUE_TARGETS)
+        if self.advantage_q not in ADVANTAGE_Q:
+            raise UnknownNameError("advantage Q reading", self.advantage_q, ADVANTAGE_Q)
+        if self.unsupported not in UNSUPPORTED_VALUES:
+            raise UnknownNameError("unsupported value", self.unsupported, UNSUPPORTED_VALUES)
         if self.start not in ACTIVATION_STARTS:
             raise UnknownNameError("activation start", self.start, ACTIVATION_STARTS)
         if self.step_rule not in STEP_RULES:
@@ -150,7 +169,7 @@ class TemplateFit:
     values : ndarray, shape (N,)
         ``V^p(s_i)``.
     q_values : ndarray, shape (N,)
-        ``Q^p(s_i, w_i)``.
+        The ``Q(s_i, w_i)`` of the advantages: ``Q^p(s_i, w_i)`` or ``Q~_i`` (``advantage_q``).
     kernel : sparse matrix, shape (N, N)
         State kernel ``w_ij^S`` of the data.
     trees : TreeKernel or None
@@ -275,7 +294,8 @@ class TemplateLawer:
             self._state_kernel(trees, s, s))
         q = self._q_at_data(w_s, s, a, y)
         y_v = q if st.value_targets == "fitted" else y
-        run = _Refresher(self, s, y_v, q, trees, w_s)
+        q_adv = q if st.advantage_q == "fitted" else y
+        run = _Refresher(self, s, y_v, q_adv, trees, w_s)
         if same and prev is not None and st.warm_start:
             u0 = prev.activations
         else:
@@ -283,8 +303,8 @@ class TemplateLawer:
         u, problem = optimize_activations(u0, run.refresh, 1.0, st.lam, st.n_opt, st.m_opt,
                                           st.max_step, rule=st.step_rule)
         values = self._value_fit(problem.kernel, s, y_v, u, s)
-        self.fitted = TemplateFit(s, a, y, y_v, u, np.ones_like(u), values, q, problem.kernel,
-                                  run.trees, np.zeros_like(a))
+        self.fitted = TemplateFit(s, a, y, y_v, u, np.ones_like(u), values, q_adv,
+                                  problem.kernel, run.trees, np.zeros_like(a))
 
     def _q_at_data(self, w_s: sparse.csr_matrix, s: FloatArray, a: FloatArray, y: FloatArray
                    ) -> FloatArray:
@@ -342,6 +362,9 @@ class TemplateLawer:
         """``V^p`` (M,) and the greedy parameters ``mu(s)`` (M, k) at states (M, n)."""
         f, s, w = self._query_kernel(states)
         v = self._value_fit(w, f.states, f.regressed, f.activations, s)
+        if self.settings.unsupported == "worst":
+            near = gaussian_kernel_matrix(s, f.states, self.settings.state_metric, BOUND_THRESHOLD)
+            v = np.where(np.diff(near.indptr) == 0, float(f.targets.min()), v)
         return v, self._mean_at(f, w, s)
 
     def distribution(self, states: FloatArray) -> tuple[FloatArray, FloatArray]:

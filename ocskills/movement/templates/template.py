@@ -23,7 +23,7 @@ from ocskills.movement.templates.profiles import (
     ascending_profile,
     descending_profile,
     height_from_last_torque,
-    pd_profile,
+    regulator_profile,
 )
 from ocskills.tasks.rigid import wrap_angle
 
@@ -99,12 +99,16 @@ class SigmoidTemplate(MotionTemplate):
     sign : float
         +1 for a positive peak, -1 for a negative one (m3 = -m1).
     lower, upper : array_like, shape (k_p,)
-        Box of ``(a, o, d)``, or of ``(o, d)`` when ``from_last_torque``.
+        Box of ``(a, o, d)``, or of ``(o, d)`` when ``from_last_torque``; with ``n_joints = n >
+        1`` a height and an offset per joint, ``(a1, o1, .., an, on, d)`` or ``(o1, .., on, d)``
+        (Sec. 7.5.1.2: 5 and 3 parameters for the 2-link pendulum).
     from_last_torque : bool
         The height is given by the last torque ``u_t`` (m2, m4): parameters ``(o, d)`` and the
         state extended by ``u_t``; the sign then comes from ``u_t``.
     start_reading : {"start", "height"}
         How ``u_t`` gives the height (:func:`height_from_last_torque`).
+    n_joints : int
+        Controlled joints (one profile each, sharing the duration ``d``).
     """
 
     name: str
@@ -114,9 +118,12 @@ class SigmoidTemplate(MotionTemplate):
     upper: FloatArray
     from_last_torque: bool = False
     start_reading: str = "start"
+    n_joints: int = 1
     parameter_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.n_joints < 1:
+            raise ConfigError(f"template {self.name!r}: n_joints must be >= 1, got {self.n_joints}")
         if self.shape not in ("ascending", "descending"):
             raise ConfigError(f"shape must be 'ascending' or 'descending', got {self.shape!r}")
         if self.sign not in (1.0, -1.0):
@@ -126,7 +133,12 @@ class SigmoidTemplate(MotionTemplate):
                 f"unknown start reading {self.start_reading!r}; valid readings: "
                 f"{', '.join(START_READINGS)}"
             )
-        names = ("o", "d") if self.from_last_torque else ("a", "o", "d")
+        if self.n_joints == 1:
+            names: tuple[str, ...] = ("o", "d") if self.from_last_torque else ("a", "o", "d")
+        elif self.from_last_torque:
+            names = (*(f"o{i + 1}" for i in range(self.n_joints)), "d")
+        else:
+            names = (*(f"{c}{i + 1}" for i in range(self.n_joints) for c in "ao"), "d")
         object.__setattr__(self, "parameter_names", names)
         object.__setattr__(self, "extends_state", self.from_last_torque)
         self._check_box()
@@ -134,14 +146,17 @@ class SigmoidTemplate(MotionTemplate):
             raise ConfigError(f"template {self.name!r}: the duration d needs a lower bound > 0")
 
     def torque(self, x: FloatArray, t: float, w: FloatArray, u_last: FloatArray) -> FloatArray:
-        """Table 7.1's profile at ``t`` [s], shape (1,) [Nm]."""
+        """Table 7.1's profile of every joint at ``t`` [s], shape (n_joints,) [Nm]."""
+        n, d = self.n_joints, float(w[-1])
         if self.from_last_torque:
-            o, d = float(w[0]), float(w[1])
-            a = height_from_last_torque(float(u_last[0]), o, self.start_reading)
+            offsets = [float(o) for o in w[:n]]
+            heights = [height_from_last_torque(float(u_last[i]), offsets[i], self.start_reading)
+                       for i in range(n)]
         else:
-            a, o, d = self.sign * float(w[0]), float(w[1]), float(w[2])
+            heights = [self.sign * float(a) for a in w[0 : 2 * n : 2]]
+            offsets = [float(o) for o in w[1 : 2 * n : 2]]
         profile = ascending_profile if self.shape == "ascending" else descending_profile
-        return np.array([profile(t, a, o, d)])
+        return np.array([profile(t, a, o, d) for a, o in zip(heights, offsets, strict=True)])
 
     def duration(self, w: FloatArray) -> float:
         """The duration parameter ``d`` [s] (the last parameter)."""
@@ -153,37 +168,99 @@ class PDBalancer(MotionTemplate):
     """The balancing template m5 of Table 7.1: ``u = -k1 w - k2 w'`` for ``hold`` seconds.
 
     ``w`` is the angle of the first joint from upright (wrapped to ``(-pi, pi]``) and ``w'``
-    its velocity; the template ends the episode.
+    its velocity; the template ends the episode. With ``n_joints = n > 1`` the gains are two
+    ``n x n`` matrices, ``u = -K1 wrap(q) - K2 qd`` (Sec. 7.5.1.2; m0 of Sec. 7.5.2).
 
     Parameters
     ----------
     name : str
         Template name.
-    lower, upper : array_like, shape (2,)
-        Box of ``(k1, k2)`` [Nm/rad], [Nm s/rad].
+    lower, upper : array_like, shape (2 n^2,)
+        Box of ``(k1, k2)`` [Nm/rad], [Nm s/rad] (``K1`` then ``K2`` row-major for ``n > 1``).
     hold : float
         Duration [s] (20 s in Sec. 7.5.1.1).
+    n_joints : int
+        Controlled joints ``n`` (the first ``n`` of the state's angles and velocities).
     """
 
     name: str
     lower: FloatArray
     upper: FloatArray
     hold: float = 20.0
+    n_joints: int = 1
     parameter_names: tuple[str, ...] = ("k1", "k2")
     ends_episode: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.hold) and self.hold > 0.0):
             raise ConfigError(f"hold must be a duration > 0 [s], got {self.hold}")
+        object.__setattr__(self, "parameter_names", gain_names(self.name, self.n_joints))
         self._check_box()
 
     def torque(self, x: FloatArray, t: float, w: FloatArray, u_last: FloatArray) -> FloatArray:
-        """``-k1 wrap(q) - k2 qd`` of the pendulum state ``x = [q, qd]``, shape (1,) [Nm]."""
+        """``-K1 wrap(q) - K2 qd`` of the state ``x = [q, qd]``, shape (n_joints,) [Nm]."""
         s = check_array("state", x, (None,))
-        n_q = s.shape[0] // 2
-        angle = float(wrap_angle(s[0]))
-        return np.array([pd_profile(angle, float(s[n_q]), float(w[0]), float(w[1]))])
+        n, n_q = self.n_joints, s.shape[0] // 2
+        return regulator_profile(wrap_angle(s[:n]), s[n_q : n_q + n], w)
 
     def duration(self, w: FloatArray) -> float:
         """``hold`` [s]."""
         return float(self.hold)
+
+
+@dataclass(frozen=True)
+class SetPointRegulator(MotionTemplate):
+    """``u = -K1 (q - q*) - K2 qd`` for a duration ``d``: m1 of the 2-link balancing (Sec. 7.5.2).
+
+    Parameters ``(K1 (n^2), K2 (n^2), q*_1 .. q*_n, d)`` (11 for ``n = 2``): the gains
+    row-major [Nm/rad], [Nm s/rad], the set-point per joint [rad] and the duration [s].
+
+    Parameters
+    ----------
+    name : str
+        Template name.
+    lower, upper : array_like, shape (2 n^2 + n + 1,)
+        The box (the duration's lower bound > 0).
+    n_joints : int
+        Controlled joints ``n``.
+    """
+
+    name: str
+    lower: FloatArray
+    upper: FloatArray
+    n_joints: int = 2
+    parameter_names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = self.n_joints
+        names = (*gain_names(self.name, n), *(f"q{i + 1}_set" for i in range(n)), "d")
+        object.__setattr__(self, "parameter_names", names)
+        self._check_box()
+        if self.lower[-1] <= 0.0:
+            raise ConfigError(f"template {self.name!r}: the duration d needs a lower bound > 0")
+
+    def torque(self, x: FloatArray, t: float, w: FloatArray, u_last: FloatArray) -> FloatArray:
+        """``-K1 (q - q*) - K2 qd``, shape (n_joints,) [Nm]."""
+        s = check_array("state", x, (None,))
+        n, n_q = self.n_joints, s.shape[0] // 2
+        gains = 2 * n * n
+        return regulator_profile(s[:n] - w[gains : gains + n], s[n_q : n_q + n], w[:gains])
+
+    def duration(self, w: FloatArray) -> float:
+        """The duration parameter ``d`` [s] (the last parameter)."""
+        return float(w[-1])
+
+
+def gain_names(name: str, n: int) -> tuple[str, ...]:
+    """``("k1", "k2")`` for one joint, else ``K1_11 .. K1_nn, K2_11 .. K2_nn`` (row-major).
+
+    Raises
+    ------
+    ConfigError
+        For ``n < 1``.
+    """
+    if n < 1:
+        raise ConfigError(f"template {name!r}: n_joints must be >= 1, got {n}")
+    if n == 1:
+        return ("k1", "k2")
+    return tuple(f"K{m}_{i + 1}{j + 1}" for m in (1, 2) for i in range(n) for j in range(n))

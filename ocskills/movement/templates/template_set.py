@@ -1,7 +1,8 @@
 r"""A set of motion templates with its start template and successor relation ``A(sigma_k)``.
 
-At the first decision only the start template is allowed; after template ``m_p`` the allowed
-set is ``successors[p]`` (Sec. 7.2). A template that ends the episode has no successors.
+At the first decision only the start template (or one of several start templates) is allowed;
+after template ``m_p`` the allowed set is ``successors[p]`` (Sec. 7.2). A template that ends
+the episode has no successors.
 Decision states are ``z = [s, u_t]`` (the observation and the last torque); a template uses
 ``z`` whole if it :attr:`~MotionTemplate.extends_state`, else only ``s``
 (:meth:`TemplateSet.template_state`). Parameters of different sizes are stored padded with
@@ -11,7 +12,7 @@ zeros to ``k_max`` (:meth:`TemplateSet.pad`, :meth:`TemplateSet.unpad`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,8 +31,9 @@ class TemplateSet:
     ----------
     templates : sequence of MotionTemplate
         The templates (distinct names).
-    start : int
-        Index of the template of the first decision.
+    start : int or tuple of int
+        Index of the template of the first decision, or the indices allowed there (Sec. 7.5.2:
+        ``m0`` directly or ``m1`` first).
     successors : mapping int -> sequence of int
         Allowed next templates after each template (every index a key; empty exactly for the
         templates that end the episode).
@@ -46,9 +48,11 @@ class TemplateSet:
     """
 
     templates: tuple[MotionTemplate, ...]
-    start: int
+    start: int | tuple[int, ...]
     successors: Mapping[int, tuple[int, ...]]
     n_u: int = 1
+    #: Indices of the templates allowed at the first decision (from ``start``).
+    starts: tuple[int, ...] = field(init=False)
 
     def __post_init__(self) -> None:
         temps = tuple(self.templates)
@@ -57,8 +61,10 @@ class TemplateSet:
         if len(set(names)) != len(names):
             raise ConfigError(f"template names must be distinct, got {names}")
         n = len(temps)
-        if not 0 <= self.start < n:
+        starts = (self.start,) if isinstance(self.start, int | np.integer) else tuple(self.start)
+        if not starts or any(not 0 <= int(p) < n for p in starts):
             raise ConfigError(f"start index {self.start} outside 0 .. {n - 1}")
+        object.__setattr__(self, "starts", tuple(int(p) for p in starts))
         if set(self.successors) != set(range(n)):
             raise ConfigError(
                 f"successors need exactly the keys 0 .. {n - 1}, got {sorted(self.successors)}"
@@ -99,9 +105,9 @@ class TemplateSet:
         return self.names.index(name)
 
     def allowed(self, previous: int | None) -> tuple[int, ...]:
-        """``A(sigma_k)``: the start template first (``previous=None``), then the successors."""
+        """``A(sigma_k)``: the start templates first (``previous=None``), then the successors."""
         if previous is None:
-            return (self.start,)
+            return self.starts
         self._check_index(previous)
         return self.successors[previous]
 
