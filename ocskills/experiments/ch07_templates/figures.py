@@ -72,3 +72,33 @@ def sweep_figure(records: Sequence[Mapping[str, Any]], path: Path) -> Path | Non
         ax.legend(fontsize=7)
     fig.suptitle("ch7-swingup1: influence of lambda (a) and n_min (b), Fig. 7.3")
     return save_figure(fig, path)
+
+
+def balance_figure(records: Sequence[Mapping[str, Any]], method: str, forces: Sequence[float],
+                   path: Path) -> Path:
+    """Fig. 7.6: the final greedy torques and the hip angle for every push, templates shaded."""
+    final = records[0]["runs"][method]["final"]
+    dt = float(records[0]["dt"])
+    fig = new_figure(figsize=(3.6 * len(final), 5.6))
+    for i, (force, ep) in enumerate(zip(forces, final, strict=True)):
+        u = np.asarray(ep["torques"], dtype=np.float64)
+        x = np.asarray(ep["states"], dtype=np.float64)
+        top = fig.add_subplot(2, len(final), i + 1)
+        top.plot(np.arange(u.shape[0]) * dt, u[:, 0], color="C0", label="ankle")
+        top.plot(np.arange(u.shape[0]) * dt, u[:, 1], color="C1", label="hip")
+        for j, seg in enumerate(ep["templates"]):
+            start, length = float(seg["start_s"]), float(seg["duration_s"])
+            top.axvspan(start, start + length, color=f"C{j + 2}", alpha=0.15)
+            top.text(start + 0.5 * length, 0.92, seg["template"], ha="center", fontsize=7,
+                     transform=top.get_xaxis_transform())
+        top.set_title(f"F = {force:g} Ns: return {ep['return']:.1f}", fontsize=9)
+        top.set_ylabel("torque [Nm]")
+        top.legend(fontsize=7)
+        bottom = fig.add_subplot(2, len(final), len(final) + i + 1)
+        t = np.arange(x.shape[0]) * dt
+        bottom.plot(t, x[:, 0], color="C0", label="ankle")
+        bottom.plot(t, x[:, 1], color="C1", label="hip")
+        bottom.set_xlabel("time [s]")
+        bottom.set_ylabel("angle [rad]")
+    fig.suptitle(f"ch7-balance2 ({method}): learned balancing per push (Fig. 7.6)")
+    return save_figure(fig, path)

@@ -48,9 +48,9 @@ def horizon_steps(task: EpisodicTask, config: Mapping[str, Any]) -> int:
 
 def mt_learner(
     config: Mapping[str, Any], kernel: str, seed: int, lam: float | None = None,
-    n_min: int | None = None, problem: TemplateProblem | None = None,
+    n_min: int | None = None, problem: TemplateProblem | None = None, dt: float = 0.05,
 ) -> SmdpLawer:
-    """:class:`SmdpLawer` on ``problem`` (default: the 1-link swing-up).
+    """:class:`SmdpLawer` on ``problem`` (default: the 1-link swing-up) for the control step ``dt``.
 
     ``lam`` / ``n_min`` override the budget's values.
     """
@@ -75,7 +75,7 @@ def mt_learner(
         )
         mean, std = prob.initial[p]
         models.append(TemplateLawer(m.lower, m.upper, settings, mean, std))
-    return SmdpLawer(templates, models, n_s=prob.n_s, beta=float(config["beta"]), dt=0.05,
+    return SmdpLawer(templates, models, n_s=prob.n_s, beta=float(config["beta"]), dt=dt,
                      iterations=int(config["iterations"]),
                      temperature=float(config["temperature"]), seed=seed)
 
@@ -95,8 +95,12 @@ def decomposition(
 
 def episode_summary(episode: TemplateEpisode, templates: TemplateSet, dt: float
                     ) -> dict[str, Any]:
-    """Return, torques (T, n_u), states (T + 1, n_x) and the template decomposition."""
+    """Return, torques (T, n_u), states (T + 1, n_x), template decomposition of an episode.
+
+    ``terminal``: the task's state became terminal (fallen, for the balancing task).
+    """
     return {"return": -float(np.sum(episode.step_costs)),
+            "terminal": bool(episode.segments[-1].terminated),
             "torques": episode.controls.tolist(), "states": episode.states.tolist(),
             "templates": decomposition(episode.segments, dt, templates)}
 
@@ -113,7 +117,7 @@ def mt_run(
     """
     tasks = [task] if isinstance(task, EpisodicTask) else list(task)
     prob = swingup1_problem(config) if problem is None else problem
-    learner = mt_learner(config, kernel, seed, lam, n_min, prob)
+    learner = mt_learner(config, kernel, seed, lam, n_min, prob, tasks[0].dt)
     n = horizon_steps(tasks[0], config)
     t0 = time.perf_counter()
     records = learn_templates(learner, tasks if len(tasks) > 1 else tasks[0],

@@ -46,6 +46,8 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch06_synergies.surfboard",
     "ocskills.experiments.ch10_vip.cannon",
     "ocskills.experiments.ch07_templates.swingup1",
+    "ocskills.experiments.ch07_templates.swingup2",
+    "ocskills.experiments.ch07_templates.balance2",
     "ocskills.experiments.ch09_policy_search.benchmark",
 )
 
