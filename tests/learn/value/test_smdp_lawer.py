@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError
+from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, UnknownNameError
 from ocskills.core.types import FloatArray
 from ocskills.learn.value import (
     SmdpLawer,
@@ -17,7 +17,13 @@ from ocskills.learn.value import (
     WrappedAngles,
     learn_templates,
 )
-from ocskills.movement.templates import MotionTemplate, PDBalancer, TemplateSet, swingup_templates
+from ocskills.movement.templates import (
+    MotionTemplate,
+    PDBalancer,
+    TemplateSet,
+    balance_templates,
+    swingup_templates,
+)
 from ocskills.tasks import make_task
 
 BETA, D_A, D_B = 0.2, 3, 2
@@ -172,3 +178,54 @@ def test_learn_templates_cycles_on_the_swingup() -> None:
             previous = seg.template
     with pytest.raises(ConfigError, match="cycles >= 1"):
         learn_templates(fqi, task, 0, 2)
+
+
+def test_learn_templates_over_several_tasks() -> None:
+    # one push task per force (Sec. 7.5.2): every cycle collects 1 exploring + 1 greedy episode
+    # on each of 2 tasks, the record's return is the mean of the per-task greedy returns (exact)
+    # and each task's greedy episode starts from its own push velocity
+    ts = balance_templates(hold=0.3)
+    models = [TemplateLawer(m.lower, m.upper, TemplateLawerSettings(
+        kernel="tree", state_metric=(1.0,) * 4, param_metric=(1e-6,) * m.k, n_opt=10, m_opt=5,
+        n_trees=5, seed=p)) for p, m in enumerate(ts.templates)]
+    fqi = SmdpLawer(ts, models, n_s=4, iterations=2, dt=0.01, seed=0)
+    tasks = [make_task("balance2-push", cost="ch7.5.2", push=f, duration=0.3) for f in (5.0, 20.0)]
+    records = learn_templates(fqi, tasks, 2, 1, max_steps=30, rng=0)
+    assert [r.n_episodes for r in records] == [4, 8]
+    for r in records:
+        assert len(r.task_returns) == 2 and len(r.task_episodes) == 2
+        assert r.greedy_return == pytest.approx(float(np.mean(r.task_returns)), abs=1e-12)
+        for force, task, ep, ret in zip((5.0, 20.0), tasks, r.task_episodes, r.task_returns,
+                                        strict=True):
+            assert ret == -float(np.sum(ep.step_costs))
+            assert np.max(np.abs(ep.states[0, 2:] - task.push_velocity(force))) < 1e-12
+        assert r.greedy_episode is r.task_episodes[0]
+    with pytest.raises(ConfigError, match="and a task"):
+        learn_templates(fqi, [], 1, 1)
+
+
+def test_reading_options_unsupported_and_advantage_q() -> None:
+    # "worst": a state with no data within exp(-d^T D d) > 1e-3 gets the template's worst
+    # target, a supported state keeps the kernel's estimate (exact); "targets": the advantages
+    # of eq. (7.8) read the samples' targets instead of the fitted Q^p (seed 3)
+    rng = np.random.default_rng(3)
+    s = rng.uniform(-1.0, 1.0, (40, 2))
+    w = rng.uniform(0.0, 1.0, (40, 1))
+    y = -((w[:, 0] - s[:, 0]) ** 2) - s[:, 1]
+    base = TemplateLawerSettings(kernel="gauss", state_metric=(3.0, 3.0), param_metric=(1.0,),
+                                 n_opt=20, m_opt=10)
+    queries = np.array([[10.0, 10.0], [0.0, 0.0]])
+    fitted = {}
+    for name, settings in (("base", base), ("worst", replace(base, unsupported="worst")),
+                           ("targets", replace(base, advantage_q="targets"))):
+        fitted[name] = TemplateLawer([0.0], [1.0], settings)
+        fitted[name].fit(s, w, y)
+    v_worst, v_base = fitted["worst"].greedy(queries)[0], fitted["base"].greedy(queries)[0]
+    assert v_worst[0] == y.min() and v_base[0] != y.min()
+    assert v_worst[1] == v_base[1]
+    f_targets, f_base = fitted["targets"].fitted, fitted["base"].fitted
+    assert f_targets is not None and f_base is not None
+    np.testing.assert_array_equal(f_targets.q_values, y)
+    assert np.max(np.abs(f_base.q_values - y)) > 1e-3  # the fit smooths the targets
+    with pytest.raises(UnknownNameError, match="unsupported value"):
+        replace(base, unsupported="zero")

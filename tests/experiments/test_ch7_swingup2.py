@@ -1,0 +1,47 @@
+"""ch7-swingup2 at smoke: every metric, model vs MuJoCo, figures, the 2-link templates used."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ocskills.experiments import run_experiment
+from ocskills.experiments.framework.registry import get_experiment
+
+METHODS = ("mt_tree", "mt_gauss", "flat")
+
+
+def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
+    result = run_experiment("ch7-swingup2", budget="smoke", executor="serial", out_dir=tmp_path,
+                            progress=False)
+    m = {key: value for key, value in result.metrics.items() if value is not None}
+    for method in METHODS:
+        for key in ("final_return_{}_mean", "final_return_{}_std", "best_return_{}",
+                    "early_return_{}_mean", "mujoco_final_return_{}_mean"):
+            assert np.isfinite(m[key.format(method)])
+        assert m[f"best_return_{method}"] >= m[f"final_return_{method}_mean"]
+        # the same greedy decisions on the RK4 model and on the MuJoCo twin: within 2 %
+        assert m[f"mujoco_final_return_{method}_mean"] == pytest.approx(
+            m[f"final_return_{method}_mean"], rel=0.02)
+        assert f"episodes_to_flat_final_{method}" in result.metrics
+    assert [p.name for p in result.figures] == ["ch7_swingup2_torques.png",
+                                                "ch7_swingup2_curves.png"]
+    trial = json.loads(next((tmp_path / "ch7-swingup2").glob("trials/*.json")).read_text())
+    run = trial["record"]["runs"]["mt_tree"]
+    torques = np.asarray(run["torques"])
+    assert torques.shape == (40, 2)  # 2 s at 50 ms, both joints
+    assert np.all(np.abs(torques) <= 10.0)
+    first = run["templates"][0]
+    assert first["template"] == "m0" and len(first["parameters"]) == 5
+
+
+def test_budgets_follow_the_thesis() -> None:
+    exp = get_experiment("ch7-swingup2")
+    paper = exp.budgets["paper"]
+    assert paper["episodes"] == 50 and paper["n_min"] == 8 and paper["eta_exp"] == 25.0
+    assert paper["D"] == [6.36, 2.38, 3.18, 1.06] and paper["tau"] == 4.0
+    assert paper["methods"] == ["mt_tree", "flat"]
+    assert exp.reference == {"best_return_mt_tree": -15.6, "best_return_flat": -28.7}
