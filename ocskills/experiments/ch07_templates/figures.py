@@ -18,14 +18,20 @@ from ocskills.experiments.framework.figures import new_figure, save_figure
 
 
 def torque_figure(records: Sequence[Mapping[str, Any]], path: Path, title: str) -> Path:
-    """Greedy torque of each method over time; MT runs shaded by template, names on top."""
+    """Greedy torques of each method over time; MT runs shaded by template, names on top."""
     runs = records[0]["runs"]
     dt = float(records[0]["dt"])
     fig = new_figure(figsize=(6.0 * len(runs), 3.8))
     for i, (method, run) in enumerate(runs.items()):
         ax = fig.add_subplot(1, len(runs), i + 1)
         u = np.asarray(run["torques"], dtype=np.float64)
-        ax.plot(np.arange(u.shape[0]) * dt, u, color="k", lw=1.2)
+        if u.ndim == 1:
+            ax.plot(np.arange(u.shape[0]) * dt, u, color="k", lw=1.2)
+        else:  # one line per joint
+            for j, color in zip(range(u.shape[1]), ("k", "C3", "C4"), strict=False):
+                ax.plot(np.arange(u.shape[0]) * dt, u[:, j], color=color, lw=1.2,
+                        label=f"u{j + 1}")
+            ax.legend(fontsize=7, loc="lower right")
         for j, seg in enumerate(run["templates"]):
             start, length = float(seg["start_s"]), float(seg["duration_s"])
             ax.axvspan(start, start + length, color=f"C{j % 10}", alpha=0.15)

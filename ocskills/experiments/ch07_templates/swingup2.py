@@ -30,13 +30,14 @@ from ocskills.experiments.ch07_templates.swingup1 import (
 )
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import ListOf, Number, Schema
+from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
 from ocskills.tasks import make_task
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """Every method for one seed."""
-    task = make_task("double-pendulum-swingup", c2=float(config["c2"]))
+    task = make_task("double-pendulum-swingup", c2=float(config["c2"]),
+                     substeps=int(config["substeps"]))
     problem = swingup2_problem(config)
     mujoco = bool(config["mujoco"])
     runs = {m: method_run(m, task, config, seed, mujoco, problem) for m in config["methods"]}
@@ -62,6 +63,7 @@ SCHEMA: Schema = {
     "D": ListOf(_POSITIVE, min_len=4, max_len=4),  # Gaussian state kernel (flat LAWER, MT-Gauss)
     "D_ext": ListOf(_POSITIVE, min_len=6, max_len=6),  # ... of m2, m4 ([s, u_t])
     "D_A": ListOf(_POSITIVE, min_len=2, max_len=2),  # flat LAWER's action kernel
+    "substeps": Count(1, 100),  # RK4 steps per 50 ms control step (link 2 spins fast)
 }
 
 _COMMON: dict[str, Any] = {
@@ -71,7 +73,7 @@ _COMMON: dict[str, Any] = {
     "param_scale": 10.0, "temperature": 1.0, "tau": 4.0, "D_A": [0.5, 0.5],
     "value_targets": "fitted", "advantage_q": "fitted", "unsupported": "extrapolate",
     "step_rule": "projected", "activation_start": "uniform", "balance_after": "any",
-    "start_reading": "start", "mujoco": True,
+    "start_reading": "start", "mujoco": True, "substeps": 8,
 }
 register(
     Experiment(
