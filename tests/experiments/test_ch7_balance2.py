@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ch7_checks import smoke_curve_metrics
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.experiments import run_experiment
 from ocskills.experiments.ch07_templates.balance2 import aggregate, check_config
 from ocskills.experiments.framework.registry import get_experiment
 
@@ -17,16 +17,8 @@ FORCES = (10, 15, 20, 25)
 
 
 def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
-    result = run_experiment("ch7-balance2", budget="smoke", executor="serial", out_dir=tmp_path,
-                            progress=False)
-    m = {key: value for key, value in result.metrics.items() if value is not None}
-    for method in ("mt_tree", "mt_gauss"):
-        for key in ("final_return_{}_mean", "final_return_{}_std", "best_return_{}",
-                    "early_return_{}_mean", "mujoco_final_return_{}_mean"):
-            assert np.isfinite(m[key.format(method)])
-        # a fall costs 10 000 in either simulator; otherwise the costs agree within 2 %
-        assert m[f"mujoco_final_return_{method}_mean"] == pytest.approx(
-            m[f"final_return_{method}_mean"], rel=0.02)
+    # a fall costs 10 000 in either simulator
+    result, m = smoke_curve_metrics("ch7-balance2", tmp_path, ("mt_tree", "mt_gauss"))
     for f in FORCES:
         assert m[f"uses_hip_strategy_F{f}"] in (0.0, 1.0)  # one trial
         assert m[f"fallen_rate_F{f}"] in (0.0, 1.0)

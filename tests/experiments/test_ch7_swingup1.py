@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
+from ch7_checks import smoke_curve_metrics
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.experiments import run_experiment
 from ocskills.experiments.ch07_templates.swingup1 import aggregate, check_config
 from ocskills.experiments.framework.registry import get_experiment
 
@@ -16,19 +15,8 @@ METHODS = ("mt_tree", "mt_gauss", "flat")
 
 
 def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
-    result = run_experiment("ch7-swingup1", budget="smoke", executor="serial", out_dir=tmp_path,
-                            progress=False)
-    m = {key: value for key, value in result.metrics.items() if value is not None}
+    result, m = smoke_curve_metrics("ch7-swingup1", tmp_path, METHODS)
     for method in METHODS:
-        for key in ("final_return_{}_mean", "final_return_{}_std", "best_return_{}",
-                    "early_return_{}_mean", "mujoco_final_return_{}_mean"):
-            assert np.isfinite(m[key.format(method)])
-        # the best of the mean curve is at least its final value
-        assert m[f"best_return_{method}"] >= m[f"final_return_{method}_mean"]
-        # the same greedy decisions on the RK4 model and on the MuJoCo twin: within 2 %
-        # (RK4 at 50 ms against MuJoCo's integrator over a 2 s episode)
-        assert m[f"mujoco_final_return_{method}_mean"] == pytest.approx(
-            m[f"final_return_{method}_mean"], rel=0.02)
         assert f"episodes_to_flat_final_{method}" in result.metrics  # None: never reached
     # flat reaches its own final return at the latest after all its episodes (2 x (2 + 1))
     assert m["episodes_to_flat_final_flat"] <= 6

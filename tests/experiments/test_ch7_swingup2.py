@@ -6,26 +6,16 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
+from ch7_checks import smoke_curve_metrics
 
-from ocskills.experiments import run_experiment
 from ocskills.experiments.framework.registry import get_experiment
 
 METHODS = ("mt_tree", "mt_gauss", "flat")
 
 
 def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
-    result = run_experiment("ch7-swingup2", budget="smoke", executor="serial", out_dir=tmp_path,
-                            progress=False)
-    m = {key: value for key, value in result.metrics.items() if value is not None}
+    result, m = smoke_curve_metrics("ch7-swingup2", tmp_path, METHODS)
     for method in METHODS:
-        for key in ("final_return_{}_mean", "final_return_{}_std", "best_return_{}",
-                    "early_return_{}_mean", "mujoco_final_return_{}_mean"):
-            assert np.isfinite(m[key.format(method)])
-        assert m[f"best_return_{method}"] >= m[f"final_return_{method}_mean"]
-        # the same greedy decisions on the RK4 model and on the MuJoCo twin: within 2 %
-        assert m[f"mujoco_final_return_{method}_mean"] == pytest.approx(
-            m[f"final_return_{method}_mean"], rel=0.02)
         assert f"episodes_to_flat_final_{method}" in result.metrics
     assert [p.name for p in result.figures] == ["ch7_swingup2_torques.png",
                                                 "ch7_swingup2_curves.png"]

@@ -30,6 +30,9 @@ from ocskills.experiments.ch07_templates.learners import mt_run
 from ocskills.experiments.ch07_templates.problems import balance2_problem
 from ocskills.experiments.ch07_templates.swingup1 import SCHEMA as SWINGUP1_SCHEMA
 from ocskills.experiments.ch07_templates.swingup1 import aggregate as curve_metrics
+from ocskills.experiments.ch07_templates.swingup1 import (
+    check_config as check_methods_and_schedule,
+)
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.schema import Choice, ListOf, Number, Schema
@@ -95,14 +98,11 @@ def make_figures(
 
 
 def check_config(config: Mapping[str, Any]) -> None:
-    """Methods and forces without repeats; ``M_opt <= N_opt``."""
-    for key in ("methods", "forces"):
-        values = list(config[key])
-        if len(set(values)) != len(values):
-            raise ConfigError(f"{key} must not repeat, got {values}")
-    if int(config["m_opt"]) > max(int(config["n_opt"]), 1):
-        raise ConfigError(
-            f"M_opt ({config['m_opt']}) must not exceed N_opt ({config['n_opt']})")
+    """``ch7-swingup1``'s checks (methods, ``M_opt``) and forces without repeats."""
+    check_methods_and_schedule(config)
+    forces = list(config["forces"])
+    if len(set(forces)) != len(forces):
+        raise ConfigError(f"forces must not repeat, got {forces}")
 
 
 _POSITIVE = Number(positive=True, maximum=1e4)
