@@ -52,6 +52,8 @@ BUILTIN_MODULES = (
     "ocskills.experiments.ch10_vip.balance2_multi",
     "ocskills.experiments.ch10_vip.balance4_random",
     "ocskills.experiments.ch07_templates.swingup1",
+    "ocskills.experiments.ch07_templates.swingup2",
+    "ocskills.experiments.ch07_templates.balance2",
     "ocskills.experiments.ch09_policy_search.benchmark",
 )
 
