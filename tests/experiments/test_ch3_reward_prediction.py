@@ -5,9 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ocskills.experiments import run_experiment
-from ocskills.experiments.ch03_graphs.reward_prediction import sample_nodes
+from ocskills.experiments.ch03_graphs.reward_prediction import (
+    EXPERIMENT_BUDGETS,
+    agent_config,
+    sample_nodes,
+)
 from ocskills.tasks import make_task
 
 
@@ -27,6 +32,9 @@ def test_ch3_reward_prediction_smoke(tmp_path: Path) -> None:
         # the visited fraction never falls
         assert np.all(np.diff(run["fractions"]) >= 0)
     assert rec["with"]["optimum"] == rec["without"]["optimum"]  # the same nodes
+    # Fig. 3.3 at smoke (150 nodes, the budget's seed): prediction reaches the optimum after
+    # visiting fewer edges (0.09 against 0.20 when written; the thesis: about half)
+    assert m["edges_visited_fraction_with"] < 0.75 * m["edges_visited_fraction_without"]
     assert [p.name for p in result.figures] == ["ch3_reward_prediction.png"]
     assert result.figures[0].stat().st_size > 10_000
 
@@ -38,3 +46,15 @@ def test_nodes_are_uniform_outside_the_goal_disc() -> None:
     assert np.all(np.linalg.norm(x - np.asarray(task.goal), axis=1) > task.goal_radius)
     # uniform on the square: mean 0.5 per axis within 4 standard errors (0.29 / sqrt(2000))
     assert np.all(np.abs(x.mean(axis=0) - 0.5) < 4 * 0.29 / np.sqrt(2000))
+
+
+def test_budget_sets_the_prediction_parameters() -> None:
+    # the readings of Sec. 3.4 are budget keys: eps_s = eps_t, the angle, beta and w_0
+    budget = {**EXPERIMENT_BUDGETS["default"], "prediction_radius": 0.04, "max_angle_deg": 30.0,
+              "beta": 1.5, "initial_weight": 0.2}
+    cfg = agent_config(budget, prediction=True)
+    p = cfg.prediction
+    assert (p.start_radius, p.target_radius, p.beta, p.initial_weight) == (0.04, 0.04, 1.5, 0.2)
+    assert p.max_angle == pytest.approx(np.pi / 6, abs=1e-15)
+    assert cfg.use_prediction and not agent_config(budget, prediction=False).use_prediction
+    assert cfg.connect_radius == budget["connect_radius"] and cfg.epsilon == budget["epsilon"]

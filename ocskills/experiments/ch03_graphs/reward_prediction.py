@@ -5,7 +5,8 @@ Thesis Sec. 3.4.2. One trial samples ``n_nodes`` states uniformly over the maze 
 prediction (:class:`~ocskills.learn.graphs.fixed_graph.FixedGraphAgent`: no exploration, no
 refinement, the edges' rewards initialized to the local controller's time cost). After every
 episode the greedy policy's return is measured; the graph's optimum is the value of the start
-with every edge's experienced reward (:func:`~ocskills.learn.graphs.fixed_graph.true_graph_return`).
+with every edge's experienced reward (:func:`~ocskills.learn.graphs.fixed_graph.optimal_return`,
+every edge executed once).
 
 Metrics: ``edges_visited_fraction_with`` / ``_without``, the fraction of the graph's edges
 traversed when the greedy return first comes within ``optimal_tolerance`` (relative) of the
@@ -16,6 +17,7 @@ never gets there).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -29,7 +31,7 @@ from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
 from ocskills.experiments.framework.schema import Count, Number, Schema
-from ocskills.learn.graphs import AsgConfig
+from ocskills.learn.graphs import AsgConfig, PredictionConfig
 from ocskills.learn.graphs.fixed_graph import (
     FixedGraphAgent,
     edge_outcomes,
@@ -46,9 +48,20 @@ SCHEMA: Schema = {
     "max_episodes": Count(1, 100_000),
     "optimal_tolerance": Number(0.0, 1.0),
     "epsilon": Number(0.0, 1.0),
+    "prediction_radius": Number(positive=True, maximum=1.5),
+    "max_angle_deg": Number(positive=True, maximum=180.0),
+    "beta": Number(0.0, 100.0),
+    "initial_weight": Number(positive=True, maximum=100.0),
 }
 
 VARIANTS = {"with": True, "without": False}
+
+#: Sec. 3.4's parameters (not given in the thesis; README): neighborhoods of half the
+#: connection radius at 600 nodes, 45 degrees, ``beta`` 2, ``w_0`` 0.1.
+PREDICTION = {"prediction_radius": 0.05, "max_angle_deg": 45.0, "beta": 2.0,
+              "initial_weight": 0.1}
+#: At ``smoke`` (150 nodes, edges up to 0.15): again half the connection radius.
+PREDICTION_SMOKE = {**PREDICTION, "prediction_radius": 0.075}
 
 
 def sample_nodes(task: StaticPuddleWorld, n: int, rng: np.random.Generator) -> FloatArray:
@@ -61,14 +74,29 @@ def sample_nodes(task: StaticPuddleWorld, n: int, rng: np.random.Generator) -> F
     return out[:n]
 
 
+def agent_config(config: Mapping[str, Any], prediction: bool) -> AsgConfig:
+    """The learner's options from a budget: neighborhoods, ``epsilon`` and Sec. 3.4's parameters.
+
+    ``prediction_radius`` is both ``eps_s`` and ``eps_t``, ``max_angle_deg`` the angle exclusion
+    [deg], ``beta`` and ``initial_weight`` (``w_0``) those of the time-similarity and confidence
+    weights.
+    """
+    radius = float(config["prediction_radius"])
+    pred = PredictionConfig(start_radius=radius, target_radius=radius,
+                            beta=float(config["beta"]),
+                            max_angle=math.radians(float(config["max_angle_deg"])),
+                            initial_weight=float(config["initial_weight"]))
+    return AsgConfig(connect_radius=float(config["connect_radius"]),
+                     epsilon=float(config["epsilon"]),
+                     use_prediction=prediction, prediction=pred)
+
+
 def _learn(
     task: StaticPuddleWorld, nodes: FloatArray, config: Mapping[str, Any], prediction: bool,
     seed: int,
 ) -> dict[str, Any]:
     """Greedy episodes on the fixed graph until the greedy return is optimal (module docstring)."""
-    cfg = AsgConfig(connect_radius=float(config["connect_radius"]),
-                    epsilon=float(config["epsilon"]),
-                    use_prediction=prediction)
+    cfg = agent_config(config, prediction)
     ctrl = StraightLineController(np.ones(2) * task.max_speed, task.dt)
     agent = FixedGraphAgent(task, ctrl, nodes, cfg, rng=seed)
     outcomes = edge_outcomes(agent)
@@ -110,18 +138,21 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
             for v in VARIANTS for m in ("edges_visited_fraction", "return")}
 
 
+#: The budgets of ``ch3-reward-prediction``.
+EXPERIMENT_BUDGETS: dict[str, dict[str, Any]] = {
+    "smoke": {"trials": 1, "n_nodes": 150, "connect_radius": 0.15, "max_episodes": 300,
+              "optimal_tolerance": 0.01, "epsilon": 0.05, **PREDICTION_SMOKE},
+    "default": {"trials": 4, "n_nodes": 600, "connect_radius": 0.1, "max_episodes": 3000,
+                "optimal_tolerance": 0.01, "epsilon": 0.05, **PREDICTION},
+    "paper": {"trials": 5, "n_nodes": 600, "connect_radius": 0.1, "max_episodes": 10000,
+              "optimal_tolerance": 0.01, "epsilon": 0.05, **PREDICTION},
+}
+
 register(
     Experiment(
         name="ch3-reward-prediction",
         description="reward prediction on a graph of uniformly sampled nodes (puddle world)",
-        budgets={
-            "smoke": {"trials": 1, "n_nodes": 50, "connect_radius": 0.25, "max_episodes": 150,
-                      "optimal_tolerance": 0.01, "epsilon": 0.05},
-            "default": {"trials": 2, "n_nodes": 600, "connect_radius": 0.1,
-                        "max_episodes": 3000, "optimal_tolerance": 0.01, "epsilon": 0.05},
-            "paper": {"trials": 5, "n_nodes": 600, "connect_radius": 0.1, "max_episodes": 10000,
-                      "optimal_tolerance": 0.01, "epsilon": 0.05},
-        },
+        budgets=EXPERIMENT_BUDGETS,
         run_trial=run_trial,
         aggregate=aggregate,
         make_figures=reward_prediction_figures,
