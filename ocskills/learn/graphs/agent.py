@@ -8,9 +8,11 @@ exploration phase the ``k`` best candidates of the queue are virtual exploration
 executes its control law and inserts the reached state as a new node, connected by local
 controllers to its neighbors. A traversal replaces an edge's prediction by the experienced
 reward, or deletes the edge if it does not arrive. Values are re-planned whenever nodes, edges or
-an unpredicted reward arrive. The phase ends when no candidate scores above the best known path;
-then refinement inserts nodes between epsilon-greedy episodes (Sec. 3.3.2). If failed traversals
-delete the last path to the goal during refinement, the agent explores again.
+an unpredicted reward arrive. The phase ends once the goal has actually been reached and no
+candidate scores above the best known path (if the queue runs dry or the exploration finds no
+solution within ``resolution_time``, a finer resolution is used); then refinement inserts nodes
+between epsilon-greedy episodes (Sec. 3.3.2). If failed traversals delete the last path to the
+goal during refinement, the agent explores again.
 """
 
 from __future__ import annotations
@@ -147,6 +149,8 @@ class GraphAgent:
         self.training_time = 0.0
         #: Training time [s] at the end of the initial exploration phase (``None`` before).
         self.exploration_end: float | None = None
+        #: Whether a traversal has actually reached the goal (Sec. 3.2.2: only then refinement).
+        self.goal_reached = False
         self.episodes: list[Episode] = []
         self._dirty = True
         self._values: ValueResult | None = None
@@ -379,6 +383,7 @@ class GraphAgent:
                     trav = self._interact(x, np.zeros((steps_left, self.task.n_u)))
                     total += trav.reward
                     reached = trav.terminated
+                    self.goal_reached = self.goal_reached or reached
                 break
             if a >= 0:
                 node, x, trav = self._take_edge(node, a, x, steps_left)
@@ -387,7 +392,7 @@ class GraphAgent:
             total += trav.reward
             steps_left -= max(1, round(trav.time / self.task.dt))
             if node == GOAL:
-                reached = True
+                reached = self.goal_reached = True
                 break
         ep = Episode(total, self.training_time - t0, reached, self.training_time)
         self.episodes.append(ep)
@@ -402,21 +407,21 @@ class GraphAgent:
         if self.phase != "explore":
             return
         best = self.best_path_value
-        if np.isfinite(best):
-            forward = self._solve(reverse=True).values
-            _, scores = self.queue.best(forward, 1)
+        forward = self._solve(reverse=True).values
+        reachable, scores = self.queue.best(forward, 1)
+        if self.goal_reached and np.isfinite(best):
+            # refinement once the goal was actually reached (Sec. 3.2.2) and no candidate
+            # scores above the best path (Sec. 3.3.1); a path of predicted edges is no solution
             if scores.size == 0 or scores[0] <= best:
                 self.phase, self._dirty = "refine", True
                 self.exploration_end = self.training_time
             return
         timed_out = self.training_time - self._level_since > self.config.resolution_time
-        forward = self._solve(reverse=True).values
-        reachable, _ = self.queue.best(forward, 1)
         if reachable.size and not timed_out:
             return
         if self.level >= self.config.resolution_levels:
-            if reachable.size:
-                return  # keep exploring at the finest resolution
+            if reachable.size or np.isfinite(best):
+                return  # keep exploring (or trying predicted edges) at the finest resolution
             raise SolverError(
                 f"goal unreachable: the exploration of {self.graph.n_nodes} nodes found no path "
                 f"to the goal at the finest resolution (theta_min = {self.theta:g})"

@@ -11,7 +11,7 @@ import pytest
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, SolverError
 from ocskills.core.types import FloatArray
-from ocskills.learn.graphs import AsgConfig, GraphAgent
+from ocskills.learn.graphs import GOAL, START, AsgConfig, GraphAgent
 from ocskills.tasks import make_task
 from ocskills.tasks.puddle_static import StaticPuddleWorld
 
@@ -21,10 +21,11 @@ class WallWorld(StaticPuddleWorld):
     """Static world with a wall at x = 0.5 below ``gap_from`` (a motion across it is blocked)."""
 
     gap_from: float = 0.75
+    wall_x: float = 0.5
 
     def transition(self, x: FloatArray, u: FloatArray, t: int) -> FloatArray:
         nxt = super().transition(x, u, t)
-        crosses = (x[0] < 0.5) != (nxt[0] < 0.5)
+        crosses = (x[0] < self.wall_x) != (nxt[0] < self.wall_x)
         return x.copy() if crosses and min(x[1], nxt[1]) < self.gap_from else nxt
 
 
@@ -135,3 +136,34 @@ def test_losing_the_last_path_during_refinement_returns_to_exploration() -> None
     agent.train(5.0)
     assert agent.training_time >= 5.0
     assert agent.graph.n_nodes > 2
+
+
+def test_refinement_starts_only_after_the_goal_was_actually_reached() -> None:
+    # a path of predicted edges x^S -> n -> x^G through a closed wall before the goal is no
+    # solution: the agent refines only once it has actually been in the goal (Sec. 3.2.2)
+    task = WallWorld(puddles=(), gap_from=2.0, wall_x=0.8)
+    agent = _agent(task)
+    g = agent.graph
+    n = g.add_node(np.array([0.75, 0.9]))
+    g.add_edge(START, n, 0.8, -0.8, 0.1)
+    g.add_edge(n, GOAL, 0.1, -0.1, 0.1)
+    agent.queue.items.clear()  # no candidate scores above that path
+    agent._dirty = True
+    agent._update_phase()
+    assert np.isfinite(agent.best_path_value) and not agent.goal_reached
+    assert agent.phase == "explore" and agent.exploration_end is None
+    assert agent.level == 1  # the queue ran dry without a solution: a finer resolution
+    agent.goal_reached = True
+    agent._update_phase()
+    assert agent.phase == "refine" and agent.exploration_end == agent.training_time
+
+
+def test_reaching_the_goal_is_recorded() -> None:
+    task = make_task("puddle-static", puddles=())
+    agent = _agent(task)
+    assert not agent.goal_reached
+    while not agent.episodes or not agent.episodes[-1].reached_goal:
+        assert not agent.goal_reached
+        agent.run_episode()
+        assert len(agent.episodes) < 50  # seed 0 reaches the goal of the empty world early
+    assert agent.goal_reached
