@@ -282,6 +282,7 @@ class GraphAgent:
         return self.prior_reward(plan) + self.config.goal_reward
 
     def _visit(self, i: int) -> None:
+        """Successor candidates of every node the agent visits while exploring (Sec. 3.3.1)."""
         if i not in self.visited_nodes and i != GOAL and self.phase == "explore":
             self.visited_nodes.add(i)
             self._candidates_of(i)
@@ -387,6 +388,7 @@ class GraphAgent:
                 break
             if a >= 0:
                 node, x, trav = self._take_edge(node, a, x, steps_left)
+                self._visit(node)  # e.g. a node where a blocked traversal stopped
             else:
                 node, x, trav = self._take_exit(-2 - a, x, steps_left)
             total += trav.reward

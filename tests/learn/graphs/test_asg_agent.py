@@ -167,3 +167,22 @@ def test_reaching_the_goal_is_recorded() -> None:
         agent.run_episode()
         assert len(agent.episodes) < 50  # seed 0 reaches the goal of the empty world early
     assert agent.goal_reached
+
+
+def test_the_node_where_a_blocked_traversal_stopped_gets_successor_candidates() -> None:
+    # "for every state x_i that the agent visits we create a set of potential successor
+    # states" (Sec. 3.3.1), also where a traversal of a predicted edge was blocked: the
+    # wall at x = 0.5 is closed, the edge x^S -> n runs through it
+    task = WallWorld(puddles=(), gap_from=2.0)
+    agent = _agent(task)
+    g = agent.graph
+    n = g.add_node(np.array([0.7, 0.1]))
+    e = g.add_edge(START, n, 0.6, -0.6, 0.1)
+    g.add_edge(n, GOAL, 0.8, -0.8, 0.1)
+    agent.queue.items.clear()  # the predicted path is the only action
+    agent._dirty = True
+    agent.run_episode()
+    assert not g.alive[e]  # the traversal failed and the edge was deleted
+    k = g.n_nodes - 1
+    assert k > n and g.states[k][0] < 0.5  # where it stopped, before the wall
+    assert k in agent.visited_nodes  # its successor candidates were made
