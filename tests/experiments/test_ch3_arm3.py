@@ -7,7 +7,12 @@ from pathlib import Path
 import numpy as np
 
 from ocskills.experiments import run_experiment
-from ocskills.experiments.ch03_graphs.arm3 import goal_configuration, through_passage
+from ocskills.experiments.ch03_graphs.arm3 import (
+    ARM_ASG,
+    arm_config,
+    goal_configuration,
+    through_passage,
+)
 from ocskills.tasks import make_task
 
 
@@ -45,3 +50,11 @@ def test_ch3_arm3_smoke(tmp_path: Path) -> None:
     assert m["nodes_asg"] > 2
     assert sorted(p.name for p in result.figures) == ["ch3_arm3_curves.png",
                                                        "ch3_arm3_trajectory.png"]
+
+
+def test_budget_sets_the_graph_learners_resolution() -> None:
+    cfg = arm_config({"theta_min": 0.1, "successor_steps": 4, "connect_radius": 0.3,
+                      "resolution_levels": 1})
+    assert (cfg.theta_min, cfg.successor_steps, cfg.connect_radius, cfg.resolution_levels) == (
+        0.1, 4, 0.3, 1)
+    assert cfg.refine_theta == ARM_ASG.refine_theta  # the rest stays

@@ -15,6 +15,7 @@ tip passing the wall through the slot, :func:`through_passage`).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -41,11 +42,31 @@ from ocskills.tasks.arm3_reach import OBSTACLES, Arm3Reach
 ARM_ASG = AsgConfig(theta_min=0.25, successor_steps=8, connect_radius=0.5,
                     arrival_tolerance=0.02, refine_theta=0.08, resolution_time=200.0)
 
-#: Budget values by content: training times [s] of interaction, grid sizes n (n^3 cells).
+#: Budget values by content: training times [s] of interaction, grid sizes n (n^3 cells), the
+#: graph learner's resolution: ``theta_min`` [rad], successor steps, neighbor radius [rad] and
+#: the number of finer resolutions.
 SCHEMA: Schema = {
     "checkpoints": ListOf(Number(positive=True, maximum=1e6), min_len=1, max_len=100),
     "grids": ListOf(Count(2, 60), max_len=10),
+    "theta_min": Number(positive=True, maximum=3.0),
+    "successor_steps": Count(1, 200),
+    "connect_radius": Number(positive=True, maximum=6.0),
+    "resolution_levels": Count(0, 10),
 }
+
+#: The resolution of :data:`ARM_ASG` as budget values.
+ARM_RESOLUTION = {"theta_min": ARM_ASG.theta_min, "successor_steps": ARM_ASG.successor_steps,
+                  "connect_radius": ARM_ASG.connect_radius,
+                  "resolution_levels": ARM_ASG.resolution_levels}
+
+
+def arm_config(config: Mapping[str, Any]) -> AsgConfig:
+    """:data:`ARM_ASG` with the budget's resolution (``theta_min``, successors, neighbors)."""
+    return dataclasses.replace(
+        ARM_ASG, theta_min=float(config["theta_min"]),
+        successor_steps=int(config["successor_steps"]),
+        connect_radius=float(config["connect_radius"]),
+        resolution_levels=int(config["resolution_levels"]))
 
 
 def goal_configuration(task: Arm3Reach, tol: float = 1e-6) -> FloatArray:
@@ -110,13 +131,13 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     """The graph learner and prioritized sweeping per grid size, for one seed."""
     task = make_task("arm3-reach")
     ctrl = StraightLineController(np.full(3, task.max_joint_speed), task.dt)
-    agent = GraphAgent(task, ctrl, ARM_ASG, goal=goal_configuration(task), rng=seed)
+    agent = GraphAgent(task, ctrl, arm_config(config), goal=goal_configuration(task), rng=seed)
     returns = learning_curve(agent, config["checkpoints"])
     traj = greedy_trajectory(agent)
     rec: dict[str, Any] = {
         "checkpoints": [float(t) for t in config["checkpoints"]],
         "asg": {"returns": returns, "nodes": agent.graph.n_nodes,
-                "trajectory": traj.tolist(),
+                "trajectory": traj.tolist(), "node_states": agent.graph.states.tolist(),
                 "reaches_goal": agent.greedy_path()[-1] == GOAL},
         "ps": {}, "metrics": {},
     }
@@ -149,12 +170,12 @@ register(
         name="ch3-arm3",
         description="adaptive state graphs vs prioritized sweeping on the 3-link arm",
         budgets={
-            "smoke": {"trials": 1, "checkpoints": [10, 20], "grids": [4]},
+            "smoke": {"trials": 1, "checkpoints": [10, 20], "grids": [4], **ARM_RESOLUTION},
             "default": {"trials": 2, "checkpoints": [100, 200, 400, 800, 1500],
-                        "grids": [10, 15]},
+                        "grids": [10, 15], **ARM_RESOLUTION},
             "paper": {"trials": 5,
                       "checkpoints": [100, 200, 400, 800, 1500, 2500, 4000],
-                      "grids": [10, 15, 20, 25]},
+                      "grids": [10, 15, 20, 25], **ARM_RESOLUTION},
         },
         run_trial=run_trial,
         aggregate=aggregate,

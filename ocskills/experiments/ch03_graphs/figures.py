@@ -111,13 +111,18 @@ def reward_prediction_figures(
 def arm3_figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
 ) -> list[Path]:
-    """Fig. 3.6: the first trial's greedy arm trajectory among the obstacles; Fig. 3.7 curves."""
+    """Fig. 3.6: the first trial's greedy arm trajectory and its nodes' tips; Fig. 3.7 curves."""
     task = make_task("arm3-reach")
     fig = new_figure(figsize=(5.0, 5.0))
     ax = fig.add_subplot(1, 1, 1)
     for x0, x1, z0, z1 in task.obstacles:
         ax.fill([x0, x1, x1, x0], [z0, z0, z1, z1], color="0.6")
     ax.add_patch(Circle(task.goal, task.goal_radius, color="r", alpha=0.4))
+    nodes = np.asarray(records[0]["asg"].get("node_states", []), dtype=float).reshape(-1, 3)
+    if nodes.size:  # where the graph's nodes put the tip
+        tip_nodes = np.array([task.tip(q) for q in nodes])
+        ax.plot(tip_nodes[:, 0], tip_nodes[:, 1], ".", color="C2", ms=2, label="node tips")
+        ax.legend(fontsize=8, loc="lower right")
     traj = np.asarray(records[0]["asg"]["trajectory"])
     for q in traj[:: max(1, len(traj) // 12)].tolist() + traj[-1:].tolist():
         pts = task.joint_points(np.asarray(q))
