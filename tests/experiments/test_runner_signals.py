@@ -33,9 +33,20 @@ def _env(gate: Path) -> dict[str, str]:
     return {**os.environ, "OCSKILLS_TOY_GATE": str(gate)}
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT to its default action.
+
+    An ignored SIGINT is inherited through exec, and Python then installs no KeyboardInterrupt
+    handler; the test process may ignore it (a pytest-xdist worker was seen doing so during the
+    whole suite), which would make the SIGINT case below test nothing but a hang.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out: Path, gate: Path, *extra: str) -> subprocess.Popen[str]:
     return subprocess.Popen(_command(out, *extra), env=_env(gate), start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
 
 
 def _wait_for_trials(proc: subprocess.Popen[str], out: Path, n: int) -> None:
