@@ -7,7 +7,8 @@ equations of :mod:`~ocskills.learn.regression.lwr`,
 .. math:: \Big(\sum_j K_j u_j X_j X_j^T + \lambda I\Big) c
           = \sum_j K_j u_j y_j X_j + \lambda [y_g(q); S_g^T],
 
-in one pass over the neighbours (no ``(Q, k, d + 1)`` temporaries) and a Cholesky solve of the
+in one pass over the neighbours (no ``(Q, k, d + 1)`` temporaries) and a Cholesky solve (the
+substitutions of :func:`~ocskills.control.dense_kernels.cholesky_solve`) of the
 ``(d + 1) x (d + 1)`` system, the matrix being positive definite for ``lambda > 0``. It is the
 same mathematics as :func:`~ocskills.learn.regression.lwr.solve_local_fits` with the sums in
 another order, so the two agree to round-off (tested). The queries are solved in parallel
@@ -26,6 +27,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from ocskills.control.dense_kernels import cholesky_solve
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray, IntArray
 
@@ -87,16 +89,7 @@ def _weighted_fits(
                 for c in range(b):
                     s -= G[a, c] * G[b, c]
                 G[a, b] = np.sqrt(s) if a == b else s / G[b, b]
-        for a in range(d1):  # L z = r
-            s = r[a]
-            for c in range(a):
-                s -= G[a, c] * r[c]
-            r[a] = s / G[a, a]
-        for a in range(d1 - 1, -1, -1):  # L^T c = z
-            s = r[a]
-            for c in range(a + 1, d1):
-                s -= G[c, a] * r[c]
-            r[a] = s / G[a, a]
+        cholesky_solve(G, d1, r)  # L L^T c = r with L in G's lower triangle
         for a in range(d1):
             coef[q, a] = r[a]
     return coef
