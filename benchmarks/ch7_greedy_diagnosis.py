@@ -75,22 +75,26 @@ def main() -> None:
     config = dict(get_experiment("ch7-swingup1").budgets["default"])
     for item in args.set:
         key, value = item.split("=", 1)
-        config[key] = json.loads(value) if value[:1] in "-0123456789[{tf" else value
+        try:
+            config[key] = json.loads(value)
+        except json.JSONDecodeError:
+            config[key] = value  # a bare string (a choice such as "full")
     task = make_task("pendulum-swingup", c2=float(config["c2"]))
     learner = mt_learner(config, args.kernel, args.seed)
     obs, n = WrappedAngles(1), horizon_steps(task, config)
     gen = np.random.default_rng(args.seed)
     beta = float(config["beta"])
+    full = str(config["final_template"]) == "full"
     for c in range(int(config["cycles"])):
         for count, explore in ((int(config["episodes"]), True), (1, False)):
             data, _ = collect_template_transitions(task, learner.templates,
                                                    learner.decider(obs, explore), count, beta,
-                                                   gen, obs, n)
+                                                   gen, obs, n, full)
             learner.add(data)
         learner.fit()
         episode = run_episode(task, learner.templates, learner.decider(obs, False), gen,
-                              max_steps=n)
-        print(json.dumps({"cycle": c, "return": -float(np.sum(episode.step_costs)),
+                              max_steps=n, finish_final=full)
+        print(json.dumps({"cycle": c, "return": -float(np.sum(episode.step_costs[:n])),
                           "decisions": inspect(learner, episode, beta, task.dt, args.show)}),
               flush=True)
 

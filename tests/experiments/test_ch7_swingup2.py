@@ -22,7 +22,16 @@ def test_smoke_run_reports_every_metric(tmp_path: Path) -> None:
     trial = json.loads(next((tmp_path / "ch7-swingup2").glob("trials/*.json")).read_text())
     run = trial["record"]["runs"]["mt_tree"]
     torques = np.asarray(run["torques"])
-    assert torques.shape == (40, 2)  # 2 s at 50 ms, both joints
+    # templates start within the 2 s horizon (40 steps at 50 ms); m5, once chosen, runs its
+    # whole 2 s hold ("m5 is always the final template and runs for 20 s")
+    templates = run["templates"]
+    assert torques.shape[1] == 2
+    assert torques.shape[0] == round(sum(t["duration_s"] for t in templates) / 0.05)
+    assert all(t["start_s"] < 2.0 - 1e-9 for t in templates)
+    if templates[-1]["template"] == "m5":
+        assert abs(templates[-1]["duration_s"] - 2.0) < 1e-9
+    else:
+        assert torques.shape[0] == 40
     assert np.all(np.abs(torques) <= 10.0)
     first = run["templates"][0]
     assert first["template"] == "m0" and len(first["parameters"]) == 5

@@ -108,7 +108,8 @@ def check_config(config: Mapping[str, Any]) -> None:
 _POSITIVE = Number(positive=True, maximum=1e4)
 _SHARED = ("cycles", "episodes", "iterations", "beta", "lam", "eta_exp", "n_opt", "m_opt",
            "n_trees", "k_split", "n_min", "param_scale", "temperature", "value_targets",
-           "advantage_q", "unsupported", "step_rule", "activation_start", "mujoco")
+           "advantage_q", "unsupported", "step_rule", "activation_start", "mujoco",
+           "final_template", "balance_hold", "tree_backend")
 SCHEMA: Schema = {
     **{k: SWINGUP1_SCHEMA[k] for k in _SHARED},
     "methods": ListOf(Choice(BALANCE_METHODS), min_len=1, max_len=len(BALANCE_METHODS)),
@@ -120,7 +121,9 @@ SCHEMA: Schema = {
 
 _COMMON: dict[str, Any] = {
     "methods": ["mt_tree"], "forces": [10.0, 15.0, 20.0, 25.0], "c2": 1e-4, "horizon": 5.0,
+    "final_template": "cut", "balance_hold": 5.0,
     "beta": 0.2, "lam": 0.025, "eta_exp": 25.0, "n_trees": 80, "k_split": 20, "n_min": 8,
+    "tree_backend": "compiled",
     "D": [10.0, 2.0, 1.0, 0.2], "param_scale": 10.0, "temperature": 1.0,
     "value_targets": "fitted", "advantage_q": "fitted", "unsupported": "extrapolate",
     "step_rule": "projected", "activation_start": "uniform", "mujoco": True,

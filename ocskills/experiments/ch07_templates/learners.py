@@ -8,10 +8,13 @@ by default) with tree-based or Gaussian state kernels (``D`` for the templates o
 :func:`~ocskills.learn.value.learn_templates`. ``flat``: ch. 4's
 :class:`~ocskills.learn.value.Lawer` (``tau``, ``D``, ``D_A``) with ``gamma = exp(-beta dt)``.
 Every cycle collects ``episodes`` exploring episodes and one greedy episode from the start state
-of every task, fits, and records the greedy return (the mean over the tasks); episodes last
-``horizon`` seconds at most (the balancer holds until then). A run also returns the final
-greedy torques, their template decomposition, the greedy episodes on every task and the same
-greedy policy's return on the MuJoCo twin.
+of every task, fits, and records the greedy return (the mean over the tasks) over the first
+``horizon`` seconds. Templates start within ``horizon`` seconds; with ``final_template = "full"``
+the balancer, once chosen, runs its whole ``balance_hold`` and ends the episode (Sec. 7.5.1.1:
+"m5 is always the final template and runs for 20 s"), with ``"cut"`` it is cut at ``horizon``
+like the others (so that its value depends on the time left, which the state does not hold).
+A run also returns the final greedy torques, their template decomposition, the greedy episodes
+on every task and the same greedy policy's return on the MuJoCo twin.
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ from ocskills.tasks.base import EpisodicTask
 
 #: Method names of the ch. 7 comparisons (the metric suffixes).
 METHODS = ("mt_tree", "mt_gauss", "flat")
+#: Readings of "m5 ... runs for 20 s. Subsequently the episode is ended" (budget key
+#: ``final_template``): the final template runs in full, or is cut at ``horizon``.
+FINAL_TEMPLATE = ("full", "cut")
 
 
 def horizon_steps(task: EpisodicTask, config: Mapping[str, Any]) -> int:
@@ -68,6 +74,7 @@ def mt_learner(
             n_opt=int(config["n_opt"]), m_opt=int(config["m_opt"]),
             n_trees=int(config["n_trees"]), k_split=int(config["k_split"]),
             n_min=int(config["n_min"] if n_min is None else n_min),
+            tree_backend=str(config["tree_backend"]),
             value_targets=str(config["value_targets"]), step_rule=str(config["step_rule"]),
             advantage_q=str(config["advantage_q"]), unsupported=str(config["unsupported"]),
             start=str(config["activation_start"]),
@@ -93,13 +100,14 @@ def decomposition(
     return out
 
 
-def episode_summary(episode: TemplateEpisode, templates: TemplateSet, dt: float
-                    ) -> dict[str, Any]:
+def episode_summary(episode: TemplateEpisode, templates: TemplateSet, dt: float,
+                    steps: int | None = None) -> dict[str, Any]:
     """Return, torques (T, n_u), states (T + 1, n_x), template decomposition of an episode.
 
-    ``terminal``: the task's state became terminal (fallen, for the balancing task).
+    The return sums the first ``steps`` step costs (all by default); ``terminal``: the task's
+    state became terminal (fallen, for the balancing task).
     """
-    return {"return": -float(np.sum(episode.step_costs)),
+    return {"return": -float(np.sum(episode.step_costs[:steps])),
             "terminal": bool(episode.segments[-1].terminated),
             "torques": episode.controls.tolist(), "states": episode.states.tolist(),
             "templates": decomposition(episode.segments, dt, templates)}
@@ -120,9 +128,10 @@ def mt_run(
     learner = mt_learner(config, kernel, seed, lam, n_min, prob, tasks[0].dt)
     n = horizon_steps(tasks[0], config)
     t0 = time.perf_counter()
+    full = str(config["final_template"]) == "full"
     records = learn_templates(learner, tasks if len(tasks) > 1 else tasks[0],
                               int(config["cycles"]), int(config["episodes"]), prob.observe, n,
-                              float(config["beta"]), seed)
+                              float(config["beta"]), seed, finish_final=full, return_steps=n)
     final = records[-1].greedy_episode
     dt = tasks[0].dt
     out: dict[str, Any] = {
@@ -134,12 +143,12 @@ def mt_run(
         "wall_time_s": time.perf_counter() - t0,
     }
     if len(tasks) > 1:
-        out["final"] = [episode_summary(e, prob.templates, dt)
+        out["final"] = [episode_summary(e, prob.templates, dt, n)
                         for e in records[-1].task_episodes]
     if mujoco:
         returns = [-float(np.sum(run_episode(
             t, prob.templates, learner.decider(prob.observe, False), seed, max_steps=n,
-            backend="mujoco").step_costs)) for t in tasks]
+            backend="mujoco", finish_final=full).step_costs[:n])) for t in tasks]
         out["mujoco_return"] = float(np.mean(returns))
         if len(tasks) > 1:
             out["mujoco_returns"] = returns

@@ -85,9 +85,9 @@ _SWINGUP_KINDS = {0: "peak", 1: "peak", 2: "from_last_torque", 3: "peak",
 
 
 def swingup1_problem(config: Mapping[str, Any]) -> TemplateProblem:
-    """Table 7.1 on the pendulum (budget keys ``balance_after``, ``start_reading``, ``horizon``)."""
+    """Table 7.1 on the pendulum (keys ``balance_after``, ``start_reading``, ``balance_hold``)."""
     templates = swingup_templates(str(config["balance_after"]), str(config["start_reading"]),
-                                  hold=float(config["horizon"]))
+                                  hold=float(config["balance_hold"]))
     return TemplateProblem(templates, _distributions(templates, INITIAL, _SWINGUP_KINDS),
                            WrappedAngles(1), 2)
 
@@ -95,14 +95,14 @@ def swingup1_problem(config: Mapping[str, Any]) -> TemplateProblem:
 def swingup2_problem(config: Mapping[str, Any]) -> TemplateProblem:
     """The 2-link swing-up templates of Sec. 7.5.1.2 on the 2-link pendulum."""
     templates = swingup_templates(str(config["balance_after"]), str(config["start_reading"]),
-                                  hold=float(config["horizon"]), n_joints=2)
+                                  hold=float(config["balance_hold"]), n_joints=2)
     return TemplateProblem(templates, _distributions(templates, INITIAL2, _SWINGUP_KINDS),
                            WrappedAngles(2), 4)
 
 
 def balance2_problem(config: Mapping[str, Any]) -> TemplateProblem:
-    """``m0`` / ``m1`` of Sec. 7.5.2 (``m0`` holds for the episode, ``horizon``)."""
-    templates = balance_templates(hold=float(config["horizon"]))
+    """``m0`` / ``m1`` of Sec. 7.5.2 (``m0`` holds ``balance_hold`` seconds)."""
+    templates = balance_templates(hold=float(config["balance_hold"]))
     kinds = {0: "regulator", 1: "set_point"}
     return TemplateProblem(templates, _distributions(templates, INITIAL_BALANCE, kinds),
                            identity, 4)

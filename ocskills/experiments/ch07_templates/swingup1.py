@@ -25,10 +25,16 @@ import numpy as np
 from ocskills.core.exceptions import ConfigError
 from ocskills.experiments.ch03_graphs.curves import first_reaching
 from ocskills.experiments.ch07_templates.figures import curves_figure, sweep_figure, torque_figure
-from ocskills.experiments.ch07_templates.learners import METHODS, method_run, mt_run
+from ocskills.experiments.ch07_templates.learners import (
+    FINAL_TEMPLATE,
+    METHODS,
+    method_run,
+    mt_run,
+)
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.schema import Choice, Count, Flag, ListOf, Number, Schema
+from ocskills.learn.regression.tree_kernel import TREE_BACKENDS
 from ocskills.learn.value.activations import ACTIVATION_STARTS, STEP_RULES
 from ocskills.learn.value.awr import VALUE_TARGETS
 from ocskills.learn.value.template_lawer import ADVANTAGE_Q, UNSUPPORTED_VALUES
@@ -109,7 +115,9 @@ SCHEMA: Schema = {
     "methods": ListOf(Choice(METHODS), min_len=1, max_len=len(METHODS)),
     "cycles": Count(1, 10_000),  # data collections
     "episodes": Count(1, 10_000),  # L exploring episodes per collection (+ 1 greedy)
-    "horizon": Number(positive=True, maximum=1e3),  # episode length [s]
+    "horizon": Number(positive=True, maximum=1e3),  # episode length [s] (the returns' window)
+    "final_template": Choice(FINAL_TEMPLATE),  # m5 runs its whole hold ("full") or is cut
+    "balance_hold": Number(positive=True, maximum=1e3),  # m5's duration [s]
     "iterations": Count(1, 10_000),  # FQI iterations of MT learning
     "flat_iterations": Count(1, 10_000),  # FQI iterations of flat LAWER
     "beta": Number(minimum=0.0, maximum=1e2),  # discount rate [1/s]
@@ -120,6 +128,7 @@ SCHEMA: Schema = {
     "n_trees": Count(1, 10_000),  # M
     "k_split": Count(1, 1000),  # K
     "n_min": Count(2, 10_000),
+    "tree_backend": Choice(TREE_BACKENDS),  # compiled extra-trees or scikit-learn's
     "D": ListOf(_POSITIVE, min_len=2, max_len=2),  # Gaussian state kernel
     "D_ext": ListOf(_POSITIVE, min_len=3, max_len=3),  # ... of m2, m4 ([s, u_t])
     "param_scale": _POSITIVE,  # D_W = param_scale / width^2
@@ -140,7 +149,9 @@ SCHEMA: Schema = {
 
 _COMMON: dict[str, Any] = {
     "c2": 0.075, "sweep_c2": 0.025, "methods": list(METHODS), "horizon": 10.0, "beta": 0.2,
+    "final_template": "full", "balance_hold": 20.0,
     "lam": 0.025, "eta_exp": 20.0, "n_trees": 80, "k_split": 20, "n_min": 7,
+    "tree_backend": "compiled",
     "D": [30.0, 3.0], "D_ext": [30.0, 3.0, 1.0], "param_scale": 10.0, "temperature": 1.0,
     "tau": 4.0, "D_A": [2.0], "value_targets": "fitted", "advantage_q": "fitted",
     "unsupported": "extrapolate", "step_rule": "projected",
@@ -154,6 +165,7 @@ register(
                     "LAWER (Figs. 7.1-7.3)",
         budgets={
             "smoke": {"trials": 1, **_COMMON, "cycles": 2, "episodes": 2, "horizon": 2.0,
+                      "balance_hold": 2.0,
                       "iterations": 2, "flat_iterations": 2, "n_opt": 20, "m_opt": 10,
                       "n_trees": 5, "lambda_sweep": [], "n_min_sweep": []},
             "default": {"trials": 2, **_COMMON, "cycles": 10, "episodes": 20,

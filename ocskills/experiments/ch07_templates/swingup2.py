@@ -68,7 +68,9 @@ SCHEMA: Schema = {
 
 _COMMON: dict[str, Any] = {
     "c2": 0.025, "methods": ["mt_tree", "flat"], "horizon": 10.0, "beta": 0.2,
+    "final_template": "full", "balance_hold": 20.0,
     "lam": 0.025, "eta_exp": 25.0, "n_trees": 80, "k_split": 20, "n_min": 8,
+    "tree_backend": "compiled",
     "D": [6.36, 2.38, 3.18, 1.06], "D_ext": [6.36, 2.38, 3.18, 1.06, 0.25, 0.25],
     "param_scale": 10.0, "temperature": 1.0, "tau": 4.0, "D_A": [0.5, 0.5],
     "value_targets": "fitted", "advantage_q": "fitted", "unsupported": "extrapolate",
@@ -82,7 +84,8 @@ register(
                     "(Figs. 7.4, 7.5a)",
         budgets={
             "smoke": {"trials": 1, **_COMMON, "methods": list(METHODS), "cycles": 2,
-                      "episodes": 2, "horizon": 2.0, "iterations": 2, "flat_iterations": 2,
+                      "episodes": 2, "horizon": 2.0, "balance_hold": 2.0, "iterations": 2,
+                      "flat_iterations": 2,
                       "n_opt": 20, "m_opt": 10, "n_trees": 5},
             "default": {"trials": 2, **_COMMON, "cycles": 10, "episodes": 20,
                         "iterations": 10, "flat_iterations": 20, "n_opt": 200, "m_opt": 100},

@@ -1,22 +1,23 @@
 r"""Adaptive tree-based kernels (Sec. 7.4.1, eq. (7.5)) from an extra-trees ensemble.
 
-An ensemble of ``M`` extremely randomized trees (scikit-learn's ``ExtraTreesRegressor``) is
-fitted to the values ``V(s_i)`` of the data states; the similarity of two states is the fraction
-of trees in which they fall into the same leaf,
+An ensemble of ``M`` extremely randomized trees (compiled, :mod:`.extra_trees_kernel`, or
+scikit-learn's ``ExtraTreesRegressor``) is fitted to the values ``V(s_i)`` of the data states;
+the similarity of two states is the fraction of trees in which they fall into the same leaf,
 
 .. math:: w_{ij} = \frac{1}{M} \sum_{k=1}^{M} \operatorname{isSameLeaf}(T_k, s_i, s_j).
 
 With the one-hot leaf matrix ``F(s)`` (one column per leaf of every tree, ``M`` ones per row),
 ``W(A, B) = F(A) F(B)^T / M``: symmetric, positive semi-definite (a Gram matrix) and 1 on the
-diagonal. ``K`` random splits are evaluated per node (``max_features = min(K, n)`` for ``n``
-state variables, since scikit-learn draws one split per candidate variable) and a node with
-fewer than ``n_min`` samples is not split (``min_samples_split``, as in
+diagonal. ``K`` random splits are evaluated per node, one per candidate attribute (so at most
+``min(K, n)`` for ``n`` state variables: ``max_features`` of scikit-learn), and a node with fewer
+than ``n_min`` samples is not split (``min_samples_split``, as in
 :class:`~ocskills.learn.regression.ExtraTreesRegression`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy import sparse
@@ -26,6 +27,32 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import FloatArray
 
+#: Who grows the trees: our compiled extra-trees (default) or scikit-learn's (the reference).
+TREE_BACKENDS = ("compiled", "sklearn")
+
+
+class Forest(Protocol):
+    """A fitted ensemble that maps states to the global index of their leaf in every tree."""
+
+    def apply(self, states: FloatArray) -> np.ndarray:
+        """Leaf node indices, shape (Q, M), tree ``t``'s nodes offset by its first column."""
+        ...
+
+
+@dataclass(frozen=True)
+class SklearnForest:
+    """scikit-learn's fitted ``ExtraTreesRegressor`` as a :class:`Forest`."""
+
+    regressor: ExtraTreesRegressor
+    offsets: np.ndarray
+
+    def apply(self, states: FloatArray) -> np.ndarray:
+        """Each fitted tree's ``tree_.apply`` (without the ensemble's dispatch), offset."""
+        s = np.ascontiguousarray(states, dtype=np.float32)
+        return np.column_stack(
+            [tree.tree_.apply(s) for tree in self.regressor.estimators_]
+        ) + self.offsets[None, :]
+
 
 @dataclass(frozen=True)
 class TreeKernel:
@@ -33,8 +60,8 @@ class TreeKernel:
 
     Attributes
     ----------
-    forest : ExtraTreesRegressor
-        The fitted ensemble.
+    forest : Forest
+        The fitted ensemble (``apply`` gives global leaf indices).
     offsets : ndarray of int, shape (M,)
         Column of node 0 of each tree in the one-hot leaf matrix.
     n_columns : int
@@ -43,7 +70,7 @@ class TreeKernel:
         State dimension ``n``.
     """
 
-    forest: ExtraTreesRegressor
+    forest: Forest
     offsets: np.ndarray
     n_columns: int
     n_inputs: int
@@ -55,12 +82,8 @@ class TreeKernel:
 
     def leaves(self, states: FloatArray) -> sparse.csr_matrix:
         """One-hot leaf matrix ``F`` (Q, n_columns) of states (Q, n): ``M`` ones per row."""
-        s = np.ascontiguousarray(check_array("states", states, (None, self.n_inputs)),
-                                 dtype=np.float32)
-        # each fitted tree's ``tree_.apply`` (ExtraTreesRegressor.apply without its dispatch)
-        nodes = np.column_stack(
-            [tree.tree_.apply(s) for tree in self.forest.estimators_]
-        ) + self.offsets[None, :]
+        s = check_array("states", states, (None, self.n_inputs))
+        nodes = self.forest.apply(s)
         q = s.shape[0]
         m = self.n_trees
         return sparse.csr_matrix(
@@ -82,6 +105,7 @@ def fit_tree_kernel(
     k: int = 20,
     n_min: int = 7,
     seed: int = 0,
+    backend: str = "compiled",
 ) -> TreeKernel:
     """Fit the ensemble to ``V(s_i)`` and return its kernel (module docstring).
 
@@ -99,11 +123,14 @@ def fit_tree_kernel(
         Smallest node that is split (7; 8 for the 2-link tasks).
     seed : int
         Seed of the tree randomization.
+    backend : {"compiled", "sklearn"}
+        Our compiled extra-trees (:mod:`.extra_trees_kernel`) or scikit-learn's; they draw
+        different random numbers, so the kernels differ for one seed.
 
     Raises
     ------
     ConfigError
-        For ``n_trees < 1``, ``k < 1``, ``n_min < 2`` or no data.
+        For ``n_trees < 1``, ``k < 1``, ``n_min < 2``, no data or an unknown backend.
     ShapeError, NonFiniteError
         Malformed states or values.
     """
@@ -115,11 +142,18 @@ def fit_tree_kernel(
         raise ConfigError(
             f"tree kernel needs M >= 1, K >= 1 and n_min >= 2, got {n_trees=}, {k=}, {n_min=}"
         )
-    forest = ExtraTreesRegressor(
+    if backend not in TREE_BACKENDS:
+        raise ConfigError(f"unknown tree backend {backend!r}; valid: {', '.join(TREE_BACKENDS)}")
+    if backend == "compiled":
+        from ocskills.learn.regression.extra_trees_kernel import grow_forest
+
+        grown = grow_forest(s, v, n_trees, min(int(k), s.shape[1]), n_min, seed)
+        return TreeKernel(grown, grown.offsets, grown.node_count, s.shape[1])
+    regressor = ExtraTreesRegressor(
         n_estimators=int(n_trees), max_features=min(int(k), s.shape[1]),
         min_samples_split=int(n_min), random_state=int(seed), n_jobs=1,
     )
-    forest.fit(s, v)
-    counts = np.array([t.tree_.node_count for t in forest.estimators_], dtype=np.int64)
+    regressor.fit(s, v)
+    counts = np.array([t.tree_.node_count for t in regressor.estimators_], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    return TreeKernel(forest, offsets, int(counts.sum()), s.shape[1])
+    return TreeKernel(SklearnForest(regressor, offsets), offsets, int(counts.sum()), s.shape[1])

@@ -96,10 +96,12 @@ def collect_template_transitions(
     rng: SeedLike = None,
     observe: Observation = identity,
     max_steps: int | None = None,
+    finish_final: bool = False,
 ) -> tuple[Transitions, tuple[float, ...]]:
     """``n_episodes`` template episodes as one block of SMDP transitions, and their returns.
 
-    The return of an episode is ``sum_t r_t`` over all its steps (undiscounted).
+    The return of an episode is ``sum_t r_t`` over all its steps (undiscounted); ``max_steps``
+    and ``finish_final`` as in :func:`~ocskills.movement.templates.run_episode`.
 
     Raises
     ------
@@ -112,7 +114,8 @@ def collect_template_transitions(
     gen = make_rng(rng)
     blocks, returns = [], []
     for _ in range(n_episodes):
-        ep = run_episode(task, templates, decider, gen, max_steps=max_steps)
+        ep = run_episode(task, templates, decider, gen, max_steps=max_steps,
+                         finish_final=finish_final)
         blocks.append(episode_smdp_transitions(ep, templates, beta, task.dt, observe))
         returns.append(-float(np.sum(ep.step_costs)))
     return concatenate(*blocks), tuple(returns)

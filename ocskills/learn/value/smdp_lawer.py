@@ -118,7 +118,7 @@ class TemplateCycleRecord:
         Episodes collected so far (over all tasks).
     greedy_return : float
         Return of the greedy template policy (evaluation after the fit; the mean over the
-        tasks).
+        tasks), over the episode's first ``return_steps`` steps if given.
     greedy_episode : TemplateEpisode
         Its episode (on the first task).
     wall_time_s : float
@@ -148,11 +148,17 @@ def learn_templates(
     max_steps: int | None = None,
     beta: float = 0.2,
     rng: SeedLike = None,
+    finish_final: bool = False,
+    return_steps: int | None = None,
 ) -> list[TemplateCycleRecord]:
     """Cycles of Sec. 7.5: ``n_explore`` exploring + 1 greedy episode, FQI, greedy evaluation.
 
     With several tasks (e.g. one per push force, Sec. 7.5.2) every cycle collects the episodes
-    on each task in turn, then fits once and evaluates the greedy policy on each.
+    on each task in turn, then fits once and evaluates the greedy policy on each. ``max_steps``
+    and ``finish_final`` bound the episodes as in
+    :func:`~ocskills.movement.templates.run_episode`; the greedy returns sum the first
+    ``return_steps`` step costs (all of them by default), so that methods whose episodes differ
+    in length can be compared on one window.
 
     Raises
     ------
@@ -172,13 +178,14 @@ def learn_templates(
             for n, explore in ((n_explore, True), (1, False)):
                 data, _ = collect_template_transitions(
                     t, templates, learner.decider(observe, explore), n, beta, gen, observe,
-                    max_steps,
+                    max_steps, finish_final,
                 )
                 learner.add(data)
         learner.fit()
         episodes = tuple(run_episode(t, templates, learner.decider(observe, False), gen,
-                                     max_steps=max_steps) for t in tasks)
-        returns = tuple(-float(np.sum(e.step_costs)) for e in episodes)
+                                     max_steps=max_steps, finish_final=finish_final)
+                         for t in tasks)
+        returns = tuple(-float(np.sum(e.step_costs[:return_steps])) for e in episodes)
         records.append(TemplateCycleRecord(
             c, len(learner.history), (c + 1) * (n_explore + 1) * len(tasks),
             float(np.mean(returns)), episodes[0], time.perf_counter() - t0, returns, episodes,

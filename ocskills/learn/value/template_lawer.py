@@ -81,6 +81,8 @@ class TemplateLawerSettings:
         Largest activation change per step (0.01).
     n_trees, k_split, n_min : int
         ``M``, ``K``, ``n_min`` of the tree kernel (80, 20, 7).
+    tree_backend : {"compiled", "sklearn"}
+        Who grows the extra-trees (:func:`~ocskills.learn.regression.fit_tree_kernel`).
     alpha0 : float
         Weight of ``sigma_init^2`` in the policy variance (3, as in ch. 4).
     bound_value : bool
@@ -118,6 +120,7 @@ class TemplateLawerSettings:
     n_trees: int = 80
     k_split: int = 20
     n_min: int = 7
+    tree_backend: str = "compiled"
     alpha0: float = 3.0
     bound_value: bool = True
     value_targets: str = "fitted"
@@ -236,7 +239,8 @@ class TemplateLawer:
     def _fit_trees(self, states: FloatArray, values: FloatArray) -> TreeKernel:
         st = self.settings
         seed = int(self._rng.integers(2**31 - 1))
-        return fit_tree_kernel(states, values, st.n_trees, st.k_split, st.n_min, seed)
+        return fit_tree_kernel(states, values, st.n_trees, st.k_split, st.n_min, seed,
+                               st.tree_backend)
 
     def _value_fit(self, w: sparse.csr_matrix, s: FloatArray, y: FloatArray, u: FloatArray,
                    queries: FloatArray) -> FloatArray:

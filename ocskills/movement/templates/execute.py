@@ -6,7 +6,9 @@ MuJoCo), until ``c_p`` holds or the task's state is terminal (:func:`run_templat
 (:func:`run_episode`) starts with the set's start template at ``task.initial_state`` and asks a
 :class:`Decider` at each decision point ``sigma_k`` for a template allowed after the previous
 one and its parameters, until a template that ends the episode, a terminal state, or
-``max_steps`` steps.
+``max_steps`` steps. With ``finish_final`` the cap bounds only the templates before the one that
+ends the episode, which runs its whole duration (Sec. 7.5.1.1: "m5 is always the final template
+and runs for 20 s. Subsequently the episode is ended").
 """
 
 from __future__ import annotations
@@ -220,6 +222,7 @@ def run_episode(
     max_steps: int | None = None,
     max_decisions: int = 1000,
     backend: str = "symbolic",
+    finish_final: bool = False,
 ) -> TemplateEpisode:
     """Run an episode of template decisions (module docstring).
 
@@ -239,6 +242,10 @@ def run_episode(
         Cap on the number of decisions.
     backend : {"symbolic", "mujoco"}
         Where the templates run.
+    finish_final : bool
+        A template that ends the episode, once chosen before the cap, runs its whole duration
+        (the episode may then last longer than ``max_steps``); otherwise it is cut at the cap
+        like any other template.
 
     Raises
     ------
@@ -266,7 +273,8 @@ def run_episode(
         p, w = choice
         template = templates.templates[templates.check_next(previous, p)]
         step = None if simulator is None else simulator_step(simulator, x)
-        left = None if max_steps is None else max_steps - steps
+        final = finish_final and template.ends_episode
+        left = None if max_steps is None or final else max_steps - steps
         seg = run_template(task, template, w, x, u_last, step, p, left)
         segments.append(seg)
         steps += seg.n_steps

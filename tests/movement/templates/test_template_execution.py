@@ -54,6 +54,20 @@ def test_max_steps_cuts_the_episode_without_ending_it() -> None:
     assert not ep.terminated
 
 
+def test_finish_final_lets_the_balancer_run_its_hold_past_the_cap() -> None:
+    # "m5 is always the final template and runs for 20 s": chosen at step 24 < 30, it runs its
+    # 400 steps and ends the episode; a cap reached before m5 still cuts the peaks
+    task = make_task("pendulum-swingup")
+    s = swingup_templates()
+    ep = run_episode(task, s, FixedSequence(DECISIONS), rng=0, max_steps=30, finish_final=True)
+    assert [g.n_steps for g in ep.segments] == [6, 8, 10, 400]
+    assert ep.terminated
+    cut = run_episode(task, s, FixedSequence(DECISIONS), rng=0, max_steps=20, finish_final=True)
+    assert [g.n_steps for g in cut.segments] == [6, 8, 6]
+    assert not cut.terminated
+    np.testing.assert_array_equal(ep.states[:21], cut.states)
+
+
 def test_uniform_decider_respects_successors_and_bounds() -> None:
     task = make_task("pendulum-swingup")
     s = swingup_templates(balance_after="peak_ends")
