@@ -15,8 +15,10 @@ def test_ch6_single_support_smoke(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     # kicked forward at 6.5-6.8 s) tips the uncontrolled robot over its toes after the kick
     # (7.2 s here; the thesis: about 7.5 s), DS-KS and SS-KS keep it on its left foot
     monkeypatch.setenv("OCSKILLS_CACHE", str(tmp_path / "cache"))
+    # with the video at 1 frame per second (off at smoke; it does not change the runs)
     result = run_experiment("ch6-single-support", budget="smoke", executor="serial",
-                            out_dir=tmp_path / "out", progress=False)
+                            out_dir=tmp_path / "out", progress=False,
+                            overrides={"video": True, "video_fps": 1.0})
     m = result.metrics
     assert set(m) == {"fell_ds_ks", "fell_ss_ks", "fell_without_control",
                       "fall_time_without_s"}
@@ -38,6 +40,10 @@ def test_ch6_single_support_smoke(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
         assert t[-1] > 7.9 and np.max(error) < 2.0
     # without control the error reaches the sole's front edge before the fall
     assert rec["none"]["max_error_cm"][0] == pytest.approx(half[0], abs=0.05)
-    names = sorted(p.name for p in result.figures)  # the snapshots need an OpenGL context
-    assert names[:2] == ["ch6_kick.png", "ch6_single_support.png"]
+    names = [p.name for p in result.figures]  # the pictures need an OpenGL context
+    assert names[:2] == ["ch6_single_support.png", "ch6_kick.png"]
     assert len(rec["snapshots"]["qpos"]) == 4
+    video = rec["video"]  # three runs side by side, frames at 0, 1, ..., 8 s
+    assert video["t"] == [float(k) for k in range(9)]
+    assert all(np.array(video[mode]).shape == (9, 32) for mode in ("ds", "ss", "none"))
+    assert names[2:] in ([], ["ch6_single_support_snapshots.png", "ch6_single_support.gif"])

@@ -9,7 +9,8 @@ SS-KS) and runs the kick three times: with the double-support synergies on the l
 Metrics: ``fell_ds_ks``, ``fell_ss_ks``, ``fell_without_control`` (1 if the robot fell, else 0;
 the mean over trials) and ``fall_time_without_s`` (the fall time without control, ``None`` if
 it stood). The states at ``snapshot_times`` of the SS-KS run are rendered off-screen (Fig. 6.13)
-where MuJoCo can create an OpenGL context.
+where MuJoCo can create an OpenGL context. With ``video``, the three runs are sampled at
+``video_fps`` frames per second and rendered side by side into ``ch6_single_support.gif``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from ocskills.experiments.ch06_synergies.kick_task import (
     run_kick,
 )
 from ocskills.experiments.ch06_synergies.single_support_figures import single_support_figures
+from ocskills.experiments.ch06_synergies.video import VIDEO_SCHEMA, video_record
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
@@ -41,6 +43,7 @@ SCHEMA: Schema = {
     "kp": Number(0.0, 1e4), "kd": Number(0.0, 1e3),
     "trace_every": Count(1, 1000),
     "snapshot_times": ListOf(Number(0.0, 600.0), 0, 16),
+    **VIDEO_SCHEMA,
 }
 CM = 100.0
 #: Metric names of the three runs.
@@ -78,6 +81,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
             "fall_time_without_s": runs["none"].fall_time,
         },
     })
+    if config["video"]:
+        record["video"] = video_record(runs, float(config["duration"]), float(config["video_fps"]))
     return record
 
 
@@ -89,7 +94,7 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
 
 _SIZES = {
     "backend": "placo", **KICK, "kp": 50.0, "kd": 0.0, "cop_filter": 0.4, "sim_dt": 0.002,
-    "control_dt": 0.008, "trace_every": 5,
+    "control_dt": 0.008, "trace_every": 5, "video": False, "video_fps": 20.0,
 }
 #: Fig. 6.13: every second from the 2nd to the 12th.
 _SHOTS = [float(t) for t in range(2, 13)]
@@ -102,9 +107,9 @@ register(
             "smoke": {"trials": 1, "intervals": 20, **_SIZES, "duration": 8.0,
                       "snapshot_times": [2.0, 5.0, 6.8, 8.5]},
             "default": {"trials": 1, "intervals": 80, **_SIZES, "duration": 14.0,
-                        "snapshot_times": _SHOTS},
+                        "snapshot_times": _SHOTS, "video": True},
             "paper": {"trials": 1, "intervals": 80, **_SIZES, "duration": 14.0,
-                      "snapshot_times": _SHOTS},
+                      "snapshot_times": _SHOTS, "video": True},
         },
         run_trial=run_trial,
         aggregate=aggregate,

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ocskills.experiments.ch06_synergies.snapshots import snapshot_figure
+from ocskills.experiments.ch06_synergies.video import video_from_record
 from ocskills.experiments.framework.figures import new_figure, save_figure
 
 #: Run label and line style of each mode.
@@ -17,10 +18,10 @@ STYLES = {"ds": ("DS-KS", "b-"), "ss": ("SS-KS", "g-"), "none": ("without contro
 
 def single_support_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
                            out_dir: Path) -> list[Path]:
-    """``ch6_single_support.png`` (Fig. 6.14), ``ch6_kick.png`` (Fig. 6.12(b)), snapshots.
+    """``ch6_single_support.png`` (Fig. 6.14), ``ch6_kick.png`` (Fig. 6.12(b)), snapshots, video.
 
-    ``ch6_single_support_snapshots.png`` (Fig. 6.13) is skipped where no OpenGL context can be
-    made.
+    ``ch6_single_support_snapshots.png`` (Fig. 6.13) and ``ch6_single_support.gif`` (if the
+    record has the video's states) are skipped where no OpenGL context can be made.
     """
     rec = records[0]
     fig = new_figure(figsize=(11, 6.5))
@@ -62,5 +63,10 @@ def single_support_figures(records: Sequence[Mapping[str, Any]], metrics: Mappin
         path = snapshot_figure("ch6-single-support", np.array(shots["qpos"]), shots["t"],
                                "SS-KS", out_dir / "ch6_single_support_snapshots.png",
                                size=(2.6, 3.0), fontsize=9)
+        paths += [path] if path is not None else []
+    if "video" in rec:
+        path = video_from_record("ch6-single-support", rec["video"],
+                                 {mode: label for mode, (label, _) in STYLES.items()},
+                                 out_dir / "ch6_single_support.gif")
         paths += [path] if path is not None else []
     return paths

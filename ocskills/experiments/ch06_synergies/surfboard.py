@@ -12,7 +12,9 @@ robot fell (torso tilt > 0.5 rad); ``fall_time_without_s``, the mean fall time o
 fell without control (``None`` if none fell); ``max_cop_error_with_cm``, the largest distance of
 the measured CoP from its reference with control [cm], over the trials. The states at
 ``snapshot_times`` of the first trial with control are rendered off-screen (Fig. 6.11) where
-MuJoCo can create an OpenGL context.
+MuJoCo can create an OpenGL context. With ``video``, both runs of every trial are sampled at
+``video_fps`` frames per second; ``ch6_surfboard.gif`` shows them side by side for the first
+trial in which the robot fell without control (the first trial if none fell).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from ocskills.core.seeding import make_rng
 from ocskills.experiments.ch06_synergies.common import SYNERGY_SCHEMA, hoap2_synergies
 from ocskills.experiments.ch06_synergies.surfboard_figures import surfboard_figures
+from ocskills.experiments.ch06_synergies.video import VIDEO_SCHEMA, frame_times, video_record
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
@@ -48,6 +51,7 @@ SCHEMA: Schema = {
     "control_dt": Number(positive=True, maximum=0.1),
     "trace_every": Number(positive=True, maximum=1000),
     "snapshot_times": ListOf(Number(0.0, 600.0), 0, 8),
+    **VIDEO_SCHEMA,
 }
 CM = 100.0
 
@@ -82,7 +86,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     shots = [min(int(round(float(t) / control_dt)), runs["with"].t.size - 1)
              for t in config["snapshot_times"]]
     stride = max(1, int(round(control_dt / dt))) * every
-    return {
+    record: dict[str, Any] = {
         "without": _trace(runs["without"], every), "with": _trace(runs["with"], every),
         "tilts_t": (np.arange(0, steps, stride) * dt).tolist(),
         "tilts": tilts[::stride].tolist(),
@@ -99,6 +103,12 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
             "max_cop_error_with_cm": float(np.max(with_error) * CM),
         },
     }
+    if config["video"]:
+        fps = float(config["video_fps"])
+        record["video"] = {**video_record(runs, duration, fps), "platform_quat": [
+            tilt_quaternion(tilts[min(int(round(t / dt)), steps - 1)]).tolist()
+            for t in frame_times(duration, fps)]}
+    return record
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
@@ -116,7 +126,7 @@ _SIZES = {
     "backend": "placo", "tilt_amplitude": 0.2, "tilt_durations": [1.0, 4.0],
     "tilt_pole": 0.997, "wind1": [0.0, 5.0, 0.0], "wind2": [5.0, -5.0, 0.0],
     "kp": 50.0, "kd": 0.0, "cop_filter": 0.2, "sim_dt": 0.002, "control_dt": 0.008,
-    "trace_every": 5,
+    "trace_every": 5, "video": False, "video_fps": 10.0,
 }
 #: Snapshot times [s] of Fig. 6.11 (before, in W1, between, in W2) at the thesis' timing.
 _SHOTS = [2.0, 7.5, 12.5, 17.5]
@@ -131,10 +141,10 @@ register(
                       "snapshot_times": [0.5, 2.0, 3.5, 5.0]},
             "default": {"trials": 3, "intervals": 80, "duration": 25.0,
                         "wind1_window": [5.0, 10.0], "wind2_window": [15.0, 20.0], **_SIZES,
-                        "snapshot_times": _SHOTS},
+                        "snapshot_times": _SHOTS, "video": True},
             "paper": {"trials": 10, "intervals": 80, "duration": 30.0,
                       "wind1_window": [5.0, 10.0], "wind2_window": [15.0, 20.0], **_SIZES,
-                        "snapshot_times": _SHOTS},
+                      "snapshot_times": _SHOTS, "video": True},
         },
         run_trial=run_trial,
         aggregate=aggregate,

@@ -9,14 +9,17 @@ from typing import Any
 import numpy as np
 
 from ocskills.experiments.ch06_synergies.snapshots import snapshot_figure
+from ocskills.experiments.ch06_synergies.video import video_from_record
 from ocskills.experiments.framework.figures import new_figure, save_figure
 
 
 def surfboard_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float],
                       out_dir: Path) -> list[Path]:
-    """``ch6_surfboard.png`` (the first trial; x left, y right) and the rendered snapshots.
+    """``ch6_surfboard.png`` (the first trial; x left, y right), the snapshots and the video.
 
-    ``ch6_surfboard_snapshots.png`` (Fig. 6.11) is skipped where no OpenGL context can be made.
+    ``ch6_surfboard_snapshots.png`` (Fig. 6.11) and ``ch6_surfboard.gif`` (if the records have
+    the video's states: the first trial that fell without control, else the first) are skipped
+    where no OpenGL context can be made.
     """
     rec = records[0]
     fig = new_figure(figsize=(11, 8))
@@ -51,5 +54,12 @@ def surfboard_figures(records: Sequence[Mapping[str, Any]], metrics: Mapping[str
         path = snapshot_figure("ch6-surfboard", np.array(shots["qpos"]), shots["t"],
                                "with control", out_dir / "ch6_surfboard_snapshots.png",
                                np.array(shots["platform_quat"]))
+        paths += [path] if path is not None else []
+    filmed = [r for r in records if "video" in r]
+    if filmed:
+        fell = [r for r in filmed if r["without"]["fall_time"] is not None]
+        path = video_from_record("ch6-surfboard", (fell or filmed)[0]["video"],
+                                 {"without": "without control", "with": "with control"},
+                                 out_dir / "ch6_surfboard.gif")
         paths += [path] if path is not None else []
     return paths
