@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.experiments import run_experiment
+from ocskills.experiments.ch06_synergies.vs_jpi import grown_quantity, grown_size
 
 
 def test_ch6_vs_jpi_smoke(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -39,3 +41,14 @@ def test_ch6_vs_jpi_needs_two_trials(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"runs 2 trials \(size, speed\)"):
         run_experiment("ch6-vs-jpi", budget="smoke", trials=1, executor="serial",
                        out_dir=tmp_path / "out", progress=False)
+
+
+def test_grown_size_starts_at_size_start() -> None:
+    # size = size_start min(1, t / size_ramp) + size_rate t; size_start 0 is the plain ramp
+    # of the smoke budget (exact to 1e-15)
+    config = {"size_start": 0.6, "size_ramp": 2.0, "size_rate": 0.01}
+    t = np.array([0.0, 1.0, 2.0, 12.0])
+    np.testing.assert_allclose(grown_size(t, config), [0.0, 0.31, 0.62, 0.72], atol=1e-15)
+    assert grown_quantity("size", 12.0, config) == pytest.approx(0.72, abs=1e-15)
+    plain = {"size_start": 0.0, "size_ramp": 1.0, "size_rate": 0.3}
+    np.testing.assert_allclose(grown_size(t, plain), 0.3 * t, atol=1e-15)

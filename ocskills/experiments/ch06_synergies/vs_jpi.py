@@ -3,9 +3,11 @@
 Thesis Sec. 6.4.4 (Fig. 6.17). The CoP follows a rounded rectangle centred at the polygon's
 centre (:func:`~ocskills.movement.synergies.kinematic.references.rounded_rectangle`, half sides
 ``size`` times the polygon's half extents, corner radius ``corner_radius`` times the smaller
-half side). Trial 0 grows the size linearly, ``size = size_rate t``, at one lap per
-``size_period`` seconds; trial 1 keeps the size at ``speed_size`` (reached over ``speed_ramp``
-seconds) and raises the lap frequency linearly, ``f = speed_f0 + speed_rate t`` [laps/s]. Each
+half side). Trial 0 grows the size linearly, ``size = size_start min(1, t / size_ramp) +
+size_rate t``, at one lap per ``size_period`` seconds (a corner every quarter lap, so the size
+limit is resolved to ``size_rate size_period / 4``, the record's ``limit_resolution``); trial 1
+keeps the size at ``speed_size`` (reached over ``speed_ramp`` seconds) and raises the lap
+frequency linearly, ``f = speed_f0 + speed_rate t`` [laps/s]. Each
 trial runs both controllers with the same PD gains and CoP filter: the synergies (tables of
 ``backend``) and the online JPI loop (:class:`~ocskills.movement.synergies.kinematic.
 online_jpi.OnlineJpiController` with ``online_backend``, ``iterations`` step pairs per control
@@ -51,6 +53,8 @@ SCHEMA: Schema = {
     "control_dt": Number(positive=True, maximum=0.1),
     "duration": Number(positive=True, maximum=600.0),
     "corner_radius": Number(0.0, 1.0),
+    "size_start": Number(0.0, 2.0),
+    "size_ramp": Number(positive=True, maximum=100.0),
     "size_rate": Number(positive=True, maximum=10.0),
     "size_period": Number(positive=True, maximum=100.0),
     "speed_size": Number(positive=True, maximum=2.0),
@@ -75,16 +79,22 @@ def size_and_frequency(kind: str, t: FloatArray, config: Mapping[str, Any]
                        ) -> tuple[FloatArray, FloatArray]:
     """Size (fraction of the half extents) and lap phase [laps] at times ``t`` (T,) [s]."""
     if kind == "size":
-        return float(config["size_rate"]) * t, t / float(config["size_period"])
+        return grown_size(t, config), t / float(config["size_period"])
     f0, rate = float(config["speed_f0"]), float(config["speed_rate"])
     size = float(config["speed_size"]) * np.minimum(1.0, t / float(config["speed_ramp"]))
     return size, f0 * t + 0.5 * rate * t * t
 
 
+def grown_size(t: FloatArray, config: Mapping[str, Any]) -> FloatArray:
+    """Trial 0's size ``size_start min(1, t / size_ramp) + size_rate t`` at times ``t`` [s]."""
+    ramp = np.minimum(1.0, np.asarray(t, dtype=float) / float(config["size_ramp"]))
+    return float(config["size_start"]) * ramp + float(config["size_rate"]) * np.asarray(t)
+
+
 def grown_quantity(kind: str, t: float, config: Mapping[str, Any]) -> float:
     """The size (``"size"``) or the lap frequency [laps/s] (``"speed"``) at time ``t`` [s]."""
     if kind == "size":
-        return float(config["size_rate"]) * t
+        return float(grown_size(np.array(t), config))
     return float(config["speed_f0"]) + float(config["speed_rate"]) * t
 
 
@@ -104,6 +114,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     twin = synergy_twin(setup, float(config["sim_dt"]))
     every = int(config["trace_every"])
     record: dict[str, Any] = {"kind": kind, "half_cm": (half * CM).tolist()}
+    if kind == "size":
+        record["limit_resolution"] = float(config["size_rate"]) * float(config["size_period"]) / 4
     per_step = {}
     limits: dict[str, float | None] = {}
     for name in ("ks", "jpi"):
@@ -150,14 +162,18 @@ register(
                     "online JPI loop: size and speed limits, compute time (Sec. 6.4.4)",
         budgets={
             "smoke": {"trials": 2, "intervals": 40, **_SIZES, "duration": 4.5,
-                      "size_rate": 0.3, "size_period": 2.0, "speed_ramp": 1.0,
-                      "speed_f0": 0.3, "speed_rate": 0.25},
-            "default": {"trials": 2, "intervals": 80, **_SIZES, "duration": 30.0,
-                        "size_rate": 0.05, "size_period": 4.0, "speed_ramp": 2.0,
-                        "speed_f0": 0.1, "speed_rate": 0.025},
-            "paper": {"trials": 2, "intervals": 80, **_SIZES, "duration": 60.0,
-                      "size_rate": 0.02, "size_period": 4.0, "speed_ramp": 2.0,
-                      "speed_f0": 0.1, "speed_rate": 0.0125},
+                      "size_start": 0.0, "size_ramp": 1.0, "size_rate": 0.3,
+                      "size_period": 2.0, "speed_ramp": 1.0, "speed_f0": 0.3,
+                      "speed_rate": 0.25},
+            # from size 0.6 (reached in 2 s) at 0.01 / s: a corner every 0.01 of size
+            "default": {"trials": 2, "intervals": 80, **_SIZES, "duration": 40.0,
+                        "size_start": 0.6, "size_ramp": 2.0, "size_rate": 0.01,
+                        "size_period": 4.0, "speed_ramp": 2.0, "speed_f0": 0.1,
+                        "speed_rate": 0.025},
+            "paper": {"trials": 2, "intervals": 80, **_SIZES, "duration": 80.0,
+                      "size_start": 0.6, "size_ramp": 2.0, "size_rate": 0.005,
+                      "size_period": 4.0, "speed_ramp": 2.0, "speed_f0": 0.1,
+                      "speed_rate": 0.0125},
         },
         run_trial=run_trial,
         aggregate=aggregate,
