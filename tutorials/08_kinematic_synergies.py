@@ -138,6 +138,11 @@ fig.tight_layout()
 fig.savefig(OUT / "08_surfboard.png", dpi=100)
 
 # %% [markdown]
+# Without control the CoP creeps to the polygon's border as the platform tilts and the robot
+# tips over at the second wind. With control `s` leans against the tilt; at the second wind's
+# onset `s_x` reaches its border (-1) and the CoP touches the toes for a moment: the synergy's
+# range, not the gains, bounds the correction there (in the fast mode's tables).
+#
 # Pictures (MuJoCo's off-screen renderer, a stick figure of the robot on the platform) of the
 # run with control, where this machine can make an OpenGL context (`MUJOCO_GL=egl` or
 # `osmesa`).
