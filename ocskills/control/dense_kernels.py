@@ -8,7 +8,11 @@ loops that numba compiles:
 - :func:`cholesky_lower`: ``M = L L^T`` column by column (the unblocked ``dpotf2``), on an index
   subset of ``M`` so that the free block ``H_ff`` of a box QP needs no copy;
 - :func:`cholesky_solve`: ``L L^T x = b`` by forward and back substitution (``dpotrs``);
-- :func:`lu_solve`: ``M X = B`` by Gaussian elimination with partial pivoting (``dgesv``).
+- :func:`lu_solve`: ``M X = B`` by Gaussian elimination with partial pivoting (``dgesv``);
+- :func:`matmul`, :func:`matmul_tn`, :func:`matvec`, :func:`matvec_t`: ``X Y``, ``X^T Y``,
+  ``X v``, ``X^T v`` into a given output, each sum in index order;
+- :func:`symmetrize`: ``(X + X^T) / 2``;
+- :func:`affine_rollout`: the recursion ``x_{t+1} = A_t x_t + a_t`` over a horizon.
 
 Each reports failure the way LAPACK's ``info`` does (a non-positive pivot of the Cholesky
 factor, an exactly zero pivot of the LU factorisation) instead of raising: the callers decide.
@@ -115,6 +119,78 @@ def lu_solve(M: FloatArray, B: FloatArray) -> bool:
                 s -= M[i, q] * B[q, c]
             B[i, c] = s / M[i, i]
     return True
+
+
+@njit(cache=True, nogil=True)
+def matmul(X: FloatArray, Y: FloatArray, out: FloatArray) -> None:
+    """``out = X Y``."""
+    n, m = X.shape
+    p = Y.shape[1]
+    for i in range(n):
+        for j in range(p):
+            s = 0.0
+            for c in range(m):
+                s += X[i, c] * Y[c, j]
+            out[i, j] = s
+
+
+@njit(cache=True, nogil=True)
+def matmul_tn(X: FloatArray, Y: FloatArray, out: FloatArray) -> None:
+    """``out = X^T Y``."""
+    m, n = X.shape
+    p = Y.shape[1]
+    for i in range(n):
+        for j in range(p):
+            s = 0.0
+            for c in range(m):
+                s += X[c, i] * Y[c, j]
+            out[i, j] = s
+
+
+@njit(cache=True, nogil=True)
+def matvec(X: FloatArray, v: FloatArray, out: FloatArray) -> None:
+    """``out = X v``."""
+    n, m = X.shape
+    for i in range(n):
+        s = 0.0
+        for c in range(m):
+            s += X[i, c] * v[c]
+        out[i] = s
+
+
+@njit(cache=True, nogil=True)
+def matvec_t(X: FloatArray, v: FloatArray, out: FloatArray) -> None:
+    """``out = X^T v``."""
+    m, n = X.shape
+    for i in range(n):
+        s = 0.0
+        for c in range(m):
+            s += X[c, i] * v[c]
+        out[i] = s
+
+
+@njit(cache=True, nogil=True)
+def symmetrize(X: FloatArray, out: FloatArray) -> None:
+    """``out = (X + X^T) / 2``."""
+    n = X.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.5 * (X[i, j] + X[j, i])
+
+
+@njit(cache=True, nogil=True)
+def affine_rollout(A: FloatArray, a: FloatArray, X: FloatArray) -> None:
+    """``X[t + 1] = A_t X[t] + a_t`` for ``t = 0 .. T-1`` from the given ``X[0]``.
+
+    ``A`` (T, n, n), ``a`` (T, n), ``X`` (T + 1, n); non-finite states propagate.
+    """
+    n = a.shape[1]
+    for t in range(a.shape[0]):
+        for i in range(n):
+            s = 0.0
+            for c in range(n):
+                s += A[t, i, c] * X[t, c]
+            X[t + 1, i] = s + a[t, i]
 
 
 def identity_index(n: int) -> IntArray:

@@ -208,18 +208,10 @@ def solve_aico(
                               unguarded_iterations=iterations)
             plain = False
     if not plain:
-        run = proximal_iterations(step, step.initial(X_start, U_start), opts.max_iter,
-                                  opts.proximal_weight, opts.tol, iterations,
-                                  factor=opts.proximal_factor,
-                                  max_weight=opts.max_proximal_weight,
-                                  min_ratio=opts.min_proximal_ratio, hook=report)
-        state, history, converged, iterations = run.state, run.history, run.converged, run.sweeps
-        stop = run.stop_reason
-        guard = GuardInfo(mode=guard.mode, restarted=guard.restarted,
-                          proximal_weight=run.lam, reason=guard.reason,
-                          unguarded_history=guard.unguarded_history,
-                          unguarded_iterations=guard.unguarded_iterations,
-                          accepted=run.accepted, rejected=run.rejected)
+        run1 = _guarded_iterations(step, step.initial(X_start, U_start), iterations, opts,
+                                   report, guard)
+        state, history, converged, stop, iterations = run1[:5]
+        guard = run1.guard
     info = _info(problem, limits, state, stop, timer, opts, guard)
     return Plan(x=state.X, u=state.U, K=state.O, k=state.o, cost=history[-1],
                 cost_history=tuple(history), converged=converged, iterations=iterations,
@@ -235,6 +227,36 @@ class _PlainRun(NamedTuple):
     stop: str
     iterations: int
     failure: SolverError | DivergenceError | None
+
+
+class _GuardedRun(NamedTuple):
+    """Result of :func:`_guarded_iterations`, with the guard's record."""
+
+    state: Iterate
+    history: list[float]
+    converged: bool
+    stop: str
+    iterations: int
+    guard: GuardInfo
+
+
+def _guarded_iterations(step: AicoIteration, start: Iterate, done: int, opts: AicoOptions,
+                        report: Callable[[int, float, float, bool], bool],
+                        guard: GuardInfo) -> _GuardedRun:
+    """The Levenberg-Marquardt iteration of the guard from ``start``, ``done`` sweeps counted.
+
+    ``guard`` holds what the plain run left (restart reason, unguarded history); the returned
+    record adds the proximal weight and the accepted and rejected sweeps.
+    """
+    run = proximal_iterations(step, start, opts.max_iter, opts.proximal_weight, opts.tol, done,
+                              factor=opts.proximal_factor, max_weight=opts.max_proximal_weight,
+                              min_ratio=opts.min_proximal_ratio, hook=report)
+    info = GuardInfo(mode=guard.mode, restarted=guard.restarted, proximal_weight=run.lam,
+                     reason=guard.reason, unguarded_history=guard.unguarded_history,
+                     unguarded_iterations=guard.unguarded_iterations,
+                     accepted=run.accepted, rejected=run.rejected)
+    return _GuardedRun(run.state, run.history, run.converged, run.stop_reason,
+                       run.sweeps, info)
 
 
 def _plain_iterations(step: AicoIteration, state: Iterate, warm: bool, opts: AicoOptions,

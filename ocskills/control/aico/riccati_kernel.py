@@ -22,68 +22,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ocskills.control.dense_kernels import lu_solve
+from ocskills.control.dense_kernels import (
+    lu_solve,
+    matmul,
+    matmul_tn,
+    matvec,
+    matvec_t,
+    symmetrize,
+)
 from ocskills.core.types import BoolArray, FloatArray
 
 #: Failure codes: which system was singular.
 OK, NOISE_SYSTEM, CONTROL_SYSTEM = 0, 1, 2
-
-
-@njit(cache=True, nogil=True)
-def _matmul(X: FloatArray, Y: FloatArray, out: FloatArray) -> None:
-    """``out = X Y``."""
-    n, m = X.shape
-    p = Y.shape[1]
-    for i in range(n):
-        for j in range(p):
-            s = 0.0
-            for c in range(m):
-                s += X[i, c] * Y[c, j]
-            out[i, j] = s
-
-
-@njit(cache=True, nogil=True)
-def _matmul_tn(X: FloatArray, Y: FloatArray, out: FloatArray) -> None:
-    """``out = X^T Y``."""
-    m, n = X.shape
-    p = Y.shape[1]
-    for i in range(n):
-        for j in range(p):
-            s = 0.0
-            for c in range(m):
-                s += X[c, i] * Y[c, j]
-            out[i, j] = s
-
-
-@njit(cache=True, nogil=True)
-def _matvec(X: FloatArray, v: FloatArray, out: FloatArray) -> None:
-    """``out = X v``."""
-    n, m = X.shape
-    for i in range(n):
-        s = 0.0
-        for c in range(m):
-            s += X[i, c] * v[c]
-        out[i] = s
-
-
-@njit(cache=True, nogil=True)
-def _matvec_t(X: FloatArray, v: FloatArray, out: FloatArray) -> None:
-    """``out = X^T v``."""
-    m, n = X.shape
-    for i in range(n):
-        s = 0.0
-        for c in range(m):
-            s += X[c, i] * v[c]
-        out[i] = s
-
-
-@njit(cache=True, nogil=True)
-def _symmetrize(X: FloatArray, out: FloatArray) -> None:
-    """``out = (X + X^T) / 2``."""
-    n = X.shape[0]
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = 0.5 * (X[i, j] + X[j, i])
 
 
 @njit(cache=True, nogil=True)
@@ -92,7 +42,7 @@ def _noise_filter(V_bar: FloatArray, v_bar: FloatArray, Q: FloatArray, V_star: F
     """``[V_*, y] = (I + V_bar Q)^{-1} [V_bar, v_bar]``, ``V_*`` symmetrized; False if singular."""
     n = v_bar.shape[0]
     Mat = np.empty((n, n))
-    _matmul(V_bar, Q, Mat)
+    matmul(V_bar, Q, Mat)
     for i in range(n):
         Mat[i, i] += 1.0
     rhs = np.empty((n, n + 1))
@@ -100,7 +50,7 @@ def _noise_filter(V_bar: FloatArray, v_bar: FloatArray, Q: FloatArray, V_star: F
     rhs[:, n] = v_bar
     if not lu_solve(Mat, rhs):
         return False
-    _symmetrize(rhs[:, :n], V_star)
+    symmetrize(rhs[:, :n], V_star)
     y[:] = rhs[:, n]
     return True
 
@@ -154,15 +104,15 @@ def backward_kernel(
             V_star[:] = V_bar
             y[:] = v_bar
         Bt = B[t]
-        _matmul_tn(Bt, V_star, BtV)
-        _matmul(BtV, Bt, Mt)
+        matmul_tn(Bt, V_star, BtV)
+        matmul(BtV, Bt, Mt)
         for i in range(m):
             for j in range(m):
                 Mw[i, j] = Mt[i, j] + H_sym[t, i, j]
-        _symmetrize(Mw, Mt)
-        _matmul(BtV, A[t], BtVA)
-        _matvec_t(Bt, y, tmp_m)
-        _matvec(BtV, a[t], tmp_m2)
+        symmetrize(Mw, Mt)
+        matmul(BtV, A[t], BtVA)
+        matvec_t(Bt, y, tmp_m)
+        matvec(BtV, a[t], tmp_m2)
         rhs[:, :n] = BtVA
         for i in range(m):
             rhs[i, n] = (tmp_m[i] - tmp_m2[i]) + h[t, i]
@@ -174,27 +124,27 @@ def backward_kernel(
             for j in range(n):
                 O[t, i, j] = -rhs[i, j]
         M[t] = Mt
-        _matmul(Bt, O[t], A_cl)
+        matmul(Bt, O[t], A_cl)
         for i in range(n):
             for j in range(n):
                 A_cl[i, j] += A[t, i, j]
-        _matmul_tn(A_cl, V_star, VA)
-        _matmul(VA, A_cl, Vt)
-        _matmul(H_sym[t], O[t], HO)
+        matmul_tn(A_cl, V_star, VA)
+        matmul(VA, A_cl, Vt)
+        matmul(H_sym[t], O[t], HO)
         for i in range(n):
             for j in range(n):
                 s = 0.0
                 for c in range(m):
                     s += O[t, c, i] * HO[c, j]
                 Vt[i, j] += s
-        _symmetrize(Vt, V[t])
-        _matvec(Bt, o[t], tmp_n)
+        symmetrize(Vt, V[t])
+        matvec(Bt, o[t], tmp_n)
         for i in range(n):
             tmp_n[i] += a[t, i]
-        _matvec(V_star, tmp_n, tmp_n2)
+        matvec(V_star, tmp_n, tmp_n2)
         for i in range(n):
             tmp_n2[i] = y[i] - tmp_n2[i]
-        _matvec_t(A[t], tmp_n2, v[t])
+        matvec_t(A[t], tmp_n2, v[t])
     return OK, 0
 
 
@@ -233,27 +183,27 @@ def forward_kernel(
             for j in range(n):
                 S_bar[i, j] = S[t - 1, i, j] + R_sym[t - 1, i, j]
         Ai, Bt = A_inv[t - 1], B[t - 1]
-        _matmul(W[t - 1], S_bar, Mat)
+        matmul(W[t - 1], S_bar, Mat)
         for i in range(n):
             Mat[i, i] += 1.0
         Ct[:] = Ai
         if not lu_solve(Mat, Ct):  # C^T = (I + W S_bar)^{-1} A^{-1}
             return NOISE_SYSTEM, t
-        _matmul_tn(Ct, S_bar, CS)  # C S_bar
-        _matmul(CS, Ai, S_Qw)
-        _symmetrize(S_Qw, S_Q)
-        _matmul(S_bar, Ai, SA)
-        _matvec(SA, a[t - 1], tmp_n)
+        matmul_tn(Ct, S_bar, CS)  # C S_bar
+        matmul(CS, Ai, S_Qw)
+        symmetrize(S_Qw, S_Q)
+        matmul(S_bar, Ai, SA)
+        matvec(SA, a[t - 1], tmp_n)
         for i in range(n):
             tmp_n[i] += s_bar[i]
-        _matvec_t(Ct, tmp_n, s_Q)
-        _matmul(S_Q, Bt, SB)
-        _matmul_tn(Bt, SB, Nw)
+        matvec_t(Ct, tmp_n, s_Q)
+        matmul(S_Q, Bt, SB)
+        matmul_tn(Bt, SB, Nw)
         for i in range(m):
             for j in range(m):
                 Nw[i, j] += H_sym[t - 1, i, j]
-        _symmetrize(Nw, N)
-        _matvec_t(Bt, s_Q, tmp_m)
+        symmetrize(Nw, N)
+        matvec_t(Bt, s_Q, tmp_m)
         for i in range(m):
             rhs[i, n] = tmp_m[i] - h[t - 1, i]
             for j in range(n):
@@ -271,5 +221,5 @@ def forward_kernel(
             for c in range(m):
                 acc += SB[i, c] * rhs[c, n]
             s[t, i] = s_Q[i] - acc
-        _symmetrize(S_t, S[t])
+        symmetrize(S_t, S[t])
     return OK, 0

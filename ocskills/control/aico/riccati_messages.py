@@ -19,7 +19,7 @@ from ocskills.control.aico.batched_linalg import sym as _sym
 from ocskills.control.aico.batched_linalg import transpose as _t
 from ocskills.control.aico.gaussian_messages import Controller
 from ocskills.core.exceptions import SolverError
-from ocskills.core.types import FloatArray
+from ocskills.core.types import BoolArray, FloatArray
 
 #: The singular systems of the passes by failure code (see ``riccati_kernel``).
 _SINGULAR_BACKWARD = {1: "AICO: I + V_bar Q (backward pass) is singular",
@@ -111,7 +111,6 @@ def backward_pass(
     o = np.zeros((T, m))
     O = np.zeros((T, m, n))  # noqa: E741 - the thesis' symbol
     M = np.zeros((T, m, m))
-    eye = np.eye(n)
     R_sym = _sym(np.asarray(R, dtype=np.float64))
     H_sym = _sym(np.asarray(H_hat, dtype=np.float64))
     noisy = np.any(Q != 0.0, axis=(-2, -1))  # Q_t = 0: G = I, V_* = V_bar, y = v_bar
@@ -123,7 +122,28 @@ def backward_pass(
                                      v, V, o, O, M)
         if code != rk.OK:
             raise SolverError(_SINGULAR_BACKWARD[code])
-        return v, V, Controller(o, O, M)
+    else:
+        _backward_reference(r, R_sym, A, a, B, H_sym, h, Q, noisy, v, V, o, O, M)
+    return v, V, Controller(o, O, M)
+
+
+def _backward_reference(
+    r: FloatArray, R_sym: FloatArray, A: FloatArray, a: FloatArray, B: FloatArray,
+    H_sym: FloatArray, h: FloatArray, Q: FloatArray, noisy: BoolArray, v: FloatArray,
+    V: FloatArray, o: FloatArray, O: FloatArray, M: FloatArray,  # noqa: E741
+) -> None:
+    """The loop of :func:`backward_pass` as numpy / LAPACK calls (the reference path).
+
+    Arguments as :func:`~ocskills.control.aico.riccati_kernel.backward_kernel`; outputs
+    filled in place.
+
+    Raises
+    ------
+    SolverError
+        If some ``I + V_bar_t Q_t`` or ``M_t`` is singular.
+    """
+    T, n = a.shape
+    eye = np.eye(n)
     for t in range(T - 1, -1, -1):
         V_bar = V[t + 1] + R_sym[t + 1]
         v_bar = v[t + 1] + r[t + 1]
@@ -149,7 +169,6 @@ def backward_pass(
         Vt = A_cl.T @ V_star @ A_cl + O[t].T @ H_sym[t] @ O[t]
         V[t] = 0.5 * (Vt + Vt.T)
         v[t] = A[t].T @ (y - V_star @ (a[t] + B[t] @ o[t]))
-    return v, V, Controller(o, O, M)
 
 
 def forward_pass(

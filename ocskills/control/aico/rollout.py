@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ocskills.control.dense_kernels import affine_rollout
 from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.core.exceptions import DivergenceError
 from ocskills.core.protocols import Dynamics
@@ -47,7 +48,9 @@ def simulate_mode(
     blowup : float
         States beyond this magnitude count as diverged (default :data:`BLOWUP`).
     c_code : bool
-        Allow the C-compiled rollout step of a CasADi dynamics (the same results).
+        Compiled code: the numba loop of :func:`~ocskills.control.dense_kernels.
+        affine_rollout` for the linearized model (equal to the numpy loop to round-off), the
+        C-compiled rollout step of a CasADi dynamics (the same results).
 
     Returns
     -------
@@ -76,8 +79,11 @@ def simulate_mode(
         X = np.empty((T + 1, x0.shape[0]))
         X[0] = x0
         with np.errstate(all="ignore"):
-            for t in range(T):
-                X[t + 1] = A_cl[t] @ X[t] + a_cl[t]
+            if c_code:
+                affine_rollout(np.ascontiguousarray(A_cl), np.ascontiguousarray(a_cl), X)
+            else:
+                for t in range(T):
+                    X[t + 1] = A_cl[t] @ X[t] + a_cl[t]
             U = o + (O @ X[:-1, :, None])[:, :, 0]
         check_blowup(X, blowup)
         return X, U

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -308,18 +308,42 @@ def solve_ilqg(
         final, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                    None if bp is None else bp.k, timer)
         bp = final if final is not None else bp
+    trace = _Trace(history, mus, alphas, gnorms, expected)
+    return _plan(X, U, float(J), bp, nz is not None, stop, converged, it, lo, hi, mu, timer,
+                 trace)
+
+
+class _Trace(NamedTuple):
+    """Per-iteration records of a solve: costs, ``mu``, ``alpha``, gradient norms, ``dV``."""
+
+    history: list[float]
+    mus: list[float]
+    alphas: list[float]
+    gnorms: list[float]
+    expected: list[float]
+
+
+def _plan(X: FloatArray, U: FloatArray, J: float, bp: BackwardPass | None, noisy: bool,
+          stop: str, converged: bool, it: int, lo: FloatArray, hi: FloatArray, mu: float,
+          timer: PhaseTimer, trace: _Trace) -> Plan[ILQGInfo]:
+    """The :class:`Plan` of the returned trajectory and the gains ``bp`` at it.
+
+    With a noise model the expected cost adds ``1/2 sum w U^2`` and the noise constant of
+    ``bp`` to the deterministic cost ``J``.
+    """
     K = np.zeros((U.shape[0], U.shape[1], X.shape[1])) if bp is None else bp.K
     expected_cost = None
-    if nz is not None and bp is not None:
+    if noisy and bp is not None:
         expected_cost = (J + 0.5 * float(np.sum(bp.noise_weights * U**2)) + bp.noise_constant)
     info = ILQGInfo(
         stop_reason=stop, timings=timer.timings(), calls=timer.calls(),
-        expected_cost=expected_cost, mu_history=tuple(mus), alpha_history=tuple(alphas),
-        gradient_norm=tuple(gnorms), expected_improvement=tuple(expected),
-        free=None if bp is None else bp.free, mu=mu,
+        expected_cost=expected_cost, mu_history=tuple(trace.mus),
+        alpha_history=tuple(trace.alphas), gradient_norm=tuple(trace.gnorms),
+        expected_improvement=tuple(trace.expected), free=None if bp is None else bp.free,
+        mu=mu,
     )
-    return Plan(x=X, u=U, K=K, k=affine_terms(K, X, U), cost=float(J),
-                cost_history=tuple(history), converged=converged, iterations=it,
+    return Plan(x=X, u=U, K=K, k=affine_terms(K, X, U), cost=J,
+                cost_history=tuple(trace.history), converged=converged, iterations=it,
                 u_low=lo, u_high=hi, info=info)
 
 

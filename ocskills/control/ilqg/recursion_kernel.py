@@ -23,7 +23,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ocskills.control.dense_kernels import cholesky_lower, cholesky_solve
+from ocskills.control.dense_kernels import (
+    cholesky_lower,
+    cholesky_solve,
+    matmul,
+    matmul_tn,
+    matvec_t,
+    symmetrize,
+)
 from ocskills.control.qp.box_qp_kernel import box_qp_kernel
 from ocskills.core.types import BoolArray, FloatArray, IntArray
 
@@ -35,23 +42,14 @@ QP_SETTINGS = (100, 1e-10, 1e-14, 0.6, 1e-22, 0.1)
 def _q_terms(Ft: FloatArray, lzz: FloatArray, lz: FloatArray, Vx: FloatArray,
              Vxx: FloatArray, VF: FloatArray, Qzz: FloatArray, Qz: FloatArray) -> None:
     """``VF = V_xx' F``, ``Q_zz = l_zz + F^T VF``, ``Q_z = l_z + F^T V_x'``."""
-    n_x, n_z = Ft.shape
-    for i in range(n_x):
-        for j in range(n_z):
-            s = 0.0
-            for c in range(n_x):
-                s += Vxx[i, c] * Ft[c, j]
-            VF[i, j] = s
+    matmul(Vxx, Ft, VF)
+    matmul_tn(Ft, VF, Qzz)
+    matvec_t(Ft, Vx, Qz)
+    n_z = Ft.shape[1]
     for i in range(n_z):
         for j in range(n_z):
-            s = 0.0
-            for c in range(n_x):
-                s += Ft[c, i] * VF[c, j]
-            Qzz[i, j] = lzz[i, j] + s
-        s = 0.0
-        for c in range(n_x):
-            s += Ft[c, i] * Vx[c]
-        Qz[i] = lz[i] + s
+            Qzz[i, j] = lzz[i, j] + Qzz[i, j]
+        Qz[i] = lz[i] + Qz[i]
 
 
 @njit(cache=True, nogil=True)
@@ -89,9 +87,7 @@ def _value_update(Qz: FloatArray, Qzz: FloatArray, k: FloatArray, K: FloatArray,
             for a in range(n_u):
                 s2 += Qzz[n_x + a, i] * K[a, j]
             Vt[i, j] = (Qzz[i, j] + s) + s2
-    for i in range(n_x):
-        for j in range(n_x):
-            Vxx[i, j] = 0.5 * (Vt[i, j] + Vt[j, i])
+    symmetrize(Vt, Vxx)
 
 
 @njit(cache=True, nogil=True)
@@ -154,9 +150,7 @@ def _regularized(Ft: FloatArray, Qzz: FloatArray, mu: float, state_reg: bool,
     elif mu > 0.0:
         for a in range(n_u):
             Hr[a, a] += mu
-    for a in range(n_u):
-        for b in range(n_u):
-            H[a, b] = 0.5 * (Hr[a, b] + Hr[b, a])
+    symmetrize(Hr, H)
 
 
 @njit(cache=True, nogil=True)

@@ -85,6 +85,78 @@ def _box_step(
     return res.x, K_t, res.free
 
 
+class _Buffers:
+    """Per-step buffers of :func:`reference_recursion` and the products that fill them.
+
+    The same BLAS operations as the block formulas (``ndarray.dot`` with an output array is a
+    thinner path to the same ``dgemm`` / ``dgemv`` calls than ``np.matmul``) without
+    temporaries. ``Qa = [Q_z, Q_zz]``, so that its u-rows ``[Q_u, Q_ux]`` are the right-hand
+    side of the gain equations.
+    """
+
+    def __init__(self, n_x: int, n_u: int, mu: float) -> None:
+        n_z = n_x + n_u
+        ix, iu = slice(0, n_x), slice(n_x, n_z)
+        self.VF = np.empty((n_x, n_z))
+        self.Qa = np.empty((n_z, 1 + n_z))
+        self.FTVF = np.empty((n_z, n_z))
+        self.FTv = np.empty(n_z)
+        self.Hr = np.empty((n_u, n_u))
+        self.H = np.empty((n_u, n_u))
+        self.rhs = np.empty((n_u, 1 + n_x))
+        self.gu = np.empty(n_u)
+        self.gx, self.gx2 = np.empty(n_x), np.empty(n_x)
+        self.G = np.empty((n_u, n_x))
+        self.Vt, self.Vt2 = np.empty((n_x, n_x)), np.empty((n_x, n_x))
+        self.Qz, self.Qzz = self.Qa[:, 0], self.Qa[:, 1:]
+        self.Qx, self.Qu = self.Qz[ix], self.Qz[iu]
+        self.Qxx, self.Quu, self.Qux = self.Qzz[ix, ix], self.Qzz[iu, iu], self.Qzz[iu, ix]
+        self.Qu_rhs = self.Qa[iu, :1 + n_x]
+        self.QuxT = self.Qux.T
+        self.mu_I = mu * np.eye(n_u)
+
+    def q_terms(self, Ft: FloatArray, Vxn: FloatArray, Vxxn: FloatArray, lzz: FloatArray,
+                lz: FloatArray) -> None:
+        """``Q_zz = l_zz + F^T (V_xx' F)``, ``Q_z = l_z + F^T V_x'`` (``VF = V_xx' F`` kept)."""
+        FtT = Ft.T
+        Vxxn.dot(Ft, self.VF)
+        np.add(lzz, FtT.dot(self.VF, self.FTVF), self.Qzz)
+        np.add(lz, FtT.dot(Vxn, self.FTv), self.Qz)
+
+    def regularized(self, reg_uu: FloatArray | None, reg_ux: FloatArray | None,
+                    regularized: bool) -> tuple[FloatArray, FloatArray]:
+        """``H = sym(Q~_uu)`` into :attr:`H`; return ``Q~_ux`` and the gains' right-hand side.
+
+        State type (``reg_uu``, ``reg_ux`` given): ``+ mu B^T B``, ``+ mu B^T A``; control type
+        (``regularized`` only): ``+ mu I``.
+        """
+        add, Quu, H = np.add, self.Quu, self.H
+        QuuF, QuxF, Qrhs = Quu, self.Qux, self.Qu_rhs
+        if reg_uu is not None and reg_ux is not None:
+            QuuF = add(Quu, reg_uu, self.Hr)
+            self.rhs[:, 0] = self.Qu
+            QuxF = add(self.Qux, reg_ux, self.rhs[:, 1:])
+            Qrhs = self.rhs
+        elif regularized:
+            QuuF = add(Quu, self.mu_I, self.Hr)
+        np.multiply(add(QuuF, QuuF.T, H), 0.5, H)
+        return QuxF, Qrhs
+
+    def value_update(self, k_t: FloatArray, K_t: FloatArray, Quu_k: FloatArray,
+                     Vx_t: FloatArray, Vxx_t: FloatArray) -> None:
+        """``Q_uu k`` into ``Quu_k``, ``V_x`` and ``V_xx`` of the step (module docstring)."""
+        add, Quu, Qux = np.add, self.Quu, self.Qux
+        Quu.dot(k_t, Quu_k)
+        # V_x = Q_x + K^T (Q_uu k + Q_u) + Q_ux^T k
+        add(self.Qx, K_t.T.dot(add(Quu_k, self.Qu, self.gu), self.gx), Vx_t)
+        add(Vx_t, k_t.dot(Qux, self.gx2), Vx_t)
+        # V_xx = sym(Q_xx + K^T (Q_uu K + Q_ux) + Q_ux^T K)
+        Vt = self.Vt
+        add(self.Qxx, K_t.T.dot(add(Quu.dot(K_t, self.G), Qux, self.G), Vt), Vt)
+        add(Vt, self.QuxT.dot(K_t, self.Vt2), Vt)
+        np.multiply(add(Vt, Vt.T, Vxx_t), 0.5, Vxx_t)  # round-off asymmetry would grow
+
+
 def reference_recursion(
     A: FloatArray,
     B: FloatArray,
@@ -131,27 +203,8 @@ def reference_recursion(
     const = 0.0
     Vx[T] = model.lx[T]
     Vxx[T] = 0.5 * (model.lxx[T] + model.lxx[T].T)
-    # per-step buffers: the same BLAS operations as the block formulas (ndarray.dot with an
-    # output array is a thinner path to the same dgemm / dgemv calls than np.matmul) without
-    # temporaries. Qa = [Q_z, Q_zz], so that its u-rows [Q_u, Q_ux] are the right-hand side
-    # of the gain equations.
-    VF = np.empty((n_x, n_z))
-    Qa = np.empty((n_z, 1 + n_z))
-    FTVF = np.empty((n_z, n_z))
-    FTv = np.empty(n_z)
-    Hr = np.empty((n_u, n_u))
-    H = np.empty((n_u, n_u))
-    rhs = np.empty((n_u, 1 + n_x))
-    gu = np.empty(n_u)
-    gx, gx2 = np.empty(n_x), np.empty(n_x)
-    G = np.empty((n_u, n_x))
-    Vt, Vt2 = np.empty((n_x, n_x)), np.empty((n_x, n_x))
-    Qz, Qzz = Qa[:, 0], Qa[:, 1:]
-    Qx, Qu, Qxx, Quu, Qux = Qz[ix], Qz[iu], Qzz[ix, ix], Qzz[iu, iu], Qzz[iu, ix]
-    Qu_rhs = Qa[iu, :1 + n_x]
-    QuxT = Qux.T
-    mu_I = mu * np.eye(n_u)
-    add, multiply, negative = np.add, np.multiply, np.negative
+    b = _Buffers(n_x, n_u, mu)
+    Qu, Quu, H = b.Qu, b.Quu, b.H
     lo_l, hi_l = lo.tolist(), hi.tolist()
     # per-step views, built once (indexing a numpy array costs more than a list)
     F_l, lzz_l, lz_l, U_l = list(F), list(lzz), list(lz), list(U)
@@ -168,23 +221,12 @@ def reference_recursion(
 
     for t in range(T - 1, -1, -1):
         Ft, Vxn, Vxxn = F_l[t], Vx_l[t + 1], Vxx_l[t + 1]
-        FtT = Ft.T
-        # Q_zz = l_zz + F^T (V_xx' F), Q_z = l_z + F^T V_x'
-        Vxxn.dot(Ft, VF)
-        add(lzz_l[t], FtT.dot(VF, FTVF), Qzz)
-        add(lz_l[t], FtT.dot(Vxn, FTv), Qz)
+        b.q_terms(Ft, Vxn, Vxxn, lzz_l[t], lz_l[t])
         if noisy:
-            const += _noise_step(Ft[:, iu], VF[:, iu], Vxxn, U_l[t], sig_m2, sig_a2, state_cov,
-                                 Qu, Quu, wts[t])
-        QuuF, QuxF, Qrhs = Quu, Qux, Qu_rhs
-        if reg_uu is not None and reg_ux is not None:
-            QuuF = add(Quu, reg_uu[t], Hr)
-            rhs[:, 0] = Qu
-            QuxF = add(Qux, reg_ux[t], rhs[:, 1:])
-            Qrhs = rhs
-        elif regularized:
-            QuuF = add(Quu, mu_I, Hr)
-        multiply(add(QuuF, QuuF.T, H), 0.5, H)
+            const += _noise_step(Ft[:, iu], b.VF[:, iu], Vxxn, U_l[t], sig_m2, sig_a2,
+                                 state_cov, Qu, Quu, wts[t])
+        QuxF, Qrhs = b.regularized(None if reg_uu is None else reg_uu[t],
+                                   None if reg_ux is None else reg_ux[t], regularized)
         # unconstrained step first; the box QP only where it violates a limit
         L, info = dpotrf(H, lower=1, clean=1)
         if info != 0 and not limited:
@@ -194,7 +236,7 @@ def reference_recursion(
         K_t: FloatArray
         inside = False
         if info == 0:
-            negative(dpotrs(L, Qrhs, lower=1)[0], kK)  # [k, K] = -QuuF^-1 [Q_u, QuxF]
+            np.negative(dpotrs(L, Qrhs, lower=1)[0], kK)  # [k, K] = -QuuF^-1 [Q_u, QuxF]
             k_t, K_t = kK[:, 0], kK[:, 1:]
             if limited:
                 u_new = (U_l[t] + k_t).tolist()  # lo <= u + k <= hi (False for NaN)
@@ -208,15 +250,6 @@ def reference_recursion(
                 return result(t)
             k_t, K_t, free[t] = step
             kK[:, 0], kK[:, 1:] = k_t, K_t
-        Quu_k = Quu.dot(k_t, Quk_l[t])
         Qu_all[t] = Qu
-        # V_x = Q_x + K^T (Q_uu k + Q_u) + Q_ux^T k
-        Vx_t = Vx_l[t]
-        add(Qx, K_t.T.dot(add(Quu_k, Qu, gu), gx), Vx_t)
-        add(Vx_t, k_t.dot(Qux, gx2), Vx_t)
-        # V_xx = sym(Q_xx + K^T (Q_uu K + Q_ux) + Q_ux^T K)
-        add(Qxx, K_t.T.dot(add(Quu.dot(K_t, G), Qux, G), Vt), Vt)
-        add(Vt, QuxT.dot(K_t, Vt2), Vt)
-        Vxx_t = Vxx_l[t]
-        multiply(add(Vt, Vt.T, Vxx_t), 0.5, Vxx_t)  # round-off asymmetry would grow
+        b.value_update(k_t, K_t, Quk_l[t], Vx_l[t], Vxx_l[t])
     return result(None)

@@ -175,49 +175,88 @@ def box_qp_kernel(
         if math.sqrt(norm2) < min_grad:
             status = SMALL_GRADIENT
             break
-        for i in range(n):  # gradient with the free part of x set to zero
-            s = 0.0
-            for j in range(n):
-                if clamped[j]:
-                    s += H[i, j] * x[j]
-            gc[i] = g[i] + s
-        for q in range(nf):
-            b[q] = gc[idx[q]]
-        cholesky_solve(L, nf, b)
-        search[:] = 0.0
-        for q in range(nf):
-            search[idx[q]] = -b[q] - x[idx[q]]
-        sdotg = 0.0
-        for i in range(n):
-            sdotg += search[i] * grad[i]
+        sdotg = _newton_direction(H, g, x, grad, clamped, idx, nf, L, gc, b, search)
         if sdotg >= 0.0:  # round-off at the optimum (see box_qp_core)
             status = SMALL_GRADIENT
             break
-        step = 1.0
-        _project(x, step, search, lo, hi, xc)
-        vc = objective(H, g, xc)
-        while (vc - old_value) / (step * sdotg) < armijo:
-            step *= step_dec
-            _project(x, step, search, lo, hi, xc)
-            vc = objective(H, g, xc)
-            if step < min_step:
-                status = STEP_TOO_SMALL
-                break
-        if status == STEP_TOO_SMALL:
+        vc, found = _line_search(H, g, x, search, lo, hi, old_value, sdotg, step_dec,
+                                 min_step, armijo, xc)
+        if not found:
+            status = STEP_TOO_SMALL
             break
         x[:] = xc
         value = vc
-    if status != NOT_POSITIVE_DEFINITE:
-        # the free set and its factor consistent with the returned point
-        _gradient(H, g, x, grad)
-        old[:] = clamped
-        clamped_set(x, grad, lo, hi, clamped)
-        if status == ALL_CLAMPED or not _same(clamped, old):
-            nf = free_index(clamped, idx)
-            if nf > 0 and not cholesky_lower(H, idx, nf, L):
-                status = NOT_POSITIVE_DEFINITE
-    else:
-        nf = free_index(clamped, idx)
+    status, nf = _final_free_set(H, g, x, lo, hi, status, nf, grad, clamped, old, idx, L)
     for i in range(n):
         free[i] = not clamped[i]
     return status, it, value, nf
+
+
+@njit(cache=True, nogil=True)
+def _newton_direction(H: FloatArray, g: FloatArray, x: FloatArray, grad: FloatArray,
+                      clamped: BoolArray, idx: IntArray, nf: int, L: FloatArray,
+                      gc: FloatArray, b: FloatArray, search: FloatArray) -> float:
+    """Projected-Newton direction ``search`` on the free set; return ``search^T grad``.
+
+    ``search_f = -H_ff^{-1} (g_f + H_fc x_c) - x_f`` with the factor ``L`` of ``H_ff``,
+    ``search_c = 0``.
+    """
+    n = g.shape[0]
+    for i in range(n):  # gradient with the free part of x set to zero
+        s = 0.0
+        for j in range(n):
+            if clamped[j]:
+                s += H[i, j] * x[j]
+        gc[i] = g[i] + s
+    for q in range(nf):
+        b[q] = gc[idx[q]]
+    cholesky_solve(L, nf, b)
+    search[:] = 0.0
+    for q in range(nf):
+        search[idx[q]] = -b[q] - x[idx[q]]
+    sdotg = 0.0
+    for i in range(n):
+        sdotg += search[i] * grad[i]
+    return sdotg
+
+
+@njit(cache=True, nogil=True)
+def _line_search(H: FloatArray, g: FloatArray, x: FloatArray, search: FloatArray,
+                 lo: FloatArray, hi: FloatArray, old_value: float, sdotg: float,
+                 step_dec: float, min_step: float, armijo: float,
+                 xc: FloatArray) -> tuple[float, bool]:
+    """Armijo backtracking along the projected path into ``xc``; its objective value.
+
+    The flag is False (``xc`` not accepted) when the step falls below ``min_step``.
+    """
+    step = 1.0
+    _project(x, step, search, lo, hi, xc)
+    vc = objective(H, g, xc)
+    while (vc - old_value) / (step * sdotg) < armijo:
+        step *= step_dec
+        _project(x, step, search, lo, hi, xc)
+        vc = objective(H, g, xc)
+        if step < min_step:
+            return vc, False
+    return vc, True
+
+
+@njit(cache=True, nogil=True)
+def _final_free_set(H: FloatArray, g: FloatArray, x: FloatArray, lo: FloatArray,
+                    hi: FloatArray, status: int, nf: int, grad: FloatArray,
+                    clamped: BoolArray, old: BoolArray, idx: IntArray,
+                    L: FloatArray) -> tuple[int, int]:
+    """The free set ``idx[:nf]`` and its factor ``L`` consistent with the returned ``x``.
+
+    Returns the status (:data:`NOT_POSITIVE_DEFINITE` if the new ``H_ff`` is not) and ``nf``.
+    """
+    if status == NOT_POSITIVE_DEFINITE:
+        return status, free_index(clamped, idx)
+    _gradient(H, g, x, grad)
+    old[:] = clamped
+    clamped_set(x, grad, lo, hi, clamped)
+    if status == ALL_CLAMPED or not _same(clamped, old):
+        nf = free_index(clamped, idx)
+        if nf > 0 and not cholesky_lower(H, idx, nf, L):
+            status = NOT_POSITIVE_DEFINITE
+    return status, nf
