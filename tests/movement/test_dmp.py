@@ -20,6 +20,7 @@ from ocskills.movement import (
     forcing_term,
     phase,
 )
+from ocskills.movement.dmp.euler_kernel import euler_rollout
 from ocskills.movement.dmp.primitive import acceleration, drive
 
 CFG = VIAPOINT_DMP_CONFIG
@@ -124,6 +125,24 @@ def test_euler_is_explicit_euler() -> None:
     # y_{k+1} = y_k + dt yd_k, yd_{k+1} = yd_k + dt ydd_k exactly (1e-12)
     np.testing.assert_allclose(tr.y[1:], tr.y[:-1] + 0.01 * tr.yd[:-1], atol=1e-12)
     np.testing.assert_allclose(tr.yd[1:], tr.yd[:-1] + 0.01 * tr.ydd[:-1], atol=1e-10)
+
+
+def test_compiled_euler_is_the_numpy_update_bit_for_bit() -> None:
+    """The numba kernel against the numpy update it replaced (seed 6, 2 sub-steps)."""
+    rng = np.random.default_rng(6)
+    T, n, h = 30, 2, 0.005
+    b = rng.normal(size=(2 * T, n)) * 50
+    y0, yd0, g = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+    ay = CFG.alpha_z * CFG.beta_z / CFG.tau**2
+    av, gy = CFG.alpha_z / CFG.tau, ay * g
+    y, yd = np.empty((T + 1, n)), np.empty((T + 1, n))
+    y[0], yd[0] = y0, yd0
+    euler_rollout(b, y0, yd0, gy, ay, av, h, 2, y, yd)
+    cy, cv = y0.copy(), yd0.copy()
+    for k in range(T):
+        for j in range(2):
+            cy, cv = cy + h * cv, cv + h * (gy - ay * cy - av * cv + b[2 * k + j])
+        assert np.array_equal(y[k + 1], cy) and np.array_equal(yd[k + 1], cv), k
 
 
 @pytest.mark.parametrize("method", ["euler", "rk4"])

@@ -9,7 +9,9 @@ from ocskills.control import AicoInfo, AicoOptions
 from ocskills.control.costs.lq_model import lq_model
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.lq.riccati import solve_tvlqr
+from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, UnknownNameError
+from ocskills.core.rollout import simulate
 from ocskills.movement import (
     BALANCE_PMP_BOUNDS,
     PMP_AICO_OPTIONS,
@@ -136,6 +138,26 @@ def test_batched_simulation_matches_task_rollout(task: ViaPointTask,
     for i, r in enumerate(runs):
         assert X[i] == pytest.approx(r.trajectory.states, abs=1e-10)
         assert U[i] == pytest.approx(r.trajectory.controls, abs=1e-10)
+
+
+def test_batched_simulation_is_the_generic_rollout_bit_for_bit() -> None:
+    """The lean loop does the arithmetic of core.rollout.simulate with the law (seed 3)."""
+    rng = np.random.default_rng(3)
+    T, n_x, n_u, n = 12, 3, 2, 7
+    A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))
+    B = rng.standard_normal((T, n_x, n_u))
+    c = rng.standard_normal((T, n_x))
+    K = np.swapaxes(rng.standard_normal((T, n_x, n_u)), 1, 2)  # a non-contiguous view
+    k = rng.standard_normal((T, n_u))
+    x0 = rng.standard_normal(n_x)
+    noise = rng.standard_normal((n, T, n_u))
+    X, U = simulate_affine_policy(A, B, c, K, k, x0, noise)
+    law = TimeVaryingLinearPolicy(K, k, np.full(n_u, -np.inf), np.full(n_u, np.inf))
+    run = simulate(lambda x, u, t: x @ A[t].T + u @ B[t].T + c[t], law, x0, noise,
+                   check_finite=False)
+    assert np.array_equal(X, run.states) and np.array_equal(U, run.controls)
+    with pytest.raises(ShapeError, match="noise"):
+        simulate_affine_policy(A, B, c, K, k, x0, noise[:, 1:])
 
 
 def test_theta_round_trips(task: ViaPointTask,

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.movement.dmp.euler_kernel import euler_rollout
 from ocskills.movement.dmp.primitive import (
     DmpConfig,
     _check_dt,
@@ -212,18 +213,18 @@ def dmp_rollout(
     y = np.empty((n_steps + 1, y0.size))
     yd = np.empty_like(y)
     y[0], yd[0] = y0, yd0
-    cy, cv = y0.copy(), yd0.copy()
     ay = config.alpha_z * config.beta_z / config.tau**2
     av, gy = config.alpha_z / config.tau, ay * g
-    with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
-        for k in range(n_steps):
-            for j in range(substeps):
-                m = k * substeps + j
-                if method == "euler":  # the hot path: the update of _advance, inlined
-                    cy, cv = cy + h * cv, cv + h * (gy - ay * cy - av * cv + B[m, 0])
-                else:
-                    cy, cv = _advance(cy, cv, g, B[m], h, method, config)
-            y[k + 1], yd[k + 1] = cy, cv
+    if method == "euler":  # the hot path: the update of _advance, compiled
+        euler_rollout(np.ascontiguousarray(B[:, 0]), y0, yd0, np.asarray(gy, dtype=np.float64),
+                      float(ay), float(av), float(h), int(substeps), y, yd)
+    else:
+        cy, cv = y0.copy(), yd0.copy()
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+            for k in range(n_steps):
+                for j in range(substeps):
+                    cy, cv = _advance(cy, cv, g, B[k * substeps + j], h, method, config)
+                y[k + 1], yd[k + 1] = cy, cv
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(yd))):
         bad = int(np.argmax(~(np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1))))
         raise DivergenceError(

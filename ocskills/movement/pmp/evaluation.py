@@ -19,8 +19,8 @@ u_t^T H_t u_t`` (charged on the applied control; e.g. a
           + \operatorname{diag}(\sigma^2)))\big], \quad \bar u_t = k_t + K_t \mu_t .
 
 :func:`simulate_affine_policy` runs many noisy roll-outs of the same law side by side (one
-vectorized step per time step of :func:`~ocskills.core.rollout.simulate`), without control
-limits.
+vectorized step per time step, the arithmetic of :func:`~ocskills.core.rollout.simulate` with
+the law, without its per-step checks), without control limits.
 """
 
 from __future__ import annotations
@@ -28,9 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import ShapeError
-from ocskills.core.rollout import simulate
 from ocskills.core.shapes import FloatArray, check_array
 
 
@@ -152,11 +150,12 @@ def simulate_affine_policy(
     eps = check_array("noise", noise, ndim=3)
     if eps.shape[1:] != (T, n_u):
         raise ShapeError("noise", (None, T, n_u), eps.shape)
-    law = TimeVaryingLinearPolicy(Ka, ka, np.full(n_u, -np.inf), np.full(n_u, np.inf))
-
-    def step(x: FloatArray, u: FloatArray, t: int) -> FloatArray:
-        return x @ Aa[t].T + u @ Ba[t].T + ca[t]
-
-    run = simulate(step, law, check_array("x0", x0, (n_x,)), eps, check_finite=False,
-                   label="affine-policy roll-outs")
-    return run.states, run.controls
+    n = eps.shape[0]
+    X = np.empty((n, T + 1, n_x))
+    U = np.empty((n, T, n_u))
+    X[:, 0] = check_array("x0", x0, (n_x,))
+    # the operations of core.rollout.simulate with the affine law, in its order (no clipping)
+    for t in range(T):
+        U[:, t] = (ka[t] + X[:, t] @ Ka[t].T) + eps[:, t]
+        X[:, t + 1] = X[:, t] @ Aa[t].T + U[:, t] @ Ba[t].T + ca[t]
+    return X, U
