@@ -47,14 +47,10 @@ def check_array(
     NonFiniteError
         NaN or inf entries while ``finite`` is set.
     """
-    try:
-        if _textual(value):  # numpy would parse "0.01" as a number: text is never one here
-            raise TypeError("text is not a number")
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        shown = repr(value)
-        shown = shown if len(shown) <= 40 else shown[:37] + "..."
-        raise ShapeError(name, tuple(shape or ()), (), f"{type(value).__name__} {shown}") from exc
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value  # the common case: what np.asarray would return
+    else:
+        arr = _as_float_array(name, value, shape)
     if shape is not None:
         expected = tuple(shape)
         if arr.ndim == 0 and expected == (1,):
@@ -65,10 +61,23 @@ def check_array(
             raise ShapeError(name, expected, arr.shape)
     elif ndim is not None and arr.ndim != ndim:
         raise ShapeError(name, (None,) * ndim, arr.shape)
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr))
         raise NonFiniteError(name, bad.tolist())
     return arr
+
+
+def _as_float_array(name: str, value: ArrayLike,
+                    shape: Sequence[int | None] | None) -> FloatArray:
+    """``np.asarray(value, float64)``; :class:`ShapeError` for text or non-numeric input."""
+    try:
+        if _textual(value):  # numpy would parse "0.01" as a number: text is never one here
+            raise TypeError("text is not a number")
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        shown = repr(value)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise ShapeError(name, tuple(shape or ()), (), f"{type(value).__name__} {shown}") from exc
 
 
 def _textual(value: object) -> bool:

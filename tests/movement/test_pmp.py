@@ -28,6 +28,7 @@ from ocskills.movement import (
     viapoint_handset_theta,
     viapoint_lqg_cost,
 )
+from ocskills.movement.pmp.evaluation import affine_policy_moments
 from ocskills.tasks import make_task, rollout
 from ocskills.tasks.viapoint import ViaPointTask, viapoint_cost
 
@@ -158,6 +159,26 @@ def test_batched_simulation_is_the_generic_rollout_bit_for_bit() -> None:
     assert np.array_equal(X, run.states) and np.array_equal(U, run.controls)
     with pytest.raises(ShapeError, match="noise"):
         simulate_affine_policy(A, B, c, K, k, x0, noise[:, 1:])
+
+
+def test_moments_are_the_per_step_recursion_bit_for_bit() -> None:
+    """mu, Sigma of the module docstring, step by step (seed 4; the same BLAS calls)."""
+    rng = np.random.default_rng(4)
+    T, n_x, n_u = 20, 3, 2
+    A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))
+    B = rng.standard_normal((T, n_x, n_u))
+    c = rng.standard_normal((T, n_x))
+    K = np.swapaxes(rng.standard_normal((T, n_x, n_u)), 1, 2)
+    k = rng.standard_normal((T, n_u))
+    x0, std = rng.standard_normal(n_x), np.array([0.5, 2.0])
+    mu, S = affine_policy_moments(A, B, c, K, k, x0, std)
+    Su = np.diag(std**2)
+    m, P = x0.copy(), np.zeros((n_x, n_x))
+    for t in range(T):
+        F = A[t] + B[t] @ K[t]
+        m = F @ m + B[t] @ k[t] + c[t]
+        P = F @ P @ F.T + B[t] @ Su @ B[t].T
+        assert np.array_equal(mu[t + 1], m) and np.array_equal(S[t + 1], P), t
 
 
 def test_theta_round_trips(task: ViaPointTask,

@@ -69,16 +69,27 @@ def affine_policy_moments(
         Standard deviation of the additive control noise.
     """
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
-    T, n_x = ca.shape
     n_u = Ba.shape[2]
-    Su = np.diag(np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,)) ** 2)
+    std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
+    return _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (ca.shape[1],)), std)
+
+
+def _moments(Aa: FloatArray, Ba: FloatArray, ca: FloatArray, Ka: FloatArray, ka: FloatArray,
+             x0: FloatArray, std: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`affine_policy_moments` of checked arrays, ``std`` (n_u,)."""
+    T, n_x = ca.shape
+    Su = np.diag(std**2)
     mu = np.zeros((T + 1, n_x))
     S = np.zeros((T + 1, n_x, n_x))
-    mu[0] = check_array("x0", x0, (n_x,))
+    mu[0] = x0
+    # the per-step products that do not depend on the state, for all steps at once (the same
+    # BLAS calls per step as inside the loop)
+    F = Aa + Ba @ Ka
+    Bk = (Ba @ ka[:, :, None])[:, :, 0]
+    BSB = Ba @ Su @ np.swapaxes(Ba, 1, 2)
     for t in range(T):
-        F = Aa[t] + Ba[t] @ Ka[t]
-        mu[t + 1] = F @ mu[t] + Ba[t] @ ka[t] + ca[t]
-        S[t + 1] = F @ S[t] @ F.T + Ba[t] @ Su @ Ba[t].T
+        mu[t + 1] = F[t] @ mu[t] + Bk[t] + ca[t]
+        S[t + 1] = F[t] @ S[t] @ F[t].T + BSB[t]
     return mu, S
 
 
@@ -112,7 +123,7 @@ def expected_affine_policy_cost(
     G = check_array("x_ref", x_ref, (T + 1, n_x))
     H = check_array("control_weights", control_weights, (T, n_u))
     std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
-    mu, S = affine_policy_moments(Aa, Ba, ca, Ka, ka, x0, std)
+    mu, S = _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (n_x,)), std)
     var_x = np.einsum("tii->ti", S)
     state = np.sum(W * ((mu - G) ** 2 + var_x))
     u_mean = ka + np.einsum("tux,tx->tu", Ka, mu[:-1])
