@@ -9,7 +9,9 @@ from ocskills.control import AicoInfo, AicoOptions
 from ocskills.control.costs.lq_model import lq_model
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.lq.riccati import solve_tvlqr
+from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, UnknownNameError
+from ocskills.core.rollout import simulate
 from ocskills.movement import (
     BALANCE_PMP_BOUNDS,
     PMP_AICO_OPTIONS,
@@ -26,6 +28,7 @@ from ocskills.movement import (
     viapoint_handset_theta,
     viapoint_lqg_cost,
 )
+from ocskills.movement.pmp.evaluation import affine_policy_moments
 from ocskills.tasks import make_task, rollout
 from ocskills.tasks.viapoint import ViaPointTask, viapoint_cost
 
@@ -136,6 +139,46 @@ def test_batched_simulation_matches_task_rollout(task: ViaPointTask,
     for i, r in enumerate(runs):
         assert X[i] == pytest.approx(r.trajectory.states, abs=1e-10)
         assert U[i] == pytest.approx(r.trajectory.controls, abs=1e-10)
+
+
+def test_batched_simulation_is_the_generic_rollout_bit_for_bit() -> None:
+    """The lean loop does the arithmetic of core.rollout.simulate with the law (seed 3)."""
+    rng = np.random.default_rng(3)
+    T, n_x, n_u, n = 12, 3, 2, 7
+    A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))
+    B = rng.standard_normal((T, n_x, n_u))
+    c = rng.standard_normal((T, n_x))
+    K = np.swapaxes(rng.standard_normal((T, n_x, n_u)), 1, 2)  # a non-contiguous view
+    k = rng.standard_normal((T, n_u))
+    x0 = rng.standard_normal(n_x)
+    noise = rng.standard_normal((n, T, n_u))
+    X, U = simulate_affine_policy(A, B, c, K, k, x0, noise)
+    law = TimeVaryingLinearPolicy(K, k, np.full(n_u, -np.inf), np.full(n_u, np.inf))
+    run = simulate(lambda x, u, t: x @ A[t].T + u @ B[t].T + c[t], law, x0, noise,
+                   check_finite=False)
+    assert np.array_equal(X, run.states) and np.array_equal(U, run.controls)
+    with pytest.raises(ShapeError, match="noise"):
+        simulate_affine_policy(A, B, c, K, k, x0, noise[:, 1:])
+
+
+def test_moments_are_the_per_step_recursion_bit_for_bit() -> None:
+    """mu, Sigma of the module docstring, step by step (seed 4; the same BLAS calls)."""
+    rng = np.random.default_rng(4)
+    T, n_x, n_u = 20, 3, 2
+    A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))
+    B = rng.standard_normal((T, n_x, n_u))
+    c = rng.standard_normal((T, n_x))
+    K = np.swapaxes(rng.standard_normal((T, n_x, n_u)), 1, 2)
+    k = rng.standard_normal((T, n_u))
+    x0, std = rng.standard_normal(n_x), np.array([0.5, 2.0])
+    mu, S = affine_policy_moments(A, B, c, K, k, x0, std)
+    Su = np.diag(std**2)
+    m, P = x0.copy(), np.zeros((n_x, n_x))
+    for t in range(T):
+        F = A[t] + B[t] @ K[t]
+        m = F @ m + B[t] @ k[t] + c[t]
+        P = F @ P @ F.T + B[t] @ Su @ B[t].T
+        assert np.array_equal(mu[t + 1], m) and np.array_equal(S[t + 1], P), t
 
 
 def test_theta_round_trips(task: ViaPointTask,

@@ -19,8 +19,8 @@ u_t^T H_t u_t`` (charged on the applied control; e.g. a
           + \operatorname{diag}(\sigma^2)))\big], \quad \bar u_t = k_t + K_t \mu_t .
 
 :func:`simulate_affine_policy` runs many noisy roll-outs of the same law side by side (one
-vectorized step per time step of :func:`~ocskills.core.rollout.simulate`), without control
-limits.
+vectorized step per time step, the arithmetic of :func:`~ocskills.core.rollout.simulate` with
+the law, without its per-step checks), without control limits.
 """
 
 from __future__ import annotations
@@ -28,9 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.control.plan import TimeVaryingLinearPolicy
 from ocskills.core.exceptions import ShapeError
-from ocskills.core.rollout import simulate
 from ocskills.core.shapes import FloatArray, check_array
 
 
@@ -71,16 +69,27 @@ def affine_policy_moments(
         Standard deviation of the additive control noise.
     """
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
-    T, n_x = ca.shape
     n_u = Ba.shape[2]
-    Su = np.diag(np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,)) ** 2)
+    std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
+    return _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (ca.shape[1],)), std)
+
+
+def _moments(Aa: FloatArray, Ba: FloatArray, ca: FloatArray, Ka: FloatArray, ka: FloatArray,
+             x0: FloatArray, std: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`affine_policy_moments` of checked arrays, ``std`` (n_u,)."""
+    T, n_x = ca.shape
+    Su = np.diag(std**2)
     mu = np.zeros((T + 1, n_x))
     S = np.zeros((T + 1, n_x, n_x))
-    mu[0] = check_array("x0", x0, (n_x,))
+    mu[0] = x0
+    # the per-step products that do not depend on the state, for all steps at once (the same
+    # BLAS calls per step as inside the loop)
+    F = Aa + Ba @ Ka
+    Bk = (Ba @ ka[:, :, None])[:, :, 0]
+    BSB = Ba @ Su @ np.swapaxes(Ba, 1, 2)
     for t in range(T):
-        F = Aa[t] + Ba[t] @ Ka[t]
-        mu[t + 1] = F @ mu[t] + Ba[t] @ ka[t] + ca[t]
-        S[t + 1] = F @ S[t] @ F.T + Ba[t] @ Su @ Ba[t].T
+        mu[t + 1] = F[t] @ mu[t] + Bk[t] + ca[t]
+        S[t + 1] = F[t] @ S[t] @ F[t].T + BSB[t]
     return mu, S
 
 
@@ -114,7 +123,7 @@ def expected_affine_policy_cost(
     G = check_array("x_ref", x_ref, (T + 1, n_x))
     H = check_array("control_weights", control_weights, (T, n_u))
     std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
-    mu, S = affine_policy_moments(Aa, Ba, ca, Ka, ka, x0, std)
+    mu, S = _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (n_x,)), std)
     var_x = np.einsum("tii->ti", S)
     state = np.sum(W * ((mu - G) ** 2 + var_x))
     u_mean = ka + np.einsum("tux,tx->tu", Ka, mu[:-1])
@@ -152,11 +161,12 @@ def simulate_affine_policy(
     eps = check_array("noise", noise, ndim=3)
     if eps.shape[1:] != (T, n_u):
         raise ShapeError("noise", (None, T, n_u), eps.shape)
-    law = TimeVaryingLinearPolicy(Ka, ka, np.full(n_u, -np.inf), np.full(n_u, np.inf))
-
-    def step(x: FloatArray, u: FloatArray, t: int) -> FloatArray:
-        return x @ Aa[t].T + u @ Ba[t].T + ca[t]
-
-    run = simulate(step, law, check_array("x0", x0, (n_x,)), eps, check_finite=False,
-                   label="affine-policy roll-outs")
-    return run.states, run.controls
+    n = eps.shape[0]
+    X = np.empty((n, T + 1, n_x))
+    U = np.empty((n, T, n_u))
+    X[:, 0] = check_array("x0", x0, (n_x,))
+    # the operations of core.rollout.simulate with the affine law, in its order (no clipping)
+    for t in range(T):
+        U[:, t] = (ka[t] + X[:, t] @ Ka[t].T) + eps[:, t]
+        X[:, t + 1] = X[:, t] @ Aa[t].T + U[:, t] @ Ba[t].T + ca[t]
+    return X, U
