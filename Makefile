@@ -5,7 +5,8 @@
 #   make mutation - mutation testing (mutmut) of the numerical packages; not part of `make test`.
 #                 Narrow it with MUTATE (globs of files to mutate) and MUTATION_TESTS (pytest
 #                 arguments), e.g. make mutation MUTATE='ocskills/movement/synergies/*'
-#                 MUTATION_TESTS='tests/movement/test_synergies.py'
+#                 MUTATION_TESTS='tests/movement/test_synergies.py'; MUTATION_CHILDREN (default 2)
+#                 sets mutmut's parallel test runs
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -35,7 +36,8 @@ test: $(STAMP) lint
 MUTATE ?= ocskills/symbolic/* ocskills/control/* ocskills/movement/* ocskills/learn/* \
 	ocskills/tasks/*
 MUTATION_TESTS ?= tests
-MUTATION_DIR := build/mutation
+MUTATION_DIR ?= build/mutation
+MUTATION_CHILDREN ?= 2
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
 # work tree) configured by a generated setup.cfg; the editable install is shadowed by the copy.
 mutation: $(STAMP)
@@ -47,7 +49,7 @@ mutation: $(STAMP)
 	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q; \
 	  echo 'pytest_add_cli_args_test_selection ='; printf '    %s\n' $(MUTATION_TESTS); \
 	} > $(MUTATION_DIR)/setup.cfg
-	cd $(MUTATION_DIR) && MPLBACKEND=Agg $(abspath $(BIN))/mutmut run --max-children 2; \
+	cd $(MUTATION_DIR) && MPLBACKEND=Agg $(abspath $(BIN))/mutmut run --max-children $(MUTATION_CHILDREN); \
 	  $(abspath $(BIN))/mutmut results > mutation-results.txt; tail -n 40 mutation-results.txt
 
 clean:

@@ -178,7 +178,8 @@ def test_bad_inputs(pendulum: Pendulum) -> None:
     with pytest.raises(BoundsError,
                        match=r"control: lower bound 1 > upper bound -1 at index 0; each lower"):
         execute(pol, dyn, cost, [0.1, 0.0], u_low=1.0, u_high=-1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"the model's dt = 0\.01 s must be a whole multiple of "
+                                          r"the twin's time step 0\.003 s"):
         execute(pol, dyn, cost, [0.1, 0.0], twin=MujocoTwin.from_spec(robot_spec("pendulum"),
                                                                       0.003))
     with pytest.raises(ConfigError,

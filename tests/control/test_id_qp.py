@@ -195,11 +195,13 @@ def test_infeasible_bounds_carry_the_problem() -> None:
 
 def test_solver_failures_raise_package_errors() -> None:
     problem = build_id_qp(np.eye(2) * 2.0, np.ones(2), np.ones(2), None, -1.0, 1.0)
-    with pytest.raises(IdQpError) as info:
+    with pytest.raises(IdQpError, match=r"QP solver 'osqp' found no solution of the inverse-"
+                                        r"dynamics QP \(status: maximum iterations reached\)"
+                       ) as info:
         solve_id_qp(problem, max_iter=1)  # OSQP stops unconverged
     assert info.value.cause == "solver_failed" and info.value.problem is problem
     assert "maximum iterations" in str(info.value)
-    with pytest.raises(IdQpError) as info2:
+    with pytest.raises(IdQpError, match="QP solver 'osqp' raised OSQPException") as info2:
         solve_id_qp(problem, eps_abs=-1.0)  # OSQP rejects the settings (OSQPException)
     assert info2.value.cause == "solver_exception" and info2.value.problem is problem
     assert info2.value.__cause__ is not None

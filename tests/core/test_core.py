@@ -122,7 +122,7 @@ def test_unwritable_folder_raises_output_error(tmp_path: Path) -> None:  # pragm
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
-    with pytest.raises(OutputError):
+    with pytest.raises(OutputError, match=str(ro)):
         ensure_dir(ro)
 
 

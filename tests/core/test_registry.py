@@ -59,7 +59,7 @@ def test_providers_are_imported_once_on_first_query(tmp_path: Path,
 def test_a_failing_provider_is_retried_not_forgotten() -> None:
     reg: Registry[int] = Registry("widget", ("ocskills_no_such_provider_module",))
     for _ in range(2):  # the second query imports again and fails again
-        with pytest.raises(ModuleNotFoundError):
+        with pytest.raises(ModuleNotFoundError, match="ocskills_no_such_provider_module"):
             reg.names()
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -116,7 +117,8 @@ def test_values_that_fit_are_converted(key: str, given: Any, stored: Any) -> Non
 def test_values_that_do_not_fit_name_key_value_and_type(
     key: str, given: Any, expected: str
 ) -> None:
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(ConfigError, match=re.escape(f"config key {key!r} expects {expected}")
+                       ) as info:
         apply_overrides(TYPED, {key: given}, WHERE)
     text = str(info.value)
     assert WHERE in text and f"config key {key!r} expects {expected}" in text

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -52,8 +53,28 @@ def test_ch8_balance4_smoke(tmp_path: Path) -> None:
         assert np.isfinite(saved["metrics"][key]), key
     assert 0.0 <= saved["metrics"]["pi2_success_rate"] <= 1.0
     assert 0 <= saved["metrics"]["pmp_generalisation_successes"] <= 3  # smoke: 3 arm targets
-    # symbolic model and MuJoCo twin integrate the same RK4 map: costs agree to 1e-6 relative
-    assert saved["metrics"]["mujoco_cost_gap"] < 1e-6
+    m = saved["metrics"]
+    # symbolic model and MuJoCo twin integrate the same RK4 map: the PMP policy's costs agree to
+    # round-off (5e-15 measured); the DMP tracker's to 1e-6 (4.5e-9 measured)
+    assert m["mujoco_cost_gap"] < 1e-12
+    assert m["dmp_mujoco_cost_gap"] < 1e-6
+    # the metrics are those of the recorded evaluation (4 roll-outs) and learning curves
+    trial = saved["trials"][0]
+    for method in ("pmp", "dmp"):
+        ev = trial["eval"][method]
+        assert len(ev["costs"]) == 4
+        assert trial["metrics"][f"{method}_cost"] == pytest.approx(np.mean(ev["costs"]),
+                                                                   rel=1e-12)
+        assert trial["metrics"][f"{method}_success_rate"] == 1.0 - np.mean(ev["fallen"])
+        curve = trial["curves"][method]
+        assert curve["episodes"] == [4, 8]  # 2 iterations of 4 roll-outs (smoke budget)
+        assert np.all(np.diff(curve["best"]) <= 0.0)  # best so far never increases
+        assert np.all(np.array(curve["best"]) <= np.array(curve["cost"]))  # <= the batch mean
+    assert (m["episodes_pmp"], m["episodes_dmp"], m["episodes_pi2"]) == (8.0, 8.0, 6.0)
+    assert m["final_pmp_cost_mean"] == trial["metrics"]["pmp_cost"]  # one trial
+    # the 10 N s push of the sweep is recovered, and costs less than the 25 N s push
+    assert m["sweep_pmp_success_rate_F10"] == 1.0
+    assert m["sweep_pmp_cost_F10"] < m["best_pmp_cost"]
     for name in FIGURES:
         assert (tmp_path / "ch8-balance4" / name).is_file(), name
     # our metric is the best of our trials' evaluations; the thesis' value is kept apart
@@ -122,7 +143,7 @@ def test_only_numerical_plan_failures_count_as_no_controller(
         assert not planned and isinstance(policy, ZeroPolicy), failure
     for bug in (ConfigError("bad option"), ShapeError("x0", (8,), (7,))):
         monkeypatch.setattr(pmp.primitive, "plan", raising(bug))
-        with pytest.raises(type(bug)):
+        with pytest.raises(type(bug), match=re.escape(str(bug))):
             pmp.policy(theta)
 
 

@@ -142,10 +142,18 @@ def test_polish_onsets_repairs_onsets_off_by_one_sample() -> None:
 
 
 def test_single_episode_input() -> None:
+    """A (D, N) episode is fitted as the batch (1, D, N) holding it (seed 14, exact equality)."""
     W, C, onsets, X = _episodes(14, K=2, S=1)
     fit = fit_time_varying_synergies(X[0], 2, W.shape[2], seed=0, n_init=1, max_iter=5)
+    batch = fit_time_varying_synergies(X, 2, W.shape[2], seed=0, n_init=1, max_iter=5)
     assert fit.coefficients.shape == (1, 2) and fit.onsets.shape == (1, 2)
     assert fit.W.shape == W.shape
+    np.testing.assert_array_equal(fit.W, batch.W)
+    np.testing.assert_array_equal(fit.coefficients, batch.coefficients)
+    np.testing.assert_array_equal(fit.onsets, batch.onsets)
+    # the reported R^2 is that of the reconstruction
+    assert fit.r2 == pytest.approx(r_squared(X, fit.reconstruction(X.shape[2])), abs=1e-12)
+    assert fit.r2 > 0.8  # a fit, not the initial guess (one episode leaves 2 synergies ambiguous)
 
 
 def test_fit_is_scale_equivariant_down_to_tiny_data() -> None:

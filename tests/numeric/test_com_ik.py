@@ -58,5 +58,5 @@ def test_unreachable_target_and_bad_names() -> None:
         shift_com(robot, [0.0, 0.0], feet=("nose",))
     with pytest.raises(UnknownNameError, match="unknown joint 'tail'"):
         shift_com(robot, [0.0, 0.0], active=["tail"])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"target_xy must have shape \(2,\), got shape \(3,\)"):
         shift_com(robot, [0.0, 0.0, 0.0])

@@ -96,9 +96,10 @@ def test_center_of_pressure() -> None:
         center_of_pressure(square, np.zeros(4))
     with pytest.raises(BoundsError, match=">= 0"):
         center_of_pressure(square, [1.0, -1.0, 0.0, 0.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"forces must have shape \(4,\), got shape \(2,\)"):
         center_of_pressure(square, [1.0, 1.0])
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"points \(k, 2\) or \(k, 3\) must have shape \(4, 3\), "
+                                         r"got shape \(4, 4\)"):
         center_of_pressure(np.zeros((4, 4)), np.ones(4))
 
 

@@ -47,7 +47,8 @@ def test_bad_option_names_and_values_raise_config_error() -> None:
     with pytest.raises(ConfigError,
                        match=r"via_time \(0\.305 s\) must be a positive multiple of dt \(0\.01"):
         make_task("viapoint-1d", via_time=0.305)  # not a multiple of dt
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"task 'puddle-dynamic-2d' has no option\(s\) dim; "
+                                          r"valid options: mass, "):
         make_task("puddle-dynamic-2d", dim=3)  # fixed by the name
     assert "dim" not in task_options("puddle-dynamic-3d")
 
@@ -109,7 +110,7 @@ def test_bad_inputs_raise_package_errors() -> None:
         rollout(task, np.zeros((50, 1)), backend="mujoco")
     with pytest.raises(ConfigError, match=r"n_steps must be a positive integer, got 0"):
         rollout(task, ConstantPolicy(np.zeros(1)), n_steps=0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="task 'viapoint-1d' has no context; pass context=None"):
         rollout(task, np.zeros((50, 1)), context=[1.0])  # task without context
 
 

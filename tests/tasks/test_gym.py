@@ -48,11 +48,29 @@ def test_return_equals_minus_episode_cost(name: str) -> None:
 
 
 def test_mujoco_backend_env() -> None:
-    env = as_gym_env(make_task("acrobot-swingup", integrator="semi_implicit_euler"),
-                     backend="mujoco")
-    obs, _ = env.reset(seed=0)
-    obs2, reward, *_ = env.step(np.array([1.0]))
-    assert obs2.shape == (4,) and np.isfinite(reward)
+    """The env with ``backend="mujoco"`` steps the MuJoCo twin, as ``rollout`` does."""
+    task = make_task("acrobot-swingup", integrator="semi_implicit_euler")
+    assert isinstance(task, EpisodicTask)
+    env = as_gym_env(task, backend="mujoco", noise=False)
+    obs, info = env.reset(seed=0)
+    lo, hi = task.control_bounds
+    actions = np.random.default_rng(0).uniform(0.5 * lo, 0.5 * hi, size=(task.horizon, task.n_u))
+    total, steps, done = 0.0, 0, False
+    for a in actions:
+        obs, reward, terminated, truncated, _ = env.step(a)
+        total, steps, done = total + reward, steps + 1, terminated or truncated
+        if done:
+            break
+    assert done and steps == task.horizon
+    twin = rollout(task, actions, rng=0, backend="mujoco", noise=False, context=info["context"])
+    model = rollout(task, actions, rng=0, noise=False, context=info["context"])
+    # the same twin and the same floating-point operations: bit-identical states
+    np.testing.assert_array_equal(obs, twin.trajectory.states[-1])
+    np.testing.assert_allclose(-total, twin.cost, rtol=1e-12)
+    # MuJoCo's Euler step is the model's semi-implicit Euler map: equal up to round-off, but
+    # not bit-identical (so the env did not step the symbolic model instead)
+    np.testing.assert_allclose(obs, model.trajectory.states[-1], rtol=0.0, atol=1e-9)
+    assert not np.array_equal(obs, model.trajectory.states[-1])
 
 
 def test_adapter_errors(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -66,7 +66,8 @@ def test_two_link_settings(name: str, n_x: int, dt: float, horizon: int,
 def test_swingup_bad_options() -> None:
     with pytest.raises(ConfigError, match=r"pendulum-swingup: c2 must be >= 0, got -1\.0"):
         make_task("pendulum-swingup", c2=-1.0)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"task 'pendulum-swingup' has no option\(s\) robot; "
+                                          r"valid options: dt, "):
         make_task("pendulum-swingup", robot="acrobot")  # fixed by the name
     with pytest.raises(ConfigError, match=r"unknown integrator"):
         make_task("acrobot-swingup", integrator="leapfrog")

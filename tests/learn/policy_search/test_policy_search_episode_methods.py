@@ -122,30 +122,37 @@ def test_a_restored_search_continues_identically(name: str) -> None:
 
 
 # -- bad input ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("build", [
-    lambda: FiniteDifference(SPACE, perturbation=0.0),
-    lambda: FiniteDifference(SPACE, n_perturbations=2),
-    lambda: FiniteDifference(SPACE, n_perturbations=5),
-    lambda: FiniteDifference(SPACE, learning_rate=-1.0),
-    lambda: PGPE(SPACE, n_pairs=0),
-    lambda: PGPE(SPACE, exploration_rate=[0.1, 0.2]),
-    lambda: PGPE(SPACE, baseline_rate=1.5),
-    lambda: CEM(SPACE, elite_fraction=0.0),
-    lambda: CEM(SPACE, smoothing=2.0),
-    lambda: CEM(SPACE, popsize=1),
+@pytest.mark.parametrize(("build", "message"), [
+    (lambda: FiniteDifference(SPACE, perturbation=0.0),
+     r"perturbation must be finite and > 0, got 0\.0"),
+    (lambda: FiniteDifference(SPACE, n_perturbations=2),
+     r"n_perturbations must be an integer >= dim = 3, got 2"),
+    (lambda: FiniteDifference(SPACE, n_perturbations=5),
+     r"symmetric perturbations come in pairs, n_perturbations = 5"),
+    (lambda: FiniteDifference(SPACE, learning_rate=-1.0),
+     r"learning_rate must be finite and > 0, got -1\.0"),
+    (lambda: PGPE(SPACE, n_pairs=0), r"n_pairs must be a positive integer, got 0"),
+    (lambda: PGPE(SPACE, exploration_rate=[0.1, 0.2]),
+     r"exploration_rate must be a scalar or have shape \(3,\), got \[0\.1, 0\.2\]"),
+    (lambda: PGPE(SPACE, baseline_rate=1.5), r"baseline_rate must lie in \(0, 1\], got 1\.5"),
+    (lambda: CEM(SPACE, elite_fraction=0.0), r"elite_fraction must lie in \(0, 1\], got 0\.0"),
+    (lambda: CEM(SPACE, smoothing=2.0), r"smoothing must lie in \(0, 1\], got 2\.0"),
+    (lambda: CEM(SPACE, popsize=1), r"popsize must be an integer >= 2, got 1"),
 ])
-def test_bad_configuration_is_a_config_error(build: object) -> None:
-    with pytest.raises(ConfigError):
+def test_bad_configuration_is_a_config_error(build: object, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
         build()  # type: ignore[operator]
 
 
 def test_fd_and_pgpe_reject_batches_of_the_wrong_layout() -> None:
     fd, pgpe = make("fd", 0), make("pgpe", 0)
     p = fd.ask()
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"params \(the mean, then the perturbed vectors\) must "
+                                         r"have shape \(7, 3\), got shape \(6, 3\)"):
         fd.tell(p[:-1], quadratic_cost(p[:-1]))
     q = pgpe.ask()
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"params \(symmetric pairs mu \+ eps, mu - eps\) must "
+                                         r"have shape \(10,\), got shape \(9,\)"):
         pgpe.tell(q[:-1], quadratic_cost(q[:-1]))
 
 
@@ -154,5 +161,6 @@ def test_a_non_finite_cost_is_rejected() -> None:
     p = search.ask()
     c = quadratic_cost(p)
     c[3] = np.nan
-    with pytest.raises(NonFiniteCostError):
+    with pytest.raises(NonFiniteCostError, match=r"costs must be finite, one per candidate, "
+                                                 r"got costs\[3\] = nan"):
         search.tell(p, c)

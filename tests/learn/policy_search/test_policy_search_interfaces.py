@@ -83,12 +83,17 @@ def test_episode_evaluator_drives_pi2_with_noise_held_per_episode() -> None:
     assert ra.curve.batch_mean[-1] < 0.5 * ra.curve.batch_mean[0]
 
 
-@pytest.mark.parametrize("kwargs", [{"n_episodes": 0}, {"n_iterations": 0},
-                                    {"n_iterations": 1.5}, {"n_episodes": True}, {}])
-def test_bad_budgets_are_config_errors(kwargs: dict) -> None:
-    with pytest.raises(ConfigError):
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"n_episodes": 0}, "n_episodes must be a positive integer, got 0"),
+    ({"n_iterations": 0}, "n_iterations must be a positive integer, got 0"),
+    ({"n_iterations": 1.5}, r"n_iterations must be a positive integer, got 1\.5"),
+    ({"n_episodes": True}, "n_episodes must be a positive integer, got True"),
+    ({}, "give n_iterations and/or n_episodes as the search budget"),
+])
+def test_bad_budgets_are_config_errors(kwargs: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
         optimize(CMAES(SPACE, seed=0), lambda p: np.zeros(len(p)), **kwargs)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=message):
         Budget(**kwargs)
 
 

@@ -137,23 +137,27 @@ def test_a_restored_step_search_continues_identically(name: str) -> None:
 
 
 # -- bad input ---------------------------------------------------------------------------------
-@pytest.mark.parametrize("build", [
-    lambda: REINFORCE(SPACE, T, learning_rate=0.0),
-    lambda: GPOMDP(SPACE, T, popsize=1),
-    lambda: ENAC(SPACE, T, exploration_rate=-0.1),
-    lambda: PoWER(SPACE, T, h=0.0),
-    lambda: PoWER(SPACE, T, noise="trajectory"),
-    lambda: REINFORCE(SPACE, 0),
+@pytest.mark.parametrize(("build", "message"), [
+    (lambda: REINFORCE(SPACE, T, learning_rate=0.0),
+     r"learning_rate must be finite and > 0, got 0\.0"),
+    (lambda: GPOMDP(SPACE, T, popsize=1), r"popsize must be an integer >= 2, got 1"),
+    (lambda: ENAC(SPACE, T, exploration_rate=-0.1),
+     r"exploration_rate must be finite and > 0, got -0\.1"),
+    (lambda: PoWER(SPACE, T, h=0.0), r"h must be finite and > 0, got 0\.0"),
+    (lambda: PoWER(SPACE, T, noise="trajectory"),
+     r"noise must be 'step' or 'episode', got 'trajectory'"),
+    (lambda: REINFORCE(SPACE, 0), r"n_steps must be a positive integer, got 0"),
 ])
-def test_bad_configuration_is_a_config_error(build: Callable[[], object]) -> None:
-    with pytest.raises(ConfigError):
+def test_bad_configuration_is_a_config_error(build: Callable[[], object], message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
         build()
 
 
 def test_enac_needs_more_rollouts_than_parameters() -> None:
     search = ENAC(SPACE, T, popsize=3, seed=0)
     params, noise = search.ask_steps()
-    with pytest.raises(ShapeError):
+    with pytest.raises(ShapeError, match=r"e \(eNAC needs at least dim \+ 1 roll-outs\) must have "
+                                         r"shape \(4, any, 3\), got shape \(3, 5, 3\)"):
         search.tell_rollouts(params, RolloutEvaluator(toy_rollout, seed=1).rollouts(params, noise))
 
 
@@ -162,5 +166,6 @@ def test_mixed_basis_records_are_rejected() -> None:
     params, noise = search.ask_steps()
     recs = [StepRollout(np.ones(T), noise[0], 0.0, np.ones((T, 3))),
             StepRollout(np.ones(T), noise[1], 0.0, None)]
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError,
+                       match="either every roll-out carries basis activations or none does"):
         search.tell_rollouts(params, recs)

@@ -124,7 +124,8 @@ def test_parameters_outside_their_space() -> None:
     s = swingup_templates()
     with pytest.raises(BoundsError, match=r"parameters of template 'm1'\[0\] = 6"):
         s.templates[1].check_parameters([6.0, 1.0, 0.5])
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError, match=r"parameters of template 'm1' must be finite .*"
+                                             r"entries at flat indices \[1\]"):
         s.templates[1].check_parameters([1.0, np.nan, 0.5])
     with pytest.raises(ValueError, match="shape"):
         s.templates[2].check_parameters([1.0, 1.0, 0.5])

@@ -116,7 +116,8 @@ def test_bad_two_link_input_is_rejected() -> None:
     s = swingup_templates(n_joints=2)
     with pytest.raises(BoundsError, match="parameters of template 'm1'"):
         s.templates[1].check_parameters([11.0, 1.0, 0.0, 1.0, 0.5])  # a1 above 10 Nm
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError, match=r"parameters of template 'm2' must be finite .*"
+                                             r"entries at flat indices \[2\]"):
         s.templates[2].check_parameters([1.0, 1.0, np.nan])  # NaN duration
     with pytest.raises(ConfigError, match="1 or 2 joints, got 3"):
         swingup_templates(n_joints=3)
