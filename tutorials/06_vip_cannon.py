@@ -79,3 +79,7 @@ axes[0].set_ylabel("wind f [N]")
 path = OUT / "06_vip_cannon_policy.png"
 fig.savefig(path, dpi=100)
 print(f"median miss over the grid {np.median(grid_miss):.3f} m; figure {path}")
+if FAST:  # measured in the fast mode (seed 0): median miss 0.25 m, speed rising everywhere
+    assert np.median(grid_miss) < 0.4, np.median(grid_miss)
+    # farther targets get faster shots at every wind (the angle stays between 20 and 60 deg)
+    assert np.all(np.diff(w[:, 1].reshape(dd.shape), axis=1) > 0.0)
