@@ -171,3 +171,78 @@ def test_bad_inputs_raise_package_errors() -> None:
         vaf(A, A[:, :-1])
     with pytest.raises(ConfigError, match=r"synergies to match must be non-zero columns"):
         match_synergies(np.zeros((D, 2)), np.ones((D, 2)))
+
+
+def test_muscle_validation_edge_cases_and_normalization() -> None:
+    """Boundaries, names in messages, the zero-column normalization and the similarity scale.
+
+    Kills the mutants of ``make mutation`` in ``muscle.py`` listed as such in the README's
+    "Development" section (seed 0 data, exact comparisons or 1e-12).
+    """
+    from ocskills.movement.synergies.muscle import NMFOptions, _normalize
+
+    M, C, A = _nonnegative_data()
+    # the normalization: unit columns, a zero column kept with its coefficients unscaled
+    Mz = np.array([[0.0, 0.3, 3.0], [0.0, 0.4, 4.0]])
+    Cz = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    Mn, Cn = _normalize(Mz, Cz)
+    np.testing.assert_allclose(Mn, [[0.0, 0.6, 0.6], [0.0, 0.8, 0.8]], rtol=1e-15)
+    np.testing.assert_allclose(Cn, [[1.0, 2.0], [1.5, 2.0], [25.0, 30.0]], rtol=1e-15)
+    # valid boundaries: stall_iter = 1, data below 1 (exact rank 4: fitted exactly)
+    NMFOptions(stall_iter=1, stall_tol=0.0)
+    assert fit_synergies_nmf(A / (2.0 * A.max()), K).vaf > 0.999
+    # the solver met its tolerance: converged without the stall check (which would say no)
+    loose = fit_synergies_nmf(A, K, tol=0.5)
+    assert loose.converged and loose.n_iter < 2000
+    # at the iteration cap, continuing from the returned factors still raises the VAF (3.5e-6
+    # over 20 iterations); a restart from NNDSVDA or a single iteration would not show it
+    from test_synergy_selection import _synergy_data
+
+    capped = fit_synergies_nmf(_synergy_data(3, 0, n=500), 5, max_iter=50)
+    assert capped.n_iter == 50 and not capped.converged
+    # similarity is the cosine of the matched columns, whatever their norms
+    perm, sim = match_synergies(3.0 * M, 0.5 * M[:, [2, 0, 3, 1]])
+    np.testing.assert_array_equal(perm, [1, 3, 0, 2])
+    np.testing.assert_allclose(sim, 1.0, rtol=1e-12)
+    # invalid input, each with its own message
+    with pytest.raises(ConfigError, match=r"NMFOptions.stall_tol must be a finite number in \[0"):
+        NMFOptions(stall_tol=-1.0)
+    for k in (2.0, True):
+        with pytest.raises(ConfigError, match=r"n_synergies must be an integer in 1\.\.12"):
+            fit_synergies_pca(A, k)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"NMFOptions.tol must be a finite number in \[0"):
+        fit_synergies(A, 2, method="pca", tol=-1.0)
+    with pytest.raises(ConfigError, match=r"^NMF needs data with at least one positive entry"):
+        fit_synergies_nmf(np.zeros((3, 4)), 1)
+    with pytest.raises(ShapeError, match=r"^M must have shape \(any, any\), got shape \(12,\)"):
+        synchronous_activation(M[:, 0], C)
+    with pytest.raises(ShapeError, match=r"^c must have shape \(4, any\), got shape \(5, 3\)"):
+        synchronous_activation(M, np.ones((5, 3)))
+    with pytest.raises(NonFiniteError, match=r"^c must be finite"):
+        synchronous_activation(M, [1.0, np.nan, 0.0, 0.0])
+    with pytest.raises(ShapeError, match=r"^A must have shape \(any, any\), got shape \(300,\)"):
+        vaf(A[0], A[0])
+    with pytest.raises(ShapeError, match=r"^M must have shape \(any, any\), got shape \(12,\)"):
+        synergy_coefficients(M[:, 0], A)
+    with pytest.raises(ShapeError, match=r"^M_ref must have shape \(any, any\), got shape \(12,"):
+        match_synergies(M[:, 0], M)
+    with pytest.raises(ShapeError, match=r"^M_est must have shape \(12, 4\), got shape \(12, 3\)"):
+        match_synergies(M, M[:, :3])
+    with pytest.raises(ConfigError, match=r"^synergies to match must be non-zero columns$"):
+        match_synergies(np.ones((D, 2)), np.zeros((D, 2)))
+    # data checks: one muscle or one sample is data, none is not; the first negative entry named
+    assert fit_synergies_pca(A[:1], 1).vaf == pytest.approx(1.0, abs=1e-12)
+    assert fit_synergies_pca(A[:, :1], 1).vaf == pytest.approx(1.0, abs=1e-12)
+    for empty in (A[:0], A[:, :0]):
+        with pytest.raises(ShapeError, match=r"^A must have shape \(any, any\), got shape \("):
+            fit_synergies_pca(empty, 1)
+    signed = np.ones((3, 4))
+    signed.flat[2], signed.flat[5], signed.flat[7] = 0.0, -1.0, -2.0
+    with pytest.raises(BoundsError, match=r"A has a negative entry -1 at flat index 5; use"):
+        fit_synergies_nmf(signed, 1)
+    rows = np.repeat([[0.1], [0.2]], 5, axis=1)  # each row constant, the rows differ
+    with pytest.raises(ConfigError, match=r"^the centered VAF \(R\^2\) is undefined for data "
+                                          r"that is constant in every muscle \(row of A\)$"):
+        vaf(rows, np.zeros((2, 5)), centered=True)
+    with pytest.raises(ConfigError, match=r"^the VAF is undefined for all-zero data A$"):
+        vaf(np.zeros((2, 3)), np.zeros((2, 3)))

@@ -90,3 +90,48 @@ def test_bad_inputs_raise_package_errors() -> None:
         SynergyPrimitive(W, np.ones(K), np.zeros(K), N, coefficient_upper=0.0)
     with pytest.raises(ConfigError, match=r"time step must be a non-negative integer, got -1"):
         prim.act(np.zeros(2), -1)
+
+
+def test_validation_boundaries_and_stored_types() -> None:
+    """Valid edge cases are accepted, each invalid one names itself; inputs are stored as arrays.
+
+    Kills the mutants of ``make mutation`` that shift a bound (``n < 1``, ``c_max > 0``,
+    ``W >= 0``, ``t >= 0``) or drop a conversion (README "Development").
+    """
+    W = _waveforms(4)
+    # boundaries that are valid: K = D = L = 1, a zero in W, N = 1, c_max < 1, t = 0
+    one = SynergyPrimitive(np.full((1, 1, 1), 0.5), np.array([0.4]), np.array([0.0]), 1,
+                           coefficient_upper=0.5)
+    np.testing.assert_array_equal(one.activation(), [[0.2]])
+    W0 = W.copy()
+    W0[0, 0, 0] = 0.0
+    prim = SynergyPrimitive(W0.tolist(), [1.0, 0.5, 0.0], [0, 5, -2],  # type: ignore[arg-type]
+                            np.int64(N), coefficient_upper=3.0)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(prim.act(np.zeros(2), 0), prim.activation()[0])
+    for name in ("W", "coefficients", "shifts"):  # lists become float arrays
+        value = getattr(prim, name)
+        assert isinstance(value, np.ndarray) and value.dtype == np.float64, name
+    assert type(prim.n_samples) is int
+    # a copy keeps the bound c_max
+    again = prim.from_vector(prim.to_vector())
+    assert again.coefficient_upper == 3.0
+    np.testing.assert_array_equal(again.bounds[1], prim.bounds[1])
+    # invalid input, each with its message
+    with pytest.raises(ShapeError,
+                       match=r"^W must have shape \(any, any, any\), got shape \(4, 7\)"):
+        SynergyPrimitive(W[0], np.ones(K), np.zeros(K), N)
+    with pytest.raises(ShapeError,
+                       match=r"^W must have shape \(any, any, any\), got shape \(0, 4, 7\)"):
+        SynergyPrimitive(W[:0], np.ones(0), np.zeros(0), N)
+    with pytest.raises(BoundsError, match=r"^time-varying synergies W must be non-negative$"):
+        SynergyPrimitive(-W, np.ones(K), np.zeros(K), N)
+    for bad in (True, 2.5):
+        with pytest.raises(ConfigError, match=r"n_samples must be a positive integer, got"):
+            SynergyPrimitive(W, np.ones(K), np.zeros(K), bad)  # type: ignore[arg-type]
+    with pytest.raises(ShapeError, match=r"^shifts must have shape \(3,\), got shape \(2,\)"):
+        SynergyPrimitive(W, np.ones(K), np.zeros(K - 1), N)
+    with pytest.raises(BoundsError, match=r"^synergy primitive parameters\[0\] = 11 lies outside"):
+        SynergyPrimitive(W, np.array([11.0, 1.0, 1.0]), np.zeros(K), N)
+    for t in (True, 1.5):
+        with pytest.raises(ConfigError, match=r"time step must be a non-negative integer, got"):
+            prim.act(np.zeros(2), t)  # type: ignore[arg-type]
