@@ -198,8 +198,14 @@ def test_muscle_validation_edge_cases_and_normalization() -> None:
     # over 20 iterations); a restart from NNDSVDA or a single iteration would not show it
     from test_synergy_selection import _synergy_data
 
-    capped = fit_synergies_nmf(_synergy_data(3, 0, n=500), 5, max_iter=50)
+    floor = _synergy_data(3, 0, n=500)
+    capped = fit_synergies_nmf(floor, 5, max_iter=50)
     assert capped.n_iter == 50 and not capped.converged
+    assert fit_synergies(floor, 5).n_iter == 2000  # the dispatcher's default cap
+    # the seed only reaches NNDSVDA's randomized SVD, exact to round-off on 8 x 500 data (the
+    # fits differ by 1.5e-15): why the seed mutants survive (README "Development")
+    np.testing.assert_allclose(fit_synergies(floor, 3, seed=1).M, fit_synergies(floor, 3).M,
+                               rtol=0.0, atol=1e-12)
     # similarity is the cosine of the matched columns, whatever their norms
     perm, sim = match_synergies(3.0 * M, 0.5 * M[:, [2, 0, 3, 1]])
     np.testing.assert_array_equal(perm, [1, 3, 0, 2])
