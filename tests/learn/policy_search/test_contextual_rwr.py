@@ -29,7 +29,7 @@ from ocskills.learn.policy_search.contextual import (
     rwr_weights,
     weighted_linear_regression,
 )
-from ocskills.tasks import make_task
+from ocskills.tasks import lq_toy, make_task
 
 # linear-Gaussian toy: C(s, w) = |w - (M s + b)|^2, s ~ N(0, I); the optimal policy is w = M s + b
 M = np.array([[0.5, -0.3], [0.2, 0.4]])
@@ -113,6 +113,33 @@ def test_rwr_recovers_the_optimal_linear_policy() -> None:
     assert res.episodes == 2400 and res.iterations == 60 and res.stop_reason == "n_iterations"
     np.testing.assert_array_equal(res.curve.episodes, 40 * np.arange(1, 61))
     assert np.isnan(res.curve.test_cost).all()
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_rwr_without_a_floor_converges_prematurely_on_the_lq_toy(seed: int) -> None:
+    # The thesis' RWR is the plain M-projection (VIP with L = 1, no rho, no baseline, Sec.
+    # 10.4.4): no exploration floor, so min_exploration = 0 is the default. Its weighted ML
+    # covariance collapses before the mean reaches the optimum of the LQ toy; the floor
+    # (an option) keeps the search going.
+    def cost(contexts: np.ndarray, params: np.ndarray) -> np.ndarray:
+        return lq_toy.expected_cost(params)
+
+    def draw(rng: np.random.Generator, n: int) -> np.ndarray:
+        return rng.uniform(-1.0, 1.0, (n, 1))
+
+    j0 = float(lq_toy.expected_cost(lq_toy.W0))
+    final = {}
+    for floor in (0.0, 0.005):
+        rwr = RWR(lq_toy.SPACE, 1, lq_toy.W0, popsize=20, exploration_rate=0.05,
+                  min_exploration=floor, seed=seed)
+        assert RWR(lq_toy.SPACE, 1).min_exploration == 0.0
+        optimize_contextual(rwr, cost, draw, n_episodes=1000, seed=seed + 1)
+        std = np.sqrt(np.diag(rwr.policy.covariance))
+        final[floor] = (float(lq_toy.expected_cost(rwr.mean(np.zeros((1, 1)))[0])) / j0, std)
+    # no floor: std below 1e-4 (measured 2e-9 ... 3e-5, seeds 0-5) and J(mean) above 5 % of
+    # J(w0) (measured 6.7 % ... 59 %); floor 0.005: std >= the floor, J below 0.1 % (1e-4 ... 2e-4)
+    assert final[0.0][1].max() < 1e-4 and final[0.0][0] > 0.05
+    assert final[0.005][1].min() >= 0.005 and final[0.005][0] < 1e-3
 
 
 def test_contextual_loop_improves_the_cannon() -> None:
