@@ -27,7 +27,8 @@ def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
                                    "trial_time_vip_diag_s", "trial_time_vip_full_s",
                                    "mujoco_reward_gap"}
     rec = result.records[0]
-    task, templates = balance2_task(), balance2_templates()
+    assert result.config.trial_config["push_point"] == "hip"  # the budget's reading (README)
+    task, templates = balance2_task("hip"), balance2_templates()
     for method in methods:
         run = rec["runs"][method]
         assert run["episodes"] == [0, 30, 60]
@@ -62,7 +63,8 @@ def test_ch10_balance2_multi_smoke(tmp_path: Path) -> None:
                                    "mujoco_reward_gap"}
     rec = result.records[0]
     assert rec["forces"] == [12.5, 25.0]  # 2 forces evenly spaced up to 25 N s
-    task, templates = balance2_task(), balance2_templates()
+    assert result.config.trial_config["push_point"] == "hip"  # the budget's reading (README)
+    task, templates = balance2_task("hip"), balance2_templates()
     forces = np.asarray(rec["forces"])[:, None]
     for method in ("iproj", "mproj", "single"):
         run = rec["runs"][method]

@@ -46,6 +46,18 @@ def test_balance2_push_conserves_momentum_about_the_ankle() -> None:
     assert (m @ qd)[0] == pytest.approx(10.0 * 2.0, rel=1e-9)
 
 
+def test_balance2_push_at_the_hip_moves_only_the_ankle_momentum() -> None:
+    # the hip reading of ch10-balance2-*: an impulse F at the hip joint (h = 1 m) changes the
+    # angular momentum about the ankle by F h and leaves the hip's generalized momentum at 0
+    # (the hip point does not move when only the hip rotates: its Jacobian column is zero)
+    task = make_task("balance2-push", push_frame="hip")
+    qd = task.push_velocity(10.0)
+    momentum = task.model.mass_matrix(np.zeros(2)) @ qd
+    assert momentum[0] == pytest.approx(10.0 * 1.0, rel=1e-9)
+    assert abs(momentum[1]) < 1e-9
+    assert qd[0] > 0 > qd[1]  # the legs tip forwards, the torso lags behind (hip extends)
+
+
 def test_balance2_context_ranges_and_fall() -> None:
     task = make_task("balance2-push")
     rng = np.random.default_rng(0)

@@ -1,7 +1,8 @@
 r"""``ch10-balance2-multi``: I- vs M-projection on pushes ``F ~ U[0, 25]`` N s (Fig. 10.5a).
 
 Thesis ch. 10.5.1. The 2-link balancer learns one conditional policy ``pi(w | F)`` of the 21
-template parameters (:mod:`.balance_setup`) from pushes ``F ~ U[0, force_max]`` with VIP-diag
+template parameters (:mod:`.balance_setup`) from pushes ``F ~ U[0, force_max]`` at
+``push_point`` (the hip; the thesis does not say where, see the README) with VIP-diag
 and the I-projection (``iproj``) or the M-projection (``mproj``); ``single`` is VIP-diag learnt
 separately for each of the ``single_forces`` forces evenly spaced in ``[force_max /
 single_forces, force_max]`` (2.5 ... 25 N s), each with the push ``F + U[-single_noise,
@@ -28,6 +29,7 @@ import numpy as np
 
 from ocskills.experiments.ch10_vip.balance_figures import balance_figures
 from ocskills.experiments.ch10_vip.balance_setup import (
+    PUSH_POINTS,
     SEARCH_SCHEMA,
     VIP_BUDGET,
     aggregate_medians,
@@ -42,13 +44,14 @@ from ocskills.experiments.ch10_vip.balance_setup import (
 from ocskills.experiments.ch10_vip.vip_config import check_config
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.experiments.framework.schema import Choice, Count, Number, Schema
 from ocskills.learn.policy_search import BoxSpace
 
 METHODS = ("iproj", "mproj", "single")
 
 SCHEMA: Schema = {
     **SEARCH_SCHEMA,
+    "push_point": Choice(tuple(PUSH_POINTS)),
     "force_max": Number(positive=True),
     "single_forces": Count(1, 100),
     "single_noise": Number(0.0, 1e3),
@@ -57,7 +60,7 @@ SCHEMA: Schema = {
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """The three methods of one trial from the same seed (module docstring)."""
-    task, templates = balance2_task(), balance2_templates()
+    task, templates = balance2_task(str(config["push_point"])), balance2_templates()
     space = template_space(templates)
     f_max, m2 = float(config["force_max"]), str(config["m2_start"])
     n_forces = int(config["single_forces"])
@@ -103,7 +106,8 @@ def figures(
                            ("F ~ U[0, 25] Ns",), out_dir, checks)
 
 
-_BUDGET = {**VIP_BUDGET, "force_max": 25.0, "single_noise": 1.25, "popsize": 30}
+_BUDGET = {**VIP_BUDGET, "push_point": "hip", "force_max": 25.0, "single_noise": 1.25,
+           "popsize": 30}
 
 register(
     Experiment(
@@ -114,7 +118,7 @@ register(
             "smoke": {**_BUDGET, "trials": 1, "n_episodes": 60, "eval_every": 30,
                       "single_forces": 2, "popsize": 10, "n_history": 50, "n_iterations": 2,
                       "n_gradient_steps": 2},
-            "default": {**_BUDGET, "trials": 2, "n_episodes": 900, "eval_every": 90,
+            "default": {**_BUDGET, "trials": 2, "n_episodes": 600, "eval_every": 150,
                         "single_forces": 4, "n_history": 150},
             "paper": {**_BUDGET, "trials": 20, "n_episodes": 3000, "eval_every": 150,
                       "single_forces": 10, "n_history": 1000},

@@ -1,7 +1,8 @@
 r"""``ch10-balance2-single``: VIP-full vs VIP-diag vs CMA-ES on one push (Fig. 10.4).
 
-Thesis ch. 10.5.1. The 2-link balancer is pushed with ``F = force`` (25 N s) and learns the 21
-template parameters (:mod:`.balance_setup`) with 30 episodes per iteration:
+Thesis ch. 10.5.1. The 2-link balancer is pushed at ``push_point`` (the hip; the thesis does
+not say where, see the README) with ``F = force`` (25 N s) and learns the 21 template
+parameters (:mod:`.balance_setup`) with 30 episodes per iteration:
 
 - (a) ``vip_full`` (all ``sigma_d^2`` learned), ``vip_diag`` (fixed diagonal) and ``cmaes``
   (pycma), all at ``F = force``;
@@ -30,6 +31,7 @@ import numpy as np
 
 from ocskills.experiments.ch10_vip.balance_figures import balance_figures, velocity_profiles
 from ocskills.experiments.ch10_vip.balance_setup import (
+    PUSH_POINTS,
     SEARCH_SCHEMA,
     VIP_BUDGET,
     aggregate_medians,
@@ -52,6 +54,7 @@ METHODS = ("vip_full", "vip_diag", "cmaes", "vip_diag_noisy", "cmaes_noisy")
 
 SCHEMA: Schema = {
     **SEARCH_SCHEMA,
+    "push_point": Choice(tuple(PUSH_POINTS)),
     "force": Number(positive=True),
     "force_noise": Number(0.0, 1e3),
     "n_test_forces": Count(1, 1000),
@@ -62,7 +65,7 @@ SCHEMA: Schema = {
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """The five learning runs of one trial from the same seed (module docstring)."""
-    task, templates = balance2_task(), balance2_templates()
+    task, templates = balance2_task(str(config["push_point"])), balance2_templates()
     space = template_space(templates)
     force, noise = float(config["force"]), float(config["force_noise"])
     contexts = BoxSpace([force - max(noise, 1e-3)], [force], names=["force"])
@@ -106,7 +109,7 @@ def figures(
             velocity_profiles(Path(out_dir) / "ch10_velocity_profiles.png")]
 
 
-_BUDGET = {**VIP_BUDGET, "force": 25.0, "force_noise": 2.5, "cmaes_sigma": 0.3,
+_BUDGET = {**VIP_BUDGET, "push_point": "hip", "force": 25.0, "force_noise": 2.5, "cmaes_sigma": 0.3,
            "cmaes_curve": "best", "popsize": 30}
 
 register(

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import make_rng
 from ocskills.core.types import FloatArray
 from ocskills.experiments.ch10_vip.vip_config import VIP_SCHEMA, vip_settings
@@ -39,6 +40,10 @@ from ocskills.tasks.rigid import PushBalanceTask
 BALANCE2_BOX = {"set_point_lower": (-0.35, -0.05), "set_point_upper": (0.75, 1.55),
                 "kp_upper": (1000.0, 2000.0), "kd_upper": (200.0, 400.0)}
 
+#: Where the 2-link balancer is pushed (the thesis does not say): budget value -> frame of
+#: ``balancer2`` (``"hip"``: the hip joint, 1 m high; ``"shoulder"``: the torso's top, 2 m).
+PUSH_POINTS = {"hip": "hip", "shoulder": "torso_tip"}
+
 #: Draws ``n`` push contexts (n, context_dim) [N s].
 ForceSampler = Callable[[np.random.Generator, int], FloatArray]
 
@@ -55,9 +60,16 @@ VIP_BUDGET = {"n_iterations": 10, "n_gradient_steps": 10, "n_act": 5.0, "penalty
               "rho_scale": 1.0, "initial_std": 1.0, "m2_start": "measured"}
 
 
-def balance2_task() -> Balance2Push:
-    """The 2-link push-balancing task of ch. 10.5.1 (its fall ranges and reward)."""
-    return Balance2Push(ranges="ch10.5.1", cost="ch10.5.1")
+def balance2_task(push_point: str = "hip") -> Balance2Push:
+    """The 2-link push-balancing task of ch. 10.5.1 (its fall ranges and reward).
+
+    ``push_point``: where the impulse acts, a key of :data:`PUSH_POINTS` (the budget key of the
+    same name).
+    """
+    if push_point not in PUSH_POINTS:
+        raise ConfigError(f"push_point must be one of {', '.join(PUSH_POINTS)}, got "
+                          f"{push_point!r}")
+    return Balance2Push(ranges="ch10.5.1", cost="ch10.5.1", push_frame=PUSH_POINTS[push_point])
 
 
 def balance2_templates() -> VelocityTemplates:

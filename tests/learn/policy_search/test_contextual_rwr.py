@@ -134,7 +134,9 @@ def test_rwr_without_a_floor_converges_prematurely_on_the_lq_toy(seed: int) -> N
                   min_exploration=floor, seed=seed)
         assert RWR(lq_toy.SPACE, 1).min_exploration == 0.0
         optimize_contextual(rwr, cost, draw, n_episodes=1000, seed=seed + 1)
-        std = np.sqrt(np.diag(rwr.policy.covariance))
+        pol = rwr.policy
+        assert isinstance(pol, LinearGaussianPolicy)
+        std = np.sqrt(np.diag(pol.covariance))
         final[floor] = (float(lq_toy.expected_cost(rwr.mean(np.zeros((1, 1)))[0])) / j0, std)
     # no floor: std below 1e-4 (measured 2e-9 ... 3e-5, seeds 0-5) and J(mean) above 5 % of
     # J(w0) (measured 6.7 % ... 59 %); floor 0.005: std >= the floor, J below 0.1 % (1e-4 ... 2e-4)

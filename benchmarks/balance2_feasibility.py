@@ -1,0 +1,181 @@
+"""Largest push the 2-link balancer can recover from: a trajectory-optimization bound.
+
+For a push ``F`` [N s] at ``push_frame`` the script solves, by direct multiple shooting with
+IPOPT on the symbolic model (RK4, ``dt`` = 20 ms, ``horizon`` s),
+
+    min  0.01 sum_t u_t^T u_t
+    s.t. x_0 = push state of F,  x_{t+1} = f(x_t, u_t),  |u| <= (70, 500) Nm,
+         q_t inside the fall ranges,  x_N = 0 (upright at rest),
+
+and reports whether IPOPT finds a feasible point (``dt`` = 20 ms, twice the task's control
+step, to keep the solves short; torques held over 20 ms). Feasible means some torque trajectory
+inside the limits keeps the robot inside the ranges and brings it back to rest; no feasible
+point at ``F`` is evidence (IPOPT is a local solver, and staying up for 5 s is weaker than
+coming to rest after ``horizon`` s) that no policy, templates or other, balances that push.
+A bisection
+over ``F`` gives the largest recoverable push for each reading of the ranges and of the push
+point. ``--templates`` then runs CMA-ES (popsize 30, ``sigma`` 0.3) on the 21 velocity-profile
+template parameters of ``ch10-balance2-single`` at each of ``--forces`` and prints the best
+episode's fall time: what the movement representation reaches below that bound. Usage::
+
+    PYTHONPATH=. python benchmarks/balance2_feasibility.py [--templates --episodes 1500]
+
+Not a timing benchmark; a diagnosis of the model (README, "Velocity-profile templates and the
+balancing experiments").
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import casadi as ca
+import numpy as np
+
+from ocskills.core.types import FloatArray
+from ocskills.experiments.ch10_vip.balance_setup import (
+    balance2_task,
+    balance2_templates,
+    template_space,
+)
+from ocskills.learn.policy_search import CMAES
+from ocskills.movement.templates import VelocityTemplatePolicy
+from ocskills.symbolic.model import SymbolicModel
+from ocskills.tasks.balance2 import JOINT_RANGES, Balance2Push
+from ocskills.tasks.balance4 import Balance4Push
+from ocskills.tasks.push_batch import run_push_batch
+
+
+def recoverable_from(model: SymbolicModel, x0: FloatArray, lower: FloatArray,
+                     upper: FloatArray, limits: FloatArray, horizon: float, dt: float = 0.02,
+                     upright: bool = True) -> bool:
+    """Whether IPOPT finds a torque trajectory from ``x0`` inside the ranges and limits.
+
+    It must end at rest after ``horizon`` s: upright (``upright``) or in any posture whose
+    gravity torques are inside the limits (so that it can be held for ever).
+    """
+    f = model.forward_dynamics_fn
+    n_q, steps = model.n_q, int(round(horizon / dt))
+    x = ca.MX.sym("x", 2 * n_q, steps + 1)
+    u = ca.MX.sym("u", n_q, steps)
+    g = [x[:, 0] - x0]
+    for t in range(steps):
+        xt, ut = x[:, t], u[:, t]
+        k1 = f(xt, ut)
+        k2 = f(xt + dt / 2 * k1, ut)
+        k3 = f(xt + dt / 2 * k2, ut)
+        k4 = f(xt + dt * k3, ut)
+        g.append(x[:, t + 1] - (xt + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)))
+    lbg, ubg = [0.0] * (2 * n_q * (steps + 1)), [0.0] * (2 * n_q * (steps + 1))
+    if upright:
+        g.append(x[:, steps])
+        lbg += [0.0] * (2 * n_q)
+        ubg += [0.0] * (2 * n_q)
+    else:
+        g += [x[n_q:, steps], model.gravity_fn(x[:n_q, steps])]
+        lbg += [0.0] * n_q + list(-limits)
+        ubg += [0.0] * n_q + list(limits)
+    lbx = np.tile(np.concatenate([lower, np.full(n_q, -50.0)]), steps + 1)
+    ubx = np.tile(np.concatenate([upper, np.full(n_q, 50.0)]), steps + 1)
+    z = ca.vertcat(ca.vec(x), ca.vec(u))
+    nlp = {"x": z, "f": dt * ca.sumsqr(u), "g": ca.vertcat(*g)}
+    solver = ca.nlpsol("s", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                           "ipopt.max_iter": 1000})
+    solver(x0=np.zeros(z.shape[0]), lbx=np.concatenate([lbx, np.tile(-limits, steps)]),
+           ubx=np.concatenate([ubx, np.tile(limits, steps)]), lbg=lbg, ubg=ubg)
+    return bool(solver.stats()["success"])
+
+
+def recoverable(task: Balance2Push, ranges: tuple[tuple[float, float], ...], force: float,
+                horizon: float = 3.0) -> bool:
+    """2-link: whether a push ``force`` [N s] can be stopped, back upright after ``horizon``."""
+    x0 = np.concatenate([np.zeros(2), task.push_velocity(force)])
+    (a_lo, a_hi), (h_lo, h_hi) = ranges
+    return recoverable_from(task.model, x0, np.array([a_lo, h_lo]), np.array([a_hi, h_hi]),
+                            np.array([70.0, 500.0]), horizon)
+
+
+def balance4_fraction(norm: float, n_pushes: int = 16, seed: int = 0,
+                      horizon: float = 1.0) -> float:
+    """4-link, physical pushes: fraction of random push vectors of ``norm`` [N s] stoppable.
+
+    Directions uniform on the sphere (``ch10-balance4-random``'s draw, seed ``seed``); stoppable:
+    at rest after ``horizon`` s in a posture that the torque limits can hold, inside Table 8.6.
+    """
+    task = Balance4Push(push_model="physical", noise_std=0.0, push_norm=norm)
+    rng = np.random.default_rng(seed)
+    lower, upper = task.joint_ranges
+    limits = np.array([70.0, 500.0, 500.0, 250.0])
+    ok = 0
+    for _ in range(n_pushes):
+        x0 = task.initial_state(rng, task.sample_context(rng))
+        ok += recoverable_from(task.model, x0, lower, upper, limits, horizon, upright=False)
+    return ok / n_pushes
+
+
+def largest_force(task: Balance2Push, ranges: tuple[tuple[float, float], ...],
+                  lo: float = 10.0, hi: float = 30.0, tol: float = 1.25) -> float:
+    """Bisection for the largest recoverable push [N s] in ``[lo, hi]``."""
+    if recoverable(task, ranges, hi):
+        return hi
+    while hi - lo > tol:
+        mid = (lo + hi) / 2
+        if recoverable(task, ranges, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def template_reach(force: float, episodes: int, push_frame: str,
+                   seed: int = 0) -> tuple[float, float]:
+    """CMA-ES on the 2-link templates at ``force``: best episode's reward and fall time [s]."""
+    task, templates = balance2_task(push_frame), balance2_templates()
+    es = CMAES(template_space(templates), exploration_rate=0.3, popsize=30, seed=seed)
+    best, best_t = -np.inf, 0.0
+    for _ in range(episodes // 30):
+        w = es.ask()
+        policy = VelocityTemplatePolicy(templates, w, task.dt, task.horizon_steps, "measured")
+        out = run_push_batch(task, policy, np.full((w.shape[0], 1), force))
+        es.tell(w, out.costs)
+        i = int(np.argmin(out.costs))
+        if -out.costs[i] > best:
+            best, best_t = -float(out.costs[i]), float(out.fall_times[i])
+    return best, best_t
+
+
+def main() -> None:
+    """Print the largest recoverable push per range reading and push point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--templates", action="store_true")
+    parser.add_argument("--balance4", type=float, nargs="*", metavar="NORM")
+    parser.add_argument("--push-frame", default="torso_tip", choices=("torso_tip", "hip"))
+    parser.add_argument("--episodes", type=int, default=1500)
+    parser.add_argument("--forces", type=float, nargs="+", default=[10.0, 12.5, 15.0, 17.5, 20.0])
+    args = parser.parse_args()
+    if args.templates:
+        for force in args.forces:
+            reward, t_fall = template_reach(force, args.episodes, args.push_frame)
+            print(f"templates + CMA-ES, push at {args.push_frame}, F = {force:5.2f} Ns, "
+                  f"{args.episodes} episodes: best reward {reward:9.1f}, kept balance for "
+                  f"{t_fall:4.2f} s", flush=True)
+        return
+    if args.balance4 is not None:
+        for norm in args.balance4 or [5.0, 10.0, 15.0, 25.0]:
+            print(f"4-link, 16 random physical pushes of |f| = {norm:5.2f} Ns: "
+                  f"{balance4_fraction(norm):.3f} stoppable", flush=True)
+        return
+    readings = {
+        "ch10.5.1 verbatim (ankle [-0.4, 0.8])": JOINT_RANGES["ch10.5.1"],
+        "ch10.5.1 ankle sign flipped ([-0.8, 0.4])": ((-0.8, 0.4), JOINT_RANGES["ch10.5.1"][1]),
+        "no ranges": ((-3.0, 3.0), (-3.0, 3.0)),
+    }
+    for frame in ("torso_tip", "hip"):
+        task = Balance2Push(ranges="ch10.5.1", push_frame=frame)
+        for name, ranges in readings.items():
+            f_max = largest_force(task, ranges)
+            print(f"push at {frame:9s} | {name:45s} | largest recoverable F = {f_max:5.2f} Ns",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
