@@ -16,9 +16,13 @@ A bisection
 over ``F`` gives the largest recoverable push for each reading of the ranges and of the push
 point. ``--templates`` then runs CMA-ES (popsize 30, ``sigma`` 0.3) on the 21 velocity-profile
 template parameters of ``ch10-balance2-single`` at each of ``--forces`` and prints the best
-episode's fall time: what the movement representation reaches below that bound. Usage::
+episode's fall time: what the movement representation reaches below that bound.
+``--balance4 NORM ...`` instead counts, for 16 random physical push vectors of each norm on the
+4-link balancer, those after which a torque trajectory inside the limits and Table 8.6's ranges
+comes to rest within 1 s in a posture the torque limits can hold. Usage::
 
     PYTHONPATH=. python benchmarks/balance2_feasibility.py [--templates --episodes 1500]
+    PYTHONPATH=. python benchmarks/balance2_feasibility.py --balance4 5 10 15 25
 
 Not a timing benchmark; a diagnosis of the model (README, "Velocity-profile templates and the
 balancing experiments").
@@ -98,7 +102,8 @@ def balance4_fraction(norm: float, n_pushes: int = 16, seed: int = 0,
                       horizon: float = 1.0) -> float:
     """4-link, physical pushes: fraction of random push vectors of ``norm`` [N s] stoppable.
 
-    Directions uniform on the sphere (``ch10-balance4-random``'s draw, seed ``seed``); stoppable:
+    Directions uniform on the sphere as ``ch10-balance4-random`` draws them (from its own seed,
+    so not the same vectors); stoppable:
     at rest after ``horizon`` s in a posture that the torque limits can hold, inside Table 8.6.
     """
     task = Balance4Push(push_model="physical", noise_std=0.0, push_norm=norm)

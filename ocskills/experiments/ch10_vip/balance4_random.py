@@ -3,11 +3,11 @@ r"""``ch10-balance4-random``: VIP on the 4-link balancer with random 4-D pushes 
 Thesis ch. 10.5.1. The 4-link balancer (``balance4-push`` with ``push_model="physical"``: the
 context is the vector of horizontal impulses on shank, thigh, trunk and arm [N s], no control
 noise) learns ``pi(w | f)`` of the 39 template parameters (22 + 17, :data:`BALANCE4_BOX`) with
-VIP-diag and the I-projection, ``n_act = 10``, ``P_z = 1e5``. Per trial ``n_pushes`` (16) push
-vectors with a uniformly random direction and ``|f| = 25`` N s are drawn; each episode takes one
-of them at random and adds ``U[-push_noise, push_noise]`` (2.5 N s) to each component. The reward
-is that of ch. 10.5.1, ``-(2000 (T_fall - 5)^2 + 0.01 sum u^T u)`` (the thesis states it for the
-2-link task; we use it here too), with the fall ranges of Table 8.6.
+VIP-diag and the I-projection, ``n_act = 10``, ``P_z = 1e5``. Per trial ``n_pushes`` (16)
+push vectors with a uniformly random direction and ``|f| = push_norm`` (25 N s) are drawn; each
+episode takes one of them at random and adds ``U[-push_noise, push_noise]`` (2.5 N s) to each
+component. The reward is that of ch. 10.5.1, ``-(2000 (T_fall - 5)^2 + 0.01 sum u^T u)`` (the
+thesis states it for the 2-link task; we use it here too), with the fall ranges of Table 8.6.
 
 Every ``eval_every`` episodes the policy's mean is run at the ``n_pushes`` vectors without noise:
 ``success`` is the fraction that keep balance for 5 s, ``reward`` the mean reward. Metrics:
@@ -55,6 +55,7 @@ BALANCE4_BOX = {"set_point_lower": (-0.7, 0.0, -1.9, -0.5),
 SCHEMA: Schema = {
     **SEARCH_SCHEMA,
     "n_pushes": Count(1, 10_000),
+    "push_norm": Number(positive=True),
     "push_noise": Number(0.0, 1e3),
 }
 
@@ -69,7 +70,8 @@ def balance4_templates() -> VelocityTemplates:
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """One VIP learning run on the trial's random push vectors (module docstring)."""
-    task = Balance4Push(push_model="physical", noise_std=0.0)
+    task = Balance4Push(push_model="physical", noise_std=0.0,
+                        push_norm=float(config["push_norm"]))
     templates = balance4_templates()
     pick = make_rng(seed)
     pushes = np.array([task.sample_context(pick) for _ in range(int(config["n_pushes"]))])
@@ -100,7 +102,8 @@ def figures(
                            ("4-link, random pushes |f| = 25 Ns",), out_dir, checks, success=True)
 
 
-_BUDGET = {**VIP_BUDGET, "n_act": 10.0, "penalty": 1e5, "push_noise": 2.5, "popsize": 30}
+_BUDGET = {**VIP_BUDGET, "n_act": 10.0, "penalty": 1e5, "push_norm": 25.0, "push_noise": 2.5,
+           "popsize": 30}
 
 register(
     Experiment(

@@ -108,14 +108,14 @@ def learn_vip(
     search: VIP, task: PushBalanceTask, templates: VelocityTemplates, config: Mapping[str, Any],
     draw: ForceSampler, tests: FloatArray, seed: int,
 ) -> dict[str, Any]:
-    """One VIP learning run (module docstring); ``time_s`` is its wall time [s].
+    """One VIP learning run (module docstring); ``time_s``, ``cpu_s``: its wall and CPU time [s].
 
     Records per evaluation the mean test reward (``reward``) and the fraction of test pushes
     the mean policy keeps balance for the whole episode (``success``).
     """
     rng = make_rng(seed + 1)
     m2 = str(config["m2_start"])
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     episodes: list[int] = []
     curve: list[float] = []
     success: list[float] = []
@@ -137,7 +137,8 @@ def learn_vip(
         if used % int(config["eval_every"]) == 0:
             evaluate(used)
     return {"episodes": episodes, "reward": curve, "success": success,
-            "final_params": search.mean(tests).tolist(), "time_s": time.perf_counter() - start}
+            "final_params": search.mean(tests).tolist(), "time_s": time.perf_counter() - start,
+            "cpu_s": time.process_time() - cpu_start}
 
 
 def learn_cmaes(
