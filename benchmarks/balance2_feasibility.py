@@ -90,16 +90,16 @@ def recoverable_from(model: SymbolicModel, x0: FloatArray, lower: FloatArray,
 
 
 def recoverable(task: Balance2Push, ranges: tuple[tuple[float, float], ...], force: float,
-                horizon: float = 3.0) -> bool:
+                horizon: float = 3.0, dt: float = 0.02) -> bool:
     """2-link: whether a push ``force`` [N s] can be stopped, back upright after ``horizon``."""
     x0 = np.concatenate([np.zeros(2), task.push_velocity(force)])
     (a_lo, a_hi), (h_lo, h_hi) = ranges
     return recoverable_from(task.model, x0, np.array([a_lo, h_lo]), np.array([a_hi, h_hi]),
-                            np.array([70.0, 500.0]), horizon)
+                            np.array([70.0, 500.0]), horizon, dt)
 
 
 def balance4_fraction(norm: float, n_pushes: int = 16, seed: int = 0,
-                      horizon: float = 1.0) -> float:
+                      horizon: float = 1.0, dt: float = 0.02) -> float:
     """4-link, physical pushes: fraction of random push vectors of ``norm`` [N s] stoppable.
 
     Directions uniform on the sphere as ``ch10-balance4-random`` draws them (from its own seed,
@@ -113,7 +113,7 @@ def balance4_fraction(norm: float, n_pushes: int = 16, seed: int = 0,
     ok = 0
     for _ in range(n_pushes):
         x0 = task.initial_state(rng, task.sample_context(rng))
-        ok += recoverable_from(task.model, x0, lower, upper, limits, horizon, upright=False)
+        ok += recoverable_from(task.model, x0, lower, upper, limits, horizon, dt, upright=False)
     return ok / n_pushes
 
 
@@ -154,6 +154,7 @@ def main() -> None:
     parser.add_argument("--templates", action="store_true")
     parser.add_argument("--balance4", type=float, nargs="*", metavar="NORM")
     parser.add_argument("--push-frame", default="torso_tip", choices=("torso_tip", "hip"))
+    parser.add_argument("--dt", type=float, default=0.02, help="shooting step [s] (0.02)")
     parser.add_argument("--episodes", type=int, default=1500)
     parser.add_argument("--forces", type=float, nargs="+", default=[10.0, 12.5, 15.0, 17.5, 20.0])
     args = parser.parse_args()
@@ -167,7 +168,7 @@ def main() -> None:
     if args.balance4 is not None:
         for norm in args.balance4 or [5.0, 10.0, 15.0, 25.0]:
             print(f"4-link, 16 random physical pushes of |f| = {norm:5.2f} Ns: "
-                  f"{balance4_fraction(norm):.3f} stoppable", flush=True)
+                  f"{balance4_fraction(norm, dt=args.dt):.3f} stoppable", flush=True)
         return
     readings = {
         "ch10.5.1 verbatim (ankle [-0.4, 0.8])": JOINT_RANGES["ch10.5.1"],
