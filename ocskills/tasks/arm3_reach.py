@@ -35,6 +35,7 @@ import numpy as np
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray
+from ocskills.core.types import BoolArray
 from ocskills.robots.catalog import robot_spec
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.symbolic.ode import OdeDynamics
@@ -50,6 +51,39 @@ OBSTACLES: tuple[Box, ...] = (
     (0.5, 0.6, 0.6, 1.2),
     (-3.0, 3.0, -1.0, -0.01),
 )
+
+
+def wall_obstacles(top: float) -> tuple[Box, ...]:
+    """:data:`OBSTACLES` with the upper wall block ending at height ``top`` [m] (> 0.6).
+
+    With ``top`` = 1.2 (the default geometry) no configuration reaches the goal without a link
+    through the slot; a lower top opens a second route over the upper block.
+
+    Raises
+    ------
+    ConfigError
+        If ``top`` does not exceed the slot's upper edge 0.6 m.
+    """
+    (x0, x1, z0, _), floor = OBSTACLES[1], OBSTACLES[2]
+    if not top > z0:
+        raise ConfigError(f"wall top {top} must exceed the slot's upper edge {z0} m")
+    return (OBSTACLES[0], (x0, x1, z0, float(top)), floor)
+
+
+def segments_hit_box(p0: FloatArray, p1: FloatArray, box: Box) -> BoolArray:
+    """:func:`segment_hits_box` for many segments ``p0[k] -> p1[k]`` (n, 2): bool (n,)."""
+    t0, t1 = np.zeros(len(p0)), np.ones(len(p0))
+    ok = np.ones(len(p0), dtype=bool)
+    d = p1 - p0
+    for k, (lo, hi) in enumerate(((box[0], box[1]), (box[2], box[3]))):
+        delta, start = d[:, k], p0[:, k]
+        flat = np.abs(delta) < 1e-15
+        ok &= ~(flat & ((start < lo) | (start > hi)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a, b = (lo - start) / delta, (hi - start) / delta
+        t0 = np.maximum(t0, np.where(flat, -np.inf, np.minimum(a, b)))
+        t1 = np.minimum(t1, np.where(flat, np.inf, np.maximum(a, b)))
+    return np.asarray(ok & (t0 <= t1))
 
 
 def segment_hits_box(p0: FloatArray, p1: FloatArray, box: Box) -> bool:
@@ -149,6 +183,37 @@ class Arm3Reach(EpisodicTask):
     def tip(self, q: FloatArray) -> FloatArray:
         """Tip of link 3 (x, z) [m]."""
         return self.joint_points(q)[-1]
+
+    def joint_points_many(self, q: FloatArray) -> FloatArray:
+        """:meth:`joint_points` of many configurations ``q`` (n, 3), shape (n, 4, 2) [m].
+
+        Planar chain: link ``k`` points along ``(-sin phi_k, cos phi_k)`` with the absolute
+        angle ``phi_k = q_1 + ... + q_k`` (up at ``q = 0``, positive angles towards -x).
+        """
+        lengths = np.array([link.length for link in robot_spec("arm3").links])
+        phi = np.cumsum(np.atleast_2d(q), axis=1)
+        step = lengths[None, :, None] * np.stack([-np.sin(phi), np.cos(phi)], axis=-1)
+        return np.concatenate([np.zeros((phi.shape[0], 1, 2)), np.cumsum(step, axis=1)], axis=1)
+
+    def in_collision_many(self, q: FloatArray) -> BoolArray:
+        """:meth:`in_collision` of many configurations ``q`` (n, 3): bool (n,)."""
+        pts = self.joint_points_many(q)
+        hit = np.zeros(pts.shape[0], dtype=bool)
+        for i in range(3):
+            for box in self.obstacles:
+                hit |= segments_hit_box(pts[:, i], pts[:, i + 1], box)
+        return hit
+
+    def com_penalty_many(self, q: FloatArray) -> FloatArray:
+        """:meth:`com_penalty` of many configurations ``q`` (n, 3), shape (n,)."""
+        links = robot_spec("arm3").links
+        pts = self.joint_points_many(q)
+        mass = np.array([link.mass for link in links])
+        frac = np.array([link.com / link.length for link in links])
+        com_x = pts[:, :-1, 0] + frac * (pts[:, 1:, 0] - pts[:, :-1, 0])
+        cx = np.abs(com_x @ mass / mass.sum())
+        band = self.support_half_width - self.neutral_half_width
+        return np.asarray((np.maximum(0.0, cx - self.neutral_half_width) / band) ** 2)
 
     def in_collision(self, q: FloatArray) -> bool:
         """Whether a link intersects an obstacle."""

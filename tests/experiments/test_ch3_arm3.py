@@ -5,15 +5,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ocskills.experiments import run_experiment
 from ocskills.experiments.ch03_graphs.arm3 import (
     ARM_ASG,
+    WALL_TOP,
     arm_config,
+    arm_task,
     goal_configuration,
     through_passage,
 )
+from ocskills.experiments.ch03_graphs.arm3_reference import blocked_slot, grid_optimum
 from ocskills.tasks import make_task
+from ocskills.tasks.arm3_reach import wall_obstacles
 
 
 def test_goal_configuration_puts_the_tip_on_the_goal_without_collision() -> None:
@@ -29,11 +34,29 @@ def test_goal_configuration_puts_the_tip_on_the_goal_without_collision() -> None
 def test_passage_means_crossing_the_wall_inside_the_slot() -> None:
     through = np.array([[0.3, 0.45], [0.55, 0.47], [0.8, 0.45]])
     over = np.array([[0.3, 1.3], [0.55, 1.35], [0.8, 0.45]])
-    assert through_passage(through, reached=True)
-    assert not through_passage(through, reached=False)
-    assert not through_passage(over, reached=True)  # around the top of the wall
-    assert not through_passage(through[:1], reached=True)
-    assert not through_passage(np.array([[0.3, 0.4], [0.4, 0.5]]), reached=True)  # no crossing
+    obs = wall_obstacles(WALL_TOP)
+    assert through_passage(through, True, obs)
+    assert not through_passage(through, False, obs)
+    assert not through_passage(over, True, obs)  # around the top of the wall
+    assert not through_passage(through[:1], True, obs)
+    assert not through_passage(np.array([[0.3, 0.4], [0.4, 0.5]]), True, obs)  # no crossing
+
+
+def test_lower_wall_opens_a_costlier_route_around_it() -> None:
+    # Sec. 3.5.2: the route around the obstacle is worse than the one through the passage.
+    # Grid spacing 0.1 rad, exact costs of that grid (deterministic; tolerance 1e-9).
+    task = arm_task({"wall_top": WALL_TOP})
+    best, around = grid_optimum(task), grid_optimum(blocked_slot(task))
+    assert np.isfinite(around.cost) and around.cost > 1.5 * best.cost
+    tips = task.joint_points_many(best.path)[:, -1]
+    assert through_passage(tips, True, task.obstacles)
+    assert not through_passage(task.joint_points_many(around.path)[:, -1], True, task.obstacles)
+    assert not any(task.in_collision(q) for q in around.path)
+    assert task.terminated(around.path[-1]) and task.terminated(best.path[-1])
+    # the tall wall of the task's default geometry leaves only the slot
+    tall = make_task("arm3-reach")
+    assert grid_optimum(blocked_slot(tall)).cost == np.inf
+    assert grid_optimum(tall).cost == pytest.approx(best.cost, abs=1e-9)
 
 
 def test_ch3_arm3_smoke(tmp_path: Path) -> None:
@@ -41,7 +64,8 @@ def test_ch3_arm3_smoke(tmp_path: Path) -> None:
                             progress=False)
     m = {k: v for k, v in result.metrics.items() if v is not None}  # every metric has a value
     assert set(m) == {"final_return_asg_mean", "nodes_asg", "passage_found_asg",
-                      "final_return_ps4_mean"}
+                      "final_return_ps4_mean", "optimal_return_grid", "around_return_grid"}
+    assert m["around_return_grid"] < m["optimal_return_grid"] < -1.0
     assert m["passage_found_asg"] in (0.0, 1.0)
     # 10 s horizon at >= 1 cost per second: every return is at most -1 (the shortest reach
     # takes longer); holding still costs exactly -10

@@ -8,7 +8,7 @@ from scipy.optimize import least_squares
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.tasks import make_task, rollout
-from ocskills.tasks.arm3_reach import Arm3Reach, segment_hits_box
+from ocskills.tasks.arm3_reach import Arm3Reach, segment_hits_box, wall_obstacles
 
 BOX = (0.0, 1.0, 0.0, 1.0)
 
@@ -119,3 +119,20 @@ def test_scripted_policy_reaches_the_goal_through_the_slot() -> None:
     assert r.trajectory.n_steps < task.horizon
     # cost = time + CoM penalty; the penalty was active on the way (CoM left the neutral zone)
     assert r.cost > task.dt * r.trajectory.n_steps
+
+
+def test_batch_geometry_matches_the_symbolic_model() -> None:
+    # seed 0, 200 random configurations; positions and penalties to 1e-12, collisions exact
+    task = make_task("arm3-reach", obstacles=wall_obstacles(0.75))
+    q = np.random.default_rng(0).uniform(-2.8, 2.8, (200, 3))
+    np.testing.assert_allclose(task.joint_points_many(q), [task.joint_points(x) for x in q],
+                               atol=1e-12)
+    np.testing.assert_array_equal(task.in_collision_many(q), [task.in_collision(x) for x in q])
+    np.testing.assert_allclose(task.com_penalty_many(q), [task.com_penalty(x) for x in q],
+                               atol=1e-12)
+
+
+def test_wall_top_must_lie_above_the_slot() -> None:
+    assert wall_obstacles(0.75)[1][3] == 0.75
+    with pytest.raises(ConfigError, match="must exceed the slot's upper edge"):
+        wall_obstacles(0.5)

@@ -10,7 +10,10 @@ cell width. At every checkpoint of training time the greedy policies' returns ar
 Metrics: ``final_return_asg_mean``, ``final_return_ps<n>_mean`` (greedy return at the last
 checkpoint, mean over trials), ``nodes_asg`` (final node count, mean) and ``passage_found_asg``
 (mean over trials of 1/0: the graph learner's final greedy trajectory reaches the goal with the
-tip passing the wall through the slot, :func:`through_passage`).
+tip passing the wall through the slot, :func:`through_passage`); the references
+``optimal_return_grid`` and ``around_return_grid``: minus the cost of the cheapest route on a
+0.1-rad joint grid with the full map, with the slot open and blocked
+(:mod:`.arm3_reference`). The budget key ``wall_top`` sets the height of the wall's upper block.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from scipy.optimize import least_squares
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
+from ocskills.experiments.ch03_graphs.arm3_reference import blocked_slot, grid_optimum
 from ocskills.experiments.ch03_graphs.curves import check_checkpoints, learning_curve
 from ocskills.experiments.ch03_graphs.figures import arm3_figures
 from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
@@ -36,7 +40,7 @@ from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
 from ocskills.learn.graphs import GOAL, AsgConfig, GraphAgent
 from ocskills.learn.value.prioritized_sweeping import Grid, GridAgent, grid_actions
 from ocskills.tasks import make_task
-from ocskills.tasks.arm3_reach import OBSTACLES, Arm3Reach
+from ocskills.tasks.arm3_reach import Arm3Reach, Box, wall_obstacles
 
 #: Options of the graph learner in joint space [rad] (the metric is the joint-angle distance).
 ARM_ASG = AsgConfig(theta_min=0.25, successor_steps=8, connect_radius=0.5,
@@ -52,12 +56,18 @@ SCHEMA: Schema = {
     "successor_steps": Count(1, 200),
     "connect_radius": Number(positive=True, maximum=6.0),
     "resolution_levels": Count(0, 10),
+    "wall_top": Number(minimum=0.61, maximum=2.0),
 }
 
-#: The resolution of :data:`ARM_ASG` as budget values.
+#: Height [m] of the upper wall block's top: at 0.75 the arm can also pass over the block, at a
+#: grid cost of 3.14 against 1.7 through the slot (README "Adaptive state graphs"); at 1.2 (the
+#: task's default geometry) only the slot leads to the goal.
+WALL_TOP = 0.75
+
+#: The resolution of :data:`ARM_ASG` and the wall top as budget values.
 ARM_RESOLUTION = {"theta_min": ARM_ASG.theta_min, "successor_steps": ARM_ASG.successor_steps,
                   "connect_radius": ARM_ASG.connect_radius,
-                  "resolution_levels": ARM_ASG.resolution_levels}
+                  "resolution_levels": ARM_ASG.resolution_levels, "wall_top": WALL_TOP}
 
 
 def arm_config(config: Mapping[str, Any]) -> AsgConfig:
@@ -99,17 +109,21 @@ def goal_configuration(task: Arm3Reach, tol: float = 1e-6) -> FloatArray:
     return best[2]
 
 
-def through_passage(tips: FloatArray, reached: bool) -> bool:
+def arm_task(config: Mapping[str, Any]) -> Arm3Reach:
+    """The task ``arm3-reach`` with the budget's wall top (``wall_top`` [m])."""
+    return make_task("arm3-reach", obstacles=wall_obstacles(float(config["wall_top"])))
+
+
+def through_passage(tips: FloatArray, reached: bool, obstacles: Sequence[Box]) -> bool:
     """Whether a tip path (n, 2) [m] that ``reached`` the goal passed the wall through the slot.
 
-    The slot is the gap between the wall's lower and upper boxes (the first two of
-    :data:`~ocskills.tasks.arm3_reach.OBSTACLES`); the tip passes through it if it crosses the
-    wall's middle ``x`` at least once and at every crossing (midpoint of the two steps) its
-    height lies inside the gap.
+    The slot is the gap between the wall's lower and upper boxes (the first two
+    ``obstacles``); the tip passes through it if it crosses the wall's middle ``x`` at least
+    once and at every crossing (midpoint of the two steps) its height lies inside the gap.
     """
     if not reached or tips.shape[0] < 2:
         return False
-    (x0, x1, _, z_lo), (_, _, z_hi, _) = OBSTACLES[0], OBSTACLES[1]
+    (x0, x1, _, z_lo), (_, _, z_hi, _) = obstacles[0], obstacles[1]
     mid = 0.5 * (x0 + x1)
     crosses = np.flatnonzero(np.diff(np.sign(tips[:, 0] - mid)) != 0)
     if crosses.size == 0:
@@ -129,7 +143,7 @@ def _ps_run(task: Arm3Reach, n: int, config: Mapping[str, Any], seed: int) -> li
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
     """The graph learner and prioritized sweeping per grid size, for one seed."""
-    task = make_task("arm3-reach")
+    task = arm_task(config)
     ctrl = StraightLineController(np.full(3, task.max_joint_speed), task.dt)
     agent = GraphAgent(task, ctrl, arm_config(config), goal=goal_configuration(task), rng=seed)
     returns = learning_curve(agent, config["checkpoints"])
@@ -139,13 +153,13 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
         "asg": {"returns": returns, "nodes": agent.graph.n_nodes,
                 "trajectory": traj.tolist(), "node_states": agent.graph.states.tolist(),
                 "reaches_goal": agent.greedy_path()[-1] == GOAL},
-        "ps": {}, "metrics": {},
+        "ps": {}, "metrics": {}, "obstacles": [list(b) for b in task.obstacles],
     }
     m = rec["metrics"]
     m["final_return_asg"] = float(returns[-1])
     m["nodes_asg"] = float(agent.graph.n_nodes)
     tips = np.array([task.tip(q) for q in traj])
-    m["passage_found_asg"] = float(through_passage(tips, task.terminated(traj[-1])))
+    m["passage_found_asg"] = float(through_passage(tips, task.terminated(traj[-1]), task.obstacles))
     for n in config["grids"]:
         curve = _ps_run(task, int(n), config, seed + int(n))
         rec["ps"][str(n)] = curve
@@ -154,8 +168,11 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
 
 
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
-    """Means over the trials (see the module docstring)."""
+    """Means over the trials and the grid references (see the module docstring)."""
+    task = arm_task(config)
     out: dict[str, Any] = {
+        "optimal_return_grid": -grid_optimum(task).cost,
+        "around_return_grid": -grid_optimum(blocked_slot(task)).cost,
         "final_return_asg_mean": trial_mean(records, "final_return_asg"),
         "nodes_asg": trial_mean(records, "nodes_asg"),
         "passage_found_asg": trial_mean(records, "passage_found_asg"),

@@ -112,7 +112,9 @@ def arm3_figures(
     records: Sequence[Mapping[str, Any]], metrics: Mapping[str, float], out_dir: Path
 ) -> list[Path]:
     """Fig. 3.6: the first trial's greedy arm trajectory and its nodes' tips; Fig. 3.7 curves."""
-    task = make_task("arm3-reach")
+    obstacles = records[0].get("obstacles")
+    task = make_task("arm3-reach", **({} if obstacles is None else
+                                      {"obstacles": tuple(tuple(b) for b in obstacles)}))
     fig = new_figure(figsize=(5.0, 5.0))
     ax = fig.add_subplot(1, 1, 1)
     for x0, x1, z0, z1 in task.obstacles:
