@@ -23,8 +23,9 @@ def test_ch3_dynamic_puddle_smoke(tmp_path: Path) -> None:
     m = {k: v for k, v in result.metrics.items() if v is not None}  # every metric has a value
     assert set(m) == {"final_return_asg_mean", "final_return_rbf_mean",
                       "training_time_to_90pct_asg", "training_time_to_90pct_rbf"}
-    # after 30 s the graph learner's greedy policy reaches the goal corner (seen -3.2) while
-    # RBF Q-learning with 5 x 5 x 3 x 3 centers has not learned yet (seen -38)
+    # after 30 s the graph learner has no experienced path yet: its greedy policy holds still
+    # at the start, 5 s of the quadratic cost (-3.25), while RBF Q-learning with
+    # 5 x 5 x 3 x 3 centers runs into the borders (seen -38)
     assert m["final_return_asg_mean"] > m["final_return_rbf_mean"]
     assert result.records[0]["curves"]["asg"][-1] > -10.0
     assert m["training_time_to_90pct_asg"] in (10.0, 20.0, 30.0)

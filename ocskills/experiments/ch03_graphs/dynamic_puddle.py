@@ -9,13 +9,16 @@ per velocity dimension) with the 8 force directions at full force held for one s
 checkpoint of training time the greedy policies' returns are measured.
 
 Metrics: ``final_return_asg_mean``, ``final_return_rbf_mean`` (greedy return at the last
-checkpoint, mean over trials) and ``training_time_to_90pct_<m>`` for ``m`` in ``asg``, ``rbf``:
-the first checkpoint at which the learner's return has made 90 % of its improvement from the
-first checkpoint to the last, ``R(t) >= R_0 + 0.9 (R_final - R_0)`` (mean over trials).
+checkpoint, mean over trials; the graph learner's greedy policy uses the edges of the budget
+key ``greedy_edges``, by default only the experienced ones) and
+``training_time_to_90pct_<m>`` for ``m`` in ``asg``, ``rbf``: the first checkpoint at which
+the learner's return has made 90 % of its improvement from the first checkpoint to the last,
+``R(t) >= R_0 + 0.9 (R_final - R_0)`` (mean over trials).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -32,8 +35,9 @@ from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
-from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
+from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
 from ocskills.learn.graphs import AsgConfig, GraphAgent
+from ocskills.learn.graphs.config import GREEDY_EDGES
 from ocskills.learn.value.prioritized_sweeping import grid_actions
 from ocskills.learn.value.rbf_value import RbfAgent, RbfFeatures
 from ocskills.tasks import make_task
@@ -49,6 +53,7 @@ LEARNERS = ("asg", "rbf")
 SCHEMA: Schema = {
     "checkpoints": ListOf(Number(positive=True, maximum=1e6), min_len=1, max_len=100),
     "rbf_centers": ListOf(Count(1, 40), min_len=2, max_len=2),
+    "greedy_edges": Choice(GREEDY_EDGES),
 }
 
 
@@ -65,7 +70,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     task = make_task("puddle-dynamic-2d")
     acc = np.full(2, task.max_force / task.mass)
     ctrl = BangBangController(acc, task.dt, task.mass, task.max_speed)
-    agent = GraphAgent(task, ctrl, DYNAMIC_ASG, rng=seed)
+    cfg = dataclasses.replace(DYNAMIC_ASG, greedy_edges=str(config["greedy_edges"]))
+    agent = GraphAgent(task, ctrl, cfg, rng=seed)
     lo, hi = task.state_bounds
     n_p, n_v = (int(c) for c in config["rbf_centers"])
     rbf = RbfAgent(task, RbfFeatures(lo, hi, (n_p, n_p, n_v, n_v)),
@@ -98,12 +104,13 @@ register(
         name="ch3-dynamic-puddle",
         description="adaptive state graphs vs RBF value functions on the 4-D dynamic puddle world",
         budgets={
-            "smoke": {"trials": 1, "checkpoints": [10, 20, 30], "rbf_centers": [5, 3]},
+            "smoke": {"trials": 1, "checkpoints": [10, 20, 30], "rbf_centers": [5, 3],
+                      "greedy_edges": "experienced"},
             "default": {"trials": 2, "checkpoints": [50, 100, 200, 400, 800, 1500],
-                        "rbf_centers": [10, 7]},
+                        "rbf_centers": [10, 7], "greedy_edges": "experienced"},
             "paper": {"trials": 5,
                       "checkpoints": [50, 100, 200, 400, 800, 1500, 3000, 5000],
-                      "rbf_centers": [20, 10]},
+                      "rbf_centers": [20, 10], "greedy_edges": "experienced"},
         },
         run_trial=run_trial,
         aggregate=aggregate,

@@ -499,10 +499,16 @@ class GraphAgent:
         return new
 
     def greedy_path(self) -> list[int]:
-        """Nodes of the greedy path on the real edges from ``x^S``.
+        """Nodes of the greedy path on the real edges from ``x^S`` (``config.greedy_edges``).
 
         The path ends at ``x^G`` or at a node without a finite value (at most ``n_nodes`` edges).
         """
+        if self.config.greedy_edges == "experienced":
+            return self._greedy_copy().greedy_path_on_live_edges()
+        return self.greedy_path_on_live_edges()
+
+    def greedy_path_on_live_edges(self) -> list[int]:
+        """:meth:`greedy_path` on all live edges (unvisited ones at their prediction)."""
         self.plan()
         assert self._real is not None
         path, node = [START], START
@@ -516,13 +522,25 @@ class GraphAgent:
                 break
         return path
 
+    def _greedy_copy(self) -> GraphAgent:
+        """A copy for greedy evaluation (visited edges only if ``greedy_edges`` says so)."""
+        agent = copy.deepcopy(self)
+        if self.config.greedy_edges == "experienced":
+            g = agent.graph
+            live = g.live_edges()
+            for e in live[~g.visited[live]]:
+                g.delete_edge(int(e))
+            agent._dirty = True
+        return agent
+
     # -- evaluation --------------------------------------------------------------------------
     def evaluate(self) -> tuple[float, bool]:
         """Return of the greedy policy and whether it reaches the goal (learner unchanged).
 
         A greedy episode (:meth:`run_episode` with ``greedy=True``) on a copy of the agent: the
         policy re-plans after a failed edge as the agent would, but neither the graph nor the
-        training time of this agent change.
+        training time of this agent change. With ``config.greedy_edges="experienced"`` the
+        copy's graph keeps only the visited edges.
         """
-        ep = copy.deepcopy(self).run_episode(greedy=True)
+        ep = self._greedy_copy().run_episode(greedy=True)
         return ep.reward, ep.reached_goal

@@ -9,6 +9,7 @@ from ocskills.learn.graphs.reward_prediction import PredictionConfig
 from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 
 DISCOUNT_MODES = ("edge", "time")
+GREEDY_EDGES = ("all", "experienced")
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,10 @@ class AsgConfig:
         Bound on the edges of one episode.
     replan_tolerance : float
         An experienced reward farther than this from its prediction triggers re-planning.
+    greedy_edges : {"all", "experienced"}
+        Edges of the evaluated greedy policy (:meth:`GraphAgent.evaluate`,
+        :meth:`GraphAgent.greedy_path`): all real edges, unvisited ones at their predicted
+        reward, or only the experienced (visited) edges. Learning uses all edges either way.
     use_prediction : bool
         Reward prediction on (Sec. 3.4) or off (edges keep the local controller's estimate).
     prediction : PredictionConfig
@@ -86,6 +91,7 @@ class AsgConfig:
     time_variation: float = 0.3
     max_episode_edges: int = 300
     replan_tolerance: float = 1e-6
+    greedy_edges: str = "all"
     use_prediction: bool = True
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
 
@@ -95,6 +101,9 @@ class AsgConfig:
         if self.discount_mode not in DISCOUNT_MODES:
             raise ConfigError(f"discount_mode must be one of {DISCOUNT_MODES}, "
                               f"got {self.discount_mode!r}")
+        if self.greedy_edges not in GREEDY_EDGES:
+            raise ConfigError(f"greedy_edges must be one of {GREEDY_EDGES}, "
+                              f"got {self.greedy_edges!r}")
         for name in ("n_successors", "successor_steps", "k_best", "refine_every",
                      "max_episode_edges"):
             check_steps(name, getattr(self, name))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,7 @@ from ocskills.core.types import FloatArray
 from ocskills.learn.graphs import GOAL, START, AsgConfig, GraphAgent
 from ocskills.tasks import make_task
 from ocskills.tasks.puddle_static import StaticPuddleWorld
+from ocskills.tasks.puddles import Puddle
 
 
 @dataclass(eq=False)
@@ -186,3 +188,30 @@ def test_the_node_where_a_blocked_traversal_stopped_gets_successor_candidates() 
     k = g.n_nodes - 1
     assert k > n and g.states[k][0] < 0.5  # where it stopped, before the wall
     assert k in agent.visited_nodes  # its successor candidates were made
+
+
+def test_greedy_evaluation_on_experienced_edges_ignores_optimistic_predictions() -> None:
+    # a puddle on the diagonal; the unvisited direct edge x^S -> x^G keeps the controller's
+    # time estimate (-0.8), the visited detour along the bottom and right border costs -1.6:
+    # the greedy policy on all edges takes the puddle, the one on experienced edges the detour
+    task = make_task("puddle-static", puddles=(Puddle((0.5, 0.3), (0.5, 0.7), 0.1),))
+    agent = _agent(task)
+    g = agent.graph
+    n = g.add_node(np.array([0.9, 0.1]))
+    direct = g.add_edge(START, GOAL, 0.8, -0.8, 0.1)
+    for a, b in ((START, n), (n, GOAL)):
+        g.set_experienced(g.add_edge(a, b, 0.8, -0.8, 0.1), -0.8, 0.8)
+    agent.queue.items.clear()
+    agent._dirty = True
+    assert agent.greedy_path() == [START, GOAL]
+    ret_all, reached_all = agent.evaluate()
+    agent.config = dataclasses.replace(agent.config, greedy_edges="experienced")
+    assert agent.greedy_path() == [START, n, GOAL]
+    ret_exp, reached_exp = agent.evaluate()
+    assert reached_all and reached_exp
+    # the detour is puddle-free: about its 1.6 s minus the goal disc (tolerance 0.1 s)
+    assert ret_exp == pytest.approx(-1.6 + task.goal_radius, abs=0.1)
+    assert ret_all < ret_exp - 1.0  # the diagonal crosses 0.2 of puddle depth at 1 m/s
+    assert g.alive[direct] and not g.visited[direct]  # evaluation leaves the learner unchanged
+    with pytest.raises(ConfigError, match="greedy_edges must be one of"):
+        AsgConfig(greedy_edges="visited")
