@@ -30,7 +30,7 @@ from ocskills.experiments.ch03_graphs.figures import reward_prediction_figures
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
-from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.experiments.framework.schema import Count, Flag, Number, Schema
 from ocskills.learn.graphs import AsgConfig, PredictionConfig
 from ocskills.learn.graphs.fixed_graph import (
     FixedGraphAgent,
@@ -52,6 +52,7 @@ SCHEMA: Schema = {
     "max_angle_deg": Number(positive=True, maximum=180.0),
     "beta": Number(0.0, 100.0),
     "initial_weight": Number(positive=True, maximum=100.0),
+    "confidence_exploration": Flag(),
 }
 
 VARIANTS = {"with": True, "without": False}
@@ -59,7 +60,7 @@ VARIANTS = {"with": True, "without": False}
 #: Sec. 3.4's parameters (not given in the thesis; README): neighborhoods of half the
 #: connection radius at 600 nodes, 45 degrees, ``beta`` 2, ``w_0`` 0.1.
 PREDICTION = {"prediction_radius": 0.05, "max_angle_deg": 45.0, "beta": 2.0,
-              "initial_weight": 0.1}
+              "initial_weight": 0.1, "confidence_exploration": False}
 #: At ``smoke`` (150 nodes, edges up to 0.15): again half the connection radius.
 PREDICTION_SMOKE = {**PREDICTION, "prediction_radius": 0.075}
 
@@ -79,7 +80,7 @@ def agent_config(config: Mapping[str, Any], prediction: bool) -> AsgConfig:
 
     ``prediction_radius`` is both ``eps_s`` and ``eps_t``, ``max_angle_deg`` the angle exclusion
     [deg], ``beta`` and ``initial_weight`` (``w_0``) those of the time-similarity and confidence
-    weights.
+    weights; ``confidence_exploration`` lets the random actions favor edges of low confidence.
     """
     radius = float(config["prediction_radius"])
     pred = PredictionConfig(start_radius=radius, target_radius=radius,
@@ -88,6 +89,7 @@ def agent_config(config: Mapping[str, Any], prediction: bool) -> AsgConfig:
                             initial_weight=float(config["initial_weight"]))
     return AsgConfig(connect_radius=float(config["connect_radius"]),
                      epsilon=float(config["epsilon"]),
+                     confidence_exploration=bool(config["confidence_exploration"]),
                      use_prediction=prediction, prediction=pred)
 
 

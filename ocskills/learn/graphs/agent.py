@@ -35,7 +35,11 @@ from ocskills.learn.graphs.exploration import (
     constant_control_laws,
 )
 from ocskills.learn.graphs.refinement import selection_probabilities, vary_control_law
-from ocskills.learn.graphs.reward_prediction import predict_new_edge, propagate_experience
+from ocskills.learn.graphs.reward_prediction import (
+    confidence_probabilities,
+    predict_new_edge,
+    propagate_experience,
+)
 from ocskills.learn.graphs.state_graph import GOAL, START, StateGraph
 from ocskills.learn.graphs.value_iteration import ValueResult, value_iteration
 from ocskills.tasks.base import EpisodicTask
@@ -359,6 +363,10 @@ class GraphAgent:
             return int(self._real.action[i])
         if self.phase != "explore" and self.rng.random() < self.config.epsilon:
             out = self.graph.out_edges(i)
+            if out and self.config.confidence_exploration:
+                e = np.asarray(out, dtype=np.int64)
+                p = confidence_probabilities(self.graph.weight[e], self.graph.visited[e])
+                return int(e[self.rng.choice(e.size, p=p)])
             if out:
                 return int(out[self.rng.integers(len(out))])
         return int(vals.action[i])

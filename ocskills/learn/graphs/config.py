@@ -46,6 +46,10 @@ class AsgConfig:
         Training time [s] of one resolution before a finer one is used.
     epsilon : float
         Exploration rate of the epsilon-greedy online experience (Sec. 3.3.2).
+    confidence_exploration : bool
+        The random action of epsilon-greedy selection favors unvisited edges of low confidence
+        weight, ``P(e) ~ 1 / w_e`` (Sec. 3.4; :func:`.reward_prediction.confidence_probabilities`)
+        instead of a uniform out-edge.
     refine_every : int
         Episodes of online experience between node insertions.
     nodes_per_refinement : int
@@ -83,6 +87,7 @@ class AsgConfig:
     resolution_levels: int = 2
     resolution_time: float = 300.0
     epsilon: float = 0.1
+    confidence_exploration: bool = False
     refine_every: int = 1
     nodes_per_refinement: int = 5
     refine_theta: float = 0.03

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.types import FloatArray, IntArray
+from ocskills.core.types import BoolArray, FloatArray, IntArray
 from ocskills.learn.graphs.state_graph import StateGraph
 
 CASES = ("a", "b", "c", "d")
@@ -77,6 +77,31 @@ class PredictionConfig:
 def time_similarity(t1: FloatArray | float, t2: FloatArray | float, beta: float) -> FloatArray:
     """``w = exp(-beta |log t1 - log t2|)`` (elementwise)."""
     return np.asarray(np.exp(-beta * np.abs(np.log(t1) - np.log(t2))))
+
+
+def confidence_probabilities(weights: FloatArray, visited: BoolArray) -> FloatArray:
+    r"""Exploration probabilities of edges from their confidence weights (Sec. 3.4).
+
+    "To preferentially improve reward estimates of low confidence, the exploration scheme may
+    also take the weights into account as an additional factor for action selection": among
+    the unvisited edges
+
+    .. math:: P(e) = \frac{w_e^{-1}}{\sum_{e'\ \mathrm{unvisited}} w_{e'}^{-1}},
+
+    visited edges (whose reward is known) get 0; if every edge is visited, all are equally
+    likely.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (n,)
+        Confidence weights ``w_e > 0``.
+    visited : ndarray of bool, shape (n,)
+        Whether each edge has been traversed.
+    """
+    if weights.size == 0 or np.all(visited):
+        return np.full(weights.size, 1.0 / max(weights.size, 1))
+    inv = np.where(visited, 0.0, 1.0 / np.maximum(weights, 1e-300))
+    return np.asarray(inv / inv.sum())
 
 
 class _Areas:

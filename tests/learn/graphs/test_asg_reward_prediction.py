@@ -7,14 +7,21 @@ import math
 import numpy as np
 import pytest
 
+from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
 from ocskills.learn.graphs import (
+    GOAL,
+    START,
+    AsgConfig,
+    GraphAgent,
     PredictionConfig,
     StateGraph,
     predict_new_edge,
     propagate_experience,
     time_similarity,
 )
+from ocskills.learn.graphs.reward_prediction import confidence_probabilities
+from ocskills.tasks import make_task
 
 W0 = 0.1
 R_CUR, T_CUR = -2.0, 1.0
@@ -136,3 +143,34 @@ def test_bad_config() -> None:
         PredictionConfig(cases=("e",))
     with pytest.raises(ConfigError, match=r"reward prediction radii eps_s, eps_t must be positive"):
         PredictionConfig(start_radius=0.0)
+
+
+def test_confidence_probabilities_favor_low_weights_among_unvisited_edges() -> None:
+    w = np.array([0.1, 0.4, 2.0, 0.5])
+    visited = np.array([False, False, True, False])
+    p = confidence_probabilities(w, visited)
+    # 1/w = 10, 2.5, -, 2 over their sum 14.5 (exact to 1e-12)
+    np.testing.assert_allclose(p, [10 / 14.5, 2.5 / 14.5, 0.0, 2 / 14.5], atol=1e-12)
+    np.testing.assert_allclose(confidence_probabilities(w, np.ones(4, bool)), 0.25, atol=1e-12)
+
+
+def test_epsilon_actions_follow_the_confidence_weights() -> None:
+    # seed 0, epsilon 1: 4000 random actions at x^S with out-edges of weights 0.1 and 0.3 and
+    # a visited one; the frequencies match P = 0.75 / 0.25 / 0 within 0.03 (about 4 sigma)
+    task = make_task("puddle-static", puddles=())
+    cfg = AsgConfig(epsilon=1.0, confidence_exploration=True)
+    agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt), cfg, rng=0)
+    g = agent.graph
+    agent.phase = "refine"
+    a, b = g.add_node(np.array([0.3, 0.1])), g.add_node(np.array([0.1, 0.3]))
+    low = g.add_edge(START, a, 0.2, -0.2, 0.1)
+    high = g.add_edge(START, b, 0.2, -0.2, 0.3)
+    known = g.add_edge(START, GOAL, 0.8, -0.8, 0.1)
+    g.set_experienced(known, -0.8, 0.8)
+    picks = np.array([agent._choose(START, greedy=False) for _ in range(4000)])
+    assert abs(np.mean(picks == low) - 0.75) < 0.03
+    assert abs(np.mean(picks == high) - 0.25) < 0.03
+    assert not np.any(picks == known)
+    agent.config = AsgConfig(epsilon=1.0)  # uniform without the option
+    picks = np.array([agent._choose(START, greedy=False) for _ in range(3000)])
+    assert abs(np.mean(picks == known) - 1 / 3) < 0.03
