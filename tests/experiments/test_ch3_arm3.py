@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ocskills.core.exceptions import ConfigError
 from ocskills.experiments import run_experiment
 from ocskills.experiments.ch03_graphs.arm3 import (
     ARM_ASG,
@@ -82,3 +83,8 @@ def test_budget_sets_the_graph_learners_resolution() -> None:
     assert (cfg.theta_min, cfg.successor_steps, cfg.connect_radius, cfg.resolution_levels) == (
         0.1, 4, 0.3, 1)
     assert cfg.refine_theta == ARM_ASG.refine_theta  # the rest stays
+
+
+def test_grid_spacing_is_checked() -> None:
+    with pytest.raises(ConfigError, match=r"grid spacing must lie in \[0.04, 1\] rad"):
+        grid_optimum(make_task("arm3-reach"), spacing=0.01)

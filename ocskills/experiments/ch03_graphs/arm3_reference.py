@@ -57,7 +57,7 @@ def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
     Raises
     ------
     ConfigError
-        For a spacing outside (0, 1] rad (a finer grid than ~0.05 rad needs gigabytes).
+        For a spacing outside [0.04, 1] rad (finer grids need gigabytes of memory).
     """
     if not 0.04 <= spacing <= 1.0:
         raise ConfigError(f"grid spacing must lie in [0.04, 1] rad, got {spacing}")
