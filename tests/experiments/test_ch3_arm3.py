@@ -12,6 +12,7 @@ from ocskills.experiments import run_experiment
 from ocskills.experiments.ch03_graphs.arm3 import (
     ARM_ASG,
     WALL_TOP,
+    aggregate,
     arm_config,
     arm_task,
     goal_configuration,
@@ -88,3 +89,11 @@ def test_budget_sets_the_graph_learners_resolution() -> None:
 def test_grid_spacing_is_checked() -> None:
     with pytest.raises(ConfigError, match=r"grid spacing must lie in \[0.04, 1\] rad"):
         grid_optimum(make_task("arm3-reach"), spacing=0.01)
+
+
+def test_no_route_around_the_tall_wall_is_a_missing_metric() -> None:
+    rec = {"metrics": {"final_return_asg": -10.0, "nodes_asg": 3.0, "passage_found_asg": 0.0,
+                       "final_return_ps4": -10.0}}
+    out = aggregate([rec], {"wall_top": 1.2, "grids": [4]})
+    assert np.isnan(out["around_return_grid"])  # reported as null
+    assert out["optimal_return_grid"] == pytest.approx(-1.7, abs=1e-9)  # 17 grid moves of 0.1 s

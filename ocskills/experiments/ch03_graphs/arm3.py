@@ -12,8 +12,8 @@ checkpoint, mean over trials), ``nodes_asg`` (final node count, mean) and ``pass
 (mean over trials of 1/0: the graph learner's final greedy trajectory reaches the goal with the
 tip passing the wall through the slot, :func:`through_passage`); the references
 ``optimal_return_grid`` and ``around_return_grid``: minus the cost of the cheapest route on a
-0.1-rad joint grid with the full map, with the slot open and blocked
-(:mod:`.arm3_reference`). The budget key ``wall_top`` sets the height of the wall's upper block.
+0.1-rad joint grid with the full map, with the slot open and blocked (:mod:`.arm3_reference`;
+null without a route). The budget key ``wall_top`` sets the height of the wall's upper block.
 """
 
 from __future__ import annotations
@@ -170,9 +170,10 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
 def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -> dict[str, Any]:
     """Means over the trials and the grid references (see the module docstring)."""
     task = arm_task(config)
-    out: dict[str, Any] = {
-        "optimal_return_grid": -grid_optimum(task).cost,
-        "around_return_grid": -grid_optimum(blocked_slot(task)).cost,
+    best, around = grid_optimum(task).cost, grid_optimum(blocked_slot(task)).cost
+    out: dict[str, Any] = {  # NaN (reported as null) where the grid has no route
+        "optimal_return_grid": -best if np.isfinite(best) else float("nan"),
+        "around_return_grid": -around if np.isfinite(around) else float("nan"),
         "final_return_asg_mean": trial_mean(records, "final_return_asg"),
         "nodes_asg": trial_mean(records, "nodes_asg"),
         "passage_found_asg": trial_mean(records, "passage_found_asg"),
