@@ -35,7 +35,11 @@ from ocskills.learn.graphs.exploration import (
     constant_control_laws,
 )
 from ocskills.learn.graphs.refinement import selection_probabilities, vary_control_law
-from ocskills.learn.graphs.reward_prediction import predict_new_edge, propagate_experience
+from ocskills.learn.graphs.reward_prediction import (
+    confidence_probabilities,
+    predict_new_edge,
+    propagate_experience,
+)
 from ocskills.learn.graphs.state_graph import GOAL, START, StateGraph
 from ocskills.learn.graphs.value_iteration import ValueResult, value_iteration
 from ocskills.tasks.base import EpisodicTask
@@ -359,6 +363,10 @@ class GraphAgent:
             return int(self._real.action[i])
         if self.phase != "explore" and self.rng.random() < self.config.epsilon:
             out = self.graph.out_edges(i)
+            if out and self.config.confidence_exploration:
+                e = np.asarray(out, dtype=np.int64)
+                p = confidence_probabilities(self.graph.weight[e], self.graph.visited[e])
+                return int(e[self.rng.choice(e.size, p=p)])
             if out:
                 return int(out[self.rng.integers(len(out))])
         return int(vals.action[i])
@@ -499,10 +507,16 @@ class GraphAgent:
         return new
 
     def greedy_path(self) -> list[int]:
-        """Nodes of the greedy path on the real edges from ``x^S``.
+        """Nodes of the greedy path on the real edges from ``x^S`` (``config.greedy_edges``).
 
         The path ends at ``x^G`` or at a node without a finite value (at most ``n_nodes`` edges).
         """
+        if self.config.greedy_edges == "experienced":
+            return self._greedy_copy().greedy_path_on_live_edges()
+        return self.greedy_path_on_live_edges()
+
+    def greedy_path_on_live_edges(self) -> list[int]:
+        """:meth:`greedy_path` on all live edges (unvisited ones at their prediction)."""
         self.plan()
         assert self._real is not None
         path, node = [START], START
@@ -516,13 +530,25 @@ class GraphAgent:
                 break
         return path
 
+    def _greedy_copy(self) -> GraphAgent:
+        """A copy for greedy evaluation (visited edges only if ``greedy_edges`` says so)."""
+        agent = copy.deepcopy(self)
+        if self.config.greedy_edges == "experienced":
+            g = agent.graph
+            live = g.live_edges()
+            for e in live[~g.visited[live]]:
+                g.delete_edge(int(e))
+            agent._dirty = True
+        return agent
+
     # -- evaluation --------------------------------------------------------------------------
     def evaluate(self) -> tuple[float, bool]:
         """Return of the greedy policy and whether it reaches the goal (learner unchanged).
 
         A greedy episode (:meth:`run_episode` with ``greedy=True``) on a copy of the agent: the
         policy re-plans after a failed edge as the agent would, but neither the graph nor the
-        training time of this agent change.
+        training time of this agent change. With ``config.greedy_edges="experienced"`` the
+        copy's graph keeps only the visited edges.
         """
-        ep = copy.deepcopy(self).run_episode(greedy=True)
+        ep = self._greedy_copy().run_episode(greedy=True)
         return ep.reward, ep.reached_goal
