@@ -48,6 +48,10 @@ JOINT_RANGES = {
 COST_MODES = ("ch10.5.1", "ch7.5.2")
 
 
+#: Where the 2-link balancer is pushed (ch. 7.5.2 and 10.5.1 do not say): budget value -> frame
+#: of ``balancer2`` (``"hip"``: the hip joint, 1 m high; ``"shoulder"``: the torso's top, 2 m).
+PUSH_POINTS = {"hip": "hip", "shoulder": "torso_tip"}
+
 @dataclass(eq=False)
 class Balance2Push(PushBalanceTask):
     """2-link balancing after a push (ch. 7.5.2 / 10.5.1); see the module docstring.

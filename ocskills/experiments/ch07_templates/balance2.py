@@ -37,6 +37,7 @@ from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.schema import Choice, ListOf, Number, Schema
 from ocskills.tasks import make_task
+from ocskills.tasks.balance2 import PUSH_POINTS
 
 #: Methods of ``ch7-balance2``.
 BALANCE_METHODS = ("mt_tree", "mt_gauss")
@@ -45,9 +46,11 @@ HIP_BEND = 0.3
 
 
 def push_tasks(config: Mapping[str, Any]) -> list[Any]:
-    """One ``balance2-push`` task (ch. 7.5 cost) per force of ``forces``."""
+    """One ``balance2-push`` task (ch. 7.5 cost) per force of ``forces``, at ``push_point``."""
     return [make_task("balance2-push", cost="ch7.5.2", push=float(f), c2=float(config["c2"]),
-                      duration=float(config["horizon"])) for f in config["forces"]]
+                      duration=float(config["horizon"]),
+                      push_frame=PUSH_POINTS[str(config["push_point"])])
+            for f in config["forces"]]
 
 
 def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[str, Any]:
@@ -116,12 +119,13 @@ SCHEMA: Schema = {
     "forces": ListOf(Number(minimum=0.0, maximum=100.0), min_len=1, max_len=10),  # F [N s]
     "c2": Number(minimum=0.0, maximum=1e3),  # torque weight of the ch. 7.5 cost
     "horizon": Number(positive=True, maximum=60.0),  # episode length [s] (m0 holds until then)
+    "push_point": Choice(tuple(PUSH_POINTS)),  # where the impulse acts (the thesis: not said)
     "D": ListOf(_POSITIVE, min_len=4, max_len=4),  # Gaussian state kernel (MT-Gauss, support)
 }
 
 _COMMON: dict[str, Any] = {
     "methods": ["mt_tree"], "forces": [10.0, 15.0, 20.0, 25.0], "c2": 1e-4, "horizon": 5.0,
-    "final_template": "cut", "balance_hold": 5.0,
+    "final_template": "cut", "balance_hold": 5.0, "push_point": "hip",
     "beta": 0.2, "lam": 0.025, "eta_exp": 25.0, "n_trees": 80, "k_split": 20, "n_min": 8,
     "tree_backend": "compiled",
     "D": [10.0, 2.0, 1.0, 0.2], "param_scale": 10.0, "temperature": 1.0,

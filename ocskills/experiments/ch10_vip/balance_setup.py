@@ -30,7 +30,7 @@ from ocskills.movement.templates import (
     velocity_template_box,
 )
 from ocskills.tasks import rollout
-from ocskills.tasks.balance2 import Balance2Push, balance2_reward_cost
+from ocskills.tasks.balance2 import PUSH_POINTS, Balance2Push, balance2_reward_cost
 from ocskills.tasks.push_batch import run_push_batch
 from ocskills.tasks.rigid import PushBalanceTask
 
@@ -40,9 +40,6 @@ from ocskills.tasks.rigid import PushBalanceTask
 BALANCE2_BOX = {"set_point_lower": (-0.35, -0.05), "set_point_upper": (0.75, 1.55),
                 "kp_upper": (1000.0, 2000.0), "kd_upper": (200.0, 400.0)}
 
-#: Where the 2-link balancer is pushed (the thesis does not say): budget value -> frame of
-#: ``balancer2`` (``"hip"``: the hip joint, 1 m high; ``"shoulder"``: the torso's top, 2 m).
-PUSH_POINTS = {"hip": "hip", "shoulder": "torso_tip"}
 
 #: Draws ``n`` push contexts (n, context_dim) [N s].
 ForceSampler = Callable[[np.random.Generator, int], FloatArray]
