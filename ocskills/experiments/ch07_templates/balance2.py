@@ -125,7 +125,7 @@ SCHEMA: Schema = {
 
 _COMMON: dict[str, Any] = {
     "methods": ["mt_tree"], "forces": [10.0, 15.0, 20.0, 25.0], "c2": 1e-4, "horizon": 5.0,
-    "final_template": "cut", "balance_hold": 5.0, "push_point": "hip",
+    "final_template": "cut", "balance_hold": 5.0, "push_point": "shoulder",
     "beta": 0.2, "lam": 0.025, "eta_exp": 25.0, "n_trees": 80, "k_split": 20, "n_min": 8,
     "tree_backend": "compiled",
     "D": [10.0, 2.0, 1.0, 0.2], "param_scale": 10.0, "temperature": 1.0,
