@@ -16,7 +16,7 @@ than ``n_min`` samples is not split (``min_samples_split``, as in
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -68,12 +68,22 @@ class TreeKernel:
         Total number of nodes over the trees (columns of :meth:`leaves`).
     n_inputs : int
         State dimension ``n``.
+    data : ndarray, shape (N, n), optional
+        A copy of the states the trees were fitted on; :meth:`matrix` reuses their leaf
+        matrix ``F(data)^T`` (computed once here) whenever ``B`` equals these states.
     """
 
     forest: Forest
     offsets: np.ndarray
     n_columns: int
     n_inputs: int
+    data: FloatArray | None = None
+    _data_leaves_t: sparse.csr_matrix | None = field(default=None, init=False, repr=False,
+                                                     compare=False)
+
+    def __post_init__(self) -> None:
+        if self.data is not None:
+            object.__setattr__(self, "_data_leaves_t", self.leaves(self.data).T.tocsr())
 
     @property
     def n_trees(self) -> int:
@@ -91,11 +101,25 @@ class TreeKernel:
             shape=(q, self.n_columns),
         )
 
+    def _is_data(self, states: FloatArray) -> bool:
+        d = self.data
+        return d is not None and np.shape(states) == d.shape and np.array_equal(states, d)
+
+    def _leaves_t(self, states: FloatArray) -> sparse.csr_matrix:
+        """``F(states)^T`` (n_columns, Q), cached for the fitted states."""
+        if self._data_leaves_t is not None and self._is_data(states):
+            return self._data_leaves_t
+        return self.leaves(states).T.tocsr()
+
     def matrix(self, a: FloatArray, b: FloatArray | None = None) -> sparse.csr_matrix:
-        """``W(A, B)`` of eq. (7.5), sparse (Q_a, Q_b) (``B = A`` when omitted)."""
-        fa = self.leaves(a)
-        fb = fa if b is None else self.leaves(b)
-        return sparse.csr_matrix((fa @ fb.T) / float(self.n_trees))
+        """``W(A, B)`` of eq. (7.5), sparse (Q_a, Q_b) (``B = A`` when omitted).
+
+        The entries are counts of shared leaves over ``M`` (sums of ones), so the product is
+        exact whichever way it is formed.
+        """
+        fb_t = self._leaves_t(a if b is None else b)
+        fa = fb_t.T.tocsr() if b is None else self.leaves(a)
+        return sparse.csr_matrix((fa @ fb_t) / float(self.n_trees))
 
 
 def fit_tree_kernel(
@@ -148,7 +172,7 @@ def fit_tree_kernel(
         from ocskills.learn.regression.extra_trees_kernel import grow_forest
 
         grown = grow_forest(s, v, n_trees, min(int(k), s.shape[1]), n_min, seed)
-        return TreeKernel(grown, grown.offsets, grown.node_count, s.shape[1])
+        return TreeKernel(grown, grown.offsets, grown.node_count, s.shape[1], s.copy())
     regressor = ExtraTreesRegressor(
         n_estimators=int(n_trees), max_features=min(int(k), s.shape[1]),
         min_samples_split=int(n_min), random_state=int(seed), n_jobs=1,
@@ -156,4 +180,5 @@ def fit_tree_kernel(
     regressor.fit(s, v)
     counts = np.array([t.tree_.node_count for t in regressor.estimators_], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    return TreeKernel(SklearnForest(regressor, offsets), offsets, int(counts.sum()), s.shape[1])
+    return TreeKernel(SklearnForest(regressor, offsets), offsets, int(counts.sum()), s.shape[1],
+                      s.copy())

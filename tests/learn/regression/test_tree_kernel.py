@@ -32,6 +32,27 @@ def test_kernel_is_the_fraction_of_shared_leaves(backend: str) -> None:
 
 
 @backends
+def test_cached_data_leaves_give_the_uncached_kernel_exactly(backend: str) -> None:
+    # W(A, data) from the leaves cached at the fit equals W built from scratch (a kernel of the
+    # same forest without data), bit for bit (counts of ones / M); states that differ from the
+    # data in one entry, or the caller's array mutated after the fit, must not use the cache
+    s, kern = fitted(backend=backend)
+    plain = TreeKernel(kern.forest, kern.offsets, kern.n_columns, kern.n_inputs)
+    other = np.random.default_rng(5).uniform(-1.0, 1.0, (7, 2))
+    near = s.copy()
+    near[3, 1] += 0.5
+    for a, b in [(s, None), (other, s), (s, s), (s, other), (near, s), (s, near), (near, None)]:
+        np.testing.assert_array_equal(kern.matrix(a, b).toarray(), plain.matrix(a, b).toarray())
+    leaves = kern.forest.apply(near)
+    brute = np.mean(leaves[:, None, :] == kern.forest.apply(s)[None, :, :], axis=2)
+    np.testing.assert_allclose(kern.matrix(near, s).toarray(), brute, atol=1e-12)
+    s[:] = 0.0  # the kernel keeps its own copy of the fitted states
+    np.testing.assert_array_equal(kern.matrix(other, kern.data).toarray(),
+                                  plain.matrix(other, kern.data).toarray())
+    assert not np.array_equal(kern.data, s)
+
+
+@backends
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_symmetric_psd_unit_diagonal(seed: int, backend: str) -> None:
     # W = F F^T / M: symmetric to round-off, eigenvalues >= -1e-10, diagonal exactly 1,
