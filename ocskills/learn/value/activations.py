@@ -14,7 +14,9 @@ eq. (7.8) (``A_j = Q(s_j, a_j) - V(s_j)``), by gradient ascent with the gradient
           - 2\lambda \sum_i \frac{\sum_j w_{ij} u_j - \eta}{\sum_j w_{ij}}\, w_{ik},
 
 a learning rate that moves the largest activation by ``max_step`` (0.01) and clipping to
-``[0, 1]`` after every step (:func:`activation_step`). :func:`optimize_activations` runs
+``[0, 1]`` after every step (:func:`activation_step`; the steps between two refreshes run as
+one compiled call, :mod:`~ocskills.learn.value.activation_kernel`, with the same results bit for
+bit). :func:`optimize_activations` runs
 ``N_opt`` steps and every ``M_opt`` steps (from step 0) asks a ``refresh`` callback for new
 advantages and kernel computed with the current ``u`` (``V(s_i)`` refitted with the weights
 ``u``; with tree kernels also the kernel refitted to the new ``V``). The exploration
@@ -162,7 +164,8 @@ def optimize_activations(
     max_step : float
         Largest change of an activation per step (0.01).
     on_step : callable, optional
-        ``on_step(k, u, problem)`` after every step ``k``.
+        ``on_step(k, u, problem)`` after every step ``k`` (then the steps run in Python;
+        without it in the compiled kernel, with the same results).
     rule : {"projected", "raw"}
         Step-size rule of :func:`activation_step`.
 
@@ -185,11 +188,32 @@ def optimize_activations(
     u = check_array("activations", u0, (None,)).copy()
     if np.any((u < 0) | (u > 1)):
         raise ConfigError("start activations must lie in [0, 1]")
+    if rule not in STEP_RULES:
+        raise ConfigError(f"unknown step rule {rule!r}; valid: {', '.join(STEP_RULES)}")
     problem = refresh(u)
-    for k in range(n_opt):
+    k = 0
+    while k < n_opt:
         if k > 0 and k % m_opt == 0:
             problem = refresh(u)
+        if on_step is None:  # the steps up to the next refresh in one compiled call
+            stop = min(n_opt, (k // m_opt + 1) * m_opt)
+            u = _compiled_steps(u, problem, eta, lam, max_step, rule, stop - k)
+            k = stop
+            continue
         u = activation_step(u, activation_gradient(u, problem, eta, lam), max_step, rule)
-        if on_step is not None:
-            on_step(k, u, problem)
+        on_step(k, u, problem)
+        k += 1
     return u, problem
+
+
+def _compiled_steps(u: FloatArray, problem: ActivationProblem, eta: float, lam: float,
+                    max_step: float, rule: str, n_steps: int) -> FloatArray:
+    """``n_steps`` of :func:`activation_step` on :func:`activation_gradient`, bit for bit."""
+    from ocskills.learn.value.activation_kernel import ascent_steps
+
+    w = problem.kernel
+    return np.asarray(ascent_steps(
+        np.ascontiguousarray(u, dtype=np.float64), w.indptr, w.indices,
+        np.ascontiguousarray(w.data, dtype=np.float64), problem.advantages, float(problem.z),
+        problem.rowsum, float(eta), 2.0 * lam, float(max_step), rule == "projected",
+        int(n_steps)))

@@ -118,3 +118,32 @@ def test_bad_input() -> None:
         make_problem(np.zeros(2), np.zeros(2), sparse.csr_matrix((2, 2)))
     with pytest.raises(ConfigError, match="unknown activation start"):
         initial_activations(prob.kernel, 1.0, "zeros")
+
+
+@pytest.mark.parametrize("rule", ["projected", "raw"])
+@pytest.mark.parametrize("kind", ["tree", "gauss"])
+def test_compiled_steps_equal_the_numpy_steps_bit_for_bit(kind: str, rule: str) -> None:
+    # seed 3: the compiled ascent (no on_step) against activation_step(activation_gradient)
+    # step by step (an on_step callback forces that path), 350 steps with a refresh every 100
+    # that changes the advantages; equal bit for bit, and u moves (so the steps are not empty)
+    from ocskills.learn.regression.kernel_lwr import gaussian_kernel_matrix
+
+    rng = np.random.default_rng(3)
+    s = rng.uniform(-1.0, 1.0, (60, 2))
+    w = (fit_tree_kernel(s, s[:, 0] ** 2, n_trees=10, n_min=5, seed=3).matrix(s)
+         if kind == "tree" else gaussian_kernel_matrix(s, s, [4.0, 4.0]))
+    q = rng.normal(-3.0, 1.0, 60)
+
+    def refresh(u: np.ndarray) -> ActivationProblem:
+        return make_problem(q, q - rng_adv.normal(0.0, 1.0, 60) * u, w)
+
+    u0 = initial_activations(w, 1.0)
+    results = []
+    for on_step in (None, lambda k, u, p: None):
+        rng_adv = np.random.default_rng(7)
+        results.append(optimize_activations(u0, refresh, 1.0, 0.3, 350, 100, rule=rule,
+                                            on_step=on_step)[0])
+    np.testing.assert_array_equal(results[0], results[1])
+    assert np.max(np.abs(results[0] - u0)) > 0.05
+    with pytest.raises(ConfigError, match="unknown step rule"):
+        optimize_activations(u0, refresh, rule="newton")
