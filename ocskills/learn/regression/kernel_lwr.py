@@ -67,6 +67,83 @@ def gaussian_kernel_matrix(
     return sparse.csr_matrix(w)
 
 
+class LwrData(NamedTuple):
+    """The query-independent part of :func:`kernel_lwr` for ``N`` data (:func:`lwr_data`).
+
+    Attributes
+    ----------
+    center, scale : ndarray, shape (n,)
+        ``c`` and ``h`` of the features.
+    outer : ndarray, shape (N, (n + 1)^2)
+        ``u_i phi_i phi_i^T``, flattened.
+    moments : ndarray, shape (N, (n + 1) m)
+        ``u_i phi_i y_i^T``, flattened.
+    n_targets : int
+        ``m``.
+    """
+
+    center: FloatArray
+    scale: FloatArray
+    outer: FloatArray
+    moments: FloatArray
+    n_targets: int
+
+
+def lwr_data(
+    inputs: FloatArray,
+    targets: FloatArray,
+    sample_weight: FloatArray | None = None,
+    scale: FloatArray | None = None,
+) -> LwrData:
+    """The per-sample terms of :func:`kernel_lwr` (arguments as there), reusable over queries.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        Malformed inputs, targets or sample weights.
+    """
+    x = check_array("inputs", inputs, (None, None))
+    n_data, n = x.shape
+    y = check_array("targets", targets, (n_data, None))
+    u = np.ones(n_data) if sample_weight is None else check_array(
+        "sample_weight", sample_weight, (n_data,))
+    center = x.mean(axis=0) if n_data else np.zeros(n)
+    if scale is None:
+        sd = x.std(axis=0) if n_data else np.ones(n)
+        scale = np.where(sd > 0, sd, 1.0)
+    phi = np.hstack([np.ones((n_data, 1)), (x - center) / scale])
+    outer = (u[:, None, None] * phi[:, :, None] * phi[:, None, :]).reshape(n_data, -1)
+    moments = (u[:, None, None] * phi[:, :, None] * y[:, None, :]).reshape(n_data, -1)
+    return LwrData(center, np.asarray(scale), outer, moments, y.shape[1])
+
+
+def lwr_at(data: LwrData, weights: sparse.spmatrix, queries: FloatArray,
+           ridge: float = KERNEL_RIDGE) -> KernelFit:
+    """The local linear fits of :func:`kernel_lwr` at ``queries`` (Q, n) from :func:`lwr_data`.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        Malformed queries or weights of another shape than (Q, N).
+    """
+    n = data.center.shape[0]
+    n_data = data.outer.shape[0]
+    xq = check_array("queries", queries, (None, n))
+    if weights.shape != (xq.shape[0], n_data):
+        raise ShapeError("kernel weights", (xq.shape[0], n_data), weights.shape)
+    phi_q = np.hstack([np.ones((xq.shape[0], 1)), (xq - data.center) / data.scale])
+    w = sparse.csr_matrix(weights)
+    a = np.asarray(w @ data.outer).reshape(-1, n + 1, n + 1)
+    rhs = np.asarray(w @ data.moments)
+    total = a[:, 0, 0].copy()
+    reg = np.diag(np.r_[0.0, np.ones(n)])
+    a += (ridge * total + 1e-12)[:, None, None] * reg[None]
+    a[:, 0, 0] += np.where(total > 0, 0.0, 1.0)  # empty rows: solvable, value 0
+    beta = np.linalg.solve(a, rhs.reshape(-1, n + 1, data.n_targets))
+    value = np.einsum("qk,qkm->qm", phi_q, beta)
+    return KernelFit(np.where(total[:, None] > 0, value, 0.0), total)
+
+
 def kernel_lwr(
     weights: sparse.spmatrix,
     inputs: FloatArray,
@@ -77,6 +154,9 @@ def kernel_lwr(
     ridge: float = KERNEL_RIDGE,
 ) -> KernelFit:
     """The local linear fits of the module docstring at all queries.
+
+    ``lwr_at(lwr_data(inputs, targets, sample_weight, scale), weights, queries, ridge)``: for
+    many query sets on the same data, keep the :func:`lwr_data` and call :func:`lwr_at`.
 
     Parameters
     ----------
@@ -100,31 +180,7 @@ def kernel_lwr(
     KernelFit
         Where ``S_q = 0`` the value is 0 (callers substitute their own fallback).
     """
-    x = check_array("inputs", inputs, (None, None))
-    n_data, n = x.shape
-    y = check_array("targets", targets, (n_data, None))
-    xq = check_array("queries", queries, (None, n))
-    if weights.shape != (xq.shape[0], n_data):
-        raise ShapeError("kernel weights", (xq.shape[0], n_data), weights.shape)
-    u = np.ones(n_data) if sample_weight is None else check_array(
-        "sample_weight", sample_weight, (n_data,))
-    center = x.mean(axis=0) if n_data else np.zeros(n)
-    if scale is None:
-        sd = x.std(axis=0) if n_data else np.ones(n)
-        scale = np.where(sd > 0, sd, 1.0)
-    phi = np.hstack([np.ones((n_data, 1)), (x - center) / scale])
-    phi_q = np.hstack([np.ones((xq.shape[0], 1)), (xq - center) / scale])
-    w = sparse.csr_matrix(weights)
-    outer = (u[:, None, None] * phi[:, :, None] * phi[:, None, :]).reshape(n_data, -1)
-    a = np.asarray(w @ outer).reshape(-1, n + 1, n + 1)
-    rhs = np.asarray(w @ (u[:, None, None] * phi[:, :, None] * y[:, None, :]).reshape(n_data, -1))
-    total = a[:, 0, 0].copy()
-    reg = np.diag(np.r_[0.0, np.ones(n)])
-    a += (ridge * total + 1e-12)[:, None, None] * reg[None]
-    a[:, 0, 0] += np.where(total > 0, 0.0, 1.0)  # empty rows: solvable, value 0
-    beta = np.linalg.solve(a, rhs.reshape(-1, n + 1, y.shape[1]))
-    value = np.einsum("qk,qkm->qm", phi_q, beta)
-    return KernelFit(np.where(total[:, None] > 0, value, 0.0), total)
+    return lwr_at(lwr_data(inputs, targets, sample_weight, scale), weights, queries, ridge)
 
 
 def kernel_mean(

@@ -33,10 +33,13 @@ from ocskills.core.exceptions import BoundsError, ConfigError, UnknownNameError
 from ocskills.core.shapes import check_array, check_bounds
 from ocskills.core.types import FloatArray
 from ocskills.learn.regression.kernel_lwr import (
+    LwrData,
     gaussian_kernel_matrix,
     kernel_lwr,
     kernel_mean,
     local_max,
+    lwr_at,
+    lwr_data,
 )
 from ocskills.learn.regression.tree_kernel import TreeKernel, fit_tree_kernel
 from ocskills.learn.value.activations import (
@@ -228,6 +231,7 @@ class TemplateLawer:
             "sigma_init", sigma_init, (k,))
         self.fitted: TemplateFit | None = None
         self._rng = np.random.default_rng(settings.seed)
+        self._lwr_memo: tuple[TemplateFit, dict[str, LwrData]] | None = None
 
     # -- kernels ---------------------------------------------------------------------------
     def _state_kernel(self, trees: TreeKernel | None, a: FloatArray, b: FloatArray
@@ -242,9 +246,24 @@ class TemplateLawer:
         return fit_tree_kernel(states, values, st.n_trees, st.k_split, st.n_min, seed,
                                st.tree_backend)
 
+    def _lwr(self, f: TemplateFit, kind: str) -> LwrData:
+        """The per-sample LWR terms of ``f`` for ``V^p`` (``"value"``) or ``mu`` (``"mean"``).
+
+        Kept until the model is refitted: the greedy queries of a collection all reuse them.
+        """
+        if self._lwr_memo is None or self._lwr_memo[0] is not f:
+            self._lwr_memo = (f, {})
+        memo = self._lwr_memo[1]
+        if kind not in memo:
+            y = f.regressed[:, None] if kind == "value" else f.params
+            memo[kind] = lwr_data(f.states, y, f.activations)
+        return memo[kind]
+
     def _value_fit(self, w: sparse.csr_matrix, s: FloatArray, y: FloatArray, u: FloatArray,
-                   queries: FloatArray) -> FloatArray:
-        fit = kernel_lwr(w, s, y[:, None], queries, u)
+                   queries: FloatArray, data: LwrData | None = None) -> FloatArray:
+        """``V^p`` at ``queries`` by LWR on ``(s, y)`` weighted ``u`` (``data``: its terms)."""
+        fit = kernel_lwr(w, s, y[:, None], queries, u) if data is None else lwr_at(
+            data, w, queries)
         v = fit.value[:, 0]
         if self.settings.bound_value:
             v = np.minimum(v, local_max(w, y, BOUND_THRESHOLD))
@@ -352,7 +371,7 @@ class TemplateLawer:
 
     # -- queries ---------------------------------------------------------------------------
     def _mean_at(self, f: TemplateFit, w: sparse.csr_matrix, states: FloatArray) -> FloatArray:
-        fit = kernel_lwr(w, f.states, f.params, states, f.activations)
+        fit = lwr_at(self._lwr(f, "mean"), w, states)
         mu = np.where(fit.total[:, None] > 0, fit.value, self.mean_init[None, :])
         return np.asarray(np.clip(mu, self.lower, self.upper))
 
@@ -365,7 +384,7 @@ class TemplateLawer:
     def greedy(self, states: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``V^p`` (M,) and the greedy parameters ``mu(s)`` (M, k) at states (M, n)."""
         f, s, w = self._query_kernel(states)
-        v = self._value_fit(w, f.states, f.regressed, f.activations, s)
+        v = self._value_fit(w, f.states, f.regressed, f.activations, s, self._lwr(f, "value"))
         if self.settings.unsupported == "worst":
             near = gaussian_kernel_matrix(s, f.states, self.settings.state_metric, BOUND_THRESHOLD)
             v = np.where(np.diff(near.indptr) == 0, float(f.targets.min()), v)

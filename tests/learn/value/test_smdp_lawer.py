@@ -229,3 +229,33 @@ def test_reading_options_unsupported_and_advantage_q() -> None:
     assert np.max(np.abs(f_base.q_values - y)) > 1e-3  # the fit smooths the targets
     with pytest.raises(UnknownNameError, match="unsupported value"):
         replace(base, unsupported="zero")
+
+
+def test_greedy_after_a_refit_uses_the_new_data() -> None:
+    # the per-sample LWR terms kept between greedy queries belong to one fit: after a refit
+    # (and after fit_policy) the values and parameters equal those of a model fitted only on
+    # the new data, exactly (Gaussian kernel: no random numbers; seed 4; the two data sets'
+    # greedy values differ by > 0.1, so a stale cache cannot pass)
+    rng = np.random.default_rng(4)
+    settings = TemplateLawerSettings(kernel="gauss", state_metric=(3.0, 3.0), param_metric=(1.0,),
+                                     n_opt=20, m_opt=10)
+    data = []
+    for shift in (0.0, 0.7):
+        s = rng.uniform(-1.0, 1.0, (40, 2))
+        w = rng.uniform(0.0, 1.0, (40, 1))
+        data.append((s, w, -((w[:, 0] - s[:, 0] - shift) ** 2) - s[:, 1] - shift))
+    queries = np.array([[0.1, -0.2], [0.5, 0.3]])
+    both = TemplateLawer([0.0], [1.0], settings)
+    both.fit(*data[0])
+    v_first, _ = both.greedy(queries)
+    both.fit(*data[1])
+    v_both, mu_both = both.greedy(queries)
+    alone = TemplateLawer([0.0], [1.0], settings)
+    alone.fit(*data[1])
+    v_alone, mu_alone = alone.greedy(queries)
+    np.testing.assert_array_equal(v_both, v_alone)
+    np.testing.assert_array_equal(mu_both, mu_alone)
+    assert np.max(np.abs(v_first - v_alone)) > 0.1
+    for model in (both, alone):
+        model.fit_policy()
+    np.testing.assert_array_equal(both.distribution(queries)[0], alone.distribution(queries)[0])
