@@ -19,10 +19,15 @@ template parameters of ``ch10-balance2-single`` at each of ``--forces`` and prin
 episode's fall time: what the movement representation reaches below that bound.
 ``--balance4 NORM ...`` instead counts, for 16 random physical push vectors of each norm on the
 4-link balancer, those after which a torque trajectory inside the limits and Table 8.6's ranges
-comes to rest within 1 s in a posture the torque limits can hold. Usage::
+comes to rest within 1 s in a posture the torque limits can hold. ``--balance4-templates`` runs
+the same CMA-ES on the 39 template parameters of ``ch10-balance4-random`` at fixed push vectors
+of that experiment (trial 0 of root seed 0; ``--pushes`` their indices, ``--norms`` rescales
+them) for each reading of m1's start velocity (``--m1-starts``) and prints the best episode's
+fall time, in each template box (``--boxes``). Usage::
 
     PYTHONPATH=. python benchmarks/balance2_feasibility.py [--templates --episodes 1500]
     PYTHONPATH=. python benchmarks/balance2_feasibility.py --balance4 5 10 15 25
+    PYTHONPATH=. python benchmarks/balance2_feasibility.py --balance4-templates --episodes 900
 
 Not a timing benchmark; a diagnosis of the model (README, "Velocity-profile templates and the
 balancing experiments").
@@ -31,22 +36,29 @@ balancing experiments").
 from __future__ import annotations
 
 import argparse
+import itertools
 
 import casadi as ca
 import numpy as np
 
+from ocskills.core.seeding import make_rng
 from ocskills.core.types import FloatArray
+from ocskills.experiments.ch10_vip.balance4_random import BALANCE4_BOXES, balance4_templates
 from ocskills.experiments.ch10_vip.balance_setup import (
+    Starts,
     balance2_task,
     balance2_templates,
+    template_policy,
     template_space,
 )
+from ocskills.experiments.framework.budget import spawn_seeds
 from ocskills.learn.policy_search import CMAES
-from ocskills.movement.templates import VelocityTemplatePolicy
+from ocskills.movement.templates import M1_STARTS, VelocityTemplates
 from ocskills.symbolic.model import SymbolicModel
 from ocskills.tasks.balance2 import JOINT_RANGES, Balance2Push
 from ocskills.tasks.balance4 import Balance4Push
 from ocskills.tasks.push_batch import run_push_batch
+from ocskills.tasks.rigid import PushBalanceTask
 
 
 def recoverable_from(model: SymbolicModel, x0: FloatArray, lower: FloatArray,
@@ -131,36 +143,92 @@ def largest_force(task: Balance2Push, ranges: tuple[tuple[float, float], ...],
     return lo
 
 
-def template_reach(force: float, episodes: int, push_frame: str,
-                   seed: int = 0) -> tuple[float, float]:
-    """CMA-ES on the 2-link templates at ``force``: best episode's reward and fall time [s]."""
-    task, templates = balance2_task(push_frame), balance2_templates()
+def template_reach(task: PushBalanceTask, templates: VelocityTemplates, push: FloatArray,
+                   episodes: int, starts: Starts = ("measured", "measured"),
+                   seed: int = 0) -> tuple[float, float, FloatArray]:
+    """CMA-ES (popsize 30, sigma 0.3) on the templates at the fixed context ``push``.
+
+    Returns the best episode's reward, its fall time [s] (5 s: it kept balance) and parameters.
+    """
     es = CMAES(template_space(templates), exploration_rate=0.3, popsize=30, seed=seed)
-    best, best_t = -np.inf, 0.0
+    best, best_t, best_w = -np.inf, 0.0, es.mean
     for _ in range(episodes // 30):
         w = es.ask()
-        policy = VelocityTemplatePolicy(templates, w, task.dt, task.horizon_steps, "measured")
-        out = run_push_batch(task, policy, np.full((w.shape[0], 1), force))
+        out = run_push_batch(task, template_policy(task, templates, w, starts),
+                             np.tile(push, (w.shape[0], 1)))
         es.tell(w, out.costs)
         i = int(np.argmin(out.costs))
         if -out.costs[i] > best:
-            best, best_t = -float(out.costs[i]), float(out.fall_times[i])
-    return best, best_t
+            best, best_t, best_w = -float(out.costs[i]), float(out.fall_times[i]), w[i]
+    return best, best_t, best_w
+
+
+def fall_joints(task: PushBalanceTask, templates: VelocityTemplates, w: FloatArray,
+                push: FloatArray, starts: Starts) -> str:
+    """Names of the joints outside the ranges at the fall of ``w`` (k,) ("none": no fall)."""
+    policy = template_policy(task, templates, w, starts)
+    x = task.initial_state(np.random.default_rng(0), push)[None]
+    (lo_q, hi_q), (lo_u, hi_u) = task.joint_ranges, task.control_bounds
+    names = ("ankle", "knee", "hip", "arm")
+    for t in range(task.horizon_steps):
+        u = np.clip(policy.act_batch(x, t), lo_u, hi_u)
+        x = np.asarray(task.dynamics.step(x, u)).reshape(1, -1)
+        q = x[0, :task.n_q]
+        out = np.flatnonzero((q < lo_q) | (q > hi_q))
+        if out.size:
+            return "+".join(f"{names[j]} {'below' if q[j] < lo_q[j] else 'above'}"
+                            for j in out)
+    return "none"
+
+
+def experiment_pushes(n: int = 16, norm: float = 25.0) -> FloatArray:
+    """The push vectors (n, 4) [N s] of ``ch10-balance4-random``'s trial 0 (root seed 0)."""
+    task = Balance4Push(push_model="physical", noise_std=0.0, push_norm=norm)
+    pick = make_rng(spawn_seeds(0, 1)[0])
+    return np.array([task.sample_context(pick) for _ in range(n)])
+
+
+def balance4_template_reach(indices: list[int], norms: list[float], starts: list[str],
+                            boxes: list[str], episodes: int) -> None:
+    """Print CMA-ES' best episode on the 4-link templates per box, push, norm and m1 start."""
+    task = Balance4Push(push_model="physical", noise_std=0.0)
+    pushes = experiment_pushes()
+    for box, i, norm, m1 in itertools.product(boxes, indices, norms, starts):
+        templates, push = balance4_templates(box), pushes[i] * norm / 25.0
+        pair = (m1, "measured")
+        reward, t_fall, w = template_reach(task, templates, push, episodes, pair)
+        print(f"4-link templates ({box} box) + CMA-ES, push {i} = {np.round(push, 1).tolist()} "
+              f"Ns, m1_start {m1:8s}, {episodes} episodes: best reward {reward:9.1f}, kept "
+              f"balance for {t_fall:4.2f} s (fall: "
+              f"{fall_joints(task, templates, w, push, pair)})", flush=True)
 
 
 def main() -> None:
     """Print the largest recoverable push per range reading and push point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--templates", action="store_true")
+    parser.add_argument("--balance4-templates", action="store_true")
+    parser.add_argument("--pushes", type=int, nargs="+", default=[0, 2, 10])
+    parser.add_argument("--norms", type=float, nargs="+", default=[25.0, 10.0])
+    parser.add_argument("--m1-starts", nargs="+", default=list(M1_STARTS), choices=M1_STARTS)
+    parser.add_argument("--boxes", nargs="+", default=list(BALANCE4_BOXES),
+                        choices=list(BALANCE4_BOXES))
     parser.add_argument("--balance4", type=float, nargs="*", metavar="NORM")
     parser.add_argument("--push-frame", default="torso_tip", choices=("torso_tip", "hip"))
     parser.add_argument("--dt", type=float, default=0.02, help="shooting step [s] (0.02)")
     parser.add_argument("--episodes", type=int, default=1500)
     parser.add_argument("--forces", type=float, nargs="+", default=[10.0, 12.5, 15.0, 17.5, 20.0])
     args = parser.parse_args()
+    if args.balance4_templates:
+        balance4_template_reach(args.pushes, args.norms, args.m1_starts, args.boxes,
+                                args.episodes)
+        return
     if args.templates:
+        frame = "hip" if args.push_frame == "hip" else "shoulder"
+        task, templates = balance2_task(frame), balance2_templates()
         for force in args.forces:
-            reward, t_fall = template_reach(force, args.episodes, args.push_frame)
+            reward, t_fall, _ = template_reach(task, templates, np.array([force]),
+                                               args.episodes)
             print(f"templates + CMA-ES, push at {args.push_frame}, F = {force:5.2f} Ns, "
                   f"{args.episodes} episodes: best reward {reward:9.1f}, kept balance for "
                   f"{t_fall:4.2f} s", flush=True)

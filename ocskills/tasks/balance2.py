@@ -173,12 +173,16 @@ class Balance2Push(PushBalanceTask):
         return trajectory.total_step_cost
 
 
-def balance2_reward_cost(trajectory: Trajectory, duration: float = 5.0) -> float:
+def balance2_reward_cost(
+    trajectory: Trajectory, duration: float = 5.0, torque_weight: float = 0.01
+) -> float:
     """``2000 (T_fall - duration)^2 + 0.01 sum a^T a`` of ch. 10.5.1 computed from a trajectory.
 
-    ``T_fall`` is ``n_steps * dt`` for a terminated (fallen) episode, else ``duration``.
+    ``T_fall`` is ``n_steps * dt`` for a terminated (fallen) episode, else ``duration``;
+    ``torque_weight`` replaces the 0.01 (``0.01 dt``: the sum read as an integral).
     """
     t_fall = trajectory.duration if trajectory.terminated else duration
     return float(
-        2000.0 * (t_fall - duration) ** 2 + 0.01 * np.sum(np.square(trajectory.controls))
+        2000.0 * (t_fall - duration) ** 2
+        + torque_weight * np.sum(np.square(trajectory.controls))
     )

@@ -6,9 +6,11 @@ torques ``u^b_t = clip(policy.act_batch(x_t, t))`` and the model step
 ``x^b_{t+1} = f(x^b_t, u^b_t)`` for the episodes still standing; an episode ends at its first
 fallen state. The cost of each is
 
-.. math:: C = 2000\,(T_{fall} - T)^2 + 0.01 \sum_{t < T_{fall}/dt} u_t^\top u_t
+.. math:: C = 2000\,(T_{fall} - T)^2 + w_u \sum_{t < T_{fall}/dt} u_t^\top u_t
 
-(``T_{fall}`` the time of the fallen state, ``T`` the duration if it stays up), the negative of
+(``T_{fall}`` the time of the fallen state, ``T`` the duration if it stays up; ``w_u`` =
+``torque_weight``, 0.01 as written, ``0.01 dt`` for the reading of the sum as an integral), the
+negative of
 the reward of ch. 10.5.1 (:func:`~ocskills.tasks.balance2.balance2_reward_cost` of the episode),
 whatever the task's own cost; for ``balance2-push`` in its default ``"ch10.5.1"`` cost mode it
 is the same number as the one-episode :func:`~ocskills.tasks.base.rollout`'s cost.
@@ -55,9 +57,11 @@ class PushBatch(NamedTuple):
 
 
 def run_push_batch(
-    task: PushBalanceTask, policy: BatchPolicy, contexts: ArrayLike
+    task: PushBalanceTask, policy: BatchPolicy, contexts: ArrayLike, torque_weight: float = 0.01
 ) -> PushBatch:
     """Run one episode per row of ``contexts`` (B, context_dim) (module docstring).
+
+    ``torque_weight``: ``w_u`` of the cost [1/(N m)^2] (0.01, ch. 10.5.1).
 
     Raises
     ------
@@ -93,7 +97,7 @@ def run_push_batch(
         if not np.all(np.isfinite(x_next)):
             raise DivergenceError(f"push-balancing batch produced a non-finite state at step {t}")
         x[idx] = x_next
-        costs[idx] += 0.01 * np.sum(u * u, axis=1)
+        costs[idx] += torque_weight * np.sum(u * u, axis=1)
         fell = np.any((x_next[:, :n_q] < lo_q) | (x_next[:, :n_q] > hi_q), axis=1)
         t_fall = (t + 1) * task.dt
         costs[idx[fell]] += 2000.0 * (t_fall - task.duration) ** 2

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from ocskills.experiments import run_experiment
-from ocskills.experiments.ch10_vip.balance4_random import balance4_templates
+from ocskills.experiments.ch10_vip.balance4_random import BALANCE4_BOXES, balance4_templates
 from ocskills.experiments.ch10_vip.balance_setup import (
     balance2_task,
     balance2_templates,
     rewards,
+    template_policy,
 )
-from ocskills.movement.templates import VelocityTemplatePolicy
-from ocskills.tasks.balance4 import Balance4Push
+from ocskills.tasks.balance4 import TABLE_8_6_LOWER, TABLE_8_6_UPPER, Balance4Push
 from ocskills.tasks.push_batch import run_push_batch
 
 
@@ -39,7 +39,7 @@ def test_ch10_balance2_single_smoke(tmp_path: Path) -> None:
         tests = (np.array([[25.0]]) if not method.endswith("noisy")
                  else np.linspace(22.5, 25.0, 2)[:, None])
         params = np.asarray(run["final_params"])
-        assert np.mean(rewards(task, templates, params, tests, "measured")) == \
+        assert np.mean(rewards(task, templates, params, tests, ("measured", "measured"))) == \
             pytest.approx(r[-1], rel=1e-12)
         key = rec["curve_keys"][method]
         assert result.metrics[f"final_reward_{method}"] == pytest.approx(run[key][-1])
@@ -73,7 +73,7 @@ def test_ch10_balance2_multi_smoke(tmp_path: Path) -> None:
         # the final value is the mean reward of the final parameters at the evaluation forces
         # (for "single": each learner's parameters at its own force)
         params = np.asarray(run["final_params"])
-        assert np.mean(rewards(task, templates, params, forces, "measured")) == \
+        assert np.mean(rewards(task, templates, params, forces, ("measured", "measured"))) == \
             pytest.approx(run["reward"][-1], rel=1e-12)
         assert [c["context"] for c in run["checks"]] == [[f] for f in rec["forces"]]
         for c in run["checks"]:
@@ -93,12 +93,15 @@ def test_ch10_balance4_random_smoke(tmp_path: Path) -> None:
     np.testing.assert_allclose(np.linalg.norm(pushes, axis=1), 25.0, rtol=1e-12)
     run = rec["runs"]["iproj"]
     assert run["episodes"] == [0, 50, 100]
-    templates = balance4_templates()
+    config = result.config.trial_config
+    # the budget's readings (README): the narrow box, m1 from rest
+    assert (config["template_box"], config["m1_start"]) == ("narrow", "rest")
+    templates = balance4_templates("narrow")
     assert templates.k == 39
     task = Balance4Push(push_model="physical", noise_std=0.0)
     params = np.asarray(run["final_params"])
-    out = run_push_batch(task, VelocityTemplatePolicy(templates, params, task.dt,
-                                                      task.horizon_steps), pushes)
+    out = run_push_batch(task, template_policy(task, templates, params, ("rest", "measured")),
+                         pushes)
     assert run["reward"][-1] == pytest.approx(-np.mean(out.costs), rel=1e-12)
     assert run["success"][-1] == pytest.approx(np.mean(~out.fallen))
     assert result.metrics["final_success_rate"] == pytest.approx(run["success"][-1])
@@ -106,3 +109,13 @@ def test_ch10_balance4_random_smoke(tmp_path: Path) -> None:
         assert c["mujoco_reward"] == pytest.approx(c["model_reward"], rel=1e-6)
     assert [p.name for p in result.figures] == ["ch10_balance4_random.png",
                                                 "ch10_balance4_random_strategies.png"]
+
+
+def test_balance4_boxes_keep_the_set_points_inside_table_8_6() -> None:
+    # every template box plans set-points the robot may hold without counting as fallen, and
+    # the narrow box lies inside the wide one (exact comparisons)
+    for box in BALANCE4_BOXES.values():
+        assert np.all(np.asarray(box["set_point_lower"]) >= TABLE_8_6_LOWER)
+        assert np.all(np.asarray(box["set_point_upper"]) <= TABLE_8_6_UPPER)
+    wide, narrow = balance4_templates("wide"), balance4_templates("narrow")
+    assert np.all(narrow.lower >= wide.lower) and np.all(narrow.upper <= wide.upper)

@@ -13,7 +13,7 @@ from ocskills.movement.templates import (
     velocity_template_box,
 )
 from ocskills.tasks import rollout
-from ocskills.tasks.balance2 import Balance2Push
+from ocskills.tasks.balance2 import Balance2Push, balance2_reward_cost
 from ocskills.tasks.balance4 import Balance4Push
 from ocskills.tasks.push_batch import run_push_batch
 
@@ -43,6 +43,16 @@ def test_batch_equals_single_rollouts_and_the_reward_formula() -> None:
     other = Balance2Push(ranges="ch10.5.1", duration=2.0, cost="ch7.5.2")
     again = run_push_batch(other, VelocityTemplatePolicy(templates, w, task.dt, steps), contexts)
     np.testing.assert_allclose(again.costs, batch.costs, rtol=1e-12)
+    # the integral reading of the torque sum (torque_weight = 0.01 dt): the same fall times and
+    # the torque part scaled by dt, against the trajectory's own reward (rtol 1e-10)
+    scaled = run_push_batch(task, VelocityTemplatePolicy(templates, w, task.dt, steps), contexts,
+                            torque_weight=0.01 * task.dt)
+    np.testing.assert_array_equal(scaled.fall_times, batch.fall_times)
+    one = rollout(task, VelocityTemplatePolicy(templates, w[0], task.dt, steps),
+                  context=contexts[0], noise=False)
+    assert scaled.costs[0] == pytest.approx(
+        balance2_reward_cost(one.trajectory, 2.0, torque_weight=0.01 * task.dt), rel=1e-10)
+    assert scaled.costs[0] < batch.costs[0]
     held = run_push_batch(task, Holding(), [[5.0], [60.0]])
     assert list(held.fallen) == [False, True]  # a small push is held, a huge one is not
     assert held.costs[0] == pytest.approx(rollout(task, HoldingOne(), context=[5.0],

@@ -40,6 +40,7 @@ from ocskills.experiments.ch10_vip.balance_setup import (
     model_and_mujoco,
     reward_gap,
     template_space,
+    template_starts,
 )
 from ocskills.experiments.ch10_vip.vip_config import check_config
 from ocskills.experiments.framework.experiment import Experiment
@@ -62,7 +63,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     """The three methods of one trial from the same seed (module docstring)."""
     task, templates = balance2_task(str(config["push_point"])), balance2_templates()
     space = template_space(templates)
-    f_max, m2 = float(config["force_max"]), str(config["m2_start"])
+    f_max, starts = float(config["force_max"]), template_starts(config)
     n_forces = int(config["single_forces"])
     forces = np.linspace(f_max / n_forces, f_max, n_forces)[:, None]
 
@@ -89,7 +90,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
                       "final_params": [s["final_params"][0] for s in singles],
                       "time_s": float(sum(s["time_s"] for s in singles))}
     for run in runs.values():
-        run["checks"] = [model_and_mujoco(task, templates, np.asarray(p), float(f), m2)
+        run["checks"] = [model_and_mujoco(task, templates, np.asarray(p), float(f), starts,
+                                        float(config["torque_weight"]))
                          for p, f in zip(run["final_params"], forces[:, 0], strict=True)]
     metrics = {f"final_reward_{m}": float(runs[m]["reward"][-1]) for m in METHODS}
     metrics.update(trial_time_iproj_s=runs["iproj"]["time_s"],

@@ -43,6 +43,7 @@ from ocskills.experiments.ch10_vip.balance_setup import (
     model_and_mujoco,
     reward_gap,
     template_space,
+    template_starts,
 )
 from ocskills.experiments.ch10_vip.vip_config import check_config
 from ocskills.experiments.framework.experiment import Experiment
@@ -88,7 +89,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
             runs[method] = learn_vip(search, task, templates, config, draw, tests, seed)
         final = np.asarray(runs[method]["final_params"])[-1]
         runs[method]["check"] = model_and_mujoco(task, templates, final, force,
-                                                 str(config["m2_start"]))
+                                                 template_starts(config),
+                                                 float(config["torque_weight"]))
     key = {m: "best" if m.startswith("cmaes") and config["cmaes_curve"] == "best" else "reward"
            for m in METHODS}
     metrics = {f"final_reward_{m}": float(runs[m][key[m]][-1]) for m in METHODS}

@@ -2,8 +2,10 @@ r"""``ch10-balance4-random``: VIP on the 4-link balancer with random 4-D pushes 
 
 Thesis ch. 10.5.1. The 4-link balancer (``balance4-push`` with ``push_model="physical"``: the
 context is the vector of horizontal impulses on shank, thigh, trunk and arm [N s], no control
-noise) learns ``pi(w | f)`` of the 39 template parameters (22 + 17, :data:`BALANCE4_BOX`) with
-VIP-diag and the I-projection, ``n_act = 10``, ``P_z = 1e5``. Per trial ``n_pushes`` (16)
+noise) learns ``pi(w | f)`` of the 39 template parameters (22 + 17, in the box
+:data:`BALANCE4_BOXES` ``[template_box]``) with VIP-diag and the I-projection, ``n_act = 10``,
+``P_z = 1e5``; m1 starts at rest (``m1_start = "rest"``: the PD law brakes the push from the
+first control step; README, "Velocity-profile templates"). Per trial ``n_pushes`` (16)
 push vectors with a uniformly random direction and ``|f| = push_norm`` (25 N s) are drawn; each
 episode takes one of them at random and adds ``U[-push_noise, push_noise]`` (2.5 N s) to each
 component. The reward is that of ch. 10.5.1, ``-(2000 (T_fall - 5)^2 + 0.01 sum u^T u)`` (the
@@ -35,34 +37,49 @@ from ocskills.experiments.ch10_vip.balance_setup import (
     model_and_mujoco,
     reward_gap,
     template_space,
+    template_starts,
 )
 from ocskills.experiments.ch10_vip.vip_config import check_config
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
-from ocskills.experiments.framework.schema import Count, Number, Schema
+from ocskills.experiments.framework.schema import Choice, Count, Number, Schema
 from ocskills.learn.policy_search import BoxSpace
 from ocskills.movement.templates import VelocityTemplates, velocity_template_box
 from ocskills.tasks.balance4 import Balance4Push
 
-#: Parameter box of the 4-link templates (our choice; the thesis gives none): set-points inside
-#: the ranges of Table 8.6 [rad] and PD gains up to [Nm/rad], [Nm s/rad] per joint (ankle, knee,
-#: hip, arm; torque limits 70 / 500 / 500 / 250 Nm).
-BALANCE4_BOX = {"set_point_lower": (-0.7, 0.0, -1.9, -0.5),
-                "set_point_upper": (0.7, 2.4, 0.05, 2.9),
-                "kp_upper": (1000.0, 3000.0, 3000.0, 1500.0),
-                "kd_upper": (200.0, 500.0, 500.0, 300.0)}
+#: Parameter boxes of the 4-link templates (our choice; the thesis gives none), the budget key
+#: ``template_box``: set-points [rad] and PD gains up to [Nm/rad], [Nm s/rad] per joint (ankle,
+#: knee, hip, arm; torque limits 70 / 500 / 500 / 250 Nm). ``"wide"``: set-points across the
+#: ranges of Table 8.6 (the box before issue 13's last part); ``"narrow"``: set-points near
+#: upright and a third of the gains (CMA-ES at fixed pushes balances far longer in it, README).
+BALANCE4_BOXES = {
+    "wide": {"set_point_lower": (-0.7, 0.0, -1.9, -0.5),
+             "set_point_upper": (0.7, 2.4, 0.05, 2.9),
+             "kp_upper": (1000.0, 3000.0, 3000.0, 1500.0),
+             "kd_upper": (200.0, 500.0, 500.0, 300.0)},
+    "narrow": {"set_point_lower": (-0.3, 0.0, -0.8, -0.5),
+               "set_point_upper": (0.3, 0.8, 0.05, 2.9),
+               "kp_upper": (300.0, 1000.0, 1000.0, 500.0),
+               "kd_upper": (60.0, 150.0, 150.0, 100.0)},
+}
 
 SCHEMA: Schema = {
     **SEARCH_SCHEMA,
     "n_pushes": Count(1, 10_000),
     "push_norm": Number(positive=True),
     "push_noise": Number(0.0, 1e3),
+    "template_box": Choice(tuple(BALANCE4_BOXES)),
 }
 
 
-def balance4_templates() -> VelocityTemplates:
-    """m1 + m2 for the 4-link balancer (22 + 17 parameters), upright at ``q = 0``."""
-    box = BALANCE4_BOX
+def balance4_templates(box_name: str = "narrow") -> VelocityTemplates:
+    """m1 + m2 for the 4-link balancer (22 + 17 parameters), upright at ``q = 0``.
+
+    ``box_name``: a key of :data:`BALANCE4_BOXES`. Upright is ``q = 0`` for every joint: the
+    appendix's ``phi_4 = pi`` is the arm hanging down in its convention, our arm angle 0
+    (Table 8.6's arm range [-0.6, 3] excludes pi).
+    """
+    box = BALANCE4_BOXES[box_name]
     lower, upper = velocity_template_box(box["set_point_lower"], box["set_point_upper"],
                                          box["kp_upper"], box["kd_upper"])
     return VelocityTemplates(np.zeros(4), lower, upper)
@@ -72,7 +89,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     """One VIP learning run on the trial's random push vectors (module docstring)."""
     task = Balance4Push(push_model="physical", noise_std=0.0,
                         push_norm=float(config["push_norm"]))
-    templates = balance4_templates()
+    templates = balance4_templates(str(config["template_box"]))
     pick = make_rng(seed)
     pushes = np.array([task.sample_context(pick) for _ in range(int(config["n_pushes"]))])
     noise = float(config["push_noise"])
@@ -85,7 +102,8 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     box = BoxSpace(np.full(4, -bound), np.full(4, bound), names=["shank", "thigh", "trunk", "arm"])
     search = make_vip(template_space(templates), box, config, "i", False, seed)
     run = learn_vip(search, task, templates, config, draw, pushes, seed)
-    run["checks"] = [model_and_mujoco(task, templates, np.asarray(p), f, str(config["m2_start"]))
+    run["checks"] = [model_and_mujoco(task, templates, np.asarray(p), f, template_starts(config),
+                                     float(config["torque_weight"]))
                      for p, f in zip(run["final_params"], pushes, strict=True)]
     metrics = {"final_success_rate": run["success"][-1], "final_reward": run["reward"][-1],
                "mujoco_reward_gap": max(reward_gap(c) for c in run["checks"])}
@@ -103,7 +121,7 @@ def figures(
 
 
 _BUDGET = {**VIP_BUDGET, "n_act": 10.0, "penalty": 1e5, "push_norm": 25.0, "push_noise": 2.5,
-           "popsize": 30}
+           "popsize": 30, "template_box": "narrow", "m1_start": "rest"}
 
 register(
     Experiment(

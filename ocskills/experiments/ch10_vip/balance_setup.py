@@ -21,9 +21,10 @@ from ocskills.core.exceptions import ConfigError
 from ocskills.core.seeding import make_rng
 from ocskills.core.types import FloatArray
 from ocskills.experiments.ch10_vip.vip_config import VIP_SCHEMA, vip_settings
-from ocskills.experiments.framework.schema import Choice, Count, Schema
+from ocskills.experiments.framework.schema import Choice, Count, Number, Schema
 from ocskills.learn.policy_search import CMAES, VIP, BoxSpace
 from ocskills.movement.templates import (
+    M1_STARTS,
     M2_STARTS,
     VelocityTemplatePolicy,
     VelocityTemplates,
@@ -44,17 +45,23 @@ BALANCE2_BOX = {"set_point_lower": (-0.35, -0.05), "set_point_upper": (0.75, 1.5
 #: Draws ``n`` push contexts (n, context_dim) [N s].
 ForceSampler = Callable[[np.random.Generator, int], FloatArray]
 
+#: The templates' start readings ``(m1_start, m2_start)`` (:class:`VelocityTemplatePolicy`).
+Starts = tuple[str, str]
+
 #: Budget keys shared by the balancing experiments.
 SEARCH_SCHEMA: Schema = {
     **{k: v for k, v in VIP_SCHEMA.items() if k != "popsize"},
     "popsize": Count(2, 10_000),
+    "m1_start": Choice(M1_STARTS),
+    "torque_weight": Number(0.0, 1e3),
     "m2_start": Choice(M2_STARTS),
 }
 
 #: Algorithm 3's settings of Sec. 10.5.1: n_act = 5, P_z = 300, L = 10, 10 descent steps.
 VIP_BUDGET = {"n_iterations": 10, "n_gradient_steps": 10, "n_act": 5.0, "penalty": 300.0,
               "penalty_reference": "none", "target_weights": "v", "start_from_target": True,
-              "rho_scale": 1.0, "initial_std": 1.0, "m2_start": "measured"}
+              "rho_scale": 1.0, "initial_std": 1.0, "m1_start": "measured",
+              "m2_start": "measured", "torque_weight": 0.01}
 
 
 def balance2_task(push_point: str = "hip") -> Balance2Push:
@@ -92,13 +99,29 @@ def make_vip(
                popsize=int(config["popsize"]), n_history=int(config["n_history"]), seed=seed)
 
 
+def template_starts(config: Mapping[str, Any]) -> Starts:
+    """The budget's ``(m1_start, m2_start)``."""
+    return str(config["m1_start"]), str(config["m2_start"])
+
+
+def template_policy(
+    task: PushBalanceTask, templates: VelocityTemplates, params: ArrayLike, starts: Starts
+) -> VelocityTemplatePolicy:
+    """The PD tracking policy of ``params`` (k,) or (n, k) on ``task``'s control grid."""
+    return VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps, starts[1],
+                                  m1_start=starts[0])
+
+
 def rewards(
     task: PushBalanceTask, templates: VelocityTemplates, params: FloatArray, forces: FloatArray,
-    m2_start: str,
+    starts: Starts, torque_weight: float = 0.01,
 ) -> FloatArray:
-    """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, n_s)."""
-    policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps, m2_start)
-    return -run_push_batch(task, policy, forces).costs
+    """Reward ``-C`` (n,) of each row of ``params`` (n, k) pushed by ``forces`` (n, n_s).
+
+    ``torque_weight``: the factor of ``sum a^T a`` (budget key; 0.01 as written).
+    """
+    policy = template_policy(task, templates, params, starts)
+    return -run_push_batch(task, policy, forces, torque_weight).costs
 
 
 def learn_vip(
@@ -111,16 +134,15 @@ def learn_vip(
     the mean policy keeps balance for the whole episode (``success``).
     """
     rng = make_rng(seed + 1)
-    m2 = str(config["m2_start"])
+    starts, w_u = template_starts(config), float(config["torque_weight"])
     start, cpu_start = time.perf_counter(), time.process_time()
     episodes: list[int] = []
     curve: list[float] = []
     success: list[float] = []
 
     def evaluate(used: int) -> None:
-        policy = VelocityTemplatePolicy(templates, search.mean(tests), task.dt,
-                                        task.horizon_steps, m2)
-        out = run_push_batch(task, policy, tests)
+        out = run_push_batch(task, template_policy(task, templates, search.mean(tests), starts),
+                             tests, w_u)
         episodes.append(used)
         curve.append(-float(np.mean(out.costs)))
         success.append(float(np.mean(~out.fallen)))
@@ -129,7 +151,7 @@ def learn_vip(
     for k in range(int(config["n_episodes"]) // search.popsize):
         s = draw(rng, search.popsize)
         w = search.ask(s)
-        search.tell(s, w, -rewards(task, templates, w, s, m2))
+        search.tell(s, w, -rewards(task, templates, w, s, starts, w_u))
         used = (k + 1) * search.popsize
         if used % int(config["eval_every"]) == 0:
             evaluate(used)
@@ -151,17 +173,17 @@ def learn_cmaes(
     es = CMAES(space, exploration_rate=float(config["cmaes_sigma"]),
                popsize=int(config["popsize"]), seed=seed)
     rng = make_rng(seed + 1)
-    m2 = str(config["m2_start"])
+    starts, w_u = template_starts(config), float(config["torque_weight"])
 
     def evaluate() -> float:
         mean = np.tile(es.mean, (tests.shape[0], 1))
-        return float(np.mean(rewards(task, templates, mean, tests, m2)))
+        return float(np.mean(rewards(task, templates, mean, tests, starts, w_u)))
 
     episodes, curve, best = [0], [evaluate()], [-np.inf]
     top = -np.inf
     for k in range(int(config["n_episodes"]) // es.popsize):
         w = es.ask()
-        r = rewards(task, templates, w, draw(rng, w.shape[0]), m2)
+        r = rewards(task, templates, w, draw(rng, w.shape[0]), starts, w_u)
         es.tell(w, -r)
         top = max(top, float(r.max()))
         used = (k + 1) * es.popsize
@@ -176,7 +198,7 @@ def learn_cmaes(
 
 def model_and_mujoco(
     task: PushBalanceTask, templates: VelocityTemplates, params: FloatArray,
-    context: ArrayLike, m2_start: str,
+    context: ArrayLike, starts: Starts, torque_weight: float = 0.01,
 ) -> dict[str, Any]:
     """Rewards ``-C`` of ch. 10.5.1 of one parameter vector on the model and in MuJoCo.
 
@@ -186,11 +208,11 @@ def model_and_mujoco(
     ctx = np.atleast_1d(np.asarray(context, dtype=np.float64))
     out: dict[str, Any] = {"context": ctx.tolist()}
     for backend in ("symbolic", "mujoco"):
-        policy = VelocityTemplatePolicy(templates, params, task.dt, task.horizon_steps,
-                                        m2_start)
+        policy = template_policy(task, templates, params, starts)
         run = rollout(task, policy, context=ctx, noise=False, backend=backend)
         key = "model" if backend == "symbolic" else "mujoco"
-        out[f"{key}_reward"] = -balance2_reward_cost(run.trajectory, task.duration)
+        out[f"{key}_reward"] = -balance2_reward_cost(run.trajectory, task.duration,
+                                                     torque_weight)
         if backend == "symbolic":
             out["angles"] = run.trajectory.states[::5, :task.n_q].tolist()
     return out

@@ -47,6 +47,7 @@ from ocskills.movement.templates.velocity_profiles import (
     m2_desired,
 )
 from ocskills.movement.templates.velocity_templates import (
+    M1_STARTS,
     M2_STARTS,
     VelocityTemplatePolicy,
     VelocityTemplates,
@@ -56,6 +57,7 @@ from ocskills.movement.templates.velocity_templates import (
 __all__ = [
     "BALANCE_AFTER",
     "BALANCE_BOUNDS",
+    "M1_STARTS",
     "M2_STARTS",
     "M1Params",
     "M2Params",

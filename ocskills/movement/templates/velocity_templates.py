@@ -14,9 +14,12 @@ tracks its integrated profile with its own PD law
     m1: d1, d2, then per joint (p1, c1, c2, kp, kd)     2 + 5 n   (12 for n = 2, 22 for n = 4)
     m2: d1, then per joint (c1, c2, kp, kd)              1 + 4 n   ( 9 for n = 2, 17 for n = 4)
 
-m1 starts from the measured state after the push (``q_0``, ``v(0)`` of the appendix); m2 starts at
-the first control step at or after ``d_1 + d_2``, from the measured state (``m2_start =
-"measured"``) or from m1's planned end ``(p_1, 0)`` (``"planned"``).
+m1 starts from the measured position ``q_0`` after the push, with ``v(0)`` of the appendix the
+measured velocity after the push (``m1_start = "measured"``: the plan starts at the robot's
+velocity, so the PD torque at step 0 is zero) or the velocity before it, 0 (``"rest"``: the
+plan starts at rest and the PD law brakes the push from step 0 on, ``u_0 = -K_d \dot q_0``).
+m2 starts at the first control step at or after ``d_1 + d_2``, from the measured state
+(``m2_start = "measured"``) or from m1's planned end ``(p_1, 0)`` (``"planned"``).
 """
 
 from __future__ import annotations
@@ -37,12 +40,15 @@ from ocskills.movement.templates.velocity_profiles import (
 )
 
 __all__ = [
+    "M1_STARTS",
     "M2_STARTS",
     "VelocityTemplatePolicy",
     "VelocityTemplates",
     "velocity_template_box",
 ]
 
+#: Readings of m1's start velocity ``v(0)`` (module docstring).
+M1_STARTS = ("measured", "rest")
 #: Readings of where m2's profile starts (module docstring).
 M2_STARTS = ("measured", "planned")
 
@@ -187,14 +193,18 @@ class VelocityTemplatePolicy:
         Episode length in control steps.
     m2_start : {"measured", "planned"}
         Where m2's profile starts (module docstring).
+    m1_start : {"measured", "rest"}
+        m1's start velocity ``v(0)``: the measured one after the push or 0 (module docstring).
     """
 
     def __init__(
         self, templates: VelocityTemplates, params: ArrayLike, dt: float, n_steps: int,
-        m2_start: str = "measured",
+        m2_start: str = "measured", *, m1_start: str = "measured",
     ) -> None:
         if m2_start not in M2_STARTS:
             raise ConfigError(f"unknown m2_start {m2_start!r}; valid: {', '.join(M2_STARTS)}")
+        if m1_start not in M1_STARTS:
+            raise ConfigError(f"unknown m1_start {m1_start!r}; valid: {', '.join(M1_STARTS)}")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"dt must be a step > 0 [s], got {dt}")
         if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 1:
@@ -204,6 +214,7 @@ class VelocityTemplatePolicy:
         self.dt = float(dt)
         self.n_steps = int(n_steps)
         self.m2_start = m2_start
+        self.m1_start = m1_start
         n = templates.n_joints
         b = self.m1.p1.shape[0]
         # first control step of m2: the first step at or after d1 + d2
@@ -221,7 +232,8 @@ class VelocityTemplatePolicy:
         last = min(int(self.switch_step.max()), self.n_steps)
         t = (np.arange(last) * self.dt)[None, :, None]
         m1 = M1Params(*(a[:, None] for a in self.m1))
-        qd, vd = m1_desired(t, q[:, None], v[:, None], m1)
+        v0 = np.zeros_like(v) if self.m1_start == "rest" else v
+        qd, vd = m1_desired(t, q[:, None], v0[:, None], m1)
         self._q_plan[:, :last], self._v_plan[:, :last] = qd, vd
 
     def _plan_m2(self, rows: np.ndarray, t: int, q: FloatArray, v: FloatArray) -> None:

@@ -141,6 +141,27 @@ def test_m2_measured_start_equals_planned_on_a_perfect_track() -> None:
     assert not np.allclose(ua, ub)
 
 
+def test_m1_start_reads_v0_as_measured_or_rest() -> None:
+    # "measured": the plan starts at the pushed velocity, so u_0 = 0 (q = q_D, qd = v_D at t = 0);
+    # "rest": the plan starts at rest, u_0 = -K_d qd_0 (q_D(0) = q_0), and the plan is the one
+    # from v(0) = 0; round-off tolerance 1e-12 Nm
+    templates, w = two_link(4)
+    m1, _ = templates.split(w)
+    x0 = np.array([0.0, 0.0, -0.6, 3.6])
+    measured = VelocityTemplatePolicy(templates, w, 0.01, 500)
+    rest = VelocityTemplatePolicy(templates, w, 0.01, 500, m1_start="rest")
+    np.testing.assert_allclose(measured.act(x0, 0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(rest.act(x0, 0), -m1.kd[0] * x0[2:], atol=1e-12)
+    q_plan, v_plan = templates.planned(w, x0[:2], np.zeros(2), [0.05])
+    x = np.array([0.01, -0.02, 0.3, -0.4])
+    expected = m1.kp[0] * (q_plan[0, 0] - x[:2]) + m1.kd[0] * (v_plan[0, 0] - x[2:])
+    for t in range(1, 6):
+        u = rest.act(x, t)
+    np.testing.assert_allclose(u, expected, atol=1e-9)
+    with pytest.raises(ConfigError, match="unknown m1_start 'pushed'; valid: measured, rest"):
+        VelocityTemplatePolicy(templates, w, 0.01, 500, m1_start="pushed")
+
+
 def test_bad_input() -> None:
     templates, w = two_link()
     with pytest.raises(ShapeError, match="velocity-template bounds for 2 joints"):
