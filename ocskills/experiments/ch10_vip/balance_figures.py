@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from ocskills.experiments.framework.figures import new_figure, save_figure
 from ocskills.movement.templates import M1Params, M2Params, m1_desired, m2_desired
@@ -40,6 +41,10 @@ def learning_curves(
         for i, method in enumerate(methods):
             _band(ax, records, method, records[0].get("curve_keys", {}).get(method, "reward"), i)
         ax.set_yscale("symlog", linthresh=100.0)
+        # labelled ticks at round values (the curves often span less than one decade, where
+        # the decade ticks of symlog leave the axis unlabelled)
+        ax.yaxis.set_major_locator(MaxNLocator(6))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
         ax.set_xlabel("episodes")
         ax.set_ylabel("reward -C")
         ax.set_title(f"{title}, median over {len(records)} trial(s)", fontsize=9)
