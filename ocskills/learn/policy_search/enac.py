@@ -25,7 +25,16 @@ from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search.gaussian_step import check_step_data
 from ocskills.learn.policy_search.reinforce import REINFORCE
 
-__all__ = ["ENAC", "enac_gradient"]
+__all__ = ["ENAC", "enac_gradient", "summed_scores"]
+
+
+def summed_scores(e: FloatArray, sigma: FloatArray) -> FloatArray:
+    r"""``sum_t psi_{k,t}`` (K, dim), ``psi_{k,t} = e_{k,t} / sigma^2`` (the Gaussian's score).
+
+    eNAC's regressors; their sample covariance is the Fisher matrix ``F_hat`` that the least
+    squares inverts (``E[F_hat] = T diag(sigma^-2)`` for noise drawn at every step).
+    """
+    return np.asarray(e.sum(axis=1) / sigma**2)
 
 
 def enac_gradient(e: ArrayLike, q: ArrayLike, sigma: ArrayLike) -> tuple[FloatArray, float]:
@@ -51,7 +60,7 @@ def enac_gradient(e: ArrayLike, q: ArrayLike, sigma: ArrayLike) -> tuple[FloatAr
     if n_k < dim + 1:
         raise ShapeError("e (eNAC needs at least dim + 1 roll-outs)", (dim + 1, None, dim),
                          eps.shape)
-    phi = np.hstack([eps.sum(axis=1) / s**2, np.ones((n_k, 1))])
+    phi = np.hstack([summed_scores(eps, s), np.ones((n_k, 1))])
     sol, *_ = np.linalg.lstsq(phi, cost, rcond=None)
     return np.asarray(sol[:dim], dtype=np.float64), float(sol[dim])
 

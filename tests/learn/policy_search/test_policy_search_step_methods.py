@@ -27,6 +27,7 @@ from ocskills.learn.policy_search import (
     power_delta,
     reinforce_gradient,
 )
+from ocskills.learn.policy_search.enac import summed_scores
 
 T = 5
 SPACE = BoxSpace.uniform(3, 0.0, 1.0)  # unit-cube coordinates = parameter units
@@ -92,6 +93,20 @@ def test_enac_is_the_inverse_sample_fisher_times_the_sample_gradient() -> None:
     g_nac, baseline = enac_gradient(e, q, SIGMA)
     np.testing.assert_allclose(g_nac, np.linalg.solve(fisher, g), rtol=1e-9)
     np.testing.assert_allclose(baseline, c.mean() - psi.mean(axis=0) @ g_nac, rtol=1e-9)
+
+
+def test_enac_fisher_matches_the_analytic_fisher_of_the_gaussian_policy() -> None:
+    """cov of eNAC's regressors (its F_hat) -> F = T diag(sigma^-2) of the per-step Gaussian
+    policy (log-likelihood sum_t -|e_t / sigma|^2 / 2): 20 000 roll-outs (seed 4), every entry
+    within 5 standard errors (diagonal sqrt(2 / K) F_ii, off-diagonal sqrt(F_ii F_jj / K))."""
+    k = 20_000
+    e = np.random.default_rng(4).standard_normal((k, T, 3)) * SIGMA
+    fisher_hat = np.cov(summed_scores(e, SIGMA).T)
+    fisher = T * np.diag(SIGMA**-2.0)
+    d = np.sqrt(np.diag(fisher))
+    se = np.outer(d, d) / np.sqrt(k)
+    se[np.diag_indices(3)] *= np.sqrt(2.0)
+    np.testing.assert_array_less(np.abs(fisher_hat - fisher), 5 * se)
 
 
 def test_power_with_episode_noise_is_the_reward_weighted_average() -> None:
