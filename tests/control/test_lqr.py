@@ -22,7 +22,7 @@ def test_scalar_continuous_closed_form(a: float, b: float, q: float, r: float) -
     assert res.K[0, 0] == pytest.approx(b * S / r, rel=1e-10)
     assert res.eigenvalues[0].real == pytest.approx(a - b * b * S / r, rel=1e-10)
     assert res.stable and res.discrete is False
-    assert res.eigenvalues.dtype == np.complex128  # python-control returns real ones as float
+    assert res.eigenvalues.dtype == np.complex128  # as documented (complex), real or not
     assert res.feedback[0, 0] == -res.K[0, 0]
 
 
