@@ -1,9 +1,10 @@
 """Time-varying synergies (ch. 5.2.4): argument boundaries and the degenerate cases of each step.
 
-Written against the surviving mutants of ``make mutation`` on ``time_varying.py`` (README,
-Development): the documented ranges are checked at both ends, messages in full, and each
-inner step (matching pursuit, non-negative scalings, multiplicative update) on the inputs
-where its guard acts.
+Written against the surviving mutants of ``make mutation`` on ``time_varying.py`` and the
+inner steps of ``time_varying_fit.py`` (README, Development): the documented ranges are
+checked at both ends, messages in full, and each inner step (matching pursuit, non-negative
+scalings, multiplicative update, normalization, shifts, onset polishing) on the inputs where
+its guard acts.
 """
 
 from __future__ import annotations
@@ -135,3 +136,55 @@ def test_update_leaves_waveforms_without_data_unchanged() -> None:
     # the Lee-Seung step does not increase the squared error (tolerance 1e-12 relative)
     err = [np.sum((X - activation_unchecked(V, C, on, N)) ** 2) for V in (W, W1)]
     assert err[1] <= err[0] * (1 + 1e-12)
+
+
+def test_normalize_and_inner_error() -> None:
+    from ocskills.movement.synergies.time_varying_fit import _inner_updates, _normalize
+
+    W = _bursts()
+    W[0] *= 0.5 / np.linalg.norm(W[0])  # norm 0.5 (below 1) and 3 (above)
+    W[1] *= 3.0 / np.linalg.norm(W[1])
+    C = np.array([[1.0, 2.0]])
+    Wn, Cn = _normalize(W, C)
+    np.testing.assert_allclose(np.sqrt(np.sum(Wn**2, axis=(1, 2))), 1.0, rtol=1e-14)
+    np.testing.assert_allclose(Cn, [[0.5, 6.0]], rtol=1e-14)  # the scale moves into C
+    Z, Cz = _normalize(np.concatenate([W[:1], np.zeros((1, D, L))]), C)
+    np.testing.assert_array_equal(Z[1], 0.0)
+    assert Cz[0, 1] == 2.0  # an all-zero synergy keeps its scaling
+    rng = np.random.default_rng(6)
+    X = rng.uniform(0.0, 1.0, (2, D, N))
+    on = np.array([[0, 3], [2, 5]])
+    W2, C2, err = _inner_updates(X, _bursts(), on, 1)
+    assert err == pytest.approx(np.sum((X - activation_unchecked(W2, C2, on, N)) ** 2), rel=1e-12)
+
+
+def test_shift_synergy_fill_and_clipped_onsets() -> None:
+    from ocskills.movement.synergies.time_varying_fit import shift_synergy
+
+    W = _bursts()
+    on = np.array([[-(L - 1), N - 1]])
+    fill = 0.1 * np.mean(W[0]) + 1e-12
+    Wp, onp = shift_synergy(W, on, 0, 1, N)  # by +1: onsets - 1, clipped at -(L-1)
+    np.testing.assert_array_equal(Wp[0, :, 1:], W[0, :, :-1])
+    np.testing.assert_allclose(Wp[0, :, 0], fill, rtol=1e-15)
+    np.testing.assert_array_equal(onp, [[-(L - 1), N - 1]])
+    np.testing.assert_array_equal(Wp[1], W[1])
+    Wm, onm = shift_synergy(W, on, 1, -1, N)  # by -1: onsets + 1, clipped at N-1
+    np.testing.assert_array_equal(Wm[1, :, :-1], W[1, :, 1:])
+    np.testing.assert_allclose(Wm[1, :, -1], 0.1 * np.mean(W[1]) + 1e-12, rtol=1e-15)
+    np.testing.assert_array_equal(onm, [[-(L - 1), N - 1]])
+    _, on2 = shift_synergy(W, np.array([[-(L - 2), N - 2]]), 0, 1, N)
+    np.testing.assert_array_equal(on2, [[-(L - 1), N - 2]])
+    _, on3 = shift_synergy(W, np.array([[-(L - 2), N - 2]]), 1, -1, N)
+    np.testing.assert_array_equal(on3, [[-(L - 2), N - 1]])
+
+
+def test_polish_onsets_at_the_ends_of_the_range() -> None:
+    from ocskills.movement.synergies.time_varying_fit import polish_onsets
+
+    # exact data with onsets at -(L-1) and N-1: error 0, no candidate is better, and the
+    # candidates one step outside the range are clipped (not evaluated out of range)
+    W = _bursts()
+    on = np.array([[-(L - 1), N - 1]])
+    X = activation_unchecked(W, np.array([[1.0, 0.7]]), on, N)
+    np.testing.assert_array_equal(polish_onsets(X, W, on), on)
