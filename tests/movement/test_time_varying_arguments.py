@@ -177,6 +177,10 @@ def test_shift_synergy_fill_and_clipped_onsets() -> None:
     np.testing.assert_array_equal(on2, [[-(L - 1), N - 2]])
     _, on3 = shift_synergy(W, np.array([[-(L - 2), N - 2]]), 1, -1, N)
     np.testing.assert_array_equal(on3, [[-(L - 2), N - 1]])
+    W0, on0 = shift_synergy(W, on, 0, 0, N)  # by 0: unchanged copies (not the fill value)
+    np.testing.assert_array_equal(W0, W)
+    np.testing.assert_array_equal(on0, on)
+    assert W0 is not W and on0 is not on
 
 
 def test_polish_onsets_at_the_ends_of_the_range() -> None:
