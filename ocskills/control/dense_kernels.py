@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray, IntArray
 
 

@@ -20,7 +20,6 @@ reported by its step and code, for the caller to raise
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ocskills.control.dense_kernels import (
     lu_solve,
@@ -30,6 +29,7 @@ from ocskills.control.dense_kernels import (
     matvec_t,
     symmetrize,
 )
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import BoolArray, FloatArray
 
 #: Failure codes: which system was singular.

@@ -21,7 +21,6 @@ so results agree with the reference recursion to round-off.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ocskills.control.dense_kernels import (
     cholesky_lower,
@@ -32,6 +31,7 @@ from ocskills.control.dense_kernels import (
     symmetrize,
 )
 from ocskills.control.qp.box_qp_kernel import box_qp_kernel
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import BoolArray, FloatArray, IntArray
 
 #: Settings of the box QPs inside the backward pass (the defaults of ``box_qp``).

@@ -14,10 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ocskills.control.dense_kernels import cholesky_lower, cholesky_solve
 from ocskills.control.qp.box_qp import BoxQPStatus
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import BoolArray, FloatArray, IntArray
 
 #: :class:`~ocskills.control.qp.box_qp.BoxQPStatus` values as ints (numba takes no enums).

@@ -26,8 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray
 
 #: Attributes whose range in a node is at most this are constant (scikit-learn's

@@ -25,10 +25,11 @@ from contextlib import contextmanager
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ocskills.control.dense_kernels import cholesky_solve
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray, IntArray
 
 

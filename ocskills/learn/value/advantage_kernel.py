@@ -18,8 +18,9 @@ number of threads.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray, IntArray
 
 

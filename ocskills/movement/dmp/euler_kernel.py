@@ -14,8 +14,7 @@ bit.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray
 
 
