@@ -241,7 +241,6 @@ def forward_pass(
     s = np.zeros((T + 1, n))
     S = np.zeros((T + 1, n, n))
     s[0], S[0] = s0, _sym(np.asarray(S0, dtype=np.float64))
-    eye = np.eye(n)
     R_sym = _sym(np.asarray(R, dtype=np.float64))
     H_sym = _sym(np.asarray(H_hat, dtype=np.float64))
     W = A_inv @ Q @ _t(A_inv)
@@ -253,7 +252,16 @@ def forward_pass(
         if code != rk.OK:
             raise SolverError(_SINGULAR_FORWARD[code])
         return s, S
-    for t in range(1, T + 1):
+    _forward_steps(s, S, r, R_sym, A_inv, a, B, H_sym, h, W)
+    return s, S
+
+
+def _forward_steps(s: FloatArray, S: FloatArray, r: FloatArray, R_sym: FloatArray,
+                   A_inv: FloatArray, a: FloatArray, B: FloatArray, H_sym: FloatArray,
+                   h: FloatArray, W: FloatArray) -> None:
+    """The numpy loop of :func:`forward_pass` (the reference), filling ``s[1:]``, ``S[1:]``."""
+    eye = np.eye(a.shape[1])
+    for t in range(1, a.shape[0] + 1):
         S_bar = S[t - 1] + R_sym[t - 1]
         s_bar = s[t - 1] + r[t - 1]
         Ai, Bt = A_inv[t - 1], B[t - 1]
@@ -265,4 +273,3 @@ def forward_pass(
         S_t = S_Q - SB @ _solve(N, SB.T, _FORWARD_SYSTEMS[2])
         S[t] = 0.5 * (S_t + S_t.T)
         s[t] = s_Q - SB @ _solve_vec(N, _mv(Bt.T, s_Q) - h[t - 1], _FORWARD_SYSTEMS[2])
-    return s, S

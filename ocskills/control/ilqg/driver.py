@@ -202,6 +202,41 @@ def _initial_rollout(dynamics: Dynamics, cost: TrajectoryCost, x0: FloatArray, U
     return X, J
 
 
+def _start(
+    problem: OptimalControlProblem, opts: ILQGOptions, init: Init
+) -> tuple[FloatArray, FloatArray, FloatArray, NoiseModel | None]:
+    """Bounds ``lo``, ``hi``, the clipped initial controls and the checked noise model."""
+    if problem.has_state_bounds:
+        raise ConfigError("iLQG takes no state bounds; add them to the cost (e.g. "
+                          "JointLimitCost) or plan with AicoOptions")
+    lo, hi = problem.u_low.copy(), problem.u_high.copy()
+    start_U = warm_start(problem, init).U
+    U = np.clip(np.zeros((problem.T, problem.n_u)) if start_U is None else start_U, lo, hi)
+    nz = None if opts.noise is None else opts.noise.checked(problem.n_x, problem.n_u)
+    return lo, hi, U, nz
+
+
+def _take_step(
+    cost: TrajectoryCost, found: tuple[FloatArray, FloatArray, float, float] | None,
+    X: FloatArray, U: FloatArray, J: float, J_old: float, mu: float, dmu: float,
+    opts: ILQGOptions,
+) -> tuple[FloatArray, FloatArray, float, float, float, float, str | None]:
+    """Accept the line search's step (lower ``mu``) or reject it (raise ``mu``).
+
+    Returns ``X, U, J, alpha, mu, dmu`` and the stop reason the step gives, if any
+    (``"relative_improvement"`` or ``"regularization_overflow"``).
+    """
+    if found is None:
+        mu, dmu = raise_regularization(mu, dmu, opts)
+        return X, U, J, float("nan"), mu, dmu, ("regularization_overflow"
+                                                 if mu > opts.mu_max else None)
+    X, U, J_pen, alpha = found
+    J = cost.total(X, U)
+    mu, dmu = lower_regularization(mu, dmu, opts)
+    small = J_old - J_pen < opts.tol_fun * abs(J_old)
+    return X, U, J, alpha, mu, dmu, "relative_improvement" if small else None
+
+
 def solve_ilqg(
     problem: OptimalControlProblem,
     options: ILQGOptions | None = None,
@@ -229,8 +264,7 @@ def solve_ilqg(
     -------
     Plan[ILQGInfo]
         Nominal ``x, u``, gains ``K`` and ``k = u - K x`` (``u_t = k_t + K_t x_t``), the
-        deterministic cost, the cost history and the :class:`~ocskills.control.ilqg.info.
-        ILQGInfo` record.
+        deterministic cost, the cost history and the :class:`~ocskills.control.ilqg.info.ILQGInfo`.
 
     Raises
     ------
@@ -243,18 +277,12 @@ def solve_ilqg(
         an accepted trajectory (the message names the iteration).
     """
     opts = ILQGOptions() if options is None else options
-    if problem.has_state_bounds:
-        raise ConfigError("iLQG takes no state bounds; add them to the cost (e.g. "
-                          "JointLimitCost) or plan with AicoOptions")
     dynamics, cost, x0a = problem.dynamics, problem.cost, problem.x0
-    lo, hi = problem.u_low.copy(), problem.u_high.copy()
-    start_U = warm_start(problem, init).U
-    U = np.clip(np.zeros((problem.T, problem.n_u)) if start_U is None else start_U, lo, hi)
-    nz = None if opts.noise is None else opts.noise.checked(problem.n_x, problem.n_u)
+    lo, hi, U, nz = _start(problem, opts, init)
     timer = PhaseTimer()
     X, J = _initial_rollout(dynamics, cost, x0a, U, timer)
     mu, dmu = float(opts.mu_init), 1.0
-    history, mus, alphas, gnorms, expected = [J], [], [], [], []
+    trace = _Trace([J], [], [], [], [])
     stop, converged, it = "max_iterations", False, 0
     bp: BackwardPass | None = None
     before = timer.timings()
@@ -272,29 +300,18 @@ def solve_ilqg(
                                                      timings_since(timer, before)))
             break
         bp = new_bp
-        mus.append(mu)
-        gnorm = float(np.mean(np.max(np.abs(bp.k) / (np.abs(U) + 1.0), axis=1)))
-        gnorms.append(gnorm)
-        expected.append(float(-(bp.dV[0] + bp.dV[1])))
+        gnorm = trace.add_backward(mu, bp, U)
         J_old = J + 0.5 * float(np.sum(bp.noise_weights * U**2))
         found = _line_search(dynamics, cost, X, U, J_old, bp, lo, hi, opts, timer)
-        if found is not None:
-            X, U, J_pen, alpha = found
-            J = cost.total(X, U)
-            changed = True
-            alphas.append(alpha)
-            mu, dmu = lower_regularization(mu, dmu, opts)
-            if J_old - J_pen < opts.tol_fun * abs(J_old):
-                stop, converged = "relative_improvement", True
-        else:
-            alphas.append(float("nan"))
-            mu, dmu = raise_regularization(mu, dmu, opts)
-            if mu > opts.mu_max:
-                stop = "regularization_overflow"
-        history.append(J)
+        X, U, J, alpha, mu, dmu, outcome = _take_step(cost, found, X, U, J, J_old, mu, dmu, opts)
+        changed = found is not None
+        trace.alphas.append(alpha)
+        if outcome is not None:
+            stop, converged = outcome, outcome == "relative_improvement"
+        trace.history.append(J)
         if not converged and gnorm < opts.tol_grad and mu < opts.gradient_mu_max:
             stop, converged = "gradient", True
-        record = IterationRecord(it, J, mus[-1], alphas[-1], found is not None,
+        record = IterationRecord(it, J, trace.mus[-1], trace.alphas[-1], found is not None,
                                  timings_since(timer, before))
         before = timer.timings()
         if converged or stop == "regularization_overflow":
@@ -305,10 +322,9 @@ def solve_ilqg(
             break
     if changed:  # the gains at the returned trajectory
         A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
-        final, mu, dmu = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
-                                   None if bp is None else bp.k, timer)
+        final, mu, _ = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
+                                 None if bp is None else bp.k, timer)
         bp = final if final is not None else bp
-    trace = _Trace(history, mus, alphas, gnorms, expected)
     return _plan(X, U, float(J), bp, nz is not None, stop, converged, it, lo, hi, mu, timer,
                  trace)
 
@@ -321,6 +337,17 @@ class _Trace(NamedTuple):
     alphas: list[float]
     gnorms: list[float]
     expected: list[float]
+
+    def add_backward(self, mu: float, bp: BackwardPass, U: FloatArray) -> float:
+        """Record a backward pass: ``mu``, its gradient norm (returned) and ``-(dV_1 + dV_2)``.
+
+        The gradient norm is ``mean_t max_i |k_ti| / (|u_ti| + 1)``.
+        """
+        gnorm = float(np.mean(np.max(np.abs(bp.k) / (np.abs(U) + 1.0), axis=1)))
+        self.mus.append(mu)
+        self.gnorms.append(gnorm)
+        self.expected.append(float(-(bp.dV[0] + bp.dV[1])))
+        return gnorm
 
 
 def _plan(X: FloatArray, U: FloatArray, J: float, bp: BackwardPass | None, noisy: bool,

@@ -121,6 +121,42 @@ def _trajectory(run: Simulation, noise: FloatArray, cost: TrajectoryCost, dt: fl
                       step_costs=np.asarray(values[:-1]), info=info)
 
 
+def _plan_defaults(
+    plan: Plan, cost: TrajectoryCost, x0: ArrayLike | None, u_low: ArrayLike | None,
+    u_high: ArrayLike | None, predicted_cost: float | None,
+) -> tuple[Policy, ArrayLike, ArrayLike | None, ArrayLike | None, float | None]:
+    """The plan's policy and its defaults of ``x0``, the bounds and the predicted cost."""
+    if plan.horizon != cost.horizon:
+        raise ConfigError(
+            f"the plan has {plan.horizon} steps but the cost's horizon is {cost.horizon}"
+        )
+    return (plan.policy(), plan.x[0] if x0 is None else x0,
+            plan.u_low if u_low is None else u_low, plan.u_high if u_high is None else u_high,
+            plan.cost if predicted_cost is None else predicted_cost)
+
+
+def _noise_std(noise_std: ArrayLike, n_u: int) -> FloatArray:
+    """``noise_std`` as (n_u,) standard deviations >= 0 (a scalar is broadcast)."""
+    std = np.asarray(noise_std, dtype=np.float64)
+    std = np.full(n_u, float(std)) if std.ndim == 0 else check_array("noise_std", std, (n_u,))
+    if np.any(std < 0):
+        raise ConfigError(f"noise_std must be >= 0, got {std}")
+    return std
+
+
+def _mujoco_run(sim: Simulator, mj_twin: Any, policy: Policy, x_init: FloatArray,
+                eps: FloatArray, bounds: tuple[FloatArray, FloatArray] | None,
+                cost: TrajectoryCost, dt: float) -> tuple[Trajectory, FloatArray]:
+    """The run in the simulator and the controls it applied (MuJoCo's ctrlrange clamp)."""
+    n_u = eps.shape[1]
+    mj = simulate(simulator_step(sim, x_init), policy, x_init, eps, bounds, n_u=n_u,
+                  label="execution in MuJoCo")
+    mj_u = mj.controls
+    if mj_twin is not None:  # the torques MuJoCo really applies (ctrlrange clamp)
+        mj_u = np.array([mj_twin.clamp_control(u)[0] for u in mj_u]).reshape(mj_u.shape)
+    return _trajectory(mj, eps, cost, dt, "mujoco", mj_u), mj_u
+
+
 def execute(
     policy: Policy | Plan,
     dynamics: Dynamics,
@@ -181,26 +217,15 @@ def execute(
     """
     n_x, n_u = int(dynamics.n_x), int(dynamics.n_u)
     if isinstance(policy, Plan):
-        plan = policy
-        if plan.horizon != cost.horizon:
-            raise ConfigError(
-                f"the plan has {plan.horizon} steps but the cost's horizon is {cost.horizon}"
-            )
-        policy = plan.policy()
-        x0 = plan.x[0] if x0 is None else x0
-        u_low = plan.u_low if u_low is None else u_low
-        u_high = plan.u_high if u_high is None else u_high
-        predicted_cost = plan.cost if predicted_cost is None else predicted_cost
+        policy, x0, u_low, u_high, predicted_cost = _plan_defaults(
+            policy, cost, x0, u_low, u_high, predicted_cost)
     if not isinstance(policy, Policy):
         raise ConfigError(f"policy must have act(x, t), got {type(policy).__name__}")
     if x0 is None:
         raise ConfigError("x0 is required unless a Plan is executed")
     x_init = check_array("x0", x0, (n_x,))
     lo, hi = control_bounds(u_low, u_high, n_u)
-    std = np.asarray(noise_std, dtype=np.float64)
-    std = np.full(n_u, float(std)) if std.ndim == 0 else check_array("noise_std", std, (n_u,))
-    if np.any(std < 0):
-        raise ConfigError(f"noise_std must be >= 0, got {std}")
+    std = _noise_std(noise_std, n_u)
     n_steps = int(cost.horizon)
     sim, mj_twin = (None, None) if twin is None else _simulator(twin, float(dynamics.dt))
     bounds = (lo, hi) if clip else None
@@ -211,18 +236,20 @@ def execute(
 
     model = simulate(dynamics, policy, x_init, eps, bounds, label="execution on the model")
     model_run = _trajectory(model, eps, cost, dt, "symbolic", model.controls)
+    mj = None if sim is None else _mujoco_run(sim, mj_twin, policy, x_init, eps, bounds, cost, dt)
+    return _report(model_run, mj, predicted_cost, lo, hi)
+
+
+def _report(model_run: Trajectory, mj: tuple[Trajectory, FloatArray] | None,
+            predicted_cost: float | None, lo: FloatArray, hi: FloatArray) -> ExecutionReport:
+    """The report of the model run and the MuJoCo run with its applied controls, if any."""
     commanded = [model_run.info["commanded"]]
     applied = [model_run.controls]
     mj_run: Trajectory | None = None
     mj_cost: float | None = None
     diff: float | None = None
-    if sim is not None:
-        mj = simulate(simulator_step(sim, x_init), policy, x_init, eps, bounds, n_u=n_u,
-                      label="execution in MuJoCo")
-        mj_u = mj.controls
-        if mj_twin is not None:  # the torques MuJoCo really applies (ctrlrange clamp)
-            mj_u = np.array([mj_twin.clamp_control(u)[0] for u in mj_u]).reshape(mj_u.shape)
-        mj_run = _trajectory(mj, eps, cost, dt, "mujoco", mj_u)
+    if mj is not None:
+        mj_run, mj_u = mj
         mj_cost = float(np.sum(mj_run.step_costs) + mj_run.info["final_cost"])
         diff = float(np.max(np.abs(mj_run.states - model_run.states)))
         commanded.append(mj_run.info["commanded"])
