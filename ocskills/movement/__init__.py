@@ -45,6 +45,7 @@ from ocskills.movement.dmp.primitive import (
 )
 from ocskills.movement.pmp.evaluation import (
     affine_policy_moments,
+    affine_policy_rollout_costs,
     expected_affine_policy_cost,
     simulate_affine_policy,
 )
@@ -127,6 +128,7 @@ __all__ = [
     "VIAPOINT_DMP_CONFIG",
     "VIAPOINT_PMP_BOUNDS",
     "affine_policy_moments",
+    "affine_policy_rollout_costs",
     "basis_centers",
     "basis_functions",
     "basis_widths",

@@ -21,7 +21,6 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from scipy.signal import lfilter
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.shapes import FloatArray, check_array
@@ -84,6 +83,8 @@ def tilt_trajectory(rng: np.random.Generator, steps: int, dt: float, amplitude: 
             n = max(1, int(round(rng.uniform(lo, hi) / dt)))
             out[k:k + n, axis] = rng.uniform(-amplitude, amplitude)
             k += n
+    from scipy.signal import lfilter  # lazily: scipy.signal costs seconds to import
+
     b, a = [1.0 - pole], [1.0, -pole]
     for _ in range(3):
         out = lfilter(b, a, out, axis=0)

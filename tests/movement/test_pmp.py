@@ -142,7 +142,10 @@ def test_batched_simulation_matches_task_rollout(task: ViaPointTask,
 
 
 def test_batched_simulation_is_the_generic_rollout_bit_for_bit() -> None:
-    """The lean loop does the arithmetic of core.rollout.simulate with the law (seed 3)."""
+    """The reference loop does the arithmetic of core.rollout.simulate with the law (seed 3).
+
+    The compiled default agrees to round-off (1e-12 relative).
+    """
     rng = np.random.default_rng(3)
     T, n_x, n_u, n = 12, 3, 2, 7
     A = np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x))
@@ -152,11 +155,13 @@ def test_batched_simulation_is_the_generic_rollout_bit_for_bit() -> None:
     k = rng.standard_normal((T, n_u))
     x0 = rng.standard_normal(n_x)
     noise = rng.standard_normal((n, T, n_u))
-    X, U = simulate_affine_policy(A, B, c, K, k, x0, noise)
+    X, U = simulate_affine_policy(A, B, c, K, k, x0, noise, compiled=False)
     law = TimeVaryingLinearPolicy(K, k, np.full(n_u, -np.inf), np.full(n_u, np.inf))
     run = simulate(lambda x, u, t: x @ A[t].T + u @ B[t].T + c[t], law, x0, noise,
                    check_finite=False)
     assert np.array_equal(X, run.states) and np.array_equal(U, run.controls)
+    Xc, Uc = simulate_affine_policy(A, B, c, K, k, x0, noise)
+    assert Xc == pytest.approx(X, rel=1e-12) and Uc == pytest.approx(U, rel=1e-12)
     with pytest.raises(ShapeError, match="noise"):
         simulate_affine_policy(A, B, c, K, k, x0, noise[:, 1:])
 

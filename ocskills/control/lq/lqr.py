@@ -15,10 +15,8 @@ the :class:`~ocskills.control.plan.Plan` convention ``u = k + K x`` corresponds 
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -85,7 +83,7 @@ def _matrices(
 
 
 def _solve(
-    fn: Callable[..., tuple[ArrayLike, ArrayLike, ArrayLike]],
+    name: str,
     discrete: bool,
     A: ArrayLike,
     B: ArrayLike,
@@ -93,10 +91,12 @@ def _solve(
     R: ArrayLike,
     N: ArrayLike | None,
 ) -> LqrResult:
+    import control  # lazily: python-control (with scipy.signal) costs seconds to import
+
     Aa, Ba, Qa, Ra, Na = _matrices(A, B, Q, R, N)
     kind = "dlqr" if discrete else "lqr"
     try:
-        K, S, E = fn(Aa, Ba, Qa, Ra, Na)
+        K, S, E = getattr(control, name)(Aa, Ba, Qa, Ra, Na)
     except control.ControlDimension as exc:
         raise ShapeError(f"{kind} matrices", Aa.shape, Ba.shape) from exc
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
@@ -142,14 +142,14 @@ def lqr(
     SolverError
         No stabilizing solution (e.g. ``(A, B)`` not stabilizable).
     """
-    return _solve(control.lqr, False, A, B, Q, R, N)
+    return _solve("lqr", False, A, B, Q, R, N)
 
 
 def dlqr(
     A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None
 ) -> LqrResult:
     """Discrete-time infinite-horizon LQR (python-control ``dlqr``); arguments as :func:`lqr`."""
-    return _solve(control.dlqr, True, A, B, Q, R, N)
+    return _solve("dlqr", True, A, B, Q, R, N)
 
 
 def linearize(

@@ -12,6 +12,7 @@ integration of the continuous system). The phase is always evaluated exactly,
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -25,6 +26,7 @@ from ocskills.movement.dmp.primitive import (
     _check_dt,
     acceleration,
     drive,
+    drive_from_features,
     forcing_features,
     phase,
 )
@@ -82,6 +84,33 @@ def _sub_times(t0: float, dt: float, n_steps: int, substeps: int) -> FloatArray:
     """Times ``t0 + j h / 2`` for ``j = 0 .. 2 n_steps substeps`` (``h = dt / substeps``)."""
     return np.asarray(t0 + np.arange(2 * n_steps * substeps + 1) * (0.5 * dt / substeps),
                       dtype=np.float64)
+
+
+class _TimeGrid(NamedTuple):
+    """Sub-step times and their phases and features (read-only), see :func:`_time_grid`."""
+
+    times: FloatArray  # (2 M + 1,) the times t0 + j h / 2 of _sub_times, t0 = 0
+    s: FloatArray  # (2 M + 1,) their phases
+    phi: FloatArray  # (2 M + 1, K) their forcing features
+    phi3: FloatArray  # (M, 3, K) the features at each sub-step's start, midpoint and end
+    t: FloatArray  # (n_steps + 1,) the sample times k dt
+    s_t: FloatArray  # (n_steps + 1,) their phases
+
+
+@lru_cache(maxsize=32)
+def _time_grid(config: DmpConfig, dt: float, n_steps: int, substeps: int) -> _TimeGrid:
+    """The state-independent arrays of a roll-out, computed once per grid (the same values)."""
+    times = _sub_times(0.0, dt, n_steps, substeps)
+    s = phase(times, config.alpha_s, config.tau)
+    phi = forcing_features(s, config.centers, config.widths)
+    t3 = np.stack([times[0:-1:2], times[1::2], times[2::2]], axis=1)
+    phi3 = forcing_features(phase(t3, config.alpha_s, config.tau), config.centers,
+                            config.widths)
+    t = np.arange(n_steps + 1, dtype=np.float64) * dt
+    grid = _TimeGrid(times, s, phi, phi3, t, phase(t, config.alpha_s, config.tau))
+    for a in grid:
+        a.setflags(write=False)
+    return grid
 
 
 def _validate(
@@ -191,9 +220,9 @@ def dmp_rollout(
         raise ConfigError(f"n_steps must be a positive integer, got {n_steps!r}")
     w, y0, g = _validate(weights, start, goal, config.n_basis)
     yd0 = np.zeros_like(y0) if start_yd is None else check_array("start_yd", start_yd, y0.shape)
-    times = _sub_times(0.0, dt, int(n_steps), substeps)
+    grid = _time_grid(config, dt, int(n_steps), int(substeps))
     with np.errstate(over="ignore", invalid="ignore"):
-        b = drive(times, y0, g, w, config)
+        b = drive_from_features(grid.s, grid.phi, y0, g, w, config)
     if not np.all(np.isfinite(b)):
         raise ConfigError(
             "the DMP's forcing term overflows: its weights (largest "
@@ -203,9 +232,7 @@ def dmp_rollout(
     B = np.stack([b[0:-1:2], b[1::2], b[2::2]], axis=1)
     if weight_noise is not None:
         eps = check_array("weight_noise", weight_noise, (n_steps, y0.size, config.n_basis))
-        t3 = np.stack([times[0:-1:2], times[1::2], times[2::2]], axis=1)
-        phi = forcing_features(phase(t3, config.alpha_s, config.tau), config.centers,
-                               config.widths)  # (M, 3, K)
+        phi = grid.phi3  # (M, 3, K)
         scale = (g - y0) if config.form == "schaal" else np.ones_like(y0)
         B = B + np.einsum("mjk,mdk->mjd", phi, np.repeat(eps, substeps, axis=0)) \
             * scale / config.tau**2
@@ -231,6 +258,5 @@ def dmp_rollout(
             f"DMP integration diverged at step {bad} (t = {bad * dt:g} s): reduce dt "
             f"(got {dt:g} s, {method}, {substeps} substeps) or the weights"
         )
-    t = np.arange(n_steps + 1, dtype=np.float64) * dt
     ydd = acceleration(y, yd, g, np.vstack([B[::substeps, 0], b[-1:]]), config)
-    return DmpTrajectory(t, phase(t, config.alpha_s, config.tau), y, yd, ydd)
+    return DmpTrajectory(grid.t.copy(), grid.s_t.copy(), y, yd, ydd)

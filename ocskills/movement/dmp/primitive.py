@@ -42,6 +42,7 @@ demonstration, ICRA, doi:10.1109/ROBOT.2009.5152385.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -106,15 +107,16 @@ class DmpConfig:
         if self.spacing not in BASIS_SPACINGS:
             raise UnknownNameError("DMP basis spacing", str(self.spacing), BASIS_SPACINGS)
 
-    @property
+    @cached_property
     def centers(self) -> FloatArray:
-        """Basis centers ``c_i`` (K,) in phase units."""
-        return basis_centers(self.n_basis, self.alpha_s, self.tau, self.duration, self.spacing)
+        """Basis centers ``c_i`` (K,) in phase units (read-only, computed once)."""
+        return _read_only(basis_centers(self.n_basis, self.alpha_s, self.tau, self.duration,
+                                        self.spacing))
 
-    @property
+    @cached_property
     def widths(self) -> FloatArray:
-        """Basis widths ``sigma_i`` (K,) in phase units."""
-        return basis_widths(self.centers, self.alpha_s, self.tau, self.duration)
+        """Basis widths ``sigma_i`` (K,) in phase units (read-only, computed once)."""
+        return _read_only(basis_widths(self.centers, self.alpha_s, self.tau, self.duration))
 
 
 #: Table 8.2 (via-point task): K = 10, alpha_s = 1, alpha_z = 2, beta_z = 0.9, tau = 0.1 s;
@@ -199,7 +201,17 @@ def drive(
     ``(f(s) - alpha_z beta_z (g - y0) s) / tau^2`` (pastor), ``s = s(t)``.
     """
     s = phase(t, config.alpha_s, config.tau)
-    f = forcing_term(s, weights, config.centers, config.widths)
+    return drive_from_features(s, forcing_features(s, config.centers, config.widths), start,
+                               goal, weights, config)
+
+
+def drive_from_features(s: FloatArray, phi: FloatArray, start: FloatArray, goal: FloatArray,
+                        weights: FloatArray, config: DmpConfig) -> FloatArray:
+    """:func:`drive` of given phases ``s`` and their features ``phi = forcing_features(s)``.
+
+    The same arithmetic (``f = phi w^T``), for callers that evaluate the features once.
+    """
+    f = np.asarray(phi @ weights.T)
     amplitude = goal - start
     if config.form == "schaal":
         f = f * amplitude
@@ -214,6 +226,11 @@ def acceleration(
     """``ydd = zd / tau = (alpha_z beta_z (g - y) - alpha_z tau yd) / tau^2 + b`` (n_dofs,)."""
     tau = config.tau
     return np.asarray(config.alpha_z * (config.beta_z * (goal - y) - tau * yd) / tau**2 + b)
+
+
+def _read_only(a: FloatArray) -> FloatArray:
+    a.setflags(write=False)
+    return a
 
 
 def _check_dt(dt: float) -> float:

@@ -30,6 +30,11 @@ from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ShapeError
 from ocskills.core.shapes import FloatArray, check_array
+from ocskills.movement.pmp.evaluation_kernel import (
+    affine_rollouts,
+    expected_quadratic_cost,
+    rollout_quadratic_costs,
+)
 
 
 def _check_system(
@@ -44,6 +49,21 @@ def _check_system(
     Ka = check_array("K", K, (T, n_u, n_x))
     ka = check_array("k", k, (T, n_u))
     return Aa, Ba, ca, Ka, ka
+
+
+def _check_weights(
+    state_weights: ArrayLike, x_ref: ArrayLike, control_weights: ArrayLike, T: int, n_x: int,
+    n_u: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``W``, ``G`` (T + 1, n_x) and ``H`` (T, n_u) of a diagonal quadratic cost, checked."""
+    return (check_array("state_weights", state_weights, (T + 1, n_x)),
+            check_array("x_ref", x_ref, (T + 1, n_x)),
+            check_array("control_weights", control_weights, (T, n_u)))
+
+
+def _contiguous(*arrays: FloatArray) -> list[FloatArray]:
+    """C-contiguous float64 views (copies only where needed) for the kernels."""
+    return [np.ascontiguousarray(a, dtype=np.float64) for a in arrays]
 
 
 def affine_policy_moments(
@@ -102,7 +122,7 @@ def expected_affine_policy_cost(
     x0: ArrayLike,
     state_weights: ArrayLike,
     x_ref: ArrayLike,
-    control_weights: ArrayLike, control_std: ArrayLike = 0.0,
+    control_weights: ArrayLike, control_std: ArrayLike = 0.0, compiled: bool = True,
 ) -> float:
     """Exact expected cost of the law (module docstring) for diagonal quadratic weights.
 
@@ -115,15 +135,21 @@ def expected_affine_policy_cost(
         ``ViaPointCost.x_ref``).
     control_weights : array_like, shape (T, n_u)
         Diagonals of ``H_t``.
+    compiled : bool
+        Evaluate with the numba kernel
+        (:func:`~ocskills.movement.pmp.evaluation_kernel.expected_quadratic_cost`, the default;
+        equal to round-off) or with the numpy reference path.
     """
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
     T, n_x = ca.shape
     n_u = Ba.shape[2]
-    W = check_array("state_weights", state_weights, (T + 1, n_x))
-    G = check_array("x_ref", x_ref, (T + 1, n_x))
-    H = check_array("control_weights", control_weights, (T, n_u))
+    W, G, H = _check_weights(state_weights, x_ref, control_weights, T, n_x, n_u)
     std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
-    mu, S = _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (n_x,)), std)
+    x0a = check_array("x0", x0, (n_x,))
+    if compiled:
+        return float(expected_quadratic_cost(*_contiguous(Aa, Ba, ca, Ka, ka, x0a, W, G, H),
+                                             np.ascontiguousarray(std**2)))
+    mu, S = _moments(Aa, Ba, ca, Ka, ka, x0a, std)
     var_x = np.einsum("tii->ti", S)
     state = np.sum(W * ((mu - G) ** 2 + var_x))
     u_mean = ka + np.einsum("tux,tx->tu", Ka, mu[:-1])
@@ -139,6 +165,7 @@ def simulate_affine_policy(
     k: ArrayLike,
     x0: ArrayLike,
     noise: ArrayLike,
+    compiled: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     """Batched noisy roll-outs: ``u_t = k_t + K_t x_t + eps_t`` applied, no limits.
 
@@ -148,6 +175,9 @@ def simulate_affine_policy(
         As in :func:`affine_policy_moments`.
     noise : array_like, shape (n, T, n_u)
         Control noise ``eps`` of each roll-out (zeros for noise-free roll-outs).
+    compiled : bool
+        Run the numba kernel (:func:`~ocskills.movement.pmp.evaluation_kernel.affine_rollouts`,
+        the default; equal to round-off) or the numpy reference loop.
 
     Returns
     -------
@@ -164,9 +194,42 @@ def simulate_affine_policy(
     n = eps.shape[0]
     X = np.empty((n, T + 1, n_x))
     U = np.empty((n, T, n_u))
-    X[:, 0] = check_array("x0", x0, (n_x,))
+    x0a = check_array("x0", x0, (n_x,))
+    if compiled:
+        affine_rollouts(*_contiguous(Aa, Ba, ca, Ka, ka, x0a, eps), X, U)
+        return X, U
+    X[:, 0] = x0a
     # the operations of core.rollout.simulate with the affine law, in its order (no clipping)
     for t in range(T):
         U[:, t] = (ka[t] + X[:, t] @ Ka[t].T) + eps[:, t]
         X[:, t + 1] = X[:, t] @ Aa[t].T + U[:, t] @ Ba[t].T + ca[t]
     return X, U
+
+
+def affine_policy_rollout_costs(
+    A: ArrayLike,
+    B: ArrayLike,
+    c: ArrayLike | None,
+    K: ArrayLike,
+    k: ArrayLike,
+    x0: ArrayLike,
+    noise: ArrayLike,
+    state_weights: ArrayLike,
+    x_ref: ArrayLike,
+    control_weights: ArrayLike,
+    compiled: bool = True,
+) -> tuple[FloatArray, FloatArray]:
+    """Costs (n,) and states (n, T + 1, n_x) of noisy roll-outs of the law.
+
+    The cost of each roll-out of :func:`simulate_affine_policy` is
+    ``sum_t (x_t - g_t)^T W_t (x_t - g_t) + sum_t u_t^T H_t u_t`` with the applied controls;
+    arguments as in :func:`simulate_affine_policy` and :func:`expected_affine_policy_cost`.
+    ``compiled`` runs both the roll-outs and the sums as numba kernels (default), else numpy.
+    """
+    X, U = simulate_affine_policy(A, B, c, K, k, x0, noise, compiled)
+    W, G, H = _check_weights(state_weights, x_ref, control_weights, U.shape[1], X.shape[2],
+                             U.shape[2])
+    if compiled:
+        return rollout_quadratic_costs(X, U, *_contiguous(W, G, H)), X
+    costs = np.sum(W * (X - G) ** 2, axis=(1, 2)) + np.sum(H * U**2, axis=(1, 2))
+    return np.asarray(costs), X

@@ -39,7 +39,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import nnls
-from scipy.signal import fftconvolve
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
@@ -145,6 +144,8 @@ def cross_correlation(R: FloatArray, W: FloatArray) -> FloatArray:
 
     ``R`` (S, D, N), ``W`` (K, D, L) -> (S, K, N + L - 1); index ``j`` is onset ``j - (L - 1)``.
     """
+    from scipy.signal import fftconvolve  # lazily: scipy.signal costs seconds to import
+
     L = W.shape[2]
     full = fftconvolve(R[:, None], W[None, :, :, ::-1], mode="full", axes=-1)
     phi = full.sum(axis=2)

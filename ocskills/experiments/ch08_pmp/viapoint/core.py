@@ -48,6 +48,7 @@ from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
     DmpConfig,
     PlanningMovementPrimitive,
+    affine_policy_rollout_costs,
     dmp_parameter_bounds,
     dmp_rollout,
     expected_affine_policy_cost,
@@ -198,10 +199,9 @@ def dmp_law(setup: ViaPointSetup, theta: ArrayLike) -> tuple[FloatArray, FloatAr
 def rollout_costs(setup: ViaPointSetup, K: FloatArray, k: FloatArray,
                   noise: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Extrinsic costs (n,) and positions (n, T + 1) of roll-outs with ``noise`` (n, T, 1)."""
-    X, U = simulate_affine_policy(setup.A, setup.B, setup.c, K, k, setup.x0, noise)
     c = setup.cost
-    costs = (np.sum(c.state_weights * (X - c.x_ref) ** 2, axis=(1, 2))
-             + np.sum(c.control_weights * U**2, axis=(1, 2)))
+    costs, X = affine_policy_rollout_costs(setup.A, setup.B, setup.c, K, k, setup.x0, noise,
+                                           c.state_weights, c.x_ref, c.control_weights)
     return costs, X[:, :, 0]
 
 
