@@ -10,7 +10,9 @@ from ocskills.movement import (
     affine_policy_moments,
     affine_policy_rollout_costs,
     expected_affine_policy_cost,
+    simulate_affine_policy,
 )
+from ocskills.movement.pmp.evaluation import AffineLawEvaluator
 
 
 def _system(seed: int, T: int = 30, n_x: int = 3, n_u: int = 2) -> dict[str, np.ndarray]:
@@ -76,3 +78,24 @@ def test_bad_weights_are_rejected_on_both_paths() -> None:
             affine_policy_rollout_costs(noise=noise, compiled=compiled, **s)
         with pytest.raises(ShapeError, match="x_ref"):
             expected_affine_policy_cost(compiled=compiled, **s)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_prepared_evaluator_is_the_same_computation(seed: int) -> None:
+    """AffineLawEvaluator gives the compiled functions' results bit for bit (seeds 0, 3)."""
+    s = _system(seed)
+    law = {key: s.pop(key) for key in ("K", "k")}
+    ev = AffineLawEvaluator(**s)
+    noise = np.random.default_rng(seed).standard_normal((4, 30, 2))
+    costs, X = ev.rollout_costs(noise=noise, **law)
+    ref_costs, ref_X = affine_policy_rollout_costs(noise=noise, **law, **s)
+    assert np.array_equal(costs, ref_costs) and np.array_equal(X, ref_X)
+    assert np.array_equal(ev.rollouts(noise=noise, **law)[1],
+                          simulate_affine_policy(s["A"], s["B"], s["c"], law["K"], law["k"],
+                                                 s["x0"], noise)[1])
+    assert ev.expected_cost(control_std=0.4, **law) == expected_affine_policy_cost(
+        control_std=0.4, **law, **s)
+    with pytest.raises(ShapeError, match="K"):
+        ev.expected_cost(law["K"][:, :1], law["k"])
+    with pytest.raises(ShapeError, match="noise"):
+        ev.rollouts(law["K"], law["k"], noise[:, 1:])

@@ -37,18 +37,35 @@ from ocskills.movement.pmp.evaluation_kernel import (
 )
 
 
-def _check_system(
-    A: ArrayLike, B: ArrayLike, c: ArrayLike | None, K: ArrayLike, k: ArrayLike
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+def _check_dynamics(
+    A: ArrayLike, B: ArrayLike, c: ArrayLike | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     Aa = check_array("A", A, ndim=3)
     T, n_x = Aa.shape[0], Aa.shape[1]
     Aa = check_array("A", Aa, (T, n_x, n_x))
     Ba = check_array("B", B, (T, n_x, None))
-    n_u = Ba.shape[2]
     ca = np.zeros((T, n_x)) if c is None else check_array("c", c, (T, n_x))
-    Ka = check_array("K", K, (T, n_u, n_x))
-    ka = check_array("k", k, (T, n_u))
-    return Aa, Ba, ca, Ka, ka
+    return Aa, Ba, ca
+
+
+def _check_law(K: ArrayLike, k: ArrayLike, B: FloatArray) -> tuple[FloatArray, FloatArray]:
+    T, n_x, n_u = B.shape
+    return check_array("K", K, (T, n_u, n_x)), check_array("k", k, (T, n_u))
+
+
+def _check_noise(noise: ArrayLike, B: FloatArray) -> FloatArray:
+    T, n_u = B.shape[0], B.shape[2]
+    eps = check_array("noise", noise, ndim=3)
+    if eps.shape[1:] != (T, n_u):
+        raise ShapeError("noise", (None, T, n_u), eps.shape)
+    return eps
+
+
+def _check_system(
+    A: ArrayLike, B: ArrayLike, c: ArrayLike | None, K: ArrayLike, k: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    Aa, Ba, ca = _check_dynamics(A, B, c)
+    return (Aa, Ba, ca, *_check_law(K, k, Ba))
 
 
 def _check_weights(
@@ -188,9 +205,7 @@ def simulate_affine_policy(
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
     T, n_x = ca.shape
     n_u = Ba.shape[2]
-    eps = check_array("noise", noise, ndim=3)
-    if eps.shape[1:] != (T, n_u):
-        raise ShapeError("noise", (None, T, n_u), eps.shape)
+    eps = _check_noise(noise, Ba)
     n = eps.shape[0]
     X = np.empty((n, T + 1, n_x))
     U = np.empty((n, T, n_u))
@@ -233,3 +248,45 @@ def affine_policy_rollout_costs(
         return rollout_quadratic_costs(X, U, *_contiguous(W, G, H)), X
     costs = np.sum(W * (X - G) ** 2, axis=(1, 2)) + np.sum(H * U**2, axis=(1, 2))
     return np.asarray(costs), X
+
+
+class AffineLawEvaluator:
+    """One affine system and diagonal quadratic cost, checked once, to evaluate many laws.
+
+    The compiled paths of :func:`simulate_affine_policy`, :func:`affine_policy_rollout_costs`
+    and :func:`expected_affine_policy_cost` (the same kernels, the same results), with the
+    system, ``x0`` and the weights validated and made contiguous here; each call checks only
+    the law ``K`` (T, n_u, n_x), ``k`` (T, n_u) and the noise. Arguments as in
+    :func:`expected_affine_policy_cost`.
+    """
+
+    def __init__(self, A: ArrayLike, B: ArrayLike, c: ArrayLike | None, x0: ArrayLike,
+                 state_weights: ArrayLike, x_ref: ArrayLike, control_weights: ArrayLike) -> None:
+        Aa, Ba, ca = _check_dynamics(A, B, c)
+        T, n_x, n_u = Ba.shape
+        W, G, H = _check_weights(state_weights, x_ref, control_weights, T, n_x, n_u)
+        self.A, self.B, self.c, self.x0, self.W, self.G, self.H = _contiguous(
+            Aa, Ba, ca, check_array("x0", x0, (n_x,)), W, G, H)
+
+    def rollouts(self, K: ArrayLike, k: ArrayLike,
+                 noise: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``X`` (n, T + 1, n_x) and applied ``U`` (n, T, n_u) of roll-outs with ``noise``."""
+        Ka, ka = _contiguous(*_check_law(K, k, self.B))
+        eps = np.ascontiguousarray(_check_noise(noise, self.B))
+        n, (T, n_x, n_u) = eps.shape[0], self.B.shape
+        X, U = np.empty((n, T + 1, n_x)), np.empty((n, T, n_u))
+        affine_rollouts(self.A, self.B, self.c, Ka, ka, self.x0, eps, X, U)
+        return X, U
+
+    def rollout_costs(self, K: ArrayLike, k: ArrayLike,
+                      noise: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Costs (n,) and states (n, T + 1, n_x) of roll-outs with ``noise`` (n, T, n_u)."""
+        X, U = self.rollouts(K, k, noise)
+        return rollout_quadratic_costs(X, U, self.W, self.G, self.H), X
+
+    def expected_cost(self, K: ArrayLike, k: ArrayLike, control_std: ArrayLike = 0.0) -> float:
+        """Exact ``E[C]`` of the law under control noise of standard deviation ``control_std``."""
+        Ka, ka = _contiguous(*_check_law(K, k, self.B))
+        std = np.broadcast_to(np.asarray(control_std, dtype=float), (self.B.shape[2],))
+        return float(expected_quadratic_cost(self.A, self.B, self.c, Ka, ka, self.x0, self.W,
+                                             self.G, self.H, np.ascontiguousarray(std**2)))

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -48,19 +49,17 @@ from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
     DmpConfig,
     PlanningMovementPrimitive,
-    affine_policy_rollout_costs,
     dmp_parameter_bounds,
     dmp_rollout,
-    expected_affine_policy_cost,
     forcing_features,
     imitate,
     phase,
     pmp_aico_options,
-    simulate_affine_policy,
     viapoint_lqg_cost,
 )
 from ocskills.movement.dmp.affine_law import dmp_affine_law, pd_affine_law
 from ocskills.movement.dmp.primitive import BASIS_SPACINGS
+from ocskills.movement.pmp.evaluation import AffineLawEvaluator
 from ocskills.movement.pmp.failures import PLAN_FAILURES
 from ocskills.movement.pmp.viapoint_cost import ViaPointCost
 from ocskills.tasks import make_task
@@ -147,6 +146,13 @@ class ViaPointSetup:
         """Initial state."""
         return np.array(self.task.x0, dtype=np.float64)
 
+    @cached_property
+    def evaluator(self) -> AffineLawEvaluator:
+        """The compiled evaluation of laws on ``A, B, c`` from ``x0`` with the extrinsic cost."""
+        c = self.cost
+        return AffineLawEvaluator(self.A, self.B, self.c, self.x0, c.state_weights, c.x_ref,
+                                  c.control_weights)
+
 
 def make_setup(target: float = 1.0, via_point: float = -0.2,
                dmp: DmpReading | None = None, running_state_cost: bool = True) -> ViaPointSetup:
@@ -199,16 +205,14 @@ def dmp_law(setup: ViaPointSetup, theta: ArrayLike) -> tuple[FloatArray, FloatAr
 def rollout_costs(setup: ViaPointSetup, K: FloatArray, k: FloatArray,
                   noise: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Extrinsic costs (n,) and positions (n, T + 1) of roll-outs with ``noise`` (n, T, 1)."""
-    c = setup.cost
-    costs, X = affine_policy_rollout_costs(setup.A, setup.B, setup.c, K, k, setup.x0, noise,
-                                           c.state_weights, c.x_ref, c.control_weights)
+    costs, X = setup.evaluator.rollout_costs(K, k, noise)
     return costs, X[:, :, 0]
 
 
 def step_costs(setup: ViaPointSetup, K: FloatArray, k: FloatArray,
                noise: FloatArray) -> tuple[FloatArray, float]:
     """Per-step costs (T,) and final cost of one roll-out (for PI2)."""
-    X, U = simulate_affine_policy(setup.A, setup.B, setup.c, K, k, setup.x0, noise[None])
+    X, U = setup.evaluator.rollouts(K, k, noise[None])
     c = setup.cost
     per = np.sum(c.state_weights * (X[0] - c.x_ref) ** 2, axis=1)
     per[:-1] += np.sum(c.control_weights * U[0] ** 2, axis=1)
@@ -217,10 +221,7 @@ def step_costs(setup: ViaPointSetup, K: FloatArray, k: FloatArray,
 
 def expected_cost(setup: ViaPointSetup, K: FloatArray, k: FloatArray, noisy: bool) -> float:
     """Exact ``E[C]`` of the law (with the task's noise if ``noisy``)."""
-    c = setup.cost
-    return expected_affine_policy_cost(setup.A, setup.B, setup.c, K, k, setup.x0,
-                                       c.state_weights, c.x_ref, c.control_weights,
-                                       setup.sigma if noisy else 0.0)
+    return setup.evaluator.expected_cost(K, k, setup.sigma if noisy else 0.0)
 
 
 def evaluate_law(setup: ViaPointSetup, K: FloatArray, k: FloatArray, n: int,
