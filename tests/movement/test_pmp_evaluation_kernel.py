@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,7 @@ from ocskills.movement import (
 from ocskills.movement.pmp.evaluation import AffineLawEvaluator
 
 
-def _system(seed: int, T: int = 30, n_x: int = 3, n_u: int = 2) -> dict[str, np.ndarray]:
+def _system(seed: int, T: int = 30, n_x: int = 3, n_u: int = 2) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     return dict(
         A=np.eye(n_x) + 0.1 * rng.standard_normal((T, n_x, n_x)),
