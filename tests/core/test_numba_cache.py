@@ -95,3 +95,26 @@ def test_njit_without_cache_keeps_numbas_null_cache() -> None:
     disp = numba_cache.njit(nogil=True)(twice)
     assert disp(1.5) == 3.0
     assert not isinstance(disp._cache, numba_cache.DependencyAwareCache)  # type: ignore[attr-defined]
+
+
+def test_every_cached_kernel_uses_the_dependency_aware_njit() -> None:
+    # a kernel decorated with numba's own njit(cache=True) would bring the stale-helper trap
+    # back: no module of the package may take njit (or jit) from numba directly
+    import ast
+    from pathlib import Path
+
+    import ocskills
+
+    root = Path(ocskills.__file__).parent
+    offenders = []
+    for path in root.rglob("*.py"):
+        if path.name == "numba_cache.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module == "numba" and any(
+                    a.name in {"njit", "jit"} for a in node.names):
+                offenders.append(str(path.relative_to(root)))
+            if isinstance(node, ast.Attribute) and node.attr in {"njit", "jit"} and isinstance(
+                    node.value, ast.Name) and node.value.id == "numba":
+                offenders.append(str(path.relative_to(root)))
+    assert offenders == []

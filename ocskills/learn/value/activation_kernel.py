@@ -17,8 +17,8 @@ fit, each otherwise a dozen numpy and scipy calls).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ocskills.core.numba_cache import njit
 from ocskills.core.types import FloatArray
 
 
