@@ -274,7 +274,9 @@ class GraphAgent:
             q = self.queue.states()
             if q.size and np.min(np.linalg.norm((q - x) / g.scale, axis=1)) < self.theta:
                 continue
-            to_goal = 0.0 if task.terminated(x) else self._direct_to_goal(x)
+            # a candidate in the goal region ends the episode there: worth r^goal (Sec. 3.2.1)
+            done = task.terminated(x)
+            to_goal = self.config.goal_reward if done else self._direct_to_goal(x)
             edge = -self.config.time_reward * controls.shape[0] * task.dt
             self.queue.items.append(Candidate(x, i, controls, edge, to_goal))
         self._dirty = True
@@ -310,7 +312,7 @@ class GraphAgent:
         if e is None:
             e = g.add_edge(a, b, max(trav.time, 1e-9), trav.reward, 1.0)
         surprise = abs(g.reward[e] - trav.reward) > self.config.replan_tolerance
-        g.set_experienced(e, trav.reward, max(trav.time, 1e-9))
+        g.set_experienced(e, trav.reward, max(trav.time, 1e-9), self.config.experience_update)
         if self.config.use_prediction:
             propagate_experience(g, e, self.config.prediction)
         self._dirty = self._dirty or surprise or not g.visited[e]

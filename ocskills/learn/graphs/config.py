@@ -10,6 +10,7 @@ from ocskills.tasks.options import check_nonnegative, check_positive, check_step
 
 DISCOUNT_MODES = ("edge", "time")
 GREEDY_EDGES = ("all", "experienced")
+EXPERIENCE_UPDATES = ("last", "mean")
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,9 @@ class AsgConfig:
         Edges of the evaluated greedy policy (:meth:`GraphAgent.evaluate`,
         :meth:`GraphAgent.greedy_path`): all real edges, unvisited ones at their predicted
         reward, or only the experienced (visited) edges. Learning uses all edges either way.
+    experience_update : {"last", "mean"}
+        A visited edge's reward and time after a further traversal: the latest traversal's, or
+        the mean over all its traversals (:meth:`.state_graph.StateGraph.set_experienced`).
     use_prediction : bool
         Reward prediction on (Sec. 3.4) or off (edges keep the local controller's estimate).
     prediction : PredictionConfig
@@ -97,6 +101,7 @@ class AsgConfig:
     max_episode_edges: int = 300
     replan_tolerance: float = 1e-6
     greedy_edges: str = "all"
+    experience_update: str = "last"
     use_prediction: bool = True
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
 
@@ -109,6 +114,9 @@ class AsgConfig:
         if self.greedy_edges not in GREEDY_EDGES:
             raise ConfigError(f"greedy_edges must be one of {GREEDY_EDGES}, "
                               f"got {self.greedy_edges!r}")
+        if self.experience_update not in EXPERIENCE_UPDATES:
+            raise ConfigError(f"experience_update must be one of {EXPERIENCE_UPDATES}, "
+                              f"got {self.experience_update!r}")
         for name in ("n_successors", "successor_steps", "k_best", "refine_every",
                      "max_episode_edges"):
             check_steps(name, getattr(self, name))

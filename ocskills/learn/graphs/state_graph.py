@@ -62,6 +62,7 @@ class StateGraph:
         self.reward: FloatArray = np.zeros(64)
         self.weight: FloatArray = np.zeros(64)
         self.visited: BoolArray = np.zeros(64, dtype=bool)
+        self.visits: IntArray = np.zeros(64, dtype=np.int64)
         self.alive: BoolArray = np.zeros(64, dtype=bool)
         self.n_edge_slots = 0
         self.max_edge_length = 0.0
@@ -118,11 +119,11 @@ class StateGraph:
         if not (np.isfinite(time) and time > 0 and np.isfinite(reward)):
             raise ConfigError(f"edge ({i}, {j}) needs time > 0 and a finite reward")
         e = self.n_edge_slots
-        for name in ("src", "dst", "time", "reward", "weight", "visited", "alive"):
+        for name in ("src", "dst", "time", "reward", "weight", "visited", "visits", "alive"):
             setattr(self, name, _grow(getattr(self, name), e + 1))
         self.src[e], self.dst[e] = i, j
         self.time[e], self.reward[e], self.weight[e] = time, reward, weight
-        self.visited[e], self.alive[e] = False, True
+        self.visited[e], self.visits[e], self.alive[e] = False, 0, True
         self._out[i].append(e)
         self._in[j].append(e)
         self.n_edge_slots += 1
@@ -142,11 +143,22 @@ class StateGraph:
         self._in[int(self.dst[e])].remove(e)
         self.version += 1
 
-    def set_experienced(self, e: int, reward: float, time: float) -> None:
-        """Replace the prediction of edge ``e`` by the experienced ``reward`` and ``time``."""
+    def set_experienced(self, e: int, reward: float, time: float, mode: str = "last") -> None:
+        """Store an experienced traversal of edge ``e``: its ``reward`` and ``time`` [s].
+
+        The first traversal replaces the prediction (Sec. 3.3.1). Later ones, which start from
+        a slightly different state, replace it again (``mode="last"``) or enter the running
+        mean of all traversals, ``r <- r + (r_k - r) / k`` at the ``k``-th (``mode="mean"``;
+        the time likewise).
+        """
         self._check_edge(e)
-        self.reward[e], self.time[e] = float(reward), float(time)
-        self.visited[e] = True
+        k = int(self.visits[e]) + 1
+        if mode == "mean" and k > 1:
+            self.reward[e] += (float(reward) - self.reward[e]) / k
+            self.time[e] += (float(time) - self.time[e]) / k
+        else:
+            self.reward[e], self.time[e] = float(reward), float(time)
+        self.visited[e], self.visits[e] = True, k
         self.version += 1
 
     def update_prediction(self, e: int, value: float, similarity: float) -> None:

@@ -215,3 +215,28 @@ def test_greedy_evaluation_on_experienced_edges_ignores_optimistic_predictions()
     assert g.alive[direct] and not g.visited[direct]  # evaluation leaves the learner unchanged
     with pytest.raises(ConfigError, match="greedy_edges must be one of"):
         AsgConfig(greedy_edges="visited")
+
+
+def test_a_candidate_inside_the_goal_region_is_worth_the_goal_reward() -> None:
+    # Sec. 3.2.1: r^goal is given on reaching the goal; a candidate whose simulated state ends
+    # inside the goal region needs no direct path after it, its exploration edge is worth
+    # r_hat(x_i -> x~) + r^goal (exact: the time prior of 4 steps of 0.05 s)
+    task = make_task("puddle-static", puddles=(), goal_radius=0.3)
+    agent = _agent(task, theta_min=1e-3, n_successors=16)
+    g = agent.graph
+    n = g.add_node(np.asarray(task.goal) - 0.25)  # 0.35 from the goal center, outside the disc
+    agent.queue.items.clear()
+    agent._candidates_of(n)
+    inside = [c for c in agent.queue.items if task.terminated(c.state)]
+    outside = [c for c in agent.queue.items if not task.terminated(c.state)]
+    assert inside and outside  # seed 0: 16 directions, 0.2-0.28 m from 0.35 m
+    for c in inside:
+        assert c.to_goal == agent.config.goal_reward
+        assert c.edge_reward == pytest.approx(-0.2, abs=1e-12)
+    for c in outside:  # the direct local controller to x^G is charged after them
+        assert c.to_goal < agent.config.goal_reward
+
+
+def test_experience_update_is_checked() -> None:
+    with pytest.raises(ConfigError, match="experience_update must be one of"):
+        AsgConfig(experience_update="first")

@@ -49,3 +49,21 @@ def test_metric_scale() -> None:
     g = StateGraph(np.zeros(2), np.array([1.0, 2.0]), scale=np.array([1.0, 2.0]))
     assert g.distance(g.states[0], g.states[1]) == pytest.approx(np.sqrt(2.0), abs=1e-15)
     np.testing.assert_array_equal(g.within(np.array([0.9, 2.0]), 0.2), [GOAL])
+
+
+def test_further_traversals_replace_or_average_the_experience() -> None:
+    # the first traversal replaces the prediction; later ones replace it again ("last") or
+    # enter the running mean ("mean"): (-1 - 3 - 2.5) / 3 and (0.5 + 0.7 + 0.65) / 3 s
+    # (exact arithmetic, tolerance 1e-12)
+    for mode, reward, time in (("last", -2.5, 0.65), ("mean", -13 / 6, 0.6 + 0.05 / 3)):
+        g = StateGraph(np.zeros(2), np.ones(2))
+        e = g.add_edge(START, GOAL, 0.4, -0.4, 0.1)
+        g.set_experienced(e, -1.0, 0.5, mode)
+        assert (g.reward[e], g.time[e], g.visits[e]) == (-1.0, 0.5, 1)
+        g.set_experienced(e, -3.0, 0.7, mode)
+        g.set_experienced(e, -2.5, 0.65, mode)
+        assert g.visits[e] == 3 and g.visited[e]
+        assert g.reward[e] == pytest.approx(reward, abs=1e-12)
+        assert g.time[e] == pytest.approx(time, abs=1e-12)
+    g.set_experienced(e, -5.0, 0.6, "mean")  # a fourth: (-6.5 - 5) / 4
+    assert g.reward[e] == pytest.approx(-11.5 / 4, abs=1e-12)
