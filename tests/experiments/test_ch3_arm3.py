@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,12 @@ from ocskills.experiments.ch03_graphs.arm3 import (
     goal_configuration,
     through_passage,
 )
-from ocskills.experiments.ch03_graphs.arm3_reference import blocked_slot, grid_optimum
+from ocskills.experiments.ch03_graphs.arm3_goal import goal_family, nearest_goal_configuration
+from ocskills.experiments.ch03_graphs.arm3_reference import (
+    blocked_slot,
+    grid_optimum,
+    widest_route,
+)
 from ocskills.tasks import make_task
 from ocskills.tasks.arm3_reach import wall_obstacles
 
@@ -66,7 +72,8 @@ def test_ch3_arm3_smoke(tmp_path: Path) -> None:
                             progress=False)
     m = {k: v for k, v in result.metrics.items() if v is not None}  # every metric has a value
     assert set(m) == {"final_return_asg_mean", "nodes_asg", "passage_found_asg",
-                      "final_return_ps4_mean", "optimal_return_grid", "around_return_grid"}
+                      "final_return_ps4_mean", "optimal_return_grid", "around_return_grid",
+                      "widest_route_grid", "around_width_grid"}
     assert m["around_return_grid"] < m["optimal_return_grid"] < -1.0
     assert m["passage_found_asg"] in (0.0, 1.0)
     # 10 s horizon at >= 1 cost per second: every return is at most -1 (the shortest reach
@@ -96,4 +103,41 @@ def test_no_route_around_the_tall_wall_is_a_missing_metric() -> None:
                        "final_return_ps4": -10.0}}
     out = aggregate([rec], {"wall_top": 1.2, "grids": [4]})
     assert np.isnan(out["around_return_grid"])  # reported as null
+    assert out["around_width_grid"] == 0.0
     assert out["optimal_return_grid"] == pytest.approx(-1.7, abs=1e-9)  # 17 grid moves of 0.1 s
+
+
+def test_goal_family_puts_the_tip_on_the_goal_and_the_nearest_member_is_found() -> None:
+    task = arm_task({"wall_top": WALL_TOP})
+    family = goal_family(task)
+    assert family.shape[0] > 100  # both elbow branches over 1440 angles of link 3
+    tips = task.joint_points_many(family)[:, -1]
+    assert np.max(np.linalg.norm(tips - np.asarray(task.goal), axis=1)) < 1e-9
+    assert not np.any(task.in_collision_many(family))
+    lo, hi = task.state_bounds
+    assert np.all((family >= lo) & (family <= hi))
+    q = nearest_goal_configuration(task)
+    time = np.max(np.abs(family), axis=1)  # start upright at q = 0, 1 rad/s
+    assert np.max(np.abs(q)) == pytest.approx(time.min(), abs=1e-12)
+    # the multistart inverse kinematics ends 0.5 s of straight-line time farther away
+    assert np.max(np.abs(goal_configuration(task))) > np.max(np.abs(q)) + 0.5
+    with pytest.raises(ConfigError, match="n_angles must be at least 8"):
+        goal_family(task, n_angles=4)
+
+
+def test_widest_route_is_the_bottleneck_clearance() -> None:
+    # 0.05-rad grid, exact Euclidean distance transform: widths are 0.05 sqrt(k) (tol 1e-9)
+    task = arm_task({"wall_top": WALL_TOP})
+    slot = widest_route(task)
+    around = widest_route(blocked_slot(task))
+    assert slot == pytest.approx(0.05 * np.sqrt(13), abs=1e-9)  # 0.18 rad through the slot
+    assert 0.0 < around < slot  # the route over the block is narrower still
+    tall = make_task("arm3-reach")  # the upper block up to 1.2 m: only the slot
+    assert widest_route(blocked_slot(tall)) == 0.0  # no route at all
+    assert widest_route(tall) == pytest.approx(slot, abs=1e-9)
+    (x0, x1, z0, _), (_, _, _, z3) = tall.obstacles[0], tall.obstacles[1]
+    wide = dataclasses.replace(tall, obstacles=((x0, x1, z0, 0.2), (x0, x1, 0.75, z3),
+                                                tall.obstacles[2]))
+    assert widest_route(wide) > slot + 0.1  # a 0.55-m slot instead of 0.25 m: 0.30 rad
+    with pytest.raises(ConfigError, match=r"grid spacing must lie in \[0.04, 1\] rad"):
+        widest_route(task, spacing=0.01)

@@ -2,8 +2,9 @@
 
 Thesis Sec. 3.5.2 on the task ``arm3-reach`` (joint-velocity control, obstacles that block the
 motion, the CoM support-polygon penalty). The graph learner uses straight lines in joint space;
-its goal node ``x^G`` is a configuration whose tip is at the task's goal position, found by
-inverse kinematics (:func:`goal_configuration`). Prioritized sweeping learns on ``n x n x n``
+its goal node ``x^G`` is a configuration whose tip is at the task's goal position (budget key
+``goal_node``: the one nearest to the start in straight-line time, or
+:func:`goal_configuration`). Prioritized sweeping learns on ``n x n x n``
 grids over the joint box with the 26 joint-velocity moves at full speed, each held for about one
 cell width. At every checkpoint of training time the greedy policies' returns are measured.
 
@@ -13,7 +14,10 @@ checkpoint, mean over trials), ``nodes_asg`` (final node count, mean) and ``pass
 tip passing the wall through the slot, :func:`through_passage`); the references
 ``optimal_return_grid`` and ``around_return_grid``: minus the cost of the cheapest route on a
 0.1-rad joint grid with the full map, with the slot open and blocked (:mod:`.arm3_reference`;
-null without a route). The budget key ``wall_top`` sets the height of the wall's upper block.
+null without a route), and ``widest_route_grid`` and ``around_width_grid``: the joint-space
+width [rad] of the widest route with the slot open and blocked (:func:`.widest_route`; 0 without
+a route), to compare with ``theta_min``. The budget key ``wall_top`` sets the height of the
+wall's upper block.
 """
 
 from __future__ import annotations
@@ -29,14 +33,15 @@ from scipy.optimize import least_squares
 from ocskills.control.local import StraightLineController
 from ocskills.core.exceptions import ConfigError
 from ocskills.core.types import FloatArray
-from ocskills.experiments.ch03_graphs.arm3_reference import blocked_slot, grid_optimum
+from ocskills.experiments.ch03_graphs.arm3_goal import nearest_goal_configuration
+from ocskills.experiments.ch03_graphs.arm3_reference import blocked_slot, grid_optimum, widest_route
 from ocskills.experiments.ch03_graphs.curves import check_checkpoints, learning_curve
 from ocskills.experiments.ch03_graphs.figures import arm3_figures
 from ocskills.experiments.ch03_graphs.snapshots import greedy_trajectory
 from ocskills.experiments.framework.experiment import Experiment
 from ocskills.experiments.framework.registry import register
 from ocskills.experiments.framework.results import trial_mean
-from ocskills.experiments.framework.schema import Count, ListOf, Number, Schema
+from ocskills.experiments.framework.schema import Choice, Count, ListOf, Number, Schema
 from ocskills.learn.graphs import GOAL, AsgConfig, GraphAgent
 from ocskills.learn.value.prioritized_sweeping import Grid, GridAgent, grid_actions
 from ocskills.tasks import make_task
@@ -57,6 +62,7 @@ SCHEMA: Schema = {
     "connect_radius": Number(positive=True, maximum=6.0),
     "resolution_levels": Count(0, 10),
     "wall_top": Number(minimum=0.61, maximum=2.0),
+    "goal_node": Choice(("nearest", "multistart")),
 }
 
 #: Height [m] of the upper wall block's top: at 0.75 the arm can also pass over the block, at a
@@ -64,10 +70,11 @@ SCHEMA: Schema = {
 #: task's default geometry) only the slot leads to the goal.
 WALL_TOP = 0.75
 
-#: The resolution of :data:`ARM_ASG` and the wall top as budget values.
+#: The resolution of :data:`ARM_ASG`, the wall top and the goal node as budget values.
 ARM_RESOLUTION = {"theta_min": ARM_ASG.theta_min, "successor_steps": ARM_ASG.successor_steps,
                   "connect_radius": ARM_ASG.connect_radius,
-                  "resolution_levels": ARM_ASG.resolution_levels, "wall_top": WALL_TOP}
+                  "resolution_levels": ARM_ASG.resolution_levels, "wall_top": WALL_TOP,
+                  "goal_node": "nearest"}
 
 
 def arm_config(config: Mapping[str, Any]) -> AsgConfig:
@@ -109,6 +116,19 @@ def goal_configuration(task: Arm3Reach, tol: float = 1e-6) -> FloatArray:
     return best[2]
 
 
+def goal_node(task: Arm3Reach, config: Mapping[str, Any]) -> FloatArray:
+    """``x^G`` (3,) [rad] by the budget's ``goal_node``.
+
+    ``"nearest"``: the collision-free configuration with the tip at the goal that the
+    straight-line controller reaches soonest from the start
+    (:func:`.arm3_goal.nearest_goal_configuration`); ``"multistart"``:
+    :func:`goal_configuration`.
+    """
+    if config.get("goal_node", "nearest") == "multistart":
+        return goal_configuration(task)
+    return nearest_goal_configuration(task)
+
+
 def arm_task(config: Mapping[str, Any]) -> Arm3Reach:
     """The task ``arm3-reach`` with the budget's wall top (``wall_top`` [m])."""
     return make_task("arm3-reach", obstacles=wall_obstacles(float(config["wall_top"])))
@@ -145,7 +165,7 @@ def run_trial(config: Mapping[str, Any], trial_index: int, seed: int) -> dict[st
     """The graph learner and prioritized sweeping per grid size, for one seed."""
     task = arm_task(config)
     ctrl = StraightLineController(np.full(3, task.max_joint_speed), task.dt)
-    agent = GraphAgent(task, ctrl, arm_config(config), goal=goal_configuration(task), rng=seed)
+    agent = GraphAgent(task, ctrl, arm_config(config), goal=goal_node(task, config), rng=seed)
     returns = learning_curve(agent, config["checkpoints"])
     traj = greedy_trajectory(agent)
     rec: dict[str, Any] = {
@@ -177,6 +197,8 @@ def aggregate(records: Sequence[Mapping[str, Any]], config: Mapping[str, Any]) -
         "final_return_asg_mean": trial_mean(records, "final_return_asg"),
         "nodes_asg": trial_mean(records, "nodes_asg"),
         "passage_found_asg": trial_mean(records, "passage_found_asg"),
+        "widest_route_grid": widest_route(task),
+        "around_width_grid": widest_route(blocked_slot(task)),
     }
     for n in config["grids"]:
         out[f"final_return_ps{n}_mean"] = trial_mean(records, f"final_return_ps{n}")
@@ -189,8 +211,9 @@ register(
         description="adaptive state graphs vs prioritized sweeping on the 3-link arm",
         budgets={
             "smoke": {"trials": 1, "checkpoints": [10, 20], "grids": [4], **ARM_RESOLUTION},
-            "default": {"trials": 2, "checkpoints": [100, 200, 400, 800, 1500],
-                        "grids": [10, 15], **ARM_RESOLUTION},
+            # one trial to 800 s: about 10 CPU-minutes here (README)
+            "default": {"trials": 1, "checkpoints": [100, 200, 400, 800],
+                        "grids": [10], **ARM_RESOLUTION},
             "paper": {"trials": 5,
                       "checkpoints": [100, 200, 400, 800, 1500, 2500, 4000],
                       "grids": [10, 15, 20, 25], **ARM_RESOLUTION},

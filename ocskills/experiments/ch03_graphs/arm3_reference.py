@@ -12,6 +12,9 @@ from the start to a cell whose tip lies in the goal disc approximates the task's
 from above (cost within ``O(h)``); it uses the full map, which no learner has. Blocking the slot
 (:func:`blocked_slot`) gives the best route around the wall instead, so the two costs show which
 route the reward favours (Sec. 3.5.2: around the obstacle is worse than through the passage).
+:func:`widest_route` measures how narrow the routes are in joint space: the largest clearance
+(distance to the nearest configuration in collision) that a route can keep everywhere, to
+compare with the graph learner's rejection radius ``theta_min`` and successor step.
 """
 
 from __future__ import annotations
@@ -21,11 +24,12 @@ import itertools
 from typing import NamedTuple
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt, label
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.types import FloatArray
+from ocskills.core.types import BoolArray, FloatArray
 from ocskills.tasks.arm3_reach import Arm3Reach
 
 
@@ -51,8 +55,8 @@ def blocked_slot(task: Arm3Reach) -> Arm3Reach:
     return dataclasses.replace(task, obstacles=(*task.obstacles, plug))
 
 
-def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
-    """Cheapest grid route of ``task`` (module docstring), grid spacing ``spacing`` [rad].
+def joint_grid(task: Arm3Reach, spacing: float) -> tuple[FloatArray, tuple[int, ...], BoolArray]:
+    """The grid of spacing ``spacing`` [rad] over the joint box: points (n, 3), shape, free (n,).
 
     Raises
     ------
@@ -65,7 +69,18 @@ def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
     axes = [np.arange(a, b + 1e-9, spacing) for a, b in zip(lo, hi, strict=True)]
     shape = tuple(len(a) for a in axes)
     q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    free = ~task.in_collision_many(q)
+    return q, shape, ~task.in_collision_many(q)
+
+
+def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
+    """Cheapest grid route of ``task`` (module docstring), grid spacing ``spacing`` [rad].
+
+    Raises
+    ------
+    ConfigError
+        For a spacing outside [0.04, 1] rad (finer grids need gigabytes of memory).
+    """
+    q, shape, free = joint_grid(task, spacing)
     penalty = task.com_penalty_many(q)
     index = np.arange(q.shape[0]).reshape(shape)
     cells = np.stack(np.unravel_index(np.arange(q.shape[0]), shape), axis=-1)
@@ -100,3 +115,42 @@ def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
     while path[-1] != start:
         path.append(int(pred[path[-1]]))
     return GridRoute(float(dist[k]), q[path[::-1]])
+
+
+def widest_route(task: Arm3Reach, spacing: float = 0.05) -> float:
+    r"""Joint-space width [rad] of the widest route from the start into the goal disc.
+
+    The clearance of a configuration is its Euclidean distance in joint space (the graph
+    learner's metric) to the nearest configuration in collision, here to the nearest colliding
+    point of the grid of spacing ``spacing`` over the joint box (exact Euclidean distance
+    transform; points beyond the box count as free). The width is the bottleneck
+
+    .. math:: w = \max_{\text{routes}} \min_{q \in \text{route}} c(q)
+
+    over the 26-connected grid routes from the start cell to a free cell with the tip in the
+    goal disc (0 if there is none). A ball of radius ``w`` fits through the narrowest place of
+    the best route; the graph learner's rejection radius ``theta_min`` and its successor step
+    compare with it.
+
+    Raises
+    ------
+    ConfigError
+        For a spacing outside [0.04, 1] rad.
+    """
+    q, shape, free = joint_grid(task, spacing)
+    padded = np.pad(free.reshape(shape), 1, constant_values=True)
+    clear = (distance_transform_edt(padded) * spacing)[1:-1, 1:-1, 1:-1].ravel()
+    start = int(np.argmin(np.max(np.abs(q - np.asarray(task.start)), axis=1)))
+    tips = task.joint_points_many(q)[:, -1]
+    goal = free & (np.linalg.norm(tips - np.asarray(task.goal), axis=1) <= task.goal_radius)
+    levels = np.unique(clear[free & (clear <= clear[start])])
+    best, low, high = 0.0, 0, levels.size - 1
+    while low <= high:  # the largest level whose free set still connects start and goal
+        mid = (low + high) // 2
+        labels, _ = label((clear >= levels[mid]).reshape(shape), structure=np.ones((3, 3, 3)))
+        lab = labels.ravel()
+        if np.any(lab[goal] == lab[start]):
+            best, low = float(levels[mid]), mid + 1
+        else:
+            high = mid - 1
+    return best
