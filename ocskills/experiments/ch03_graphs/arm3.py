@@ -211,7 +211,7 @@ register(
         description="adaptive state graphs vs prioritized sweeping on the 3-link arm",
         budgets={
             "smoke": {"trials": 1, "checkpoints": [10, 20], "grids": [4], **ARM_RESOLUTION},
-            # one trial to 800 s: about 10 CPU-minutes here (README)
+            # one trial to 800 s: about 12 CPU-minutes here (README)
             "default": {"trials": 1, "checkpoints": [100, 200, 400, 800],
                         "grids": [10], **ARM_RESOLUTION},
             "paper": {"trials": 5,
