@@ -15,6 +15,7 @@ the :class:`~ocskills.control.plan.Plan` convention ``u = k + K x`` corresponds 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,7 +84,7 @@ def _matrices(
 
 
 def _solve(
-    name: str,
+    fn: Callable[..., tuple[ArrayLike, ArrayLike, ArrayLike]] | str,
     discrete: bool,
     A: ArrayLike,
     B: ArrayLike,
@@ -91,12 +92,14 @@ def _solve(
     R: ArrayLike,
     N: ArrayLike | None,
 ) -> LqrResult:
+    """python-control's ``fn`` (a function, or the name of one, looked up lazily) checked."""
     import control  # lazily: python-control (with scipy.signal) costs seconds to import
 
+    solver = getattr(control, fn) if isinstance(fn, str) else fn
     Aa, Ba, Qa, Ra, Na = _matrices(A, B, Q, R, N)
     kind = "dlqr" if discrete else "lqr"
     try:
-        K, S, E = getattr(control, name)(Aa, Ba, Qa, Ra, Na)
+        K, S, E = solver(Aa, Ba, Qa, Ra, Na)
     except control.ControlDimension as exc:
         raise ShapeError(f"{kind} matrices", Aa.shape, Ba.shape) from exc
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:

@@ -115,9 +115,10 @@ def shift_synergy(W: FloatArray, onsets: IntArray, i: int, delta: int, N: int
     :math:`W_i'(\tau) = W_i(\tau - \delta)`, :math:`t_{si}' = t_{si} - \delta` (clipped to the
     valid range), so :math:`W_i'(t - t_{si}') = W_i(t - t_{si})` where the content stays in the
     window. The vacated samples get 10 % of the synergy's mean (the multiplicative update cannot
-    grow an exact zero); ``delta = 0`` returns copies of ``W`` and ``onsets`` unchanged. This is a move along the near-symmetry of the model: a synergy that is
-    small near its window's edges is determined only up to such a shift, and the multiplicative
-    update alone cannot slide a synergy that converged shifted.
+    grow an exact zero); ``delta = 0`` returns copies of ``W`` and ``onsets`` unchanged. This is
+    a move along the near-symmetry of the model: a synergy that is small near its window's
+    edges is determined only up to such a shift, and the multiplicative update alone cannot
+    slide a synergy that converged shifted.
     """
     L = W.shape[2]
     if delta == 0:
