@@ -112,8 +112,9 @@ def lwr_data(
         sd = x.std(axis=0) if n_data else np.ones(n)
         scale = np.where(sd > 0, sd, 1.0)
     phi = np.hstack([np.ones((n_data, 1)), (x - center) / scale])
-    outer = (u[:, None, None] * phi[:, :, None] * phi[:, None, :]).reshape(n_data, -1)
-    moments = (u[:, None, None] * phi[:, :, None] * y[:, None, :]).reshape(n_data, -1)
+    outer = (u[:, None, None] * phi[:, :, None] * phi[:, None, :]).reshape(n_data, (n + 1) ** 2)
+    moments = (u[:, None, None] * phi[:, :, None] * y[:, None, :]).reshape(
+        n_data, (n + 1) * y.shape[1])
     return LwrData(center, np.asarray(scale), outer, moments, y.shape[1])
 
 

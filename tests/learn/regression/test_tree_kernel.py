@@ -49,7 +49,7 @@ def test_cached_data_leaves_give_the_uncached_kernel_exactly(backend: str) -> No
     s[:] = 0.0  # the kernel keeps its own copy of the fitted states
     np.testing.assert_array_equal(kern.matrix(other, kern.data).toarray(),
                                   plain.matrix(other, kern.data).toarray())
-    assert not np.array_equal(kern.data, s)
+    assert kern.data is not None and not np.array_equal(kern.data, s)
 
 
 @backends
