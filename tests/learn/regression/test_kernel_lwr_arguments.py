@@ -92,8 +92,8 @@ def test_features_center_scale_and_empty_data() -> None:
                          XQ[:3])
     np.testing.assert_array_equal(empty.center, [0.0, 0.0])
     np.testing.assert_array_equal(empty.scale, [1.0, 1.0])
-    np.testing.assert_array_equal(fit.value, np.zeros((3, 1)))
-    np.testing.assert_array_equal(fit.total, np.zeros(3))
+    np.testing.assert_array_equal(fit.value, np.zeros((3, 1)), strict=True)
+    np.testing.assert_array_equal(fit.total, np.zeros(3), strict=True)
 
 
 def test_kernel_mean_with_totals_below_one_and_zero() -> None:
@@ -117,7 +117,7 @@ def test_local_max_threshold_single_entries_and_empty() -> None:
     np.testing.assert_array_equal(local_max(w, np.array([5.0, 7.0, 3.0]), 0.25),
                                   [3.0, 7.0, 5.0, 7.0])
     np.testing.assert_array_equal(local_max(sparse.csr_matrix((2, 0)), np.zeros(0), 0.1),
-                                  [0.0, 0.0])
+                                  np.zeros(2), strict=True)
 
 
 def test_messages_name_the_argument_and_its_shape() -> None:

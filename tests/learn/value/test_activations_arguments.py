@@ -78,7 +78,8 @@ def test_start_activations_at_small_and_zero_row_sums() -> None:
     w = sparse.csr_matrix(np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 2.0]]))
     np.testing.assert_array_equal(initial_activations(w, 0.25), [0.5, 0.25, 0.125])
     np.testing.assert_array_equal(initial_activations(w, 1.0), [1.0, 1.0, 0.5])
-    np.testing.assert_array_equal(initial_activations(w, 0.25, "ones"), np.ones(3))
+    ones = initial_activations(w, 0.25, "ones")
+    assert ones.shape == (3,) and np.all(ones == 1.0)
     with pytest.raises(ConfigError, match=r"^unknown activation start 'zeros'; valid: uniform, "
                                           r"ones$"):
         initial_activations(w, 1.0, "zeros")
