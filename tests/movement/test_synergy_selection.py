@@ -124,3 +124,29 @@ def test_selection_arguments_and_edge_cases() -> None:
     assert tail_line_mse([0.1, 0.7]).tolist() == [0.0, 0.0]
     with pytest.raises(ShapeError, match=r"curve must have shape \(any,\), got shape \(2, 2\)"):
         tail_line_mse(np.ones((2, 2)))
+
+
+def test_the_seed_reaches_every_fit(monkeypatch: pytest.MonkeyPatch) -> None:
+    # vaf_curve's k-th entry is the VAF of fit_synergies(A, k, seed=s) with the same defaults
+    # (max_iter, tol) exactly, and choose_n_synergies hands its seed (default 0) to vaf_curve
+    # (data seed 2). The NMF start (nndsvda) does not use the seed, so a dropped or changed
+    # seed cannot change these fits: the spy checks the plumbing itself.
+    from ocskills.movement.synergies import selection
+
+    A = _synergy_data(3, 2)
+    curve = vaf_curve(A, 3, seed=5)
+    for k in (1, 2, 3):
+        fit = fit_synergies(A, k, seed=5)
+        assert curve[k - 1] == vaf(A, fit.M @ fit.C)
+    np.testing.assert_array_equal(vaf_curve(A, 3), vaf_curve(A, 3, seed=0))
+    seen: list[object] = []
+    real = selection.vaf_curve
+
+    def spy(*args: object, **kwargs: object) -> FloatArray:
+        seen.append(args[3] if len(args) > 3 else kwargs.get("seed"))
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(selection, "vaf_curve", spy)
+    selection.choose_n_synergies(A, seed=7, max_synergies=3)
+    selection.choose_n_synergies(A, max_synergies=3)
+    assert seen == [7, 0]
