@@ -84,7 +84,7 @@ def _matrices(
 
 
 def _solve(
-    fn: Callable[..., tuple[ArrayLike, ArrayLike, ArrayLike]] | str,
+    fn: Callable[..., tuple[ArrayLike, ArrayLike, ArrayLike]],
     discrete: bool,
     A: ArrayLike,
     B: ArrayLike,
@@ -92,14 +92,13 @@ def _solve(
     R: ArrayLike,
     N: ArrayLike | None,
 ) -> LqrResult:
-    """python-control's ``fn`` (a function, or the name of one, looked up lazily) checked."""
+    """python-control's ``fn`` (``lqr`` or ``dlqr``) on checked matrices, its result checked."""
     import control  # lazily: python-control (with scipy.signal) costs seconds to import
 
-    solver = getattr(control, fn) if isinstance(fn, str) else fn
     Aa, Ba, Qa, Ra, Na = _matrices(A, B, Q, R, N)
     kind = "dlqr" if discrete else "lqr"
     try:
-        K, S, E = solver(Aa, Ba, Qa, Ra, Na)
+        K, S, E = fn(Aa, Ba, Qa, Ra, Na)
     except control.ControlDimension as exc:
         raise ShapeError(f"{kind} matrices", Aa.shape, Ba.shape) from exc
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
@@ -145,14 +144,18 @@ def lqr(
     SolverError
         No stabilizing solution (e.g. ``(A, B)`` not stabilizable).
     """
-    return _solve("lqr", False, A, B, Q, R, N)
+    import control  # lazily, as in _solve
+
+    return _solve(control.lqr, False, A, B, Q, R, N)
 
 
 def dlqr(
     A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None = None
 ) -> LqrResult:
     """Discrete-time infinite-horizon LQR (python-control ``dlqr``); arguments as :func:`lqr`."""
-    return _solve("dlqr", True, A, B, Q, R, N)
+    import control  # lazily, as in _solve
+
+    return _solve(control.dlqr, True, A, B, Q, R, N)
 
 
 def linearize(
