@@ -78,12 +78,13 @@ class TreeKernel:
     n_columns: int
     n_inputs: int
     data: FloatArray | None = None
-    _data_leaves_t: sparse.csr_matrix | None = field(default=None, init=False, repr=False,
-                                                     compare=False)
+    _data_leaves: tuple[sparse.csr_matrix, sparse.csr_matrix] | None = field(
+        default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.data is not None:
-            object.__setattr__(self, "_data_leaves_t", self.leaves(self.data).T.tocsr())
+            f = self.leaves(self.data)
+            object.__setattr__(self, "_data_leaves", (f, f.T.tocsr()))
 
     @property
     def n_trees(self) -> int:
@@ -101,15 +102,14 @@ class TreeKernel:
             shape=(q, self.n_columns),
         )
 
-    def _is_data(self, states: FloatArray) -> bool:
+    def _leaves_pair(self, states: FloatArray) -> tuple[sparse.spmatrix, sparse.spmatrix]:
+        """``F(states)`` (Q, n_columns) and its transpose, cached for the fitted states."""
         d = self.data
-        return d is not None and np.shape(states) == d.shape and np.array_equal(states, d)
-
-    def _leaves_t(self, states: FloatArray) -> sparse.csr_matrix:
-        """``F(states)^T`` (n_columns, Q), cached for the fitted states."""
-        if self._data_leaves_t is not None and self._is_data(states):
-            return self._data_leaves_t
-        return self.leaves(states).T.tocsr()
+        if self._data_leaves is not None and d is not None and np.shape(states) == d.shape \
+                and np.array_equal(states, d):
+            return self._data_leaves
+        f = self.leaves(states)
+        return f, f.T
 
     def matrix(self, a: FloatArray, b: FloatArray | None = None) -> sparse.csr_matrix:
         """``W(A, B)`` of eq. (7.5), sparse (Q_a, Q_b) (``B = A`` when omitted).
@@ -117,8 +117,8 @@ class TreeKernel:
         The entries are counts of shared leaves over ``M`` (sums of ones), so the product is
         exact whichever way it is formed.
         """
-        fb_t = self._leaves_t(a if b is None else b)
-        fa = fb_t.T.tocsr() if b is None else self.leaves(a)
+        fa, fa_t = self._leaves_pair(a)
+        fb_t = fa_t if b is None else self._leaves_pair(b)[1]
         return sparse.csr_matrix((fa @ fb_t) / float(self.n_trees))
 
 
