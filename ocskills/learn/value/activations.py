@@ -123,7 +123,29 @@ def activation_step(
 
 
 def initial_activations(kernel: sparse.spmatrix, eta: float, start: str = "uniform") -> FloatArray:
-    """Start of the ascent: ``"uniform"`` ``eta / sum_j w_ij`` (clipped), ``"ones"`` all 1."""
+    """Start of the ascent of eq. (7.8).
+
+    Parameters
+    ----------
+    kernel : sparse matrix, shape (N, N)
+        Non-negative kernel ``w_ij``.
+    eta : float
+        Target summed activation, finite and ``> 0``.
+    start : {"uniform", "ones"}
+        ``"uniform"``: ``u_i = eta / sum_j w_ij`` clipped to [0, 1] (1 on an empty row);
+        ``"ones"``: all 1.
+
+    Returns
+    -------
+    u : ndarray, shape (N,)
+
+    Raises
+    ------
+    ConfigError
+        Unknown ``start``, or ``eta`` not finite and positive.
+    """
+    if not (np.isfinite(eta) and eta > 0):
+        raise ConfigError(f"eta must be finite and > 0, got {eta}")
     if start not in ACTIVATION_STARTS:
         raise ConfigError(
             f"unknown activation start {start!r}; valid: {', '.join(ACTIVATION_STARTS)}"
@@ -179,12 +201,16 @@ def optimize_activations(
     Raises
     ------
     ConfigError
-        Bad schedule, ``eta <= 0``, ``lam < 0``, ``max_step <= 0`` or ``u0`` outside [0, 1].
+        Bad schedule, ``eta``, ``lam`` or ``max_step`` not finite, ``eta <= 0``,
+        ``lam < 0``, ``max_step <= 0``, or ``u0`` outside [0, 1].
     """
     if n_opt < 0 or m_opt < 1:
         raise ConfigError(f"need N_opt >= 0 and M_opt >= 1, got {n_opt}, {m_opt}")
-    if not (eta > 0 and lam >= 0 and max_step > 0):
-        raise ConfigError(f"need eta > 0, lambda >= 0, max_step > 0; got {eta}, {lam}, {max_step}")
+    if not (np.isfinite(eta) and eta > 0 and np.isfinite(lam) and lam >= 0
+            and np.isfinite(max_step) and max_step > 0):
+        raise ConfigError(
+            f"need finite eta > 0, lambda >= 0, max_step > 0; got {eta}, {lam}, {max_step}"
+        )
     u = check_array("activations", u0, (None,)).copy()
     if np.any((u < 0) | (u > 1)):
         raise ConfigError("start activations must lie in [0, 1]")

@@ -83,6 +83,11 @@ def test_start_activations_at_small_and_zero_row_sums() -> None:
     with pytest.raises(ConfigError, match=r"^unknown activation start 'zeros'; valid: uniform, "
                                           r"ones$"):
         initial_activations(w, 1.0, "zeros")
+    # eta must be finite and positive (before: eta = 0 gave all-zero activations, a dead
+    # start of the ascent, and eta = inf all ones, silently)
+    for eta in (0.0, -0.5, np.inf, np.nan):
+        with pytest.raises(ConfigError, match=rf"^eta must be finite and > 0, got {eta}$"):
+            initial_activations(w, eta)
 
 
 def test_normalizer_z_and_the_advantage_term() -> None:
@@ -126,9 +131,13 @@ def test_messages_and_ranges() -> None:
     with pytest.raises(ConfigError, match=r"^every row of the activation kernel needs a "
                                           r"positive sum$"):
         make_problem(Q[:2], Q[:2], sparse.csr_matrix(np.array([[1.0, 0.0], [0.0, 0.0]])))
-    with pytest.raises(ConfigError, match=r"^need eta > 0, lambda >= 0, max_step > 0; "
+    with pytest.raises(ConfigError, match=r"^need finite eta > 0, lambda >= 0, max_step > 0; "
                                           r"got 1.0, 0.025, 0.0$"):
         optimize_activations(np.ones(6), refresh, max_step=0.0)
+    for eta, lam, step in ((np.inf, 0.0, 0.01), (1.0, np.nan, 0.01), (1.0, 0.0, np.inf),
+                           (-1.0, 0.0, 0.01)):
+        with pytest.raises(ConfigError, match=r"^need finite eta > 0, lambda >= 0, max_step > 0"):
+            optimize_activations(np.ones(6), refresh, eta=eta, lam=lam, max_step=step)
     with pytest.raises(ConfigError, match=r"^need N_opt >= 0 and M_opt >= 1, got 5, 0$"):
         optimize_activations(np.ones(6), refresh, n_opt=5, m_opt=0)
     with pytest.raises(ShapeError, match=r"^activations must have shape \(any,\), got shape "
