@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
 from ocskills.core.types import FloatArray, IntArray
 from ocskills.movement.synergies import time_varying_fit as tvf
 from ocskills.movement.synergies.time_varying import r_squared, time_varying_activation
@@ -301,3 +301,115 @@ def test_fit_settings_reach_the_runs_and_are_checked() -> None:
         fit_time_varying_synergies(X, K, L, tol=np.inf)
     with pytest.raises(ConfigError, match=r"^X is all zero; there is nothing to decompose$"):
         fit_time_varying_synergies(np.zeros((S, D, N)), K, L)
+
+
+def test_input_messages_in_full() -> None:
+    # anchored messages: the array's name, the negative-data check before any step runs (an
+    # inner step would refuse negative data too, with another message), integers for counts
+    X = _data()[3]
+    with pytest.raises(BoundsError, match=r"^time-varying synergies need non-negative data "
+                                          r"\(muscle activations\)$"):
+        fit_time_varying_synergies(X - 0.01, K, L)
+    bad = X.copy()
+    bad[1, 2, 3] = np.inf
+    with pytest.raises(NonFiniteError, match=r"^X must be finite"):
+        fit_time_varying_synergies(bad, K, L)
+    with pytest.raises(ShapeError, match=r"^X must have shape \(any, any, any\), got shape "
+                                         r"\(1, 5, 3, 14\)$"):
+        fit_time_varying_synergies(X[None], K, L)
+    for bad_count in (True, 2.0, 2.5):
+        with pytest.raises(ConfigError, match=rf"^n_synergies must be an integer >= 1, got "
+                                              rf"{bad_count!r}$"):
+            fit_time_varying_synergies(X, bad_count, L)  # type: ignore[arg-type]
+    fit_time_varying_synergies(X, np.int64(K), np.int64(L), n_init=1,  # type: ignore[arg-type]
+                               max_iter=1)  # numpy integers are accepted
+
+
+def test_documented_defaults_reach_the_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # n_init = 5 starts, max_iter = 100, n_inner = 10, max_shift = 2 (the docstring's defaults),
+    # on a stub run; tol = 1e-5 R^2 scaled by the centred sum of squares, which is below 1 on
+    # these nearly constant data (so a floor of 1 instead of 1e-300 would show)
+    seen: list[tuple[int, float, int, int]] = []
+
+    def stub(Xs: FloatArray, W0: FloatArray, max_iter: int, tol: float, n_inner: int,
+             max_shift: int) -> Any:
+        seen.append((max_iter, tol, n_inner, max_shift))
+        return W0, np.ones((S, K)), np.zeros((S, K), dtype=int), 1.0, 1, True
+
+    monkeypatch.setattr(tvf, "_fit_once", stub)
+    X = 1.0 + 0.01 * _data()[3]
+    fit_time_varying_synergies(X, K, L)
+    Xs = X / _scale(X)
+    flat = np.moveaxis(Xs, 1, 0).reshape(D, -1)
+    sst = np.sum((flat - flat.mean(axis=1, keepdims=True)) ** 2)
+    assert sst < 0.1
+    assert len(seen) == 5
+    for max_iter, tol, n_inner, max_shift in seen:
+        assert (max_iter, n_inner, max_shift) == (100, 10, 2)
+        assert tol == pytest.approx(1e-5 * sst, rel=1e-14)
+
+
+def test_previous_onsets_reach_the_polishing_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    # step 1 of each iteration polishes the greedy onsets against the previous iteration's
+    # (none in the first iteration)
+    X = _data()[3]
+    W0 = tvf._initial_waveforms(X, (K, D, L), np.random.default_rng(0))
+    previous: list[IntArray | None] = []
+    returned: list[IntArray] = []
+    real = tvf.polish_onsets
+
+    def spy(Xs: FloatArray, W: FloatArray, onsets: IntArray,
+            prev: IntArray | None = None) -> IntArray:
+        previous.append(None if prev is None else prev.copy())
+        out = real(Xs, W, onsets, prev)
+        returned.append(out.copy())
+        return out
+
+    monkeypatch.setattr(tvf, "polish_onsets", spy)
+    tvf._fit_once(X, W0, 4, 0.0, 2, 0)
+    assert previous[0] is None and len(previous) >= 3
+    for prev, out in zip(previous[1:], returned[:-1], strict=True):
+        assert prev is not None
+        np.testing.assert_array_equal(prev, out)
+
+
+def test_a_rising_error_stops_after_patience_more_iterations(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # rigged inner updates whose error rises after the first iteration: the best state (the
+    # first) is kept, and the run stops after _PATIENCE worse iterations, converged; with an
+    # error that falls by more than tol each time it runs to max_iter
+    X = _data()[3]
+    W0 = tvf._initial_waveforms(X, (K, D, L), np.random.default_rng(0))
+    for head, stop, conv in (([1.0], 4, True), ([12.0 - k for k in range(12)], 12, False),
+                             ([3.0, 2.0, 4.0, 1.0], 7, True)):
+        errors = head + [10.0 + k for k in range(12 - len(head))]  # 12 values for max_iter 12
+        it = iter(errors)
+
+        def rigged(Xs: FloatArray, W: FloatArray, onsets: IntArray, n_inner: int,
+                   err: Any = it) -> Any:
+            e = next(err)
+            return np.full_like(W, e), np.ones((S, K)), e
+
+        monkeypatch.setattr(tvf, "_inner_updates", rigged)
+        monkeypatch.setattr(tvf, "_best_shift", lambda *a: None)
+        W, C, on, sse, n_iter, converged = tvf._fit_once(X, W0, 12, 0.5, 1, 1)
+        assert (n_iter, converged) == (stop, conv), errors
+        assert sse == min(errors[:n_iter]) and np.all(W == sse)
+
+
+def test_best_shift_tries_every_shift_up_to_max_shift(monkeypatch: pytest.MonkeyPatch) -> None:
+    # each synergy is moved by -max_shift .. max_shift samples, 0 excepted, once each
+    W, C, onsets, X = _data()
+    tried: list[tuple[int, int]] = []
+    real = tvf.shift_synergy
+
+    def spy(Wa: FloatArray, on: IntArray, i: int, delta: int, n: int) -> Any:
+        tried.append((i, delta))
+        return real(Wa, on, i, delta, n)
+
+    monkeypatch.setattr(tvf, "shift_synergy", spy)
+    state = tvf._inner_updates(X, W, onsets, 1)
+    for m in (1, 3):
+        tried.clear()
+        tvf._best_shift(X, (state[0], state[1], onsets, state[2]), 1, 0.0, m)
+        assert sorted(tried) == sorted((i, d) for i in range(K) for d in range(-m, m + 1) if d)
