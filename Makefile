@@ -40,6 +40,10 @@ MUTATION_DIR ?= build/mutation
 MUTATION_CHILDREN ?= 2
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
 # work tree) configured by a generated setup.cfg; the editable install is shadowed by the copy.
+# mutmut forks a child per mutant from a process that already ran the tests: numba's default
+# GNU OpenMP threading layer then SIGTERMs the child at its first parallel kernel ("fork()
+# called from a process already using GNU OpenMP"; mutmut counts it "suspicious"), so the
+# fork-safe workqueue layer is used (results do not depend on the layer).
 mutation: $(STAMP)
 	rm -rf $(MUTATION_DIR) && mkdir -p $(MUTATION_DIR)
 	git ls-files -z | xargs -0 cp --parents -t $(MUTATION_DIR)
@@ -49,7 +53,7 @@ mutation: $(STAMP)
 	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q; \
 	  echo 'pytest_add_cli_args_test_selection ='; printf '    %s\n' $(MUTATION_TESTS); \
 	} > $(MUTATION_DIR)/setup.cfg
-	cd $(MUTATION_DIR) && MPLBACKEND=Agg $(abspath $(BIN))/mutmut run --max-children $(MUTATION_CHILDREN); \
+	cd $(MUTATION_DIR) && MPLBACKEND=Agg NUMBA_THREADING_LAYER=workqueue $(abspath $(BIN))/mutmut run --max-children $(MUTATION_CHILDREN); \
 	  $(abspath $(BIN))/mutmut results > mutation-results.txt; tail -n 40 mutation-results.txt
 
 clean:
