@@ -7,9 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import UnknownNameError
+from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.learn.value.advantages import (
     advantage_statistics,
+    advantage_weights,
     kernel_mean,
     state_index,
     value_bound,
@@ -135,3 +136,15 @@ def test_value_bound_needs_a_weight_strictly_above_the_threshold() -> None:
     near = (np.array([[0, 1, 3], [2, 3, 3]]), np.array([[1e-3, 0.5, 0.0], [0.2, 0.0, 0.0]]))
     got = value_bound(index, np.zeros((2, 2)), q, near=near)
     np.testing.assert_array_equal(got, [1.0, 5.0])
+
+
+def test_advantage_weights_at_zero_spread() -> None:
+    """u = exp(tau (A - m) / sigma); where sigma = 0 the normalized advantage is 0 (u = 1),
+    whatever A - m is, and without a 0/0 (tau = 1, exact for these values)."""
+    adv, mean, std = np.array([1.0, 2.0, 3.0]), np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 2.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        u = advantage_weights(adv, mean, std, 1.0)
+    np.testing.assert_allclose(u, [1.0, np.exp(2.0), np.exp(1.0)], rtol=1e-15)
+    with pytest.raises(ConfigError, match=r"^tau must be a finite number >= 0, got -1\.0$"):
+        advantage_weights(adv, mean, std, -1.0)

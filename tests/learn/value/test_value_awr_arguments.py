@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, UnknownNameError
 from ocskills.learn.regression import TabularRegressor
 from ocskills.learn.regression.lwr import metric_bandwidth
 from ocskills.learn.value import AwrFqi, Lawer, Transitions
@@ -96,20 +96,49 @@ def test_the_statistics_use_the_k_nearest_states(compiled: bool) -> None:
 
 
 def test_fitted_values_reading_regresses_v_on_q() -> None:
-    """value_targets="fitted": V on Q_{k+1}(s_i, a_i), here the mean of two rewards per pair."""
+    """value_targets="fitted": V on Q_{k+1}(s_i, a_i) (a Q fit predicting 5 everywhere, so
+    all A equal and u = 1); "targets": V on the Bellman targets, their mean (round-off)."""
     s = np.zeros((4, 1))
     a = np.array([[0.0], [0.0], [1.0], [1.0]])
     r = np.array([1.0, 3.0, -1.0, 0.0])
     data = Transitions.flat(s, a, r, s, np.ones(4, bool))
     got = {}
     for reading in ("targets", "fitted"):
-        learner = AwrFqi(1, [-1.0], [1.0], [D], TabularRegressor(), TabularRegressor(), 0.0,
+        learner = AwrFqi(1, [-1.0], [1.0], [D], Constant(5.0), TabularRegressor(), 1.0,
                          value_targets=reading, iterations=1)
         learner.add(data)
         got[reading] = learner.fit().next_values
-    np.testing.assert_allclose(got["targets"], np.full(4, r.mean()), rtol=1e-14)  # tau = 0
-    q = np.array([2.0, 2.0, -0.5, -0.5])
-    np.testing.assert_allclose(got["fitted"], np.full(4, q.mean()), rtol=1e-14)
+        np.testing.assert_array_equal(learner.weights, np.ones(4))
+    np.testing.assert_allclose(got["targets"], np.full(4, r.mean()), rtol=1e-14)
+    np.testing.assert_allclose(got["fitted"], np.full(4, 5.0), rtol=1e-14)
+
+
+def test_fit_result_and_bellman_targets() -> None:
+    """FitResult: N, L, the last targets r + gamma V_{L-1}(s') (eq. (4.1)) and V_L(s'); the
+    target's argument checks; gamma = 0 and 1 are valid (seed 0, round-off 1e-12)."""
+    from ocskills.learn.value import bellman_targets
+    from ocskills.learn.value.fqi import check_gamma
+
+    s = np.array([[0.0], [0.5], [0.0]])
+    data = Transitions.flat(s, np.zeros((3, 1)), np.array([1.0, -2.0, 0.5]), s[::-1])
+    learner = AwrFqi(1, [-1.0], [1.0], [D], TabularRegressor(), TabularRegressor(), 0.0,
+                     gamma=0.5, iterations=3)
+    learner.add(data)
+    res = learner.fit()
+    assert (res.n_samples, res.iterations) == (3, 3)
+    v = np.zeros(3)
+    for _ in range(3):  # tau = 0: V is the mean target per state
+        targets = data.rewards + 0.5 * v
+        v = per_state_mean(s[:, 0], targets, np.ones(3))[::-1]
+    np.testing.assert_allclose(res.targets, targets, rtol=1e-12)
+    np.testing.assert_allclose(res.next_values, v, rtol=1e-12)
+    with pytest.raises(ShapeError, match=r"^next_values must have shape \(3,\), got shape "
+                                         r"\(2,\)$"):
+        bellman_targets(data, np.zeros(2), 0.5)
+    assert check_gamma(1.0) == 1.0 and check_gamma(0.0) == 0.0
+    with pytest.raises(ConfigError, match=r"^discount factor gamma must lie in \[0, 1\], "
+                                          r"got 1\.5$"):
+        check_gamma(1.5)
 
 
 @pytest.mark.parametrize("compiled", [False, True])
@@ -295,3 +324,24 @@ def test_lawer_is_awr_fqi_with_lwr_regressions(compiled: bool) -> None:
     sa = rng.uniform(-1.0, 1.0, (7, 2))
     np.testing.assert_allclose(lawer.q.predict(sa), awr.q.predict(sa), rtol=1e-9)
     np.testing.assert_allclose(lawer.v.predict(sa[:, :1]), awr.v.predict(sa[:, :1]), rtol=1e-9)
+
+
+def test_awr_defaults_and_name_messages() -> None:
+    """tau = 1, no bound, alpha0 = 3 (the thesis' weight of sigma_init^2), numpy sums on one
+    thread, L = 50; k reaches the policy fit; unknown readings named in full."""
+    args = (1, [-1.0], [1.0], [D], TabularRegressor(), TabularRegressor())
+    awr = AwrFqi(*args)
+    assert (awr.tau, awr.bound_value, awr.alpha0, awr.compiled, awr.threads) == (
+        1.0, False, 3.0, False, 1)
+    assert awr.iterations == 50 and awr.gamma == 0.99
+    assert (awr.value_targets, awr.variance_center) == ("targets", "own")
+    k3 = AwrFqi(*args, neighbours=3, iterations=1)
+    k3.add(two_states())
+    k3.fit()
+    assert k3.policy_model.neighbours == 3
+    with pytest.raises(UnknownNameError, match=r"^unknown value target 'best'; valid value "
+                                               r"target names: fitted, targets$"):
+        AwrFqi(*args, value_targets="best")
+    with pytest.raises(UnknownNameError, match=r"^unknown variance center 'median'; valid "
+                                               r"variance center names: own, query$"):
+        AwrFqi(*args, variance_center="median")
