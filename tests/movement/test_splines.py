@@ -143,6 +143,17 @@ def test_parameter_layout_without_durations() -> None:
     np.testing.assert_array_equal(prim.to_vector(), [2.0, 3.0, 4.0, 5.0])
     free_all = SplinePrimitive(np.array([0.0, 0.5, 1.0]), points, fix_start=False)
     assert free_all.n_params == 6
+    # from_vector with fixed times keeps them and moves only the free via-points (exact)
+    moved = prim.from_vector([-1.0, 0.5, 3.0, 2.0])
+    np.testing.assert_array_equal(moved.times, [0.0, 0.5, 1.0])
+    np.testing.assert_array_equal(moved.points, [[0.0, 1.0], [-1.0, 0.5], [3.0, 2.0]])
+    y, _, _ = moved.evaluate([0.5, 1.0])
+    np.testing.assert_allclose(y, [[-1.0, 0.5], [3.0, 2.0]], atol=1e-12)  # interpolates; 1e-12
+    bounded = SplinePrimitive(np.array([0.0, 0.5, 1.0]), points, position_lower=-5.0,
+                              position_upper=5.0)
+    with pytest.raises(BoundsError, match=r"^spline parameters\[2\] = 6 lies outside its "
+                                          r"bounds \[-5, 5\]$"):
+        bounded.from_vector([2.0, 3.0, 6.0, 5.0])
 
 
 def test_tracked_by_inverse_dynamics_controller() -> None:

@@ -1,0 +1,130 @@
+"""DMP checks, defaults and derived laws written against the mutation run's survivors.
+
+See docs/mutation/movement_dmp_splines_pmp.md: every message in full, each boundary on both
+sides, each default against the explicit call, and the finite differences of the imitation
+against polynomials they are exact for.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.movement import (
+    VIAPOINT_DMP_CONFIG,
+    DmpParameters,
+    DmpPolicy,
+    demonstration_derivatives,
+    dmp_affine_law,
+    dmp_step,
+    pd_affine_law,
+)
+from ocskills.movement.dmp.primitive import acceleration, drive
+
+CFG = VIAPOINT_DMP_CONFIG
+
+
+def test_pd_affine_law_needs_t_samples_and_names_each_array() -> None:
+    """Length ``T`` suffices (entries past ``T - 1`` are unused); shorter ones are named."""
+    T = 4
+    y, yd, ydd = np.arange(5.0), np.arange(5.0) ** 2, np.arange(5.0) ** 3
+    K, k = pd_affine_law(y, yd, 3.0, 2.0, T, ydd)
+    Kt, kt = pd_affine_law(y[:T], yd[:T], 3.0, 2.0, T, ydd[:T])
+    np.testing.assert_array_equal(K, Kt)
+    np.testing.assert_array_equal(k, kt)
+    # u_t = ydd_t + 3 (y_t - q_t) + 2 (yd_t - qd_t): k_t = 3 y_t + 2 yd_t + ydd_t, K_t = -[3, 2]
+    np.testing.assert_array_equal(k[:, 0], 3.0 * y[:T] + 2.0 * yd[:T] + ydd[:T])
+    np.testing.assert_array_equal(K[:, 0], np.tile([-3.0, -2.0], (T, 1)))
+    for name, args in (("y", (y[:3], yd, None)), ("yd", (y, yd[:3], None)),
+                       ("ydd", (y, yd, ydd[:3]))):
+        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(5,\), got shape \(3,\)$"):
+            pd_affine_law(args[0], args[1], 3.0, 2.0, T, args[2])
+    with pytest.raises(ShapeError, match=r"^y must have shape \(any,\), got shape \(5, 1\)$"):
+        pd_affine_law(y[:, None], yd, 3.0, 2.0, T)
+
+
+def test_pd_affine_law_gains_are_float_arrays() -> None:
+    """Integer gains give the float64 law the compiled evaluation takes (per-step gains too)."""
+    K, k = pd_affine_law(np.ones(4), np.ones(4), 3, 2, 3)
+    assert K.dtype == np.float64 and k.dtype == np.float64
+    K2, _ = pd_affine_law(np.ones(4), np.ones(4), [1, 2, 3], [4, 5, 6], 3)
+    assert K2.dtype == np.float64
+    np.testing.assert_array_equal(K2[:, 0], -np.array([[1, 4], [2, 5], [3, 6]], dtype=float))
+
+
+def test_dmp_affine_law_default_has_no_feedforward() -> None:
+    """The default is the thesis' PD law without ``ydd`` (seed 3)."""
+    theta = np.concatenate([np.random.default_rng(3).normal(size=10) * 30, [40.0, 5.0]])
+    default = dmp_affine_law(theta, CFG, 0.0, 1.0, 0.01, 50)
+    plain = dmp_affine_law(theta, CFG, 0.0, 1.0, 0.01, 50, feedforward=False)
+    ff = dmp_affine_law(theta, CFG, 0.0, 1.0, 0.01, 50, feedforward=True)
+    np.testing.assert_array_equal(default[1], plain[1])
+    assert np.abs(ff[1] - default[1]).max() > 1.0
+
+
+def test_policy_copies_keep_every_option() -> None:
+    """with_goal / with_start / with_parameters / with_config equal a fresh policy (seed 4)."""
+    rng = np.random.default_rng(4)
+    params = DmpParameters(rng.normal(size=(2, 10)) * 20, np.array([30.0, 40.0]),
+                           np.array([5.0, 6.0]))
+    options: dict[str, Any] = dict(n_steps=20, method="rk4", substeps=2, feedforward=True,
+                   weight_noise=rng.normal(size=(20, 2, 10)))
+    pol = DmpPolicy(CFG, params, [0.0, 0.5], [1.0, -1.0], 0.01, **options)
+    other = DmpParameters(params.weights * 0.5, params.k_pos, params.k_vel)
+    slow = dataclasses.replace(CFG, tau=0.2)
+    cases = [
+        (pol.with_goal([2.0, 0.0]), DmpPolicy(CFG, params, [0.0, 0.5], [2.0, 0.0], 0.01,
+                                               **options)),
+        (pol.with_start([0.3, 0.1]), DmpPolicy(CFG, params, [0.3, 0.1], [1.0, -1.0], 0.01,
+                                                **options)),
+        (pol.with_parameters(other), DmpPolicy(CFG, other, [0.0, 0.5], [1.0, -1.0], 0.01,
+                                               **options)),
+        (pol.with_config(tau=0.2), DmpPolicy(slow, params, [0.0, 0.5], [1.0, -1.0], 0.01,
+                                             **options)),
+    ]
+    x = np.array([0.1, 0.2, 0.0, 0.0])
+    for copy, fresh in cases:
+        assert copy.desired.y.shape == (21, 2)  # n_steps kept (the default would be 50)
+        np.testing.assert_array_equal(copy.desired.y, fresh.desired.y)  # rk4, substeps, noise
+        np.testing.assert_array_equal(copy.act(x, 3), fresh.act(x, 3))  # feedforward kept
+
+
+def test_demonstration_derivatives_are_second_order_at_the_ends() -> None:
+    """On a quadratic, second-order differences are exact everywhere, ends included (1e-9)."""
+    dt = 0.1
+    t = np.arange(6) * dt
+    y = np.column_stack([3.0 * t**2 - t + 2.0, -0.5 * t**2])
+    yd, ydd = demonstration_derivatives(y, dt)
+    np.testing.assert_allclose(yd, np.column_stack([6.0 * t - 1.0, -t]), atol=1e-9)
+    np.testing.assert_allclose(ydd, np.tile([6.0, -1.0], (6, 1)), atol=1e-9)
+    three = demonstration_derivatives(y[:3], dt)  # the shortest demonstration
+    np.testing.assert_allclose(three[1], np.tile([6.0, -1.0], (3, 1)), atol=1e-9)
+    with pytest.raises(ConfigError,
+                       match="^" + re.escape("a demonstration needs at least 3 samples, got 2")
+                       + "$"):
+        demonstration_derivatives(y[:2], dt)
+    with pytest.raises(ShapeError, match=r"^y must have shape \(any, any\), got shape \(6,\)$"):
+        demonstration_derivatives(y[:, 0], dt)
+
+
+def test_dmp_step_defaults_and_state_checks() -> None:
+    """One Euler step by default (against the update written out, 1e-12); y, yd named."""
+    rng = np.random.default_rng(5)
+    w = rng.normal(size=(2, 10)) * 30
+    y0, g, y, yd = np.array([0.0, 0.5]), np.array([1.0, -1.0]), rng.normal(size=2), \
+        rng.normal(size=2)
+    t, dt = 0.05, 0.01
+    one = dmp_step(y, yd, t, y0, g, w, CFG, dt)
+    ydd = acceleration(y, yd, g, drive(t, y0, g, w, CFG), CFG)
+    np.testing.assert_allclose(one[0], y + dt * yd, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(one[1], yd + dt * ydd, rtol=1e-12, atol=1e-12)
+    two = dmp_step(y, yd, t, y0, g, w, CFG, dt, substeps=2)
+    assert np.abs(two[1] - one[1]).max() > 1e-6
+    for name, args in (("y", (np.zeros(3), yd)), ("yd", (y, np.zeros(3)))):
+        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(2,\), got shape \(3,\)$"):
+            dmp_step(args[0], args[1], t, y0, g, w, CFG, dt)
