@@ -14,13 +14,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.movement import (
     VIAPOINT_DMP_CONFIG,
     DmpParameters,
     DmpPolicy,
     demonstration_derivatives,
     dmp_affine_law,
+    dmp_rollout,
     dmp_step,
     pd_affine_law,
 )
@@ -128,3 +129,65 @@ def test_dmp_step_defaults_and_state_checks() -> None:
     for name, args in (("y", (np.zeros(3), yd)), ("yd", (y, np.zeros(3)))):
         with pytest.raises(ShapeError, match=rf"^{name} must have shape \(2,\), got shape \(3,\)$"):
             dmp_step(args[0], args[1], t, y0, g, w, CFG, dt)
+
+
+def test_start_velocity_against_the_closed_form() -> None:
+    """Zero weights, schaal-unscaled: ``x = [y - g, yd]`` solves ``xd = M x`` exactly.
+
+    ``x(t) = expm(M t) x(0)`` with ``M = [[0, 1], [-a_z b_z / tau^2, -a_z / tau]]``; RK4 with 8
+    sub-steps of 1.25 ms is accurate to 1e-9 here (|x| ~ 1).
+    """
+    from scipy.linalg import expm
+
+    cfg = dataclasses.replace(CFG, form="schaal-unscaled")
+    M = np.array([[0.0, 1.0], [-cfg.alpha_z * cfg.beta_z / cfg.tau**2, -cfg.alpha_z / cfg.tau]])
+    y0, g, v0 = np.array([0.2, -0.4]), np.array([1.0, 0.5]), np.array([3.0, -2.0])
+    tr = dmp_rollout(np.zeros((2, 10)), y0, g, cfg, 0.01, 30, start_yd=v0, method="rk4",
+                     substeps=8)
+    np.testing.assert_array_equal(tr.yd[0], v0)
+    for d in range(2):
+        x = np.array([expm(M * t) @ [y0[d] - g[d], v0[d]] for t in tr.t])
+        np.testing.assert_allclose(tr.y[:, d] - g[d], x[:, 0], atol=1e-9)
+        np.testing.assert_allclose(tr.yd[:, d], x[:, 1], atol=1e-8)
+    with pytest.raises(ShapeError, match=r"^start_yd must have shape \(2,\), got shape \(3,\)$"):
+        dmp_rollout(np.zeros((2, 10)), y0, g, cfg, 0.01, 30, start_yd=np.zeros(3))
+
+
+def test_rollout_argument_checks_in_full() -> None:
+    w = np.zeros((2, 10))
+    one = dmp_rollout(w, [0.0, 0.0], [1.0, 1.0], CFG, 0.01, 1)  # one step is enough
+    assert one.y.shape == (2, 2)
+    for bad in (True, 0):
+        with pytest.raises(ConfigError, match=rf"^n_steps must be a positive integer, got {bad}$"):
+            dmp_rollout(w, [0.0, 0.0], [1.0, 1.0], CFG, 0.01, bad)
+        with pytest.raises(ConfigError, match=rf"^substeps must be a positive integer, got {bad}$"):
+            dmp_rollout(w, [0.0, 0.0], [1.0, 1.0], CFG, 0.01, 5, substeps=bad)
+    cases = [
+        (np.zeros(10), [0.0], [1.0], r"weights must have shape \(any, any\), got shape \(10,\)"),
+        (np.zeros((0, 10)), [], [], r"weights must have shape \(any, 10\), got shape \(0, 10\)"),
+        (w, [0.0, 0.0, 0.0], [1.0, 1.0], r"start must have shape \(2,\), got shape \(3,\)"),
+        (w, [0.0, 0.0], [1.0], r"goal must have shape \(2,\), got shape \(1,\)"),
+    ]
+    for weights, start, goal, message in cases:
+        with pytest.raises(ShapeError, match="^" + message + "$"):
+            dmp_rollout(weights, start, goal, CFG, 0.01, 5)
+    with pytest.raises(ShapeError, match=r"^weight_noise must have shape \(5, 2, 10\), got "
+                                         r"shape \(4, 2, 10\)$"):
+        dmp_rollout(w, [0.0, 0.0], [1.0, 1.0], CFG, 0.01, 5, weight_noise=np.zeros((4, 2, 10)))
+
+
+def test_overflowing_forcing_term_is_our_error_without_warnings() -> None:
+    """Weights of 1e308 overflow inside the drive: our ConfigError, no RuntimeWarning first."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ConfigError, match=r"^the DMP's forcing term overflows: its weights "
+                                              r"\(largest 1e\+308\) are too large for double "
+                                              r"precision$"):
+            dmp_rollout(np.full((1, 10), 1e308), [0.0], [1.0], CFG, 0.01, 50)
+        # RK4 diverging: our DivergenceError, again without an overflow warning first
+        with pytest.raises(DivergenceError, match=r"^DMP integration diverged at step \d+ \(t = "
+                                                  r"\S+ s\): reduce dt \(got 1e\+06 s, rk4, 1 "
+                                                  r"substeps\) or the weights$"):
+            dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], CFG, 1e6, 50, method="rk4")
