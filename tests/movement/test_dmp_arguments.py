@@ -108,7 +108,7 @@ def test_demonstration_derivatives_are_second_order_at_the_ends() -> None:
     with pytest.raises(ConfigError,
                        match="^" + re.escape("a demonstration needs at least 3 samples, got 2")
                        + "$"):
-        demonstration_derivatives(y[:2], dt)
+        demonstration_derivatives(y[:2, :1], dt)  # 2 samples of 1 DoF: the count named
     with pytest.raises(ShapeError, match=r"^y must have shape \(any, any\), got shape \(6,\)$"):
         demonstration_derivatives(y[:, 0], dt)
 
