@@ -103,6 +103,14 @@ def test_demonstration_derivatives_are_second_order_at_the_ends() -> None:
     yd, ydd = demonstration_derivatives(y, dt)
     np.testing.assert_allclose(yd, np.column_stack([6.0 * t - 1.0, -t]), atol=1e-9)
     np.testing.assert_allclose(ydd, np.tile([6.0, -1.0], (6, 1)), atol=1e-9)
+    # each derivative uses the one-sided second-order formula at both ends, e.g.
+    # yd_0 = (-3 y_0 + 4 y_1 - y_2) / (2 dt), on y = sin(t) (1e-12 relative: the same sums)
+    h = 0.02
+    q = np.sin(np.arange(21) * h)[:, None]
+    d1, d2 = demonstration_derivatives(q, h)
+    for f, d in ((q, d1), (d1, d2)):
+        np.testing.assert_allclose(d[0], (-3 * f[0] + 4 * f[1] - f[2]) / (2 * h), rtol=1e-12)
+        np.testing.assert_allclose(d[-1], (3 * f[-1] - 4 * f[-2] + f[-3]) / (2 * h), rtol=1e-12)
     three = demonstration_derivatives(y[:3], dt)  # the shortest demonstration
     np.testing.assert_allclose(three[1], np.tile([6.0, -1.0], (3, 1)), atol=1e-9)
     with pytest.raises(ConfigError,
