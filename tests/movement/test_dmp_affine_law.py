@@ -34,7 +34,7 @@ def test_pd_affine_law_is_the_pd_law() -> None:
             if acc is not None:
                 u += acc[t]
             assert (k[t] + K[t] @ x)[0] == pytest.approx(u, abs=1e-12)
-    with pytest.raises(ShapeError, match=r"y must have shape \(51,\), got shape \(49,\)"):
+    with pytest.raises(ShapeError, match=r"^y must have shape \(50,\), got shape \(49,\)$"):
         pd_affine_law(y[: T - 1], yd, 1.0, 1.0, T)  # shorter than the horizon
     with pytest.raises(ShapeError,
                        match=r"gains k_pos, k_vel must have shape \(50,\), got shape \(49,\)"):

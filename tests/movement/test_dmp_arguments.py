@@ -43,7 +43,7 @@ def test_pd_affine_law_needs_t_samples_and_names_each_array() -> None:
     np.testing.assert_array_equal(K[:, 0], np.tile([-3.0, -2.0], (T, 1)))
     for name, args in (("y", (y[:3], yd, None)), ("yd", (y, yd[:3], None)),
                        ("ydd", (y, yd, ydd[:3]))):
-        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(5,\), got shape \(3,\)$"):
+        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(4,\), got shape \(3,\)$"):
             pd_affine_law(args[0], args[1], 3.0, 2.0, T, args[2])
     with pytest.raises(ShapeError, match=r"^y must have shape \(any,\), got shape \(5, 1\)$"):
         pd_affine_law(y[:, None], yd, 3.0, 2.0, T)

@@ -27,7 +27,7 @@ from ocskills.movement.dmp.primitive import DmpConfig
 def _desired(name: str, value: ArrayLike, n_steps: int) -> FloatArray:
     arr = check_array(name, value, ndim=1)
     if arr.shape[0] < n_steps:
-        raise ShapeError(name, (n_steps + 1,), arr.shape)
+        raise ShapeError(name, (n_steps,), arr.shape)  # T samples needed, more accepted
     return arr
 
 
@@ -37,13 +37,14 @@ def pd_affine_law(y: ArrayLike, yd: ArrayLike, k_pos: ArrayLike, k_vel: ArrayLik
 
     Parameters
     ----------
-    y, yd : array_like, shape (T + 1,)
-        Desired position [rad or m] and velocity (entries past ``T - 1`` are unused).
+    y, yd : array_like, shape (T,) or longer
+        Desired position [rad or m] and velocity (entries past ``T - 1`` are unused, so a
+        roll-out of ``T + 1`` samples can be passed as it is).
     k_pos, k_vel : float or array_like, shape (T,)
         Gains [1/s^2], [1/s], constant or one per step.
     n_steps : int
         Number of control steps ``T``.
-    ydd : array_like, shape (T + 1,), optional
+    ydd : array_like, shape (T,) or longer, optional
         Desired acceleration, added as feed-forward to ``k_t``.
 
     Returns

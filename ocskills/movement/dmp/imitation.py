@@ -56,7 +56,10 @@ class ImitationResult(NamedTuple):
 def demonstration_derivatives(y: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
     """``yd``, ``ydd`` (T + 1, n_dofs) of positions ``y`` (T + 1, n_dofs) by finite differences.
 
-    Second-order central differences (one-sided second-order at the ends), ``dt`` [s].
+    Second-order central differences (``numpy.gradient`` with ``edge_order=2``), ``dt`` [s].
+    ``yd`` is second-order accurate everywhere; ``ydd``, the differences of ``yd``, is
+    second-order inside but only first-order at the two end samples (its end error halves
+    with ``dt``).
     """
     dt = _check_dt(dt)
     ya = check_array("y", y, ndim=2)
