@@ -209,6 +209,7 @@ def test_vip_min_samples_and_history_at_their_bounds() -> None:
     ({"n_history": 0}, r"^n_history must be a positive integer or None, got 0$"),
     ({"n_history": 7}, r"^n_history = 7 must be at least min_samples = 8$"),
     ({"min_samples": 4.5}, r"^min_samples must be an integer >= max\(2, n_act\), got 4\.5$"),
+    ({"min_samples": 8.5}, r"^min_samples must be an integer >= max\(2, n_act\), got 8\.5$"),
     ({"min_samples": 4}, r"^min_samples must be an integer >= max\(2, n_act\), got 4$"),
     ({"min_samples": 1, "settings": VIPSettings(n_act=1.0)},
      r"^min_samples must be an integer >= max\(2, n_act\), got 1$"),
@@ -280,6 +281,10 @@ def test_weighted_regression_ridge_zero_weights_and_messages() -> None:
                                rtol=0, atol=1e-12)
     with pytest.raises(ConfigError, match=r"^weights must be non-negative and not all zero$"):
         weighted_linear_regression(phi, w, -d)
+    negative = d.copy()
+    negative[0] = -0.01  # one negative weight, a positive sum
+    with pytest.raises(ConfigError, match=r"^weights must be non-negative and not all zero$"):
+        weighted_linear_regression(phi, w, negative)
     with pytest.raises(ShapeError, match=r"^features must have shape \(any, any\), got shape "
                                          r"\(7,\)$"):
         weighted_linear_regression(phi[:, 0], w, d)
@@ -301,30 +306,32 @@ def test_rwr_defaults() -> None:
 
 def test_vip_model_target_weights_by_hand() -> None:
     # target_weights="model" (the original variational algorithm): iteration 2 weights the
-    # samples by the density of iteration 1's Gaussian. With the M-projection every step is a
-    # public function: the weighted ML Gaussian of p_R (alpha = 0). Seed 12; the two sides do
-    # the same arithmetic except the Gaussian density (scipy), round-off 1e-9.
+    # samples by the density of iteration 1's Gaussian (normalized to a maximum of 1 per
+    # situation). With the M-projection every step is a public function: the weighted ML
+    # Gaussian of p_R (alpha = 0). Two situations, seed 12; the two sides do the same
+    # arithmetic except the Gaussian density (scipy), round-off 1e-9.
     rng = np.random.default_rng(12)
     n, ds, d = 40, 1, 3
     z = rng.uniform(size=(n, d))
     costs = np.sum((z[:, 1:] - 0.3 * z[:, :1]) ** 2, axis=1)
-    s_t = np.array([[0.4]])
+    s_t = np.array([[0.4], [0.8]])
     settings = VIPSettings(projection="m", n_iterations=2, target_weights="model", n_act=3.0)
     est = vip_estimate(z, costs, s_t, settings)
-    mu0 = np.array([[0.4, 0.5, 0.5]])
-    precision = np.array([1e6, 1e-4, 1e-4])
-    log_w = -0.5 * np.sum((z - mu0) ** 2, axis=1)[None]
-    priors = [np.eye(d)[None]]
-    for _ in range(2):
-        ell = target_log_probabilities(z[:, :ds], costs, log_w - log_w.max(), n_act=3.0,
-                                       penalty=10.0)
-        problem = ProjectionProblem(z, ell, mu0, precision, np.stack(priors, axis=1), 1e-9)
-        params = ProjectionParams(ell - ell.max(), np.array([-np.inf]), np.zeros(1),
-                                  np.zeros((1, d)), np.full((1, len(priors)), np.log(0.1)))
-        model = model_gaussian(problem, params)
-        priors.append(model.covariance)
-        log_w = multivariate_normal(model.mean[0], model.covariance[0]).logpdf(z)[None]
-    np.testing.assert_allclose(est.mean, model.mean, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(est.covariance, model.covariance, rtol=0, atol=1e-9)
+    for b in range(2):
+        mu0 = np.array([[s_t[b, 0], 0.5, 0.5]])
+        precision = np.array([1e6, 1e-4, 1e-4])
+        log_w = -0.5 * np.sum((z - mu0) ** 2, axis=1)[None]
+        priors = [np.eye(d)[None]]
+        for _ in range(2):
+            ell = target_log_probabilities(z[:, :ds], costs, log_w - log_w.max(), n_act=3.0,
+                                           penalty=10.0)
+            problem = ProjectionProblem(z, ell, mu0, precision, np.stack(priors, axis=1), 1e-9)
+            params = ProjectionParams(ell - ell.max(), np.array([-np.inf]), np.zeros(1),
+                                      np.zeros((1, d)), np.full((1, len(priors)), np.log(0.1)))
+            model = model_gaussian(problem, params)
+            priors.append(model.covariance)
+            log_w = multivariate_normal(model.mean[0], model.covariance[0]).logpdf(z)[None]
+        np.testing.assert_allclose(est.mean[b], model.mean[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(est.covariance[b], model.covariance[0], rtol=0, atol=1e-9)
     other = vip_estimate(z, costs, s_t, VIPSettings(projection="m", n_iterations=2, n_act=3.0))
     assert not np.allclose(other.covariance, est.covariance, atol=1e-6)

@@ -13,8 +13,10 @@ from ocskills.learn.policy_search.contextual import (
     ProjectionParams,
     ProjectionProblem,
     iprojection_objective,
+    minimize_iprojection,
     model_gaussian,
 )
+from ocskills.learn.policy_search.contextual.vip_objective import _solve
 
 
 def _problem(seed: int, b: int = 2, n: int = 20, d: int = 3, j: int = 1
@@ -91,3 +93,88 @@ def test_gradient_fields_are_float_arrays_of_the_parameter_shapes() -> None:
         _, grad = iprojection_objective(problem, params, learn_sigma2=learn)
         for g, p in zip(grad, params, strict=True):
             assert g.dtype == np.float64 and g.shape == p.shape
+
+
+def test_model_covariance_is_the_weighted_ml_one_plus_the_ridge() -> None:
+    # alpha = 0: Sigma = S = sum_i vbar_i (z_i - m)(z_i - m)^T + eps I (eps = 1e-3, seed 7,
+    # round-off 1e-12)
+    problem, params = _problem(7)
+    problem = problem._replace(ridge=1e-3)
+    params = params._replace(log_alpha=np.full(2, -np.inf))
+    model = model_gaussian(problem, params)
+    for b in range(2):
+        v = np.exp(params.log_v[b])
+        ref = np.cov(problem.samples.T, aweights=v, bias=True) + 1e-3 * np.eye(3)
+        np.testing.assert_allclose(model.covariance[b], ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(model.ml_cov_inv[b], np.linalg.inv(ref), rtol=1e-10)
+
+
+def test_batched_solve_of_vectors_and_matrices() -> None:
+    rng = np.random.default_rng(8)
+    a = rng.normal(size=(2, 3, 3)) + 3.0 * np.eye(3)
+    vec, mat = rng.normal(size=(2, 3)), rng.normal(size=(2, 3, 4))
+    for b in range(2):  # round-off 1e-12
+        np.testing.assert_allclose(_solve(a, vec)[b], np.linalg.solve(a[b], vec[b]), atol=1e-12)
+        np.testing.assert_allclose(_solve(a, mat)[b], np.linalg.solve(a[b], mat[b]), atol=1e-12)
+    assert _solve(a, mat).dtype == np.float64 and _solve(a, vec).shape == (2, 3)
+
+
+_FACTORS = (4.0, 1.0, 0.25, 1.0 / 16, 1.0 / 64, 1.0 / 256)
+
+
+def _clip(p: ProjectionParams) -> ProjectionParams:
+    return ProjectionParams(*(np.clip(a, -60.0, 60.0) for a in p))
+
+
+def _reference_descent(problem: ProjectionProblem, start: ProjectionParams, n_steps: int,
+                       learn_sigma2: bool) -> tuple[ProjectionParams, float]:
+    """minimize_iprojection's line search for one situation, written as a plain loop."""
+    p = _clip(start.normalized())
+    value, grad = iprojection_objective(problem, p, learn_sigma2=learn_sigma2)
+    delta = 1.0
+    for _ in range(n_steps):
+        gmax = max(float(np.max(np.abs(g))) if g.size else 0.0 for g in grad)
+        if gmax == 0.0:
+            break
+        direction = ProjectionParams(*(-g for g in grad))
+        trials = [_clip(p.step(direction, np.array([delta * f / gmax]))) for f in _FACTORS]
+        values = [float(iprojection_objective(problem, t, gradient=False)[0][0]) for t in trials]
+        values = [v if np.isfinite(v) else np.inf for v in values]
+        best = int(np.argmin(values))
+        if values[best] < value[0]:
+            p, delta = trials[best].normalized(), delta * _FACTORS[best]
+        else:
+            delta /= 16.0
+        value, grad = iprojection_objective(problem, p, learn_sigma2=learn_sigma2)
+    return p, float(value[0])
+
+
+@pytest.mark.parametrize("learn_sigma2", [True, False])
+def test_descent_is_the_line_search_of_each_situation(learn_sigma2: bool) -> None:
+    # the batched descent against the loop per situation (seed 9, 6 steps, round-off 1e-9)
+    problem, params = _problem(9, b=3, n=15)
+    out, value = minimize_iprojection(problem, params, 6, learn_sigma2=learn_sigma2)
+    for b in range(3):
+        row = ProjectionProblem(problem.samples, problem.log_target[b:b + 1],
+                                problem.prior_mean[b:b + 1], problem.prior_precision,
+                                problem.prior_covariances[b:b + 1], problem.ridge)
+        ref, ref_value = _reference_descent(row, params.take(np.array([b])), 6, learn_sigma2)
+        np.testing.assert_allclose(value[b], ref_value, rtol=0, atol=1e-9)
+        for name in ProjectionParams._fields:
+            np.testing.assert_allclose(getattr(out, name)[b], getattr(ref, name)[0], rtol=0,
+                                       atol=1e-9, err_msg=name)
+    start = iprojection_objective(problem, params.normalized(), gradient=False)[0]
+    assert np.all(value < start)
+    if not learn_sigma2:
+        np.testing.assert_allclose(out.log_sigma2, np.clip(params.log_sigma2, -60, 60),
+                                   rtol=0, atol=1e-12)
+
+
+def test_descent_starts_from_the_log_bounds() -> None:
+    # log coordinates are clipped to [-60, 60] before the descent: a start at log k = 80 is
+    # the start at 60 (seed 9; the same arithmetic, round-off 1e-12)
+    problem, params = _problem(9, b=3, n=15)
+    high = minimize_iprojection(problem, params._replace(log_k=np.array([80.0, 0.0, 0.0])), 2)
+    at = minimize_iprojection(problem, params._replace(log_k=np.array([60.0, 0.0, 0.0])), 2)
+    np.testing.assert_allclose(high[1], at[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(high[0].log_k, at[0].log_k, rtol=0, atol=1e-12)

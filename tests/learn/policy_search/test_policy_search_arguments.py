@@ -50,6 +50,8 @@ def test_pgpe_two_updates_by_hand_with_the_moving_baseline() -> None:
     b0 = costs.mean()  # the first batch sets the baseline
     mu1, sigma1 = _pgpe_by_hand(u, costs, sigma0, b0, 20.0, 0.1)
     np.testing.assert_allclose(SPACE.to_unit(search.mean), mu1, rtol=0, atol=1e-12)
+    # the kept mean itself is clipped, not only the reported one (it is what a resume loads)
+    np.testing.assert_allclose(search.state_dict()["algorithm"]["u"], mu1, rtol=0, atol=1e-12)
     np.testing.assert_allclose(search.exploration, sigma1, rtol=0, atol=1e-12)
     assert mu1[0] == 1.0 and mu1[1] == 0.0 and 0.0 < mu1[2] < 1.0
     b1 = b0 + 0.3 * (costs.mean() - b0)
