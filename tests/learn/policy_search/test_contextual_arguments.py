@@ -315,23 +315,26 @@ def test_vip_model_target_weights_by_hand() -> None:
     z = rng.uniform(size=(n, d))
     costs = np.sum((z[:, 1:] - 0.3 * z[:, :1]) ** 2, axis=1)
     s_t = np.array([[0.4], [0.8]])
-    settings = VIPSettings(projection="m", n_iterations=2, target_weights="model", n_act=3.0)
+    settings = VIPSettings(projection="m", n_iterations=2, target_weights="model", n_act=3.0,
+                           initial_std=0.5)
     est = vip_estimate(z, costs, s_t, settings)
     for b in range(2):
         mu0 = np.array([[s_t[b, 0], 0.5, 0.5]])
         precision = np.array([1e6, 1e-4, 1e-4])
-        log_w = -0.5 * np.sum((z - mu0) ** 2, axis=1)[None]
-        priors = [np.eye(d)[None]]
+        log_w = -0.5 * np.sum(((z - mu0) / 0.5) ** 2, axis=1)[None]
+        priors = [0.25 * np.eye(d)[None]]
         for _ in range(2):
             ell = target_log_probabilities(z[:, :ds], costs, log_w - log_w.max(), n_act=3.0,
                                            penalty=10.0)
             problem = ProjectionProblem(z, ell, mu0, precision, np.stack(priors, axis=1), 1e-9)
             params = ProjectionParams(ell - ell.max(), np.array([-np.inf]), np.zeros(1),
-                                      np.zeros((1, d)), np.full((1, len(priors)), np.log(0.1)))
+                                      np.full((1, d), np.log(0.25)),
+                                      np.full((1, len(priors)), np.log(0.1)))
             model = model_gaussian(problem, params)
             priors.append(model.covariance)
             log_w = multivariate_normal(model.mean[0], model.covariance[0]).logpdf(z)[None]
         np.testing.assert_allclose(est.mean[b], model.mean[0], rtol=0, atol=1e-9)
         np.testing.assert_allclose(est.covariance[b], model.covariance[0], rtol=0, atol=1e-9)
-    other = vip_estimate(z, costs, s_t, VIPSettings(projection="m", n_iterations=2, n_act=3.0))
+    other = vip_estimate(z, costs, s_t, VIPSettings(projection="m", n_iterations=2, n_act=3.0,
+                                                    initial_std=0.5))
     assert not np.allclose(other.covariance, est.covariance, atol=1e-6)

@@ -165,7 +165,9 @@ def test_descent_is_the_line_search_of_each_situation(learn_sigma2: bool) -> Non
                                        atol=1e-9, err_msg=name)
     start = iprojection_objective(problem, params.normalized(), gradient=False)[0]
     assert np.all(value < start)
-    if not learn_sigma2:
+    if learn_sigma2:  # the default
+        np.testing.assert_array_equal(minimize_iprojection(problem, params, 6)[1], value)
+    else:
         np.testing.assert_allclose(out.log_sigma2, np.clip(params.log_sigma2, -60, 60),
                                    rtol=0, atol=1e-12)
 
@@ -178,3 +180,16 @@ def test_descent_starts_from_the_log_bounds() -> None:
     at = minimize_iprojection(problem, params._replace(log_k=np.array([60.0, 0.0, 0.0])), 2)
     np.testing.assert_allclose(high[1], at[1], rtol=0, atol=1e-12)
     np.testing.assert_allclose(high[0].log_k, at[0].log_k, rtol=0, atol=1e-12)
+
+
+def test_descent_on_one_sample_stops_at_its_start() -> None:
+    # N = 1: qhat = 1 whatever the parameters, the gradient is exactly zero and the descent
+    # returns its (normalized) start and value
+    problem, params = _problem(10, b=2, n=1)
+    out, value = minimize_iprojection(problem, params, 5)
+    start = params.normalized()
+    np.testing.assert_array_equal(iprojection_objective(problem, start)[1].log_v, 0.0)
+    for name in ProjectionParams._fields:
+        np.testing.assert_allclose(getattr(out, name), getattr(start, name), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(value, iprojection_objective(problem, start, gradient=False)[0],
+                               rtol=0, atol=1e-15)
