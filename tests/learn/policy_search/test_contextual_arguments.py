@@ -254,11 +254,14 @@ def test_rwr_update_is_the_weighted_fit_with_ridge_beta_and_floor() -> None:
 
 
 def test_rwr_messages() -> None:
-    rwr = RWR(BoxSpace.uniform(1, -5.0, 5.0), 1, popsize=3, n_history=1, seed=0)
-    s = np.zeros((3, 1))
-    with pytest.raises(ShapeError, match=r"^RWR samples \(at least 2 per update\) must have "
-                                         r"shape \(any,\), got shape \(1,\)$"):
-        rwr.tell(s, rwr.ask(s), np.ones(3))
+    # n_history = 1 was accepted before, and every tell then failed (a regression on one
+    # sample); it is refused up front, as are 0 and True
+    for bad in (1, 0, True):
+        with pytest.raises(ConfigError, match=rf"^n_history must be an integer >= 2 \(the "
+                                              rf"regression of step 2 needs 2 samples\) or "
+                                              rf"None, got {bad!r}$"):
+            RWR(BoxSpace.uniform(1, -5.0, 5.0), 1, popsize=3, n_history=bad, seed=0)
+    RWR(BoxSpace.uniform(1, -5.0, 5.0), 1, popsize=3, n_history=2, seed=0)
     with pytest.raises(ShapeError, match=r"^costs must have shape \(any,\), got shape "
                                          r"\(1, 2\)$"):
         rwr_weights(np.ones((1, 2)), 1.0)

@@ -128,7 +128,10 @@ class CRKR(ContextualPolicySearch):
     ridge : float
         ``lambda``: the weight of the cost regularizer and the exploration floor.
     cost_scale : float
-        ``C_i`` are divided by it.
+        ``C_i`` are divided by it. The costs must keep ``K + lambda C`` positive definite:
+        non-negative costs always do (``K`` is positive semi-definite); negative ones can
+        make the matrix indefinite, and the update then raises ``SolverError`` (shift such
+        costs by a constant first).
     popsize : int
         Contexts (episodes) per iteration.
     n_history : int, optional

@@ -124,7 +124,8 @@ class RWR(ContextualPolicySearch):
     ridge : float
         ``lambda`` of step 2 (with weights summing to 1).
     n_history : int, optional
-        Regress on the last ``n_history`` told samples; ``None``: on the last iteration's.
+        Regress on the last ``n_history >= 2`` told samples; ``None``: on the last
+        iteration's (``popsize`` of them).
     seed : int, Generator, SeedSequence or None
         Source of the exploration noise.
     """
@@ -143,6 +144,11 @@ class RWR(ContextualPolicySearch):
         n_history: int | None = None,
         seed: SeedLike = None,
     ) -> None:
+        if n_history is not None and (isinstance(n_history, bool) or n_history < 2):
+            raise ConfigError(
+                f"n_history must be an integer >= 2 (the regression of step 2 needs 2 samples) "
+                f"or None, got {n_history!r}"
+            )
         super().__init__(space, context_dim, seed=seed,
                          history_size=0 if n_history is None else n_history)
         rate = np.broadcast_to(np.asarray(exploration_rate, dtype=np.float64), (space.dim,))
@@ -159,8 +165,6 @@ class RWR(ContextualPolicySearch):
             raise ConfigError(f"min_exploration must be >= 0, got {min_exploration!r}")
         if not (np.isfinite(ridge) and ridge >= 0):
             raise ConfigError(f"ridge must be >= 0, got {ridge!r}")
-        if n_history is not None and n_history < 1:
-            raise ConfigError(f"n_history must be a positive integer or None, got {n_history!r}")
         m0 = space.center if mean is None else space.check(mean, "mean")
         gain = np.zeros((space.dim, 1 + self.context_dim))
         gain[:, 0] = m0
