@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.robots.catalog import robot_names, robot_spec
 from ocskills.symbolic import rigid_body as rb
 from ocskills.symbolic.model import SymbolicModel
@@ -293,3 +294,42 @@ def test_fixed_joint_merging_equals_a_locked_moving_joint() -> None:
                                    merged.inverse_dynamics(q, qd, qdd), atol=1e-11)
         np.testing.assert_allclose(unlocked.com(qe), merged.com(q), atol=1e-14)
         assert unlocked.energy(qe, qde) == pytest.approx(merged.energy(q, qd), rel=1e-13)
+
+
+@pytest.mark.parametrize("gravity", [9.81, 3.7])
+def test_branched_tree_matches_pinocchio(gravity: float) -> None:
+    """The tree (prismatic, continuous and fixed joints, rotated inertias) against Pinocchio.
+
+    Pinocchio orders sibling branches by name, so joints are compared through their names.
+    Seed 10; tolerance 1e-12 relative to the largest entry (measured gaps 1e-16 .. 1e-14).
+    """
+    sym = SymbolicModel.from_urdf(TREE_URDF, gravity=gravity)
+    pin = PinocchioModel.from_urdf(TREE_URDF, gravity=gravity)
+    perm = [sym.joint_names.index(j) for j in pin.joint_names]
+    assert sorted(perm) == list(range(sym.n_q))
+
+    def close(a: np.ndarray, b: np.ndarray) -> None:
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * (1.0 + np.abs(b).max()))
+
+    rng = np.random.default_rng(10)
+    for q, qd, qdd in (rng.uniform(-2.0, 2.0, (3, sym.n_q)) for _ in range(3)):
+        qp, qdp, qddp = q[perm], qd[perm], qdd[perm]
+        mm = pin.mass_matrix(qp)
+        close(sym.mass_matrix(q)[np.ix_(perm, perm)], mm)
+        close(sym.bias(q, qd)[perm], pin.bias(qp, qdp))
+        close(sym.gravity_torque(q)[perm], pin.gravity_torque(qp))
+        tau = pin.inverse_dynamics(qp, qdp, qddp)
+        close(sym.inverse_dynamics(q, qd, qdd)[perm], tau)
+        tau_sym = np.empty(sym.n_q)
+        tau_sym[perm] = tau
+        close(sym.forward_dynamics(q, qd, tau_sym)[perm], qddp)
+        close(sym.com(q), pin.com(qp))
+        close(sym.com_jacobian(q)[:, perm], pin.com_jacobian(qp))
+        for frame in sym.frame_names:
+            close(sym.frame_position(frame, q), pin.frame_position(frame, qp))
+            close(sym.frame_jacobian(frame, q)[:, perm], pin.frame_jacobian(frame, qp))
+        kin = 0.5 * qdp @ mm @ qdp
+        assert sym.kinetic_energy(q, qd) == pytest.approx(kin, rel=1e-12, abs=1e-12)
+        pot = sym.total_mass * gravity * pin.com(qp)[2]
+        assert sym.potential_energy(q) == pytest.approx(pot, rel=1e-12, abs=1e-12)
+        assert sym.energy(q, qd) == pytest.approx(kin + pot, rel=1e-12, abs=1e-12)
