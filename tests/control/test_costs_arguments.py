@@ -85,6 +85,11 @@ def test_quadratic_cost_weight_checks_at_their_boundaries() -> None:
     QuadraticCost(np.zeros((2, 2)), R, T)  # eigenvalue 0 allowed for Q
     QuadraticCost(np.diag([1.0, -0.9e-12]), R, T)  # within -1e-12 * max(1, 1)
     QuadraticCost(np.diag([1e6, -0.9e-6]), R, T)  # relative to the largest eigenvalue 1e6
+    QuadraticCost(np.diag([1.0, -1e-12]), R, T)  # the boundary itself is accepted
+    # the scale is per step: a large Q_0 does not excuse Q_1's eigenvalue -1e-9
+    with pytest.raises(ConfigError, match=r"^Q\[1\] must be positive semi-definite"):
+        QuadraticCost(np.stack([np.diag([1e6, 1.0]), np.diag([1.0, -1e-9]),
+                                np.eye(2)]), R, T)
     with pytest.raises(ConfigError, match=r"^Q\[0\] must be positive semi-definite; its "
                                           r"smallest eigenvalue is -1\.1e-12$"):
         QuadraticCost(np.diag([1.0, -1.1e-12]), R, T)
@@ -100,6 +105,10 @@ def test_quadratic_cost_weight_checks_at_their_boundaries() -> None:
     with pytest.raises(ConfigError, match=r"^Q\[2\] must be symmetric$"):
         QuadraticCost(Qs, R, T)
     QuadraticCost([[1.0, 0.5], [0.5 + 1e-13, 1.0]], R, T)  # rounding-level asymmetry
+    for asym in ([[1.0, 0.5], [0.5 + 1e-7, 1.0]],  # beyond rtol 1e-10
+                 [[1.0, 0.0], [1e-9, 1.0]]):  # beyond atol 1e-12 at a zero entry
+        with pytest.raises(ConfigError, match=r"^Q\[0\] must be symmetric$"):
+            QuadraticCost(asym, R, T)
     Rs = np.stack([np.eye(1), np.zeros((1, 1))])
     with pytest.raises(ConfigError, match=r"^R\[1\] must be positive definite; its smallest "
                                           r"eigenvalue is 0$"):
