@@ -38,12 +38,20 @@ MUTATE ?= ocskills/symbolic/* ocskills/control/* ocskills/movement/* ocskills/le
 MUTATION_TESTS ?= tests
 MUTATION_DIR ?= build/mutation
 MUTATION_CHILDREN ?= 2
+MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio mujoco hypothesis \
+	ocskills ocskills.robots.catalog ocskills.symbolic.model ocskills.control.costs.casadi_cost
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
 # work tree) configured by a generated setup.cfg; the editable install is shadowed by the copy.
-# mutmut forks a child per mutant from a process that already ran the tests: numba's default
-# GNU OpenMP threading layer then SIGTERMs the child at its first parallel kernel ("fork()
-# called from a process already using GNU OpenMP"; mutmut counts it "suspicious"), so the
-# fork-safe workqueue layer is used (results do not depend on the layer).
+# Each mutant's tests run in a child forked from a fork server that has only imported
+# MUTATION_PRELOAD (mutmut's default forks from the process that ran the stats pass, whose
+# module-level caches - the robot models' compiled CasADi functions - would hide mutants of
+# the code that built them); timeouts at 60x the clean run's time (the default 15x marks
+# plain failures as timeouts on loaded cores); PYTHONDONTWRITEBYTECODE is unset (with it
+# every child recompiles the imports: ~5x the CPU per mutant).
+# numba's default GNU OpenMP threading layer SIGTERMs a child forked from a process that
+# already used it ("fork() called from a process already using GNU OpenMP"; mutmut counts the
+# mutant "suspicious", seen with the default fork isolation), so the fork-safe workqueue layer
+# is used (results do not depend on the layer).
 mutation: $(STAMP)
 	rm -rf $(MUTATION_DIR) && mkdir -p $(MUTATION_DIR)
 	git ls-files -z | xargs -0 cp --parents -t $(MUTATION_DIR)
@@ -52,8 +60,12 @@ mutation: $(STAMP)
 	  echo 'only_mutate ='; printf '    %s\n' $(MUTATE); \
 	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q; \
 	  echo 'pytest_add_cli_args_test_selection ='; printf '    %s\n' $(MUTATION_TESTS); \
+	  echo 'timeout_multiplier = 60'; echo 'process_isolation = forkserver'; \
+	  echo 'forkserver_warmup = import'; \
+	  echo 'preload_modules_file = $(abspath $(MUTATION_DIR))/preload.txt'; \
 	} > $(MUTATION_DIR)/setup.cfg
-	cd $(MUTATION_DIR) && MPLBACKEND=Agg NUMBA_THREADING_LAYER=workqueue $(abspath $(BIN))/mutmut run --max-children $(MUTATION_CHILDREN); \
+	printf '%s\n' $(MUTATION_PRELOAD) > $(MUTATION_DIR)/preload.txt
+	cd $(MUTATION_DIR) && env -u PYTHONDONTWRITEBYTECODE MPLBACKEND=Agg NUMBA_THREADING_LAYER=workqueue $(abspath $(BIN))/mutmut run --max-children $(MUTATION_CHILDREN); \
 	  $(abspath $(BIN))/mutmut results > mutation-results.txt; tail -n 40 mutation-results.txt
 
 clean:
