@@ -15,7 +15,7 @@ from ocskills.core.exceptions import (
     UnknownNameError,
 )
 from ocskills.core.shapes import FloatArray
-from ocskills.tasks import make_task, rollout, task_names, task_options
+from ocskills.tasks import EpisodicTask, make_task, rollout, task_names, task_options
 from ocskills.tasks.viapoint import ViaPointTask
 
 
@@ -151,3 +151,109 @@ def test_random_start_swingup_is_seeded() -> None:
     b = rollout(task, np.zeros((2, 1)), rng=1).trajectory.states[0]
     np.testing.assert_array_equal(a, b)
     assert np.all(np.abs(a[:2]) <= np.pi) and np.all(a[2:] == 0)
+
+
+@dataclass(eq=False)
+class _BaseCost(ViaPointTask):
+    """The via-point task with the base class' episode cost and a terminal set ``phi > 0.6``."""
+
+    extrinsic_cost = EpisodicTask.extrinsic_cost
+
+    def terminated(self, x: FloatArray) -> bool:
+        return bool(x[0] > 0.6)
+
+
+def test_base_episode_cost_adds_the_final_cost_unless_terminated() -> None:
+    task = _BaseCost()
+    # u = 4 for 50 steps ends at phi = 0.5 (not terminated), phi_dot = 2
+    full = rollout(task, np.full((50, 1), 4.0), noise=False)
+    assert not full.trajectory.terminated and full.trajectory.n_steps == 50
+    final = task.final_cost(full.trajectory.states[-1])
+    assert final == pytest.approx(1e4 * (2.0**2 + 10 * 0.5**2), rel=1e-12)
+    assert full.cost == pytest.approx(full.trajectory.total_step_cost + final, rel=1e-14)
+    # u = 8: phi = 4 t^2 passes 0.6 at t = 0.39 s (step 39): terminated, no final cost
+    short = rollout(task, np.full((50, 1), 8.0), noise=False)
+    assert short.trajectory.terminated and short.trajectory.n_steps == 39
+    assert short.cost == short.trajectory.total_step_cost
+    assert task.final_cost(short.trajectory.states[-1]) > 0.0
+
+
+def test_task_cost_is_the_step_and_final_cost() -> None:
+    from ocskills.tasks import TaskCost
+
+    task = make_task("viapoint-1d")
+    cost = TaskCost(task)
+    assert cost.task is task
+    x, u = np.array([0.3, -1.5]), np.array([2.0])
+    # at the via-point step: energy 5 dt 0.1 u^2 plus 1e5 (g_v - phi)^2
+    assert cost.stage(x, u, 30) == pytest.approx(5 * 0.01 * 0.1 * 4 + 1e5 * 0.5**2, rel=1e-14)
+    assert cost.stage(x, u, 29) == pytest.approx(5 * 0.01 * 0.1 * 4, rel=1e-14)
+    assert cost.final(x) == pytest.approx(1e4 * (1.5**2 + 10 * 0.7**2), rel=1e-14)
+
+
+def test_open_loop_controls_and_n_steps() -> None:
+    task = make_task("puddle-dynamic-2d")
+    with pytest.raises(ShapeError,
+                       match=r"^controls must have shape \(any, 2\), got shape \(0, 2\)$"):
+        rollout(task, np.zeros((0, 2)))
+    one = rollout(task, np.array([[1.0, -2.0]]), noise=False)
+    assert one.trajectory.n_steps == 1 and one.trajectory.states.shape == (2, 4)
+    # a nested list is an open-loop sequence too
+    listed = rollout(task, [[1.0, -2.0], [0.5, 0.5]], rng=2)  # type: ignore[arg-type]
+    arr = rollout(task, np.array([[1.0, -2.0], [0.5, 0.5]]), rng=2)
+    np.testing.assert_array_equal(listed.trajectory.states, arr.trajectory.states)
+    assert rollout(task, np.zeros((3, 2)), n_steps=3).trajectory.n_steps == 3
+    with pytest.raises(ConfigError, match=r"^n_steps=2 contradicts the 3 open-loop controls$"):
+        rollout(task, np.zeros((3, 2)), n_steps=2)
+    policy = ConstantPolicy(np.array([1.0, 1.0]))
+    assert rollout(task, policy, n_steps=1).trajectory.n_steps == 1
+    for bad in (True, 2.0, -1):
+        with pytest.raises(ConfigError, match=rf"^n_steps must be a positive integer, got {bad}$"):
+            rollout(task, policy, n_steps=bad)  # type: ignore[arg-type]
+
+
+def test_rollout_refusals_in_full() -> None:
+    with pytest.raises(ConfigError, match=r"^rollout needs a sequential EpisodicTask, got "
+                                          r"CannonTask \(the cannon is a one-step contextual "
+                                          r"task: use its cost\(context, params\)\)$"):
+        rollout(make_task("cannon"), np.zeros((1, 2)))  # type: ignore[arg-type]
+    task = make_task("viapoint-1d")
+    with pytest.raises(ConfigError,
+                       match=r"^unknown backend 'bullet'; valid backends: symbolic, mujoco$"):
+        rollout(task, np.zeros((50, 1)), backend="bullet")
+    with pytest.raises(ConfigError, match=r"^task 'viapoint-1d' does not support backend "
+                                          r"'mujoco'; valid backends: symbolic$"):
+        rollout(task, np.zeros((50, 1)), backend="mujoco")
+    with pytest.raises(ConfigError,
+                       match=r"^task 'viapoint-1d' has no MuJoCo twin; valid backends: symbolic$"):
+        task.simulator()
+
+
+@dataclass(eq=False)
+class _BadStart(ViaPointTask):
+    def initial_state(self, rng: np.random.Generator,
+                      context: FloatArray | None = None) -> FloatArray:
+        return np.zeros(3)
+
+
+def test_initial_state_of_the_wrong_shape_is_named() -> None:
+    with pytest.raises(ShapeError,
+                       match=r"^initial state must have shape \(2,\), got shape \(3,\)$"):
+        rollout(_BadStart(), np.zeros((50, 1)))
+
+
+def test_context_is_drawn_from_the_rollout_generator() -> None:
+    task = make_task("balance2-push")
+    r = rollout(task, np.zeros((2, task.n_u)), rng=5, noise=False)
+    expected = task.sample_context(np.random.default_rng(5))
+    np.testing.assert_array_equal(r.trajectory.context, expected)
+    x0 = task.initial_state(np.random.default_rng(0), expected)
+    np.testing.assert_array_equal(r.trajectory.states[0], x0)
+
+
+def test_divergence_message_names_the_task_backend_and_step() -> None:
+    with pytest.raises(DivergenceError, match=r"^rollout of 'viapoint-1d' \(symbolic\) produced "
+                                              r"a non-finite state at step 3$"):
+        rollout(_Exploding(), np.zeros((50, 1)), rng=0)
+    info = rollout(make_task("viapoint-1d"), np.zeros((50, 1)), rng=0).trajectory.info
+    assert info["backend"] == "symbolic"

@@ -80,8 +80,20 @@ def test_symmetric_bounds() -> None:
     assert lo[0] == -np.inf and hi[0] == np.inf
     hi[0] = 0.0
     assert lo[0] == -np.inf  # independent arrays
-    with pytest.raises(ConfigError, match=">= 0"):
-        symmetric_bounds(np.array([-1.0, 1.0]))
+    lo, hi = symmetric_bounds(np.array([1, 2]))  # integers become floats
+    assert lo.dtype == hi.dtype == np.float64
+    np.testing.assert_array_equal(lo, [-1.0, -2.0])
+    lo, hi = symmetric_bounds(np.array([[0.0, 3.0]]))  # flattened; a zero width is valid
+    assert lo.shape == hi.shape == (2,)
+    np.testing.assert_array_equal(hi, [0.0, 3.0])
+    lo, hi = symmetric_bounds(4.0)  # a scalar without n: one component
+    assert lo.shape == hi.shape == (1,) and hi[0] == 4.0 and lo[0] == -4.0
+    for bad, shown in ((np.array([-1.0, 1.0]), r"\[-1\.  1\.\]"), (np.nan, r"\[nan\]"),
+                       (-0.5, r"\[-0\.5\]")):
+        with pytest.raises(ConfigError, match=rf"^bounds need half widths >= 0, got {shown}$"):
+            symmetric_bounds(bad)
+    with pytest.raises(ConfigError, match=r"^bounds need half widths >= 0, got \[-1\. -1\.\]$"):
+        symmetric_bounds(-1.0, 2)
 
 
 SEQUENTIAL = [n for n in task_names() if n != "cannon"]

@@ -73,3 +73,25 @@ def test_swingup_bad_options() -> None:
         make_task("acrobot-swingup", integrator="leapfrog")
     with pytest.raises(ConfigError, match=r"substeps must be a positive integer, got 0"):
         make_task("acrobot-swingup", substeps=0)
+
+
+def test_swingup_weights_and_robot_are_validated() -> None:
+    from ocskills.tasks.swingup import SwingUpTask
+
+    with pytest.raises(ConfigError, match=r"^swing-up robot must be pendulum, acrobot or "
+                                          r"double_pendulum, got 'cartpole'$"):
+        SwingUpTask(robot="cartpole")
+    for key in ("c1", "c2", "velocity_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^acrobot-swingup: {key} must be >= 0, got -1\.0$"):
+            make_task("acrobot-swingup", **{key: -1.0})
+
+
+def test_random_start_covers_every_angle_independently() -> None:
+    task = make_task("double-pendulum-swingup", random_start=True)
+    rng = np.random.default_rng(2)
+    starts = np.array([task.initial_state(rng) for _ in range(40)])
+    q = starts[:, :2]
+    assert np.all(q >= -np.pi) and np.all(q < np.pi) and np.all(starts[:, 2:] == 0.0)
+    # U[-pi, pi) per joint: both ends of the range are reached and the joints differ
+    assert np.all(q.min(axis=0) < -2.5) and np.all(q.max(axis=0) > 2.5)
+    assert np.all(q[:, 0] != q[:, 1])

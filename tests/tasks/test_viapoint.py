@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
+import re
 
+import numpy as np
+import pytest
+
+from ocskills.core.exceptions import ConfigError
+from ocskills.symbolic.ode import OdeDynamics
 from ocskills.tasks import make_task, rollout
 
 
@@ -57,3 +62,47 @@ def test_minimum_energy_solution_through_via_point_has_small_cost() -> None:
     np.testing.assert_allclose(best.trajectory.states[30, 0], -0.2, atol=1e-10)
     np.testing.assert_allclose(best.trajectory.states[50], [1.0, 0.0], atol=1e-10)
     assert best.cost < 0.05 * idle.cost
+
+
+def test_via_point_at_the_final_time_is_in_the_final_cost() -> None:
+    task = make_task("viapoint-1d", via_time=0.5)  # t_v = T is valid
+    assert task.via_index == task.horizon == 50
+    x = np.array([0.3, 0.7])
+    expected = 1e4 * (0.7**2 + 10 * 0.7**2) + 1e5 * (-0.2 - 0.3) ** 2
+    assert task.final_cost(x) == pytest.approx(expected, rel=1e-14)
+    # the summed step costs and the final cost are the extrinsic cost of ch. 8.3.1 (1e-12)
+    r = rollout(task, np.full((50, 1), 3.0), rng=1)
+    summed = r.trajectory.total_step_cost + task.final_cost(r.trajectory.states[-1])
+    np.testing.assert_allclose(summed, r.cost, rtol=1e-12)
+    assert make_task("viapoint-1d").final_cost(x) == pytest.approx(1e4 * 11 * 0.49, rel=1e-14)
+
+
+def test_viapoint_options_are_validated() -> None:
+    for key, value in (("via_point", np.nan), ("target", np.inf)):
+        with pytest.raises(ConfigError, match=rf"^via-point option {key} must be finite$"):
+            make_task("viapoint-1d", **{key: value})
+    with pytest.raises(ConfigError, match=r"^viapoint-1d: noise_std must be >= 0, got -1\.0$"):
+        make_task("viapoint-1d", noise_std=-1.0)
+    with pytest.raises(ConfigError, match=r"^duration \(0\.505 s\) must be a positive multiple "
+                                          r"of dt \(0\.01 s\)$"):
+        make_task("viapoint-1d", duration=0.505)
+    with pytest.raises(ConfigError, match=r"^via_time must lie in \(0, duration\], got 0\.6 s$"):
+        make_task("viapoint-1d", via_time=0.6)
+    bad: tuple[float, ...]
+    for bad in ((0.0,), (0.0, np.nan), (0.0, 1.0, 2.0)):
+        with pytest.raises(ConfigError, match=r"^x0 must be two finite numbers \[phi, phi_dot\], "
+                                              rf"got {re.escape(str(bad))}$"):
+            make_task("viapoint-1d", x0=bad)
+    task = make_task("viapoint-1d", x0=(1, 0))  # integers: a float state
+    x0 = task.initial_state(np.random.default_rng(0))
+    assert x0.dtype == np.float64
+    np.testing.assert_array_equal(x0, [1.0, 0.0])
+    assert isinstance(task.dynamics, OdeDynamics)
+    assert task.dynamics.step_function.name() == "viapoint_step"
+
+
+def test_the_cost_needs_a_full_episode() -> None:
+    task = make_task("viapoint-1d")
+    with pytest.raises(ConfigError, match=r"^the via-point cost needs a full episode of 50 "
+                                          r"steps, got 49$"):
+        rollout(task, np.zeros((49, 1)))
