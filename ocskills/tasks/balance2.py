@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.options import is_real
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray
 from ocskills.robots.catalog import robot_spec
@@ -110,8 +111,8 @@ class Balance2Push(PushBalanceTask):
         if self.cost not in COST_MODES:
             raise ConfigError(f"cost must be one of {', '.join(COST_MODES)}, got {self.cost!r}")
         check_interval("push_range", self.push_range)
-        if self.push is not None and not np.isfinite(self.push):
-            raise ConfigError(f"push must be finite, got {self.push}")
+        if self.push is not None and not (is_real(self.push) and np.isfinite(self.push)):
+            raise ConfigError(f"push must be a finite number [N s] or None, got {self.push!r}")
         default = 0.0 if self.cost == "ch10.5.1" else 10000.0
         self.penalty = default if self.fall_penalty is None else float(self.fall_penalty)
         check_nonnegative(self, "c1", "c2", "velocity_weight", "noise_std", "penalty")

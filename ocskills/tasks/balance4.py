@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError
+from ocskills.core.options import is_real
 from ocskills.core.records import Trajectory
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.robots.catalog import robot_spec
@@ -130,7 +131,8 @@ class Balance4Push(PushBalanceTask):
         if self.push_model in SCALAR_PUSH_MODELS:
             if self.push is None:
                 self.push = 25.0
-            if not isinstance(self.push, int | float) or not np.isfinite(self.push):
+            # numpy scalars are numbers too (np.arange, np.int64); a bool is not a push
+            if not (is_real(self.push) and np.isfinite(self.push)):
                 raise ConfigError(
                     f"push_model={self.push_model!r} needs a scalar push F [N s], got {self.push}"
                 )

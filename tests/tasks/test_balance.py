@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.records import Trajectory
 from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.tasks import make_task, rollout
 from ocskills.tasks.balance2 import balance2_reward_cost
@@ -186,3 +189,81 @@ def test_table_8_6_signs_match_a_physical_push_at_the_trunk() -> None:
         np.array([0.0, 0.0, 25.0, 0.0]))
     table = make_task("balance4-push").push_velocity(np.array([25.0]))
     np.testing.assert_array_equal(np.sign(phys), np.sign(table))
+
+
+def _trajectory(n_steps: int, terminated: bool, n_x: int = 8, n_u: int = 4) -> Trajectory:
+    """A hand-made trajectory with distinct states ``x_t = (t + 1) 0.01`` and controls 1."""
+    states = np.outer(np.arange(1, n_steps + 2), np.full(n_x, 0.01))
+    return Trajectory(states=states, controls=np.ones((n_steps, n_u)), dt=0.01,
+                      step_costs=np.zeros(n_steps), terminated=terminated)
+
+
+def test_balance4_cost_eq_8_6_on_short_and_standing_episodes() -> None:
+    task = make_task("balance4-push")
+
+    def by_hand(idx: int, n_steps: int) -> float:
+        x = np.full(8, (idx + 1) * 0.01)
+        return float(2e3 * (idx * 0.01 - 5.0) ** 2 + 1e3 * 4 * x[0] ** 2 + 10 * 4 * x[0] ** 2
+                     + 5e-6 * 4 * n_steps)
+
+    # standing after k steps: x_{t_s} = x_k at t_s = k dt; fallen: x_{k-1} at (k - 1) dt
+    for k, terminated, idx in ((3, False, 3), (3, True, 2), (1, True, 0), (0, True, 0)):
+        traj = _trajectory(k, terminated)
+        assert balance4_cost(task, traj) == pytest.approx(by_hand(idx, k), rel=1e-14), (k, idx)
+    assert task.final_cost(np.full(8, 0.02)) == pytest.approx(4040 * 0.02**2, rel=1e-14)
+
+
+def test_balance2_reward_cost_of_a_standing_episode_uses_the_duration() -> None:
+    # not fallen: T_fall = duration (5 s) even if the trajectory is shorter (no fall term)
+    traj = _trajectory(3, False, n_x=4, n_u=2)
+    assert balance2_reward_cost(traj) == pytest.approx(0.01 * 2 * 3, rel=1e-14)
+    fallen = _trajectory(3, True, n_x=4, n_u=2)
+    assert balance2_reward_cost(fallen) == pytest.approx(2000 * (0.03 - 5) ** 2 + 0.06,
+                                                         rel=1e-14)
+
+
+def test_balance4_contexts_of_each_push_model() -> None:
+    ranged = make_task("balance4-push", push_range=(22.5, 25.0))
+    rng = np.random.default_rng(6)
+    draws = np.array([ranged.sample_context(rng) for _ in range(30)])
+    assert draws.shape == (30, 1) and np.all((draws >= 22.5) & (draws <= 25.0))
+    assert draws.std() > 0.4  # U(22.5, 25): std 0.72
+    fixed = make_task("balance4-push", push_model="physical", push=(1, 2, 3, 4))
+    ctx = fixed.sample_context(rng)
+    assert ctx.dtype == np.float64
+    np.testing.assert_array_equal(ctx, [1.0, 2.0, 3.0, 4.0])
+
+
+def test_balance4_shoulder_push_is_m_inverse_j_transpose_f() -> None:
+    # independent reference: Pinocchio's mass matrix, the trunk tip's Jacobian by central
+    # differences (error ~1e-9 on O(1) entries)
+    task = make_task("balance4-push", push_model="shoulder", push=20.0)
+    pin_model = PinocchioModel.from_spec(task.spec)
+    q = np.zeros(4)
+    jac = _fd_jacobian(pin_model, "trunk_tip", q)
+    ref = np.linalg.solve(pin_model.mass_matrix(q), jac.T @ np.array([20.0, 0.0, 0.0]))
+    np.testing.assert_allclose(task.push_velocity(np.array([20.0])), ref, rtol=1e-7, atol=1e-9)
+    x0 = task.initial_state(np.random.default_rng(0))
+    np.testing.assert_allclose(x0[4:], ref, rtol=1e-7, atol=1e-9)
+    # the ankle's generalized momentum changes by F times the trunk tip's height above the
+    # ankle (the sign is the ankle's angle convention)
+    height = (pin_model.frame_position("trunk_tip", q) - pin_model.frame_position("shank", q))[2]
+    momentum = task.model.mass_matrix(q) @ task.push_velocity(np.array([20.0]))
+    assert abs(momentum[0]) == pytest.approx(20.0 * height, rel=1e-9)
+
+
+def test_a_scalar_push_may_be_a_numpy_number_but_not_a_bool() -> None:
+    # defect found by the mutation triage: balance4 refused np.int64 / np.float32 pushes
+    # ("needs a scalar push F [N s], got 20") and both tasks took True for a 1 N s push
+    for push in (np.int64(20), np.float32(20.0), 20):
+        b4 = make_task("balance4-push", push=push)
+        np.testing.assert_array_equal(b4.sample_context(np.random.default_rng(0)), [20.0])
+        b2 = make_task("balance2-push", push=push)
+        np.testing.assert_array_equal(b2.sample_context(np.random.default_rng(0)), [20.0])
+    for bad in (True, np.nan, "20"):
+        with pytest.raises(ConfigError, match=r"^push_model='table' needs a scalar push F "
+                                              r"\[N s\], got "):
+            make_task("balance4-push", push=bad)
+        with pytest.raises(ConfigError, match=rf"^push must be a finite number \[N s\] or None, "
+                                              rf"got {re.escape(repr(bad))}$"):
+            make_task("balance2-push", push=bad)

@@ -257,3 +257,24 @@ def test_divergence_message_names_the_task_backend_and_step() -> None:
         rollout(_Exploding(), np.zeros((50, 1)), rng=0)
     info = rollout(make_task("viapoint-1d"), np.zeros((50, 1)), rng=0).trajectory.info
     assert info["backend"] == "symbolic"
+
+
+def test_register_task_builds_the_class_with_its_fixed_options() -> None:
+    from ocskills.tasks.registry import TASKS, TaskEntry, register_task
+
+    try:
+        entry = register_task("viapoint-half", "ocskills.tasks.viapoint", "ViaPointTask",
+                              {"target": 0.5})
+        assert entry == TaskEntry("ocskills.tasks.viapoint", "ViaPointTask", {"target": 0.5})
+        task = make_task("viapoint-half", via_point=0.1)
+        assert isinstance(task, ViaPointTask) and (task.target, task.via_point) == (0.5, 0.1)
+        assert "target" not in task_options("viapoint-half")
+        with pytest.raises(ConfigError, match=r"^a task named 'viapoint-half' is already "
+                                              r"registered; choose another name$"):
+            register_task("viapoint-half", "ocskills.tasks.viapoint", "ViaPointTask")
+        register_task("viapoint-half", "ocskills.tasks.viapoint", "ViaPointTask", replace=True)
+        plain = make_task("viapoint-half")
+        assert isinstance(plain, ViaPointTask) and plain.target == 1.0  # no fixed options
+    finally:
+        TASKS.remove("viapoint-half")
+    assert "viapoint-half" not in task_names()

@@ -68,6 +68,14 @@ def test_weight_checks_name_the_task_and_the_option() -> None:
         with pytest.raises(ConfigError, match="demo: w must be >= 0"):
             check_nonnegative(Options(w=bad), "w")
 
+    class Unnamed:  # no name, or an empty one: the class name labels the message
+        w = -1.0
+
+    with pytest.raises(ConfigError, match=r"^Unnamed: w must be >= 0, got -1\.0$"):
+        check_nonnegative(Unnamed(), "w")
+    with pytest.raises(ConfigError, match=r"^Options: w must be positive and finite, got 0\.0$"):
+        check_positive(Options(name="", w=0.0), "w")
+
 
 def test_symmetric_bounds() -> None:
     lo, hi = symmetric_bounds(np.array([70.0, 500.0]))
