@@ -45,7 +45,9 @@ def test_same_cost_on_both_backends(name: str, options: dict[str, float],
 
 def test_explicit_euler_has_no_mujoco_twin() -> None:
     task = make_task("pendulum-swingup", integrator="euler")
-    with pytest.raises(ConfigError, match="semi_implicit_euler"):
+    with pytest.raises(ConfigError, match=r"^integrator 'euler' has no MuJoCo counterpart; use "
+                                          r"one of semi_implicit_euler, rk4 for "
+                                          r"backend='mujoco'$"):
         rollout(task, np.zeros((3, 1)), backend="mujoco")
 
 

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.records import Trajectory
+from ocskills.core.shapes import FloatArray
 from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.tasks import make_task, rollout
-from ocskills.tasks.balance2 import balance2_reward_cost
+from ocskills.tasks.balance2 import Balance2Push, balance2_reward_cost
 from ocskills.tasks.balance4 import PUSH_LINKS, balance4_cost
 
 
@@ -267,3 +269,64 @@ def test_a_scalar_push_may_be_a_numpy_number_but_not_a_bool() -> None:
         with pytest.raises(ConfigError, match=rf"^push must be a finite number \[N s\] or None, "
                                               rf"got {re.escape(repr(bad))}$"):
             make_task("balance2-push", push=bad)
+
+
+def test_balance2_quadratic_step_cost_of_ch7_by_hand() -> None:
+    task = make_task("balance2-push", cost="ch7.5.2", c1=2.0, c2=0.5, velocity_weight=0.3)
+    x, u = np.array([0.1, -0.2, 0.5, 1.5]), np.array([3.0, -4.0])
+    state = 0.1**2 + 0.2**2 + 0.3 * (0.5**2 + 1.5**2)
+    assert task.step_cost(x, u, 7) == pytest.approx(0.01 * (2.0 * state + 0.5 * 25.0), rel=1e-14)
+    assert make_task("balance2-push").step_cost(x, u, 7) == pytest.approx(0.01 * 25.0, rel=1e-14)
+
+
+def test_balance4_unknown_push_model_lists_the_models() -> None:
+    with pytest.raises(ConfigError, match=r"^push_model must be one of table, shoulder, physical, "
+                                          r"got 'bogus'$"):
+        make_task("balance4-push", push_model="bogus")
+
+
+def test_balance4_options_are_validated() -> None:
+    with pytest.raises(ConfigError, match=r"^push_range applies to push_model='table' or "
+                                          r"'shoulder' only, not 'physical'$"):
+        make_task("balance4-push", push_model="physical", push_range=(1.0, 2.0))
+    with pytest.raises(ConfigError, match=r"^push_range must be finite with lower <= upper, "
+                                          r"got \(2\.0, 1\.0\)$"):
+        make_task("balance4-push", push_range=(2.0, 1.0))
+    for key in ("push_norm", "fall_weight", "angle_weight", "velocity_weight",
+                "control_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^balance4-push: {key} must be >= 0, got -1\.0$"):
+            make_task("balance4-push", **{key: -1.0})
+    for edge in (-0.6, 3.0):  # the arm range of Table 8.6 is closed
+        assert make_task("balance4-push", arm_target=edge).reference_state[3] == edge
+    with pytest.raises(ConfigError, match=r"^duration \(0\.505 s\) must be a positive multiple "
+                                          r"of dt \(0\.01 s\)$"):
+        make_task("balance4-push", duration=0.505)
+
+
+def test_balance2_options_are_validated() -> None:
+    with pytest.raises(ConfigError, match=r"^cost must be one of ch10\.5\.1, ch7\.5\.2, "
+                                          r"got 'ch8'$"):
+        make_task("balance2-push", cost="ch8")
+    for key in ("c1", "c2", "velocity_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^balance2-push: {key} must be >= 0, got -1\.0$"):
+            make_task("balance2-push", **{key: -1.0})
+    with pytest.raises(ConfigError, match=r"^unknown push frame 'head'; frames: base, legs, "
+                                          r"legs_tip, torso, torso_tip, ankle, legs_tip_fixed, "
+                                          r"hip, torso_tip_fixed$"):
+        make_task("balance2-push", push_frame="head")
+
+
+@dataclass(eq=False)
+class _NoContext(Balance2Push):
+    def sample_context(self, rng: np.random.Generator) -> FloatArray:
+        return None  # type: ignore[return-value]
+
+
+def test_push_balance_start_draws_its_context_from_the_generator() -> None:
+    task = make_task("balance2-push")
+    x0 = task.initial_state(np.random.default_rng(9))
+    push = task.sample_context(np.random.default_rng(9))
+    assert 0.0 < push[0] < 25.0
+    np.testing.assert_array_equal(x0, task.initial_state(np.random.default_rng(0), push))
+    with pytest.raises(ConfigError, match=r"^task 'balance2-push' needs a push context$"):
+        _NoContext().initial_state(np.random.default_rng(0))

@@ -34,6 +34,7 @@ def test_duration_steps_counts_whole_multiples_of_dt() -> None:
     assert duration_steps("duration", 0.5, 0.01) == 50
     assert duration_steps("via_time", 0.3, 0.01) == 30  # 0.3 / 0.01 = 29.999999999999996
     assert duration_steps("duration", 5.0, 0.01) == 500
+    assert duration_steps("duration", 0.01, 0.01) == 1  # one step is a positive multiple
     for bad in (0.305, 0.0, -0.5, np.inf, np.nan, 0.004):
         with pytest.raises(ConfigError, match="duration .* must be a positive multiple of dt"):
             duration_steps("duration", bad, 0.01)
