@@ -42,8 +42,10 @@ def test_unknown_task_lists_valid_names() -> None:
 
 
 def test_bad_option_names_and_values_raise_config_error() -> None:
-    with pytest.raises(ConfigError, match="valid options"):
-        make_task("viapoint-1d", bogus=1)
+    with pytest.raises(ConfigError, match=r"^task 'viapoint-1d' has no option\(s\) bogus, other; "
+                                          r"valid options: via_point, via_time, target, "
+                                          r"duration, dt, noise_std, x0$"):
+        make_task("viapoint-1d", other=2, bogus=1)
     with pytest.raises(ConfigError,
                        match=r"via_time \(0\.305 s\) must be a positive multiple of dt \(0\.01"):
         make_task("viapoint-1d", via_time=0.305)  # not a multiple of dt

@@ -69,8 +69,12 @@ def test_swingup_bad_options() -> None:
     with pytest.raises(ConfigError, match=r"task 'pendulum-swingup' has no option\(s\) robot; "
                                           r"valid options: dt, "):
         make_task("pendulum-swingup", robot="acrobot")  # fixed by the name
-    with pytest.raises(ConfigError, match=r"unknown integrator"):
+    with pytest.raises(ConfigError, match=r"^unknown integrator 'leapfrog'; valid: rk4, "
+                                          r"semi_implicit_euler, euler$"):
         make_task("acrobot-swingup", integrator="leapfrog")
+    with pytest.raises(ConfigError, match=r"^acrobot-swingup: dt must be positive and finite, "
+                                          r"got 0\.0$"):
+        make_task("acrobot-swingup", dt=0.0)
     with pytest.raises(ConfigError, match=r"substeps must be a positive integer, got 0"):
         make_task("acrobot-swingup", substeps=0)
 
