@@ -136,3 +136,52 @@ def test_wall_top_must_lie_above_the_slot() -> None:
     assert wall_obstacles(0.75)[1][3] == 0.75
     with pytest.raises(ConfigError, match="must exceed the slot's upper edge"):
         wall_obstacles(0.5)
+
+
+def _hits_by_sampling(p0: np.ndarray, p1: np.ndarray, box: tuple[float, ...]) -> bool:
+    """Brute force: 2001 points along the segment, inside the closed box."""
+    s = np.linspace(0.0, 1.0, 2001)[:, None]
+    pts = p0 + s * (p1 - p0)
+    inside = ((pts[:, 0] >= box[0]) & (pts[:, 0] <= box[1]) & (pts[:, 1] >= box[2])
+              & (pts[:, 1] <= box[3]))
+    return bool(inside.any())
+
+
+def test_batched_segment_test_matches_the_scalar_one_and_brute_force() -> None:
+    from ocskills.tasks.arm3_reach import segments_hit_box
+
+    rng = np.random.default_rng(11)
+    p0, p1 = rng.uniform(-0.5, 1.5, (300, 2)), rng.uniform(-0.5, 1.5, (300, 2))
+    # flat segments (horizontal, vertical, points) outside, inside and on the edges
+    p1[:40, 1] = p0[:40, 1]
+    p1[40:80, 0] = p0[40:80, 0]
+    p1[80:90] = p0[80:90]
+    p0[90:100, 0] = p1[90:100, 0] = 1.0  # vertical on the right edge x = 1
+    p0[100:105, 1] = p1[100:105, 1] = 0.0  # horizontal on the lower edge z = 0
+    p0[105:110], p1[105:110] = [1.0, 1.0], [2.0, 2.0]  # touch the corner (1, 1) only
+    batch = segments_hit_box(p0, p1, BOX)
+    scalar = np.array([segment_hits_box(a, b, BOX) for a, b in zip(p0, p1, strict=True)])
+    np.testing.assert_array_equal(batch, scalar)
+    assert batch[90:110].all() and 0 < batch[:90].sum() < 90
+    # brute force away from the tangent cases (sampling cannot see a corner touch exactly)
+    brute = np.array([_hits_by_sampling(a, b, BOX) for a, b in zip(p0, p1, strict=True)])
+    np.testing.assert_array_equal(batch[:105], brute[:105])
+
+
+def test_transition_moves_to_the_clipped_target_in_free_space() -> None:
+    task = make_task("arm3-reach", collision_checks=3)
+    lo, hi = task.state_bounds
+    x = np.array([0.1, -0.2, 0.3])
+    u = np.array([1.0, -1.0, 0.5])
+    np.testing.assert_allclose(task.transition(x, u, 0), x + 0.05 * u, rtol=0, atol=1e-15)
+    # beyond the joint limits the target is clipped on both sides
+    for limit, sign in ((hi[2], 1.0), (lo[2], -1.0)):  # the wrist is free at both limits
+        near = np.array([0.0, 0.0, limit - sign * 0.01])
+        out = task.transition(near, np.array([0.0, 0.0, sign]), 0)
+        np.testing.assert_allclose(out, [0.0, 0.0, limit], atol=1e-15)
+    with pytest.raises(ConfigError, match=r"^wall top 0\.6 must exceed the slot's upper edge "
+                                          r"0\.6 m$"):
+        wall_obstacles(0.6)
+    from ocskills.tasks.arm3_reach import OBSTACLES
+
+    assert wall_obstacles(0.9) == (OBSTACLES[0], (0.5, 0.6, 0.6, 0.9), OBSTACLES[2])
