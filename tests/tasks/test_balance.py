@@ -330,3 +330,21 @@ def test_push_balance_start_draws_its_context_from_the_generator() -> None:
     np.testing.assert_array_equal(x0, task.initial_state(np.random.default_rng(0), push))
     with pytest.raises(ConfigError, match=r"^task 'balance2-push' needs a push context$"):
         _NoContext().initial_state(np.random.default_rng(0))
+
+
+def test_push_state_adds_the_velocity_jump_at_any_state() -> None:
+    from ocskills.tasks.push import push_state, push_velocity_jump
+
+    task = make_task("balance2-push")
+    x = np.array([0.1, -0.2, 0.3, 0.4])
+    out = push_state(task.model, x, "torso_tip", [15.0, 0.0, 0.0])
+    jump = push_velocity_jump(task.model, x[:2], "torso_tip", [15.0, 0.0, 0.0])
+    np.testing.assert_array_equal(out[:2], x[:2])
+    np.testing.assert_allclose(out[2:], x[2:] + jump, rtol=1e-14)
+    assert np.all(np.abs(jump) > 1e-3)
+    # from upright rest it is the task's start after a 15 N s push
+    np.testing.assert_allclose(push_state(task.model, np.zeros(4), "torso_tip", [15.0, 0, 0]),
+                               task.initial_state(np.random.default_rng(0), np.array([15.0])),
+                               rtol=1e-14, atol=1e-15)
+    with pytest.raises(ShapeError, match=r"^x must have shape \(4,\), got shape \(2,\)$"):
+        push_state(task.model, np.zeros(2), "torso_tip", [15.0, 0, 0])

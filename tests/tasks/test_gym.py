@@ -77,12 +77,28 @@ def test_adapter_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ConfigError,
                        match=r"as_gym_env needs a sequential EpisodicTask, got CannonTask"):
         as_gym_env(make_task("cannon"))  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match="valid backends"):
-        as_gym_env(make_task("viapoint-1d"), backend="mujoco")
+    for backend in ("mujoco", "bullet"):
+        with pytest.raises(ConfigError, match=rf"^task 'viapoint-1d' does not support backend "
+                                              rf"'{backend}'; valid backends: symbolic$"):
+            as_gym_env(make_task("viapoint-1d"), backend=backend)
     gym_adapter._env_class.cache_clear()
     monkeypatch.setitem(sys.modules, "gymnasium", None)
     try:
-        with pytest.raises(MissingDependencyError, match=r"ocskills\[gym\]"):
+        with pytest.raises(MissingDependencyError, match=r"^gymnasium is required for this "
+                                                         r"feature; install it with `pip "
+                                                         r"install 'ocskills\[gym\]'`$"):
             as_gym_env(make_task("viapoint-1d"))
     finally:
         gym_adapter._env_class.cache_clear()
+
+
+def test_the_control_noise_is_on_by_default() -> None:
+    # via-point task, sigma = 20: a zero action moves the point only through the noise (seed 3)
+    noisy, quiet = as_gym_env(make_task("viapoint-1d")), as_gym_env(make_task("viapoint-1d"),
+                                                                     noise=False)
+    for env in (noisy, quiet):
+        env.reset(seed=3)
+    x_noisy = noisy.step(np.zeros(1))[0]
+    x_quiet = quiet.step(np.zeros(1))[0]
+    np.testing.assert_array_equal(x_quiet, [0.0, 0.0])
+    assert abs(x_noisy[1]) > 0.0

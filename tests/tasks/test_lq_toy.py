@@ -26,3 +26,9 @@ def test_step_costs_of_noisy_parameters_average_to_j_plus_the_noise_term() -> No
     assert np.sum(lq_toy.toy_rollout(lq_toy.W0 + eps[0], rng).step_costs) == pytest.approx(c[0])
     expected = 0.05 + 0.5 * np.sum(np.diag(lq_toy.A) * sigma**2)
     assert abs(c.mean() - expected) < 5 * c.std(ddof=1) / np.sqrt(c.size)
+
+
+def test_toy_rollout_has_no_final_cost_and_no_basis() -> None:
+    out = lq_toy.toy_rollout(np.tile(lq_toy.W_STAR, (lq_toy.T, 1)), np.random.default_rng(0))
+    assert out.final_cost == 0.0 and out.basis is None
+    np.testing.assert_array_equal(out.step_costs, np.zeros(lq_toy.T))
