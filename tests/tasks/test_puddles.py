@@ -218,6 +218,11 @@ def test_dynamic_world_uses_the_given_puddles() -> None:
     assert own.step_cost(x, u, 0) == pytest.approx(0.1 * (quad + 400 * 0.2), rel=1e-12)
     assert isinstance(own.dynamics, OdeDynamics) and own.dynamics.integrator_name == "rk4"
     assert own.dynamics.step_function.name() == "puddle_dynamic_2d_step"
+    heavy = make_task("puddle-dynamic-3d", mass=2.0)  # p_ddot = F / m
+    assert isinstance(heavy.dynamics, OdeDynamics)
+    xdot = heavy.dynamics.continuous(np.array([0.2, 0.3, 0.4, 0.5, -0.6, 0.7]),
+                                     np.array([1.0, -2.0, 0.5]))
+    np.testing.assert_allclose(xdot, [0.5, -0.6, 0.7, 0.5, -1.0, 0.25], rtol=1e-14)
 
 
 def test_dynamic_world_transition_inside_and_on_the_border() -> None:

@@ -89,3 +89,14 @@ def test_bad_input() -> None:
 
     with pytest.raises(ShapeError, match="policy torques at step 0"):
         run_push_batch(task, Wrong(), [[1.0]])
+
+
+def test_standing_episodes_keep_the_duration() -> None:
+    task = Balance2Push(ranges="ch10.5.1", duration=0.5)
+    held = run_push_batch(task, Holding(), [[5.0], [6.0]])
+    assert held.fall_times.dtype == np.float64
+    np.testing.assert_array_equal(held.fall_times, [0.5, 0.5])
+    assert not held.fallen.any()
+    with pytest.raises(ShapeError,
+                       match=r"^contexts must have shape \(any, any\), got shape \(1,\)$"):
+        run_push_batch(task, Holding(), [1.0])
