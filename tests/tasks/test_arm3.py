@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
@@ -185,3 +187,36 @@ def test_transition_moves_to_the_clipped_target_in_free_space() -> None:
     from ocskills.tasks.arm3_reach import OBSTACLES
 
     assert wall_obstacles(0.9) == (OBSTACLES[0], (0.5, 0.6, 0.6, 0.9), OBSTACLES[2])
+
+
+def test_arm3_options_are_validated() -> None:
+    for key in ("dt", "max_joint_speed", "goal_radius"):
+        with pytest.raises(ConfigError,
+                           match=rf"^arm3-reach: {key} must be positive and finite, got 0\.0$"):
+            make_task("arm3-reach", **{key: 0.0})
+    for key in ("time_cost", "com_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^arm3-reach: {key} must be >= 0, got -1\.0$"):
+            make_task("arm3-reach", **{key: -1.0})
+    for widths in ((0.0, 0.25), (0.25, 0.25)):
+        with pytest.raises(ConfigError,
+                           match=r"^need 0 < neutral_half_width < support_half_width$"):
+            make_task("arm3-reach", neutral_half_width=widths[0], support_half_width=widths[1])
+    with pytest.raises(ConfigError, match=r"^horizon_steps must be a positive integer, got 0$"):
+        make_task("arm3-reach", horizon_steps=0)
+    for box in ((1.0, 0.5, 0.0, 1.0), (0.0, 1.0, 1.0, 0.5), (0.0, 1.0, 0.5)):
+        with pytest.raises(ConfigError, match=rf"^obstacle {re.escape(str(box))} must be "
+                                              r"\(x_min, x_max, z_min, z_max\)$"):
+            make_task("arm3-reach", obstacles=(box,))
+    flat = make_task("arm3-reach", obstacles=((0.5, 0.5, 2.0, 2.0),))  # a point box is valid
+    assert flat.obstacles == ((0.5, 0.5, 2.0, 2.0),)
+
+
+def test_push_velocity_jump_names_bad_arguments() -> None:
+    from ocskills.core.exceptions import ShapeError
+    from ocskills.tasks.push import push_velocity_jump
+
+    model = make_task("balance2-push").model
+    with pytest.raises(ShapeError, match=r"^q must have shape \(2,\), got shape \(3,\)$"):
+        push_velocity_jump(model, np.zeros(3), "torso_tip", [1.0, 0.0, 0.0])
+    with pytest.raises(ShapeError, match=r"^impulse must have shape \(3,\), got shape \(2,\)$"):
+        push_velocity_jump(model, np.zeros(2), "torso_tip", [1.0, 0.0])
