@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -161,7 +162,9 @@ def test_batched_segment_test_matches_the_scalar_one_and_brute_force() -> None:
     p0[90:100, 0] = p1[90:100, 0] = 1.0  # vertical on the right edge x = 1
     p0[100:105, 1] = p1[100:105, 1] = 0.0  # horizontal on the lower edge z = 0
     p0[105:110], p1[105:110] = [1.0, 1.0], [2.0, 2.0]  # touch the corner (1, 1) only
-    batch = segments_hit_box(p0, p1, BOX)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # flat segments divide by 0: no warning escapes
+        batch = segments_hit_box(p0, p1, BOX)
     scalar = np.array([segment_hits_box(a, b, BOX) for a, b in zip(p0, p1, strict=True)])
     np.testing.assert_array_equal(batch, scalar)
     assert batch[90:110].all() and 0 < batch[:90].sum() < 90
@@ -209,6 +212,9 @@ def test_arm3_options_are_validated() -> None:
             make_task("arm3-reach", obstacles=(box,))
     flat = make_task("arm3-reach", obstacles=((0.5, 0.5, 2.0, 2.0),))  # a point box is valid
     assert flat.obstacles == ((0.5, 0.5, 2.0, 2.0),)
+    x0 = make_task("arm3-reach", start=(0, 0, 1)).initial_state(np.random.default_rng(0))
+    assert x0.dtype == np.float64  # integer joint angles: a float state
+    np.testing.assert_array_equal(x0, [0.0, 0.0, 1.0])
 
 
 def test_push_velocity_jump_names_bad_arguments() -> None:
