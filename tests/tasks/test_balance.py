@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.records import Trajectory
+from ocskills.core.shapes import FloatArray
 from ocskills.numeric.pinocchio_model import PinocchioModel
 from ocskills.tasks import make_task, rollout
-from ocskills.tasks.balance2 import balance2_reward_cost
+from ocskills.tasks.balance2 import Balance2Push, balance2_reward_cost
 from ocskills.tasks.balance4 import PUSH_LINKS, balance4_cost
 
 
@@ -186,3 +191,160 @@ def test_table_8_6_signs_match_a_physical_push_at_the_trunk() -> None:
         np.array([0.0, 0.0, 25.0, 0.0]))
     table = make_task("balance4-push").push_velocity(np.array([25.0]))
     np.testing.assert_array_equal(np.sign(phys), np.sign(table))
+
+
+def _trajectory(n_steps: int, terminated: bool, n_x: int = 8, n_u: int = 4) -> Trajectory:
+    """A hand-made trajectory with distinct states ``x_t = (t + 1) 0.01`` and controls 1."""
+    states = np.outer(np.arange(1, n_steps + 2), np.full(n_x, 0.01))
+    return Trajectory(states=states, controls=np.ones((n_steps, n_u)), dt=0.01,
+                      step_costs=np.zeros(n_steps), terminated=terminated)
+
+
+def test_balance4_cost_eq_8_6_on_short_and_standing_episodes() -> None:
+    task = make_task("balance4-push")
+
+    def by_hand(idx: int, n_steps: int) -> float:
+        x = np.full(8, (idx + 1) * 0.01)
+        return float(2e3 * (idx * 0.01 - 5.0) ** 2 + 1e3 * 4 * x[0] ** 2 + 10 * 4 * x[0] ** 2
+                     + 5e-6 * 4 * n_steps)
+
+    # standing after k steps: x_{t_s} = x_k at t_s = k dt; fallen: x_{k-1} at (k - 1) dt
+    for k, terminated, idx in ((3, False, 3), (3, True, 2), (1, True, 0), (0, True, 0)):
+        traj = _trajectory(k, terminated)
+        assert balance4_cost(task, traj) == pytest.approx(by_hand(idx, k), rel=1e-14), (k, idx)
+    assert task.final_cost(np.full(8, 0.02)) == pytest.approx(4040 * 0.02**2, rel=1e-14)
+
+
+def test_balance2_reward_cost_of_a_standing_episode_uses_the_duration() -> None:
+    # not fallen: T_fall = duration (5 s) even if the trajectory is shorter (no fall term)
+    traj = _trajectory(3, False, n_x=4, n_u=2)
+    assert balance2_reward_cost(traj) == pytest.approx(0.01 * 2 * 3, rel=1e-14)
+    fallen = _trajectory(3, True, n_x=4, n_u=2)
+    assert balance2_reward_cost(fallen) == pytest.approx(2000 * (0.03 - 5) ** 2 + 0.06,
+                                                         rel=1e-14)
+
+
+def test_balance4_contexts_of_each_push_model() -> None:
+    ranged = make_task("balance4-push", push_range=(22.5, 25.0))
+    rng = np.random.default_rng(6)
+    draws = np.array([ranged.sample_context(rng) for _ in range(30)])
+    assert draws.shape == (30, 1) and np.all((draws >= 22.5) & (draws <= 25.0))
+    assert draws.std() > 0.4  # U(22.5, 25): std 0.72
+    fixed = make_task("balance4-push", push_model="physical", push=(1, 2, 3, 4))
+    ctx = fixed.sample_context(rng)
+    assert ctx.dtype == np.float64
+    np.testing.assert_array_equal(ctx, [1.0, 2.0, 3.0, 4.0])
+
+
+def test_balance4_shoulder_push_is_m_inverse_j_transpose_f() -> None:
+    # independent reference: Pinocchio's mass matrix, the trunk tip's Jacobian by central
+    # differences (error ~1e-9 on O(1) entries)
+    task = make_task("balance4-push", push_model="shoulder", push=20.0)
+    pin_model = PinocchioModel.from_spec(task.spec)
+    q = np.zeros(4)
+    jac = _fd_jacobian(pin_model, "trunk_tip", q)
+    ref = np.linalg.solve(pin_model.mass_matrix(q), jac.T @ np.array([20.0, 0.0, 0.0]))
+    np.testing.assert_allclose(task.push_velocity(np.array([20.0])), ref, rtol=1e-7, atol=1e-9)
+    x0 = task.initial_state(np.random.default_rng(0))
+    np.testing.assert_allclose(x0[4:], ref, rtol=1e-7, atol=1e-9)
+    # the ankle's generalized momentum changes by F times the trunk tip's height above the
+    # ankle (the sign is the ankle's angle convention)
+    height = (pin_model.frame_position("trunk_tip", q) - pin_model.frame_position("shank", q))[2]
+    momentum = task.model.mass_matrix(q) @ task.push_velocity(np.array([20.0]))
+    assert abs(momentum[0]) == pytest.approx(20.0 * height, rel=1e-9)
+
+
+def test_a_scalar_push_may_be_a_numpy_number_but_not_a_bool() -> None:
+    # defect found by the mutation triage: balance4 refused np.int64 / np.float32 pushes
+    # ("needs a scalar push F [N s], got 20") and both tasks took True for a 1 N s push
+    for push in (np.int64(20), np.float32(20.0), 20):
+        b4 = make_task("balance4-push", push=push)
+        np.testing.assert_array_equal(b4.sample_context(np.random.default_rng(0)), [20.0])
+        b2 = make_task("balance2-push", push=push)
+        np.testing.assert_array_equal(b2.sample_context(np.random.default_rng(0)), [20.0])
+    for bad in (True, np.nan, "20"):
+        with pytest.raises(ConfigError, match=r"^push_model='table' needs a scalar push F "
+                                              r"\[N s\], got "):
+            make_task("balance4-push", push=bad)
+        with pytest.raises(ConfigError, match=rf"^push must be a finite number \[N s\] or None, "
+                                              rf"got {re.escape(repr(bad))}$"):
+            make_task("balance2-push", push=bad)
+
+
+def test_balance2_quadratic_step_cost_of_ch7_by_hand() -> None:
+    task = make_task("balance2-push", cost="ch7.5.2", c1=2.0, c2=0.5, velocity_weight=0.3)
+    x, u = np.array([0.1, -0.2, 0.5, 1.5]), np.array([3.0, -4.0])
+    state = 0.1**2 + 0.2**2 + 0.3 * (0.5**2 + 1.5**2)
+    assert task.step_cost(x, u, 7) == pytest.approx(0.01 * (2.0 * state + 0.5 * 25.0), rel=1e-14)
+    assert make_task("balance2-push").step_cost(x, u, 7) == pytest.approx(0.01 * 25.0, rel=1e-14)
+
+
+def test_balance4_unknown_push_model_lists_the_models() -> None:
+    with pytest.raises(ConfigError, match=r"^push_model must be one of table, shoulder, physical, "
+                                          r"got 'bogus'$"):
+        make_task("balance4-push", push_model="bogus")
+
+
+def test_balance4_options_are_validated() -> None:
+    with pytest.raises(ConfigError, match=r"^push_range applies to push_model='table' or "
+                                          r"'shoulder' only, not 'physical'$"):
+        make_task("balance4-push", push_model="physical", push_range=(1.0, 2.0))
+    with pytest.raises(ConfigError, match=r"^push_range must be finite with lower <= upper, "
+                                          r"got \(2\.0, 1\.0\)$"):
+        make_task("balance4-push", push_range=(2.0, 1.0))
+    for key in ("push_norm", "fall_weight", "angle_weight", "velocity_weight",
+                "control_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^balance4-push: {key} must be >= 0, got -1\.0$"):
+            make_task("balance4-push", **{key: -1.0})
+    for edge in (-0.6, 3.0):  # the arm range of Table 8.6 is closed
+        assert make_task("balance4-push", arm_target=edge).reference_state[3] == edge
+    with pytest.raises(ConfigError, match=r"^duration \(0\.505 s\) must be a positive multiple "
+                                          r"of dt \(0\.01 s\)$"):
+        make_task("balance4-push", duration=0.505)
+
+
+def test_balance2_options_are_validated() -> None:
+    with pytest.raises(ConfigError, match=r"^cost must be one of ch10\.5\.1, ch7\.5\.2, "
+                                          r"got 'ch8'$"):
+        make_task("balance2-push", cost="ch8")
+    for key in ("c1", "c2", "velocity_weight", "noise_std"):
+        with pytest.raises(ConfigError, match=rf"^balance2-push: {key} must be >= 0, got -1\.0$"):
+            make_task("balance2-push", **{key: -1.0})
+    with pytest.raises(ConfigError, match=r"^unknown push frame 'head'; frames: base, legs, "
+                                          r"legs_tip, torso, torso_tip, ankle, legs_tip_fixed, "
+                                          r"hip, torso_tip_fixed$"):
+        make_task("balance2-push", push_frame="head")
+
+
+@dataclass(eq=False)
+class _NoContext(Balance2Push):
+    def sample_context(self, rng: np.random.Generator) -> FloatArray:
+        return None  # type: ignore[return-value]
+
+
+def test_push_balance_start_draws_its_context_from_the_generator() -> None:
+    task = make_task("balance2-push")
+    x0 = task.initial_state(np.random.default_rng(9))
+    push = task.sample_context(np.random.default_rng(9))
+    assert 0.0 < push[0] < 25.0
+    np.testing.assert_array_equal(x0, task.initial_state(np.random.default_rng(0), push))
+    with pytest.raises(ConfigError, match=r"^task 'balance2-push' needs a push context$"):
+        _NoContext().initial_state(np.random.default_rng(0))
+
+
+def test_push_state_adds_the_velocity_jump_at_any_state() -> None:
+    from ocskills.tasks.push import push_state, push_velocity_jump
+
+    task = make_task("balance2-push")
+    x = np.array([0.1, -0.2, 0.3, 0.4])
+    out = push_state(task.model, x, "torso_tip", [15.0, 0.0, 0.0])
+    jump = push_velocity_jump(task.model, x[:2], "torso_tip", [15.0, 0.0, 0.0])
+    np.testing.assert_array_equal(out[:2], x[:2])
+    np.testing.assert_allclose(out[2:], x[2:] + jump, rtol=1e-14)
+    assert np.all(np.abs(jump) > 1e-3)
+    # from upright rest it is the task's start after a 15 N s push
+    np.testing.assert_allclose(push_state(task.model, np.zeros(4), "torso_tip", [15.0, 0, 0]),
+                               task.initial_state(np.random.default_rng(0), np.array([15.0])),
+                               rtol=1e-14, atol=1e-15)
+    with pytest.raises(ShapeError, match=r"^x must have shape \(4,\), got shape \(2,\)$"):
+        push_state(task.model, np.zeros(2), "torso_tip", [15.0, 0, 0])

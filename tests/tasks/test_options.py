@@ -34,6 +34,7 @@ def test_duration_steps_counts_whole_multiples_of_dt() -> None:
     assert duration_steps("duration", 0.5, 0.01) == 50
     assert duration_steps("via_time", 0.3, 0.01) == 30  # 0.3 / 0.01 = 29.999999999999996
     assert duration_steps("duration", 5.0, 0.01) == 500
+    assert duration_steps("duration", 0.01, 0.01) == 1  # one step is a positive multiple
     for bad in (0.305, 0.0, -0.5, np.inf, np.nan, 0.004):
         with pytest.raises(ConfigError, match="duration .* must be a positive multiple of dt"):
             duration_steps("duration", bad, 0.01)
@@ -68,6 +69,14 @@ def test_weight_checks_name_the_task_and_the_option() -> None:
         with pytest.raises(ConfigError, match="demo: w must be >= 0"):
             check_nonnegative(Options(w=bad), "w")
 
+    class Unnamed:  # no name, or an empty one: the class name labels the message
+        w = -1.0
+
+    with pytest.raises(ConfigError, match=r"^Unnamed: w must be >= 0, got -1\.0$"):
+        check_nonnegative(Unnamed(), "w")
+    with pytest.raises(ConfigError, match=r"^Options: w must be positive and finite, got 0\.0$"):
+        check_positive(Options(name="", w=0.0), "w")
+
 
 def test_symmetric_bounds() -> None:
     lo, hi = symmetric_bounds(np.array([70.0, 500.0]))
@@ -80,8 +89,20 @@ def test_symmetric_bounds() -> None:
     assert lo[0] == -np.inf and hi[0] == np.inf
     hi[0] = 0.0
     assert lo[0] == -np.inf  # independent arrays
-    with pytest.raises(ConfigError, match=">= 0"):
-        symmetric_bounds(np.array([-1.0, 1.0]))
+    lo, hi = symmetric_bounds(np.array([1, 2]))  # integers become floats
+    assert lo.dtype == hi.dtype == np.float64
+    np.testing.assert_array_equal(lo, [-1.0, -2.0])
+    lo, hi = symmetric_bounds(np.array([[0.0, 3.0]]))  # flattened; a zero width is valid
+    assert lo.shape == hi.shape == (2,)
+    np.testing.assert_array_equal(hi, [0.0, 3.0])
+    lo, hi = symmetric_bounds(4.0)  # a scalar without n: one component
+    assert lo.shape == hi.shape == (1,) and hi[0] == 4.0 and lo[0] == -4.0
+    for bad, shown in ((np.array([-1.0, 1.0]), r"\[-1\.  1\.\]"), (np.nan, r"\[nan\]"),
+                       (-0.5, r"\[-0\.5\]")):
+        with pytest.raises(ConfigError, match=rf"^bounds need half widths >= 0, got {shown}$"):
+            symmetric_bounds(bad)
+    with pytest.raises(ConfigError, match=r"^bounds need half widths >= 0, got \[-1\. -1\.\]$"):
+        symmetric_bounds(-1.0, 2)
 
 
 SEQUENTIAL = [n for n in task_names() if n != "cannon"]
