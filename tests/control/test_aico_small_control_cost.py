@@ -84,9 +84,11 @@ def test_printed_q_bar_form_loses_accuracy_at_tiny_control_cost() -> None:
 # -- Riccati-form passes equal the printed (corrected) recursions where those are accurate ----
 
 
-def random_messages(seed: int, T: int, noise: float) -> dict[str, Any]:
+def random_messages(seed: int, T: int, noise: float, mixed: bool = False) -> dict[str, Any]:
+    """Random messages; ``mixed``: ``Q_t = 0`` at every other step (the kernels' Q = 0 branch)."""
     rng = np.random.default_rng(seed)
     n, m = 4, 2
+    on = (np.arange(T) % 2 == 0) if mixed else np.ones(T, dtype=bool)
     L = rng.standard_normal((T + 1, n, n))
     R = 0.5 * gm._sym(np.einsum("tij,tkj->tik", L, L) / n)
     R[T // 2] *= 1e4  # a via-point-like precision
@@ -96,19 +98,24 @@ def random_messages(seed: int, T: int, noise: float) -> dict[str, Any]:
             "R": R, "r": rng.standard_normal((T + 1, n)),
             "H": np.einsum("tij,tkj->tik", G, G) / m + 0.5 * np.eye(m),
             "h": rng.standard_normal((T, m)),
-            "Q": np.broadcast_to(noise * np.eye(n), (T, n, n)), "x0": rng.standard_normal(n)}
+            "Q": noise * np.eye(n) * on[:, None, None], "x0": rng.standard_normal(n)}
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-2])
-def test_backward_pass_equals_backward_messages_and_controller(noise: float) -> None:
-    """Well-conditioned H: Riccati form = eqs. (8.22)-(8.26) as implemented; 1e-10 relative."""
-    d = random_messages(7, 30, noise)
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize(("noise", "mixed"), [(0.0, False), (1e-2, False), (1e-2, True)])
+def test_backward_pass_equals_backward_messages_and_controller(noise: float, mixed: bool,
+                                                               compiled: bool) -> None:
+    """Well-conditioned H: Riccati form = eqs. (8.22)-(8.26) as implemented; 1e-10 relative.
+
+    Both the numba kernel and the numpy reference loop; seed 7.
+    """
+    d = random_messages(7, 30, noise, mixed)
     tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
     v_ref, V_ref = gm.backward_messages(d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
     c_ref = gm.feedback_controller(v_ref[1:], V_ref[1:], d["r"][1:], d["R"][1:], d["A"],
                                    d["a"], d["B"], d["H"], d["h"], d["Q"])
     v, V, ctrl = rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H"], d["h"],
-                                  d["Q"])
+                                  d["Q"], compiled)
     assert rel(v, v_ref) < 1e-10 and rel(V, V_ref) < 1e-10
     assert rel(ctrl.o, c_ref.o) < 1e-10 and rel(ctrl.O, c_ref.O) < 1e-10
     assert rel(ctrl.M, c_ref.M) < 1e-10
@@ -116,17 +123,21 @@ def test_backward_pass_equals_backward_messages_and_controller(noise: float) -> 
     assert np.all(np.linalg.eigvalsh(V) > -1e-9 * np.abs(V).max())  # PSD (Joseph form)
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-2])
-def test_forward_pass_equals_forward_messages(noise: float) -> None:
-    """Well-conditioned H, S_0 = 10 I: two-stage form = eqs. (8.19)-(8.21); 1e-10 relative."""
-    d = random_messages(8, 30, noise)
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize(("noise", "mixed"), [(0.0, False), (1e-2, False), (1e-2, True)])
+def test_forward_pass_equals_forward_messages(noise: float, mixed: bool, compiled: bool) -> None:
+    """Well-conditioned H, S_0 = 10 I: two-stage form = eqs. (8.19)-(8.21); 1e-10 relative.
+
+    Both the numba kernel and the numpy reference loop; seed 8.
+    """
+    d = random_messages(8, 30, noise, mixed)
     tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
     A_inv = gm.invert_transition(d["A"])
     S0 = 10.0 * np.eye(4)
     s_ref, S_ref = gm.forward_messages(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, tr.a_hat,
                                        tr.Q_bar)
     s, S = rm.forward_pass(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, d["a"], d["B"], d["H"],
-                           d["h"], d["Q"])
+                           d["h"], d["Q"], compiled)
     assert rel(s, s_ref) < 1e-10 and rel(S, S_ref) < 1e-10
     np.testing.assert_array_equal(S, np.swapaxes(S, 1, 2))
 

@@ -277,3 +277,27 @@ def test_singular_control_precision_raises_solver_error() -> None:
     with pytest.raises(SolverError, match="H_hat"):
         gm.integrated_transition(np.eye(2), np.zeros(2), np.ones((2, 1)), np.zeros((1, 1)),
                                  np.zeros(1), np.eye(2))
+
+
+def test_two_leading_batch_axes_equal_single_ones() -> None:
+    """Stacks over ``(2, 2)`` leading axes (the ``...`` of every update) equal single calls.
+
+    Seeds 0-3; 1e-12 relative (the same arithmetic, batched LAPACK against single calls).
+    """
+    ds = [problem(s) for s in range(4)]
+    st = {k: np.stack([d[k] for d in ds]).reshape(2, 2, *ds[0][k].shape) for k in ds[0]}
+
+    def updates(d: dict[str, np.ndarray]) -> list[np.ndarray]:
+        tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
+        ctrl = gm.feedback_controller(d["v"], d["V"], d["r"], d["R"], d["A"], d["a"], d["B"],
+                                      d["H"], d["h"], d["Q"])
+        back = gm.backward_update(d["v"], d["V"], d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
+        fwd = gm.forward_update(d["s"], d["S"], d["r"], d["R"], np.linalg.inv(d["A"]),
+                                tr.a_hat, tr.Q_bar)
+        bel = gm.belief(d["s"], d["S"], d["v"], d["V"], d["r"], d["R"])
+        return [*tr, *ctrl, *back, *fwd, *bel]
+
+    batched = updates(st)
+    for i, d in enumerate(ds):
+        for got, one in zip(batched, updates(d), strict=True):
+            assert rel(got.reshape(4, *one.shape)[i], one) < 1e-12

@@ -152,7 +152,10 @@ def _bounds(
 
 
 def _weight(name: str, value: ArrayLike, n: int) -> FloatArray:
-    w = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim > 1 or arr.size not in (1, n):
+        raise ConfigError(f"{name} must be a scalar or have {n} entries, got shape {arr.shape}")
+    w = np.broadcast_to(arr, (n,)).copy()
     if not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise ConfigError(f"{name} must be positive and finite, got {value!r}")
     return w
@@ -197,7 +200,7 @@ def limit_terms(
     BoundsError
         A lower bound above its upper bound.
     ConfigError
-        A weight that is not positive and finite.
+        A weight that is not positive and finite, or not a scalar or ``n_u`` / ``n_x`` entries.
     """
     ul, uh = _bounds("torque limits", u_low, u_high, n_u)
     xl, xh = _bounds("state limits", x_low, x_high, n_x)
