@@ -134,3 +134,55 @@ def test_max_proximal_weight_reaches_the_guard() -> None:
                "a learning rate eta < 1, a better initial trajectory or larger control costs")
     with pytest.raises(DivergenceError, match="^" + re.escape(message) + "$"):
         solve_aico(problem, AicoOptions(guard="always", max_proximal_weight=50.0))
+
+
+def test_guard_converges_on_the_second_accepted_sweep_at_lambda_equal_to_the_weight() -> None:
+    """Constant ``L``: the first accepted sweep never converges, the next one does, also when
+    its lambda equals ``proximal_weight`` after a rejection (``lam <= proximal_weight``)."""
+
+    def constant(state: Iterate, first: bool, lam: float, index: int) -> Iterate:
+        return _iterate(1.0)
+
+    run = proximal_iterations(constant, _iterate(1.0), max_iter=10, proximal_weight=1.0,
+                              tol=1e-6)
+    assert (run.converged, run.stop_reason, run.sweeps, run.accepted) == (
+        True, "relative_change", 2, 2)
+    lams: list[float] = []
+
+    def fails_once(state: Iterate, first: bool, lam: float, index: int) -> Iterate:
+        lams.append(lam)
+        if index == 1:
+            raise SolverError("singular")
+        return _iterate(1.0)
+
+    run = proximal_iterations(fails_once, _iterate(1.0), max_iter=10, proximal_weight=2.0,
+                              tol=1e-6)
+    assert lams == [2.0, 0.2, 2.0]  # accepted -> 0.2, rejected -> max(2, 2), accepted
+    assert (run.converged, run.sweeps, run.accepted, run.rejected) == (True, 3, 2, 1)
+
+
+def test_guard_min_ratio_is_relative_to_the_weight() -> None:
+    """With ``proximal_weight = 100``: 100, 10, 1, 0.1, 0.01 (= 1e-4 * 100), then 0."""
+    lams: list[float] = []
+
+    def better(state: Iterate, first: bool, lam: float, index: int) -> Iterate:
+        lams.append(lam)
+        return _iterate(0.5 * state.L)
+
+    proximal_iterations(better, _iterate(1.0), max_iter=7, proximal_weight=100.0, tol=0.0)
+    np.testing.assert_allclose(lams, [100.0, 10.0, 1.0, 0.1, 0.01, 0.0, 0.0], rtol=1e-12)
+
+
+def test_hook_stops_the_guard_after_a_rejected_sweep() -> None:
+    def step(state: Iterate, first: bool, lam: float, index: int) -> Iterate:
+        if not first:
+            raise DivergenceError("diverged")
+        return _iterate(1.0)
+
+    def hook(index: int, L: float, lam: float, accepted: bool) -> bool:
+        return not accepted
+
+    run = proximal_iterations(step, _iterate(2.0), max_iter=50, proximal_weight=1.0, tol=1e-6,
+                              hook=hook)
+    assert isinstance(run.state, Iterate)
+    assert (run.stop_reason, run.accepted, run.rejected, run.sweeps) == ("callback", 1, 1, 2)

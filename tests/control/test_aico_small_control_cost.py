@@ -234,3 +234,26 @@ def test_guard_options_are_checked() -> None:
         aico(dyn, cost, x0, guard="sometimes")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="proximal_weight"):
         aico(dyn, cost, x0, guard="always", proximal_weight=0.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_passes_use_the_symmetric_part_of_r_and_h(compiled: bool) -> None:
+    """``x^T R x`` and ``u^T H u`` see only the symmetric parts: adding antisymmetric ``K`` to
+    ``R_t`` and ``H_hat_t`` changes no message (seeds 10, 11; 1e-12 relative: the symmetric
+    part is formed in floating point)."""
+    d = random_messages(10, 12, 1e-2)
+    rng = np.random.default_rng(11)
+    KR, KH = rng.standard_normal(d["R"].shape), rng.standard_normal(d["H"].shape)
+    R2, H2 = d["R"] + KR - np.swapaxes(KR, 1, 2), d["H"] + KH - np.swapaxes(KH, 1, 2)
+    args = (d["A"], d["a"], d["B"])
+    v, V, c = rm.backward_pass(d["r"], d["R"], *args, d["H"], d["h"], d["Q"], compiled)
+    v2, V2, c2 = rm.backward_pass(d["r"], R2, *args, H2, d["h"], d["Q"], compiled)
+    assert rel(v2, v) < 1e-12 and rel(V2, V) < 1e-12 and rel(c2.O, c.O) < 1e-12
+    assert rel(c2.o, c.o) < 1e-12 and rel(c2.M, c.M) < 1e-12
+    A_inv, S0 = gm.invert_transition(d["A"]), 10.0 * np.eye(4)
+    KS = rng.standard_normal((4, 4))
+    s, S = rm.forward_pass(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, d["a"], d["B"], d["H"],
+                           d["h"], d["Q"], compiled)
+    s2, S2 = rm.forward_pass(S0 @ d["x0"], S0 + KS - KS.T, d["r"], R2, A_inv, d["a"], d["B"],
+                             H2, d["h"], d["Q"], compiled)
+    assert rel(s2, s) < 1e-12 and rel(S2, S) < 1e-12

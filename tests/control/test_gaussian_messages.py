@@ -7,6 +7,8 @@ propagation. Tolerance: 1e-9 relative (max-norm) unless stated.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -301,3 +303,36 @@ def test_two_leading_batch_axes_equal_single_ones() -> None:
     for i, d in enumerate(ds):
         for got, one in zip(batched, updates(d), strict=True):
             assert rel(got.reshape(4, *one.shape)[i], one) < 1e-12
+
+
+def test_invert_transition_condition_boundary_and_index() -> None:
+    """``cond(A_t) <= MAX_CONDITION`` is accepted; the message names the first bad index."""
+    at_bound = np.diag([1.0, 1.0 / gm.MAX_CONDITION])  # condition number 1e12 exactly
+    assert np.linalg.cond(at_bound) == gm.MAX_CONDITION
+    np.testing.assert_allclose(gm.invert_transition(at_bound), np.diag([1.0, 1e12]), rtol=1e-15)
+    stack = np.stack([[np.eye(2), np.eye(2)], [np.diag([1.0, 0.9e-12]), np.diag([1.0, 0.0])]])
+    with pytest.raises(SolverError, match="^" + re.escape(
+            "AICO forward message needs an invertible A_t; A at index [1, 0] has condition "
+            "number 1.11e+12 > 1e+12 (disable the beliefs with compute_beliefs=False to plan "
+            "without them)") + "$"):
+        gm.invert_transition(stack)
+    with pytest.raises(SolverError, match=re.escape("A at index [0] has condition number inf")):
+        gm.invert_transition(np.zeros((2, 2)))
+
+
+def test_limit_terms_on_stacks_with_per_entry_weights() -> None:
+    """Batched over steps, weights per entry: the control prior and state-limit message add
+    ``w_i`` where the entry is outside its bound, the penalty sums ``w_i (x_i - bound_i)^2``."""
+    U = np.array([[2.0, 0.0], [0.0, -3.0]])  # step 0: u_0 above, step 1: u_1 below
+    lo, hi, w = np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.array([10.0, 20.0])
+    H, h = np.broadcast_to(np.eye(2), (2, 2, 2)), np.zeros((2, 2))
+    prior = gm.control_prior(H, h, U, lo, hi, w)
+    np.testing.assert_array_equal(prior.H_hat, [np.diag([11.0, 1.0]), np.diag([1.0, 21.0])])
+    np.testing.assert_array_equal(prior.h, [[10.0, 0.0], [0.0, -20.0]])
+    np.testing.assert_array_equal(prior.upper_active, [[True, False], [False, False]])
+    np.testing.assert_array_equal(prior.lower_active, [[False, False], [False, True]])
+    R2, r2 = gm.state_limit_message(np.zeros((2, 2, 2)), np.ones((2, 2)), U, lo, hi, w)
+    np.testing.assert_array_equal(R2, [np.diag([10.0, 0.0]), np.diag([0.0, 20.0])])
+    np.testing.assert_array_equal(r2, [[11.0, 1.0], [1.0, -19.0]])
+    np.testing.assert_array_equal(gm.limit_penalty(U, lo, hi, w), [10.0, 80.0])
+    np.testing.assert_array_equal(gm.limit_penalty(U[None], lo, hi, 1.0), [[1.0, 4.0]])
