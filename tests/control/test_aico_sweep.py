@@ -67,8 +67,11 @@ def test_process_noise_symmetry_and_definiteness_boundaries() -> None:
     process_noise_covariance([[1e4, 1e4 + 1e-7], [1e4, 1e4 + 1.0]], 1, 2)  # within rtol
     with pytest.raises(ConfigError, match=full("process_noise must be symmetric")):
         process_noise_covariance([[1.0, 1e-12], [0.0, 1.0]], 1, 2)
+    with pytest.raises(ConfigError, match=full("process_noise must be symmetric")):
+        process_noise_covariance([[1e4, 1e4 + 1e-3], [1e4, 1e4 + 1.0]], 1, 2)  # 1e-7 relative
     psd = full("process_noise must be positive semi-definite (a covariance)")
     process_noise_covariance(np.diag([1.0, -0.9e-12]), 1, 2)
+    process_noise_covariance(np.diag([1.0, -1e-12]), 1, 2)  # at the bound
     process_noise_covariance(np.diag([-0.9e-12, -0.9e-12]), 1, 2)
     with pytest.raises(ConfigError, match=psd):
         process_noise_covariance(np.diag([1.0, -1.1e-12]), 1, 2)
@@ -166,9 +169,13 @@ def test_cross_terms_threshold_is_relative_to_the_largest_curvature() -> None:
             "factorises P(z_t | x_t, u_t) = P(z_t | x_t) P(u_t) (eqs. (8.13), (8.14)); use "
             "iLQG instead")):
         local_model(CrossCost(2.1e-7, big, np.eye(1), 3), X, U, lim)
-    local_model(CrossCost(0.9e-10, 1e-3 * np.eye(2), 1e-3 * np.eye(1), 3), X, U, lim)
+    local_model(CrossCost(1e-10, 1e-3 * np.eye(2), 1e-3 * np.eye(1), 3), X, U, lim)  # equal
     with pytest.raises(ConfigError, match="cross terms"):
         local_model(CrossCost(1.1e-10, 1e-3 * np.eye(2), 1e-3 * np.eye(1), 3), X, U, lim)
+    # the largest curvature may be the control's: l_uu = 2e3
+    local_model(CrossCost(1.9e-7, np.eye(2), 1e3 * np.eye(1), 3), X, U, lim)
+    with pytest.raises(ConfigError, match="cross terms"):
+        local_model(CrossCost(2.1e-7, np.eye(2), 1e3 * np.eye(1), 3), X, U, lim)
 
 
 class NegativeAtStep2(QuadraticCost):

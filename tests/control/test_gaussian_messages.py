@@ -336,3 +336,6 @@ def test_limit_terms_on_stacks_with_per_entry_weights() -> None:
     np.testing.assert_array_equal(r2, [[11.0, 1.0], [1.0, -19.0]])
     np.testing.assert_array_equal(gm.limit_penalty(U, lo, hi, w), [10.0, 80.0])
     np.testing.assert_array_equal(gm.limit_penalty(U[None], lo, hi, 1.0), [[1.0, 4.0]])
+    small = gm.control_prior(H, h, U, lo, hi, 0.5)  # active flags do not depend on the weight
+    np.testing.assert_array_equal(small.upper_active, prior.upper_active)
+    np.testing.assert_array_equal(small.lower_active, prior.lower_active)
