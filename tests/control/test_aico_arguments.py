@@ -131,3 +131,9 @@ def test_forward_pass_names_its_two_systems(compiled: bool) -> None:
         with pytest.raises(SolverError, match=singular(what)):
             rm.forward_pass(z2, S0, d["r"], d["R"], d["A"], d["a"], d["B"], d["H"], d["h"],
                             d["Q"], compiled)
+
+
+def test_belief_names_its_precision() -> None:
+    """``S + V + R = 0`` (``S = I``, ``V = -I``, ``R = 0``) has no belief."""
+    with pytest.raises(SolverError, match=singular("belief precision S + V + R")):
+        gm.belief(z2, I2, z2, -I2, z2, Z2)
