@@ -245,9 +245,10 @@ def test_message_sweep_uses_the_prior_precision_and_the_chosen_path(
                          d["x0"], compute_beliefs=False, compiled=compiled)
     assert none.s is None and none.S is None and none.belief_mean is None
     np.testing.assert_allclose(none.O, sw.O, rtol=0, atol=1e-12 * np.abs(sw.O).max())
-    # the passes' own default is the kernels
+    # the passes' and the sweep's own default is the kernels
     called.clear()
     rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H_hat"], d["h"], d["Q"])
     rm.forward_pass(sw.S[0] @ d["x0"], sw.S[0], d["r"], d["R"], np.linalg.inv(d["A"]), d["a"],
                     d["B"], d["H_hat"], d["h"], d["Q"])
-    assert called == ["backward_kernel", "forward_kernel"]
+    message_sweep(d["A"], d["a"], d["B"], d["R"], d["r"], d["H_hat"], d["h"], d["Q"], d["x0"])
+    assert called == ["backward_kernel", "forward_kernel"] * 2
