@@ -236,10 +236,14 @@ def test_message_sweep_uses_the_prior_precision_and_the_chosen_path(
         monkeypatch.setattr(module, name, spy)
     sw = message_sweep(d["A"], d["a"], d["B"], d["R"], d["r"], d["H_hat"], d["h"], d["Q"],
                        d["x0"], prior_precision=7.0, compiled=compiled)
-    assert called == (["backward_kernel", "forward_kernel"] if compiled
-                      else ["_backward_reference", "_forward_steps"])
+    assert called[:2] == (["backward_kernel", "forward_kernel"] if compiled
+                          else ["_backward_reference", "_forward_steps"])
     assert sw.S is not None and sw.s is not None
     np.testing.assert_array_equal(sw.S[0], 7.0 * np.eye(3))
+    _, _, ctrl = rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H_hat"], d["h"],
+                                  d["Q"], compiled)
+    np.testing.assert_array_equal(sw.M, ctrl.M)  # the record keeps M and the local model
+    assert sw.r is d["r"] and sw.R is d["R"] and sw.h is d["h"] and sw.H_hat is d["H_hat"]
     np.testing.assert_allclose(sw.s[0], 7.0 * d["x0"], rtol=1e-15, atol=0)
     none = message_sweep(d["A"], d["a"], d["B"], d["R"], d["r"], d["H_hat"], d["h"], d["Q"],
                          d["x0"], compute_beliefs=False, compiled=compiled)
