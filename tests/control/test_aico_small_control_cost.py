@@ -257,3 +257,19 @@ def test_passes_use_the_symmetric_part_of_r_and_h(compiled: bool) -> None:
     s2, S2 = rm.forward_pass(S0 @ d["x0"], S0 + KS - KS.T, d["r"], R2, A_inv, d["a"], d["B"],
                              H2, d["h"], d["Q"], compiled)
     assert rel(s2, s) < 1e-12 and rel(S2, S) < 1e-12
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_backward_pass_with_unit_entry_noise(compiled: bool) -> None:
+    """``Q_t`` = the all-ones matrix (PSD, rank 1; every entry exactly 1): still the printed
+    recursion (8.22)-(8.26); seed 7, 1e-10 relative. Guards the ``Q_t != 0`` step mask."""
+    d = random_messages(7, 8, 0.0)
+    Q = np.ones((8, 4, 4))
+    tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], Q)
+    v_ref, V_ref = gm.backward_messages(d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
+    c_ref = gm.feedback_controller(v_ref[1:], V_ref[1:], d["r"][1:], d["R"][1:], d["A"],
+                                   d["a"], d["B"], d["H"], d["h"], Q)
+    v, V, ctrl = rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H"], d["h"], Q,
+                                  compiled)
+    assert rel(v, v_ref) < 1e-10 and rel(V, V_ref) < 1e-10
+    assert rel(ctrl.o, c_ref.o) < 1e-10 and rel(ctrl.O, c_ref.O) < 1e-10
