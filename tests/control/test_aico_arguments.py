@@ -137,3 +137,13 @@ def test_belief_names_its_precision() -> None:
     """``S + V + R = 0`` (``S = I``, ``V = -I``, ``R = 0``) has no belief."""
     with pytest.raises(SolverError, match=singular("belief precision S + V + R")):
         gm.belief(z2, I2, z2, -I2, z2, Z2)
+
+
+def test_batched_solves_name_the_system() -> None:
+    from ocskills.control.aico import batched_linalg as bl
+
+    with pytest.raises(SolverError, match=singular("my system")):
+        bl.solve(np.zeros((3, 2, 2)), np.ones((3, 2, 1)), "my system")
+    with pytest.raises(SolverError, match=singular("my vector system")):
+        bl.solve_vec(np.zeros((2, 2)), np.ones(2), "my vector system")
+    np.testing.assert_array_equal(bl.solve_vec(2.0 * I2, np.ones(2), "x"), [0.5, 0.5])

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from ocskills.control.aico.driver import solve_aico
-from ocskills.control.aico.guard import Iterate, proximal_iterations
+from ocskills.control.aico.guard import Iterate, proximal_iterations, settled
 from ocskills.control.aico.options import AicoOptions
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.dynamics.linear_dynamics import LinearDynamics
@@ -186,3 +186,8 @@ def test_hook_stops_the_guard_after_a_rejected_sweep() -> None:
                               hook=hook)
     assert isinstance(run.state, Iterate)
     assert (run.stop_reason, run.accepted, run.rejected, run.sweeps) == ("callback", 1, 1, 2)
+
+
+def test_settled_at_equality() -> None:
+    """``|L - L_prev| <= tol max(|L_prev|, 1e-12)``: equality counts (exact in binary)."""
+    assert settled(1.5, 1.0, 0.5) and settled(0.5, 1.0, 0.5) and not settled(1.5, 1.0, 0.25)

@@ -115,3 +115,13 @@ def test_non_finite_messages_and_cost_name_the_iteration() -> None:
     with pytest.raises(DivergenceError, match="^" + re.escape(
             "AICO intrinsic cost became non-finite in iteration 4") + "$"):
         step(state, True, 0.0, 4)
+
+
+def test_initial_iterate_has_a_zero_controller_and_the_process_noise() -> None:
+    step, _ = make_step(process_noise=1e-3)
+    X, U = np.ones((7, 4)), np.ones((6, 2))
+    start = step.initial(X, U)
+    np.testing.assert_array_equal(start.o, np.zeros((6, 2)))
+    np.testing.assert_array_equal(start.O, np.zeros((6, 2, 4)))
+    np.testing.assert_array_equal(start.Q, process_noise_covariance(1e-3, 6, 4))
+    assert start.sweep is None and start.L == step.intrinsic(X, U)
