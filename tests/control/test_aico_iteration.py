@@ -21,7 +21,7 @@ from ocskills.control.aico.options import AicoOptions
 from ocskills.control.aico.sweep import limit_terms, process_noise_covariance
 from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.costs.trajectory_cost import QuadraticModel
-from ocskills.control.dynamics.linear_dynamics import random_lq_problem
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics, random_lq_problem
 from ocskills.control.info import PhaseTimer
 from ocskills.control.problem import OptimalControlProblem
 from ocskills.core.exceptions import DivergenceError
@@ -125,3 +125,41 @@ def test_initial_iterate_has_a_zero_controller_and_the_process_noise() -> None:
     np.testing.assert_array_equal(start.O, np.zeros((6, 2, 4)))
     np.testing.assert_array_equal(start.Q, process_noise_covariance(1e-3, 6, 4))
     assert start.sweep is None and start.L == step.intrinsic(X, U)
+
+
+class Quadratic(LinearDynamics):
+    """``x' = A x + B u + 0.1 x^2`` (elementwise) with the linear part's Jacobians."""
+
+    def step(self, x: Any, u: Any) -> np.ndarray:
+        return super().step(x, u) + 0.1 * np.asarray(x) ** 2
+
+
+def test_simulate_option_picks_the_model_of_the_new_mode() -> None:
+    """After one sweep the linear mode misses ``f`` (Algorithm 2 simulates the linearized
+    model); the nonlinear mode is a trajectory of ``dynamics.step``."""
+    d, cost, x0 = random_lq_problem(2, T=6)
+    dyn = Quadratic(d.A, d.B, d.c)
+    linear = aico(dyn, cost, x0, max_iter=1, simulate="linear")
+    nonlinear = aico(dyn, cost, x0, max_iter=1, simulate="nonlinear")
+    # batched and single steps differ by round-off: 1e-12
+    assert linear.info.dynamics_defect > 1e-3 and nonlinear.info.dynamics_defect < 1e-12
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_compiled_option_reaches_the_sweep(compiled: bool,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    from ocskills.control.aico import riccati_kernel as rk
+    from ocskills.control.aico import riccati_messages as rm
+
+    called: list[str] = []
+    for module, name in [(rk, "backward_kernel"), (rm, "_backward_reference")]:
+        original = getattr(module, name)
+
+        def spy(*args: Any, _f: Any = original, _n: str = name) -> Any:
+            called.append(_n)
+            return _f(*args)
+
+        monkeypatch.setattr(module, name, spy)
+    step, state = make_step(compiled=compiled)
+    step(state, True, 0.0, 0)
+    assert called == ["backward_kernel" if compiled else "_backward_reference"]
