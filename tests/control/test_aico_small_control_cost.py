@@ -84,9 +84,11 @@ def test_printed_q_bar_form_loses_accuracy_at_tiny_control_cost() -> None:
 # -- Riccati-form passes equal the printed (corrected) recursions where those are accurate ----
 
 
-def random_messages(seed: int, T: int, noise: float) -> dict[str, Any]:
+def random_messages(seed: int, T: int, noise: float, mixed: bool = False) -> dict[str, Any]:
+    """Random messages; ``mixed``: ``Q_t = 0`` at every other step (the kernels' Q = 0 branch)."""
     rng = np.random.default_rng(seed)
     n, m = 4, 2
+    on = (np.arange(T) % 2 == 0) if mixed else np.ones(T, dtype=bool)
     L = rng.standard_normal((T + 1, n, n))
     R = 0.5 * gm._sym(np.einsum("tij,tkj->tik", L, L) / n)
     R[T // 2] *= 1e4  # a via-point-like precision
@@ -96,19 +98,24 @@ def random_messages(seed: int, T: int, noise: float) -> dict[str, Any]:
             "R": R, "r": rng.standard_normal((T + 1, n)),
             "H": np.einsum("tij,tkj->tik", G, G) / m + 0.5 * np.eye(m),
             "h": rng.standard_normal((T, m)),
-            "Q": np.broadcast_to(noise * np.eye(n), (T, n, n)), "x0": rng.standard_normal(n)}
+            "Q": noise * np.eye(n) * on[:, None, None], "x0": rng.standard_normal(n)}
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-2])
-def test_backward_pass_equals_backward_messages_and_controller(noise: float) -> None:
-    """Well-conditioned H: Riccati form = eqs. (8.22)-(8.26) as implemented; 1e-10 relative."""
-    d = random_messages(7, 30, noise)
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize(("noise", "mixed"), [(0.0, False), (1e-2, False), (1e-2, True)])
+def test_backward_pass_equals_backward_messages_and_controller(noise: float, mixed: bool,
+                                                               compiled: bool) -> None:
+    """Well-conditioned H: Riccati form = eqs. (8.22)-(8.26) as implemented; 1e-10 relative.
+
+    Both the numba kernel and the numpy reference loop; seed 7.
+    """
+    d = random_messages(7, 30, noise, mixed)
     tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
     v_ref, V_ref = gm.backward_messages(d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
     c_ref = gm.feedback_controller(v_ref[1:], V_ref[1:], d["r"][1:], d["R"][1:], d["A"],
                                    d["a"], d["B"], d["H"], d["h"], d["Q"])
     v, V, ctrl = rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H"], d["h"],
-                                  d["Q"])
+                                  d["Q"], compiled)
     assert rel(v, v_ref) < 1e-10 and rel(V, V_ref) < 1e-10
     assert rel(ctrl.o, c_ref.o) < 1e-10 and rel(ctrl.O, c_ref.O) < 1e-10
     assert rel(ctrl.M, c_ref.M) < 1e-10
@@ -116,17 +123,21 @@ def test_backward_pass_equals_backward_messages_and_controller(noise: float) -> 
     assert np.all(np.linalg.eigvalsh(V) > -1e-9 * np.abs(V).max())  # PSD (Joseph form)
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-2])
-def test_forward_pass_equals_forward_messages(noise: float) -> None:
-    """Well-conditioned H, S_0 = 10 I: two-stage form = eqs. (8.19)-(8.21); 1e-10 relative."""
-    d = random_messages(8, 30, noise)
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize(("noise", "mixed"), [(0.0, False), (1e-2, False), (1e-2, True)])
+def test_forward_pass_equals_forward_messages(noise: float, mixed: bool, compiled: bool) -> None:
+    """Well-conditioned H, S_0 = 10 I: two-stage form = eqs. (8.19)-(8.21); 1e-10 relative.
+
+    Both the numba kernel and the numpy reference loop; seed 8.
+    """
+    d = random_messages(8, 30, noise, mixed)
     tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
     A_inv = gm.invert_transition(d["A"])
     S0 = 10.0 * np.eye(4)
     s_ref, S_ref = gm.forward_messages(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, tr.a_hat,
                                        tr.Q_bar)
     s, S = rm.forward_pass(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, d["a"], d["B"], d["H"],
-                           d["h"], d["Q"])
+                           d["h"], d["Q"], compiled)
     assert rel(s, s_ref) < 1e-10 and rel(S, S_ref) < 1e-10
     np.testing.assert_array_equal(S, np.swapaxes(S, 1, 2))
 
@@ -223,3 +234,42 @@ def test_guard_options_are_checked() -> None:
         aico(dyn, cost, x0, guard="sometimes")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="proximal_weight"):
         aico(dyn, cost, x0, guard="always", proximal_weight=0.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_passes_use_the_symmetric_part_of_r_and_h(compiled: bool) -> None:
+    """``x^T R x`` and ``u^T H u`` see only the symmetric parts: adding antisymmetric ``K`` to
+    ``R_t`` and ``H_hat_t`` changes no message (seeds 10, 11; 1e-12 relative: the symmetric
+    part is formed in floating point)."""
+    d = random_messages(10, 12, 1e-2)
+    rng = np.random.default_rng(11)
+    KR, KH = rng.standard_normal(d["R"].shape), rng.standard_normal(d["H"].shape)
+    R2, H2 = d["R"] + KR - np.swapaxes(KR, 1, 2), d["H"] + KH - np.swapaxes(KH, 1, 2)
+    args = (d["A"], d["a"], d["B"])
+    v, V, c = rm.backward_pass(d["r"], d["R"], *args, d["H"], d["h"], d["Q"], compiled)
+    v2, V2, c2 = rm.backward_pass(d["r"], R2, *args, H2, d["h"], d["Q"], compiled)
+    assert rel(v2, v) < 1e-12 and rel(V2, V) < 1e-12 and rel(c2.O, c.O) < 1e-12
+    assert rel(c2.o, c.o) < 1e-12 and rel(c2.M, c.M) < 1e-12
+    A_inv, S0 = gm.invert_transition(d["A"]), 10.0 * np.eye(4)
+    KS = rng.standard_normal((4, 4))
+    s, S = rm.forward_pass(S0 @ d["x0"], S0, d["r"], d["R"], A_inv, d["a"], d["B"], d["H"],
+                           d["h"], d["Q"], compiled)
+    s2, S2 = rm.forward_pass(S0 @ d["x0"], S0 + KS - KS.T, d["r"], R2, A_inv, d["a"], d["B"],
+                             H2, d["h"], d["Q"], compiled)
+    assert rel(s2, s) < 1e-12 and rel(S2, S) < 1e-12
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_backward_pass_with_unit_entry_noise(compiled: bool) -> None:
+    """``Q_t`` = the all-ones matrix (PSD, rank 1; every entry exactly 1): still the printed
+    recursion (8.22)-(8.26); seed 7, 1e-10 relative. Guards the ``Q_t != 0`` step mask."""
+    d = random_messages(7, 8, 0.0)
+    Q = np.ones((8, 4, 4))
+    tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], Q)
+    v_ref, V_ref = gm.backward_messages(d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
+    c_ref = gm.feedback_controller(v_ref[1:], V_ref[1:], d["r"][1:], d["R"][1:], d["A"],
+                                   d["a"], d["B"], d["H"], d["h"], Q)
+    v, V, ctrl = rm.backward_pass(d["r"], d["R"], d["A"], d["a"], d["B"], d["H"], d["h"], Q,
+                                  compiled)
+    assert rel(v, v_ref) < 1e-10 and rel(V, V_ref) < 1e-10
+    assert rel(ctrl.o, c_ref.o) < 1e-10 and rel(ctrl.O, c_ref.O) < 1e-10

@@ -7,6 +7,8 @@ propagation. Tolerance: 1e-9 relative (max-norm) unless stated.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -277,3 +279,63 @@ def test_singular_control_precision_raises_solver_error() -> None:
     with pytest.raises(SolverError, match="H_hat"):
         gm.integrated_transition(np.eye(2), np.zeros(2), np.ones((2, 1)), np.zeros((1, 1)),
                                  np.zeros(1), np.eye(2))
+
+
+def test_two_leading_batch_axes_equal_single_ones() -> None:
+    """Stacks over ``(2, 2)`` leading axes (the ``...`` of every update) equal single calls.
+
+    Seeds 0-3; 1e-12 relative (the same arithmetic, batched LAPACK against single calls).
+    """
+    ds = [problem(s) for s in range(4)]
+    st = {k: np.stack([d[k] for d in ds]).reshape(2, 2, *ds[0][k].shape) for k in ds[0]}
+
+    def updates(d: dict[str, np.ndarray]) -> list[np.ndarray]:
+        tr = gm.integrated_transition(d["A"], d["a"], d["B"], d["H"], d["h"], d["Q"])
+        ctrl = gm.feedback_controller(d["v"], d["V"], d["r"], d["R"], d["A"], d["a"], d["B"],
+                                      d["H"], d["h"], d["Q"])
+        back = gm.backward_update(d["v"], d["V"], d["r"], d["R"], d["A"], tr.a_hat, tr.Q_bar)
+        fwd = gm.forward_update(d["s"], d["S"], d["r"], d["R"], np.linalg.inv(d["A"]),
+                                tr.a_hat, tr.Q_bar)
+        bel = gm.belief(d["s"], d["S"], d["v"], d["V"], d["r"], d["R"])
+        return [*tr, *ctrl, *back, *fwd, *bel]
+
+    batched = updates(st)
+    for i, d in enumerate(ds):
+        for got, one in zip(batched, updates(d), strict=True):
+            assert rel(got.reshape(4, *one.shape)[i], one) < 1e-12
+
+
+def test_invert_transition_condition_boundary_and_index() -> None:
+    """``cond(A_t) <= MAX_CONDITION`` is accepted; the message names the first bad index."""
+    at_bound = np.diag([1.0, 1.0 / gm.MAX_CONDITION])  # condition number 1e12 exactly
+    assert np.linalg.cond(at_bound) == gm.MAX_CONDITION
+    np.testing.assert_allclose(gm.invert_transition(at_bound), np.diag([1.0, 1e12]), rtol=1e-15)
+    stack = np.stack([[np.eye(2), np.eye(2)], [np.diag([1.0, 0.9e-12]), np.diag([1.0, 0.0])]])
+    with pytest.raises(SolverError, match="^" + re.escape(
+            "AICO forward message needs an invertible A_t; A at index [1, 0] has condition "
+            "number 1.11e+12 > 1e+12 (disable the beliefs with compute_beliefs=False to plan "
+            "without them)") + "$"):
+        gm.invert_transition(stack)
+    with pytest.raises(SolverError, match=re.escape("A at index [0] has condition number inf")):
+        gm.invert_transition(np.zeros((2, 2)))
+
+
+def test_limit_terms_on_stacks_with_per_entry_weights() -> None:
+    """Batched over steps, weights per entry: the control prior and state-limit message add
+    ``w_i`` where the entry is outside its bound, the penalty sums ``w_i (x_i - bound_i)^2``."""
+    U = np.array([[2.0, 0.0], [0.0, -3.0]])  # step 0: u_0 above, step 1: u_1 below
+    lo, hi, w = np.array([-1.0, -1.0]), np.array([1.0, 1.0]), np.array([10.0, 20.0])
+    H, h = np.broadcast_to(np.eye(2), (2, 2, 2)), np.zeros((2, 2))
+    prior = gm.control_prior(H, h, U, lo, hi, w)
+    np.testing.assert_array_equal(prior.H_hat, [np.diag([11.0, 1.0]), np.diag([1.0, 21.0])])
+    np.testing.assert_array_equal(prior.h, [[10.0, 0.0], [0.0, -20.0]])
+    np.testing.assert_array_equal(prior.upper_active, [[True, False], [False, False]])
+    np.testing.assert_array_equal(prior.lower_active, [[False, False], [False, True]])
+    R2, r2 = gm.state_limit_message(np.zeros((2, 2, 2)), np.ones((2, 2)), U, lo, hi, w)
+    np.testing.assert_array_equal(R2, [np.diag([10.0, 0.0]), np.diag([0.0, 20.0])])
+    np.testing.assert_array_equal(r2, [[11.0, 1.0], [1.0, -19.0]])
+    np.testing.assert_array_equal(gm.limit_penalty(U, lo, hi, w), [10.0, 80.0])
+    np.testing.assert_array_equal(gm.limit_penalty(U[None], lo, hi, 1.0), [[1.0, 4.0]])
+    small = gm.control_prior(H, h, U, lo, hi, 0.5)  # active flags do not depend on the weight
+    np.testing.assert_array_equal(small.upper_active, prior.upper_active)
+    np.testing.assert_array_equal(small.lower_active, prior.lower_active)
