@@ -95,12 +95,21 @@ def test_straight_path_rejects_a_bad_horizon(horizon: object) -> None:
     ([0.0], [1.0], [1], "via_states must have shape (any, 1), got shape (1,)"),
     ([0.0], [[1.0]], [[1]], "via_steps (integers) must have shape (1,), got shape (1, 1)"),
     ([0.0], [[1.0], [2.0]], [1], "via_steps (integers) must have shape (2,), got shape (1,)"),
-    ([0.0], [[1.0]], [1.0], "via_steps (integers) must have shape (1,), got shape (1,)"),
 ])
 def test_straight_path_names_the_bad_argument(x0: object, via: object, steps: object,
                                               message: str) -> None:
     with pytest.raises(ShapeError, match=full(message)):
         straight_path(x0, via, steps, 4)  # type: ignore[arg-type]
+
+
+def test_straight_path_wants_integer_steps() -> None:
+    # float steps of the right shape: named as not integers (the shape message said "must
+    # have shape (1,), got shape (1,)" before)
+    with pytest.raises(ConfigError, match=full("via_steps must be integers, got float64 "
+                                               "values [1.0]")):
+        straight_path([0.0], [[1.0]], [1.0], 4)
+    np.testing.assert_array_equal(straight_path([0.0], [[1.0]], np.array([2], np.int32), 4)[:, 0],
+                                  [0.0, 0.5, 1.0, 1.0, 1.0])
 
 
 # -- singular systems of the Riccati-form passes (both the kernels and the reference loops) ----

@@ -393,8 +393,10 @@ def straight_path(
     x0v = check_array("x0", x0, (None,))
     G = check_array("via_states", via_states, (None, x0v.shape[0]))
     steps = np.asarray(via_steps)
-    if steps.shape != (G.shape[0],) or not np.issubdtype(steps.dtype, np.integer):
+    if steps.shape != (G.shape[0],):
         raise ShapeError("via_steps (integers)", (G.shape[0],), steps.shape)
+    if not np.issubdtype(steps.dtype, np.integer):
+        raise ConfigError(f"via_steps must be integers, got {steps.dtype} values {steps.tolist()}")
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
         raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
     knots = np.concatenate([[0], steps])
