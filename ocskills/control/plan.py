@@ -39,7 +39,9 @@ class TimeVaryingLinearPolicy:
     u_high: FloatArray
 
     def __post_init__(self) -> None:
-        if self.K.ndim != 3 or self.k.shape != self.K.shape[:2]:
+        if self.K.ndim != 3:
+            raise ShapeError("K", (None, None, None), self.K.shape)
+        if self.k.shape != self.K.shape[:2]:
             raise ShapeError("k", self.K.shape[:2], self.k.shape)
 
     @property

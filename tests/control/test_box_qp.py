@@ -100,3 +100,19 @@ def test_bad_inputs() -> None:
     with pytest.raises(NonFiniteError,
                        match=r"g must be finite \(no NaN or inf\), found non-finite entries at"):
         box_qp(H, [np.nan, 0.0], [0.0, 0.0], [1.0, 1.0])
+
+
+def test_default_and_warm_starting_points() -> None:
+    """Box centre, the finite bound of a half-bounded box, 0 where unbounded; warm starts
+    are projected onto the box, non-finite entries become 0 (exact)."""
+    from ocskills.control.qp.box_qp import _initial_point
+
+    lo = np.array([-1.0, 0.5, -np.inf, -np.inf, 2.0])
+    hi = np.array([3.0, np.inf, -0.25, np.inf, 2.0])
+    np.testing.assert_array_equal(_initial_point(lo, hi, None), [1.0, 0.5, -0.25, 0.0, 2.0])
+    warm = np.array([-5.0, 0.0, 7.0, np.inf, 2.0])
+    np.testing.assert_array_equal(_initial_point(lo, hi, warm), [-1.0, 0.5, -0.25, 0.0, 2.0])
+    inside = np.array([2.5, 9.0, -3.0, -4.0, 2.0])
+    np.testing.assert_array_equal(_initial_point(lo, hi, inside), inside)
+    np.testing.assert_array_equal(_initial_point(lo, hi, np.array([9.0, 1, -1, 0, 2])),
+                                  [3.0, 1.0, -1.0, 0.0, 2.0])
