@@ -416,3 +416,9 @@ def test_growing_line_search_batches_give_the_serial_plan_on_compiled_dynamics()
     np.testing.assert_allclose(staged.u, serial.u, rtol=1e-12, atol=0.0)
     np.testing.assert_allclose(staged.K, serial.K, rtol=1e-12, atol=1e-12)
     assert staged.info.calls.forward <= serial.info.calls.forward
+    # batches [alpha_0], [alpha_1, alpha_2], [alpha_3, ...]: one rollout call each, as far as
+    # the accepted step (all three when rejected), plus the initial rollout
+    alphas = ILQGOptions().alphas
+    batches = [1 if a == alphas[0] else 2 if a in alphas[1:3] else 3
+               for a in staged.info.alpha_history]
+    assert max(batches) > 1 and staged.info.calls.forward == 1 + sum(batches)
