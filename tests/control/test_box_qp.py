@@ -8,7 +8,7 @@ from qpsolvers import solve_qp
 from scipy import sparse
 
 from ocskills.control.qp.box_qp import BoxQPStatus, box_qp
-from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
 
 
 def _random_problem(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
@@ -116,3 +116,18 @@ def test_default_and_warm_starting_points() -> None:
     np.testing.assert_array_equal(_initial_point(lo, hi, inside), inside)
     np.testing.assert_array_equal(_initial_point(lo, hi, np.array([9.0, 1, -1, 0, 2])),
                                   [3.0, 1.0, -1.0, 0.0, 2.0])
+
+
+def test_free_set_and_factor_follow_the_returned_point() -> None:
+    """One iteration from 0: the Newton step (5, 0.5) is projected to (1, 0.5), where u_1 is
+    clamped; the returned free set and factor are those of that point (exact)."""
+    H = np.diag([1.0, 4.0])
+    res = box_qp(H, np.array([-5.0, -2.0]), -np.ones(2), np.ones(2), max_iter=1)
+    np.testing.assert_array_equal(res.x, [1.0, 0.5])
+    np.testing.assert_array_equal(res.free, [False, True])
+    np.testing.assert_array_equal(res.chol_free, [[2.0]])  # sqrt(H_22)
+    both = box_qp(H, np.array([-5.0, -9.0]), -np.ones(2), np.ones(2), max_iter=1)
+    np.testing.assert_array_equal(both.x, [1.0, 1.0])
+    assert not both.free.any() and both.chol_free.shape == (0, 0)
+    with pytest.raises(ConfigError, match=r"^max_iter must be >= 1, got 0$"):
+        box_qp(H, np.zeros(2), -np.ones(2), np.ones(2), max_iter=0)

@@ -148,3 +148,30 @@ def test_box_qp_with_the_given_factor_is_the_same_solve(seed: int) -> None:
     # same iterates up to the factor's rounding (numpy's and LAPACK's Cholesky): 1e-12
     np.testing.assert_allclose(b.x, a.x, rtol=1e-12, atol=1e-12)
     assert np.array_equal(a.free, b.free) and a.status == b.status
+
+
+def test_expected_change_sums_from_the_last_step_down() -> None:
+    """``dV`` adds ``k^T Q_u`` and ``1/2 k^T Q_uu k`` from ``t = T - 1`` down, in that order
+    bit for bit (one control: each term is one product; magnitudes over 8 decades so that
+    the order shows, seed 12); after a failure at step ``f`` only the steps after ``f``; a
+    pass that fails at its first step ``T - 1`` has ``dV = 0``."""
+    from ocskills.control.ilqg.recursion import expected_change
+
+    rng = np.random.default_rng(12)
+    k, Qu, Quu_k = (rng.standard_normal((50, 1)) * 10.0 ** rng.uniform(-4, 4, (50, 1))
+                    for _ in range(3))
+    terms = ([float(k[t, 0] * Qu[t, 0]) for t in range(50)],
+             [float((0.5 * k[t, 0]) * Quu_k[t, 0]) for t in range(50)])
+
+    def summed(d: list[float], steps: range) -> float:
+        total = 0.0
+        for t in steps:
+            total += d[t]
+        return total
+
+    for failed, first in ((None, 0), (20, 21)):
+        got = expected_change(k, Qu, Quu_k, failed)
+        for j in (0, 1):
+            assert got[j] == summed(terms[j], range(49, first - 1, -1))
+            assert got[j] != summed(terms[j], range(first, 50))  # the other order differs
+    np.testing.assert_array_equal(expected_change(k, Qu, Quu_k, 49), [0.0, 0.0])
