@@ -15,7 +15,7 @@ import pytest
 
 from ocskills.control import OptimalControlProblem, solve
 from ocskills.control.costs.quadratic_cost import QuadraticCost
-from ocskills.control.dynamics.linear_dynamics import random_lq_problem
+from ocskills.control.dynamics.linear_dynamics import LinearDynamics, random_lq_problem
 from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.control.ilqg.backward import backward_pass
 from ocskills.control.ilqg.driver import (
@@ -32,8 +32,11 @@ from ocskills.core.types import FloatArray
 INF2 = np.full(2, np.inf)
 
 
-def _setting(weight: float) -> tuple[object, QuadraticCost, FloatArray, FloatArray, float,
-                                      BackwardPass]:
+#: dynamics, cost, nominal states and controls, their cost, the backward pass there
+Setting = tuple[LinearDynamics, QuadraticCost, FloatArray, FloatArray, float, BackwardPass]
+
+
+def _setting(weight: float) -> Setting:
     """Random LQ problem (seed 5, T = 20), its cost times ``weight``, at a random nominal."""
     dyn, base, x0 = random_lq_problem(5, unstable=True)
     cost = QuadraticCost(weight * base.Q, weight * base.R, base.horizon, base.x_ref, base.u_ref)
@@ -44,13 +47,14 @@ def _setting(weight: float) -> tuple[object, QuadraticCost, FloatArray, FloatArr
     return dyn, cost, X, U, cost.total(X, U), bp
 
 
-def _first_accepted(dyn: object, cost: object, X: FloatArray, U: FloatArray, J_old: float,
-                    bp: BackwardPass, z_min: float) -> tuple[float, float, list[float]]:
+def _first_accepted(dyn: LinearDynamics, cost: QuadraticCost, X: FloatArray, U: FloatArray,
+                    J_old: float, bp: BackwardPass, z_min: float,
+                    ) -> tuple[float, float, list[float]]:
     """The rule written out: the first ``alpha`` whose ratio ``z`` exceeds ``z_min``."""
     zs = []
     for alpha in ILQGOptions().alphas:
-        Xn, Un = forward_pass(dyn, X, U, bp.k, bp.K, np.array([alpha]), -INF2, INF2)  # type: ignore[arg-type]
-        J = cost.total(Xn[0], Un[0])  # type: ignore[attr-defined]
+        Xn, Un = forward_pass(dyn, X, U, bp.k, bp.K, np.array([alpha]), -INF2, INF2)
+        J = cost.total(Xn[0], Un[0])
         expected = -alpha * bp.dV[0] - alpha**2 * bp.dV[1]
         zs.append((J_old - J) / expected)
         if zs[-1] > z_min:
@@ -69,10 +73,10 @@ def test_the_ratio_of_actual_to_expected_improvement_decides(parallel: bool) -> 
     alpha, J, zs = _first_accepted(dyn, cost, X, U, J_old, half, 0.8)
     assert alpha == ILQGOptions().alphas[1]  # alpha = 10^-0.3
     np.testing.assert_allclose(zs[:2], [1.0 / 1.5, (2 - alpha) / (2 - alpha / 2)], rtol=1e-6)
-    found = _line_search(dyn, cost, X, U, J_old, half, -INF2, INF2, opts, PhaseTimer())  # type: ignore[arg-type]
+    found = _line_search(dyn, cost, X, U, J_old, half, -INF2, INF2, opts, PhaseTimer())
     assert found is not None and found[3] == alpha and found[2] == J
     # every ratio is below 1: z_min = 1 accepts nothing
-    assert _line_search(dyn, cost, X, U, J_old, half, -INF2, INF2,  # type: ignore[arg-type]
+    assert _line_search(dyn, cost, X, U, J_old, half, -INF2, INF2,
                         ILQGOptions(z_min=1.0), PhaseTimer()) is None
 
 
@@ -81,11 +85,11 @@ def test_a_zero_step_is_judged_by_the_sign_of_the_change() -> None:
     dyn, cost, X, U, J_old, bp = _setting(1.0)
     zero = bp._replace(k=np.zeros_like(bp.k), K=np.zeros_like(bp.K), dV=np.zeros(2))
     serial = ILQGOptions(z_min=-0.5, parallel_line_search=False)  # the rollout of X itself
-    found = _line_search(dyn, cost, X, U, J_old, zero, -INF2, INF2,  # type: ignore[arg-type]
+    found = _line_search(dyn, cost, X, U, J_old, zero, -INF2, INF2,
                          serial, PhaseTimer())
     assert found is not None and found[3] == 1.0 and found[2] == J_old
     np.testing.assert_array_equal(found[1], U)
-    assert _line_search(dyn, cost, X, U, J_old, zero, -INF2, INF2,  # type: ignore[arg-type]
+    assert _line_search(dyn, cost, X, U, J_old, zero, -INF2, INF2,
                         ILQGOptions(parallel_line_search=False), PhaseTimer()) is None
 
 
@@ -94,7 +98,7 @@ def test_the_accepted_cost_includes_the_noise_penalty() -> None:
     dyn, cost, X, U, J_old, bp = _setting(1.0)
     w = np.random.default_rng(6).uniform(0.5, 2.0, bp.k.shape)
     noisy = bp._replace(noise_weights=w)
-    found = _line_search(dyn, cost, X, U, J_old + 1e6, noisy, -INF2, INF2,  # type: ignore[arg-type]
+    found = _line_search(dyn, cost, X, U, J_old + 1e6, noisy, -INF2, INF2,
                          ILQGOptions(z_min=-1e9), PhaseTimer())
     assert found is not None and found[3] == 1.0
     Xn, Un, J, _ = found
