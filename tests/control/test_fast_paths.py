@@ -176,13 +176,14 @@ def test_forward_pass_cuts_diverging_rollouts_like_the_protocol() -> None:
     X, U = np.zeros((T + 1, 2)), np.zeros((T, 1))
     k = np.full((T, 1), 50.0)
     K = np.zeros((T, 1, 2))
-    alphas = np.array([1.0, 1e-3])
     inf = np.full(1, np.inf)
-    for max_state in (1e8, 30.0):
-        Xf, Uf = forward_pass(dyn, X, U, k, K, alphas, -inf, inf, max_state)
-        Xs, Us = forward_pass(ProtocolOnly(dyn), X, U, k, K, alphas, -inf, inf, max_state)
-        assert np.isnan(Xf[0, -1]).all() and np.all(np.isfinite(Xf[1]))
-        assert rel(Xf, Xs) < RTOL and rel(Uf, Us) < RTOL  # identical NaN patterns, 1e-12
+    for big in (0, 1):  # the diverging rollout first or second in the batch
+        alphas = np.array([1.0, 1e-3]) if big == 0 else np.array([1e-3, 1.0])
+        for max_state in (1e8, 30.0):
+            Xf, Uf = forward_pass(dyn, X, U, k, K, alphas, -inf, inf, max_state)
+            Xs, Us = forward_pass(ProtocolOnly(dyn), X, U, k, K, alphas, -inf, inf, max_state)
+            assert np.isnan(Xf[big, -1]).all() and np.all(np.isfinite(Xf[1 - big]))
+            assert rel(Xf, Xs) < RTOL and rel(Uf, Us) < RTOL  # identical NaN patterns, 1e-12
 
 
 def test_non_finite_results_are_decided_by_the_protocol() -> None:
@@ -377,3 +378,32 @@ def test_a_step_that_differs_from_its_function_gets_no_fast_path() -> None:
     U = np.ones((10, 1))
     X = rollout_open_loop(dyn, np.zeros(2), U)
     np.testing.assert_allclose(X[1], dyn.step(np.zeros(2), U[0]), rtol=1e-15)  # the override
+
+
+def test_compiled_rollouts_do_not_step_through_the_protocol() -> None:
+    """With a compiled step, open- and closed-loop rollouts of finite inputs (also of one
+    step) are one compiled call: ``dynamics.step`` is not called; the default ``max_state``
+    1e8 cuts a protocol rollout just above it."""
+    dyn = SymbolicModel.from_spec(robot_spec("pendulum")).discrete(0.05, "semi_implicit_euler")
+    assert compiled_dynamics(dyn) is not None  # (checks step once)
+    calls = []
+    step = dyn.step
+
+    def counted(x: Any, u: Any) -> Any:
+        calls.append(1)
+        return step(x, u)
+
+    dyn.step = counted  # type: ignore[method-assign]
+    x0 = np.array([0.3, 0.0])
+    for T in (1, 5):
+        U = np.full((T, 1), 0.2)
+        X = rollout_open_loop(dyn, x0, U)
+        lim = np.full(1, np.inf)
+        forward_pass(dyn, X, U, np.ones((T, 1)), np.zeros((T, 1, 2)), np.array([1.0, 0.5]),
+                     -lim, lim)
+    assert calls == []
+    line = LinearDynamics(np.eye(1), np.eye(1))
+    Xl, Ul = np.zeros((2, 1)), np.array([[1e8 + 0.5]])
+    Xn, _ = forward_pass(line, Xl, Ul, np.zeros((1, 1)), np.zeros((1, 1, 1)), np.ones(1),
+                         -np.full(1, np.inf), np.full(1, np.inf))
+    assert np.isnan(Xn[0, 1, 0])  # 1e8 + 0.5 > max_state = 1e8
