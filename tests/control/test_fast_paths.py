@@ -407,3 +407,8 @@ def test_compiled_rollouts_do_not_step_through_the_protocol() -> None:
     Xn, _ = forward_pass(line, Xl, Ul, np.zeros((1, 1)), np.zeros((1, 1, 1)), np.ones(1),
                          -np.full(1, np.inf), np.full(1, np.inf))
     assert np.isnan(Xn[0, 1, 0])  # 1e8 + 0.5 > max_state = 1e8
+    # a compiled rollout that lands exactly on max_state is kept, as on the protocol path
+    shift = OdeDynamics(lambda x, u: u, 1, 1, 1.0, "euler", name="shift")  # x + u, exact
+    Xe, _ = forward_pass(shift, Xl, np.array([[1e8]]), np.zeros((1, 1)), np.zeros((1, 1, 1)),
+                         np.ones(1), -np.full(1, np.inf), np.full(1, np.inf))
+    assert compiled_dynamics(shift) is not None and Xe[0, 1, 0] == 1e8
