@@ -62,6 +62,8 @@ class ILQGOptions:
         Run the backward pass (with its box QPs) as the numba kernel of
         :mod:`~ocskills.control.ilqg.recursion_kernel` (ours, default), or the numpy / LAPACK
         reference loop of :mod:`~ocskills.control.ilqg.recursion`; plans agree to round-off.
+        It also lets the forward pass use a CasADi step's generated C code (``c_code``)
+        instead of CasADi's virtual machine (the two agree bit for bit).
     """
 
     max_iter: int = 100
