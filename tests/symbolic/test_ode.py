@@ -194,5 +194,54 @@ def test_bad_configuration_raises() -> None:
 
 def test_non_finite_step_raises_divergence_error() -> None:
     dyn = OdeDynamics(lambda x, u: 1.0 / (x - 1.0), 1, 1, 0.1, "euler")
-    with pytest.raises(DivergenceError, match="non-finite"):
+    with pytest.raises(DivergenceError, match=(
+            r"^dynamics step produced non-finite states from finite inputs \(dt=0\.1\); "
+            r"reduce dt or the controls$")):
         dyn.step(np.array([1.0]), np.array([0.0]))
+
+
+def test_semi_implicit_euler_message_in_full() -> None:
+    # the whole message, so a changed text or a wrong length in it is noticed
+    with pytest.raises(ConfigError, match=(
+            r"^semi-implicit Euler needs a mechanical state x = \[q, qd\] and n_q = len\(x\) / 2, "
+            r"got n_q=None for len\(x\)=2$")):
+        OdeDynamics(_linear, 2, 2, 0.05, "semi_implicit_euler")
+    with pytest.raises(ConfigError, match=r"got n_q=2 for len\(x\)=2$"):
+        OdeDynamics(_linear, 2, 2, 0.05, "semi_implicit_euler", n_q=2)
+
+
+def test_dense_and_mapped_functions_are_built_once() -> None:
+    # the documented cache ("built on first use"): the same CasADi objects on later calls, one
+    # dense function per kind and one mapped copy per (kind, batch size)
+    dyn = OdeDynamics(_linear, 2, 2, 0.05, "rk4")
+    xs, us = np.zeros((3, 2)), np.ones((3, 2))
+    for call in (dyn.step, dyn.jacobians, dyn.continuous):
+        call(xs[0], us[0])
+        call(xs, us)
+    dense, mapped = dict(dyn._dense), dict(dyn._mapped)
+    assert len(dense) == 3 and len(mapped) == 3
+    assert all(isinstance(fn, ca.Function) for fn in [*dense.values(), *mapped.values()])
+    for call in (dyn.step, dyn.jacobians, dyn.continuous):
+        call(xs[0], us[0])
+        call(xs, us)
+    assert all(dyn._dense[k] is fn for k, fn in dense.items())
+    assert all(dyn._mapped[k] is fn for k, fn in mapped.items())
+
+
+def test_public_functions_signatures() -> None:
+    # step_function & co. are public (planners compile rollouts from them): their names and the
+    # names of their inputs and outputs are part of the interface
+    dyn = OdeDynamics(_pendulum_like, 2, 1, 0.05, "semi_implicit_euler", n_q=1)
+    assert dyn.n_q == 1
+    signatures = [(fn.name(), fn.name_in(), fn.name_out()) for fn in
+                  (dyn.continuous_function, dyn.step_function, dyn.jacobian_function)]
+    assert signatures == [("dynamics_f", ["x", "u"], ["xdot"]),
+                          ("dynamics_step", ["x", "u"], ["x_next"]),
+                          ("dynamics_jac", ["x", "u"], ["A", "B"])]
+    x, u = np.array([0.4, -0.3]), np.array([0.8])
+    # called by keyword, the public function gives the step (tolerance: rounding)
+    x_next = np.asarray(dyn.step_function(x=x, u=u)["x_next"]).ravel()
+    np.testing.assert_allclose(x_next, dyn.step(x, u), rtol=1e-15, atol=1e-15)
+    with pytest.raises(ShapeError,
+                       match=r"^f\(x, u\) must have shape \(2, 1\), got shape \(1, 1\)$"):
+        OdeDynamics(lambda x, u: x[:1], 2, 2, 0.05)
