@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
+from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError, SolverError
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search import (
     CEM,
@@ -404,3 +404,21 @@ def test_enac_accepts_exactly_dim_plus_one_rollouts() -> None:
     g, base = enac_gradient(e, q, SIGMA)
     np.testing.assert_allclose(g, [1.0, 2.0], atol=1e-9)
     assert base == pytest.approx(-0.5, abs=1e-9)
+
+
+def test_cmaes_default_rate_and_pycma_failures_become_solver_errors() -> None:
+    """sigma0 = 0.1 by default; an exception inside pycma's ask or tell is a SolverError that
+    names the step and keeps pycma's message."""
+    s = CMAES(SPACE, popsize=4, seed=0)
+    assert s.sigma == 0.1 and s.exploration_rate == 0.1
+    x = s.ask()
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("boom")
+
+    s._es.tell = broken
+    with pytest.raises(SolverError, match=r"^pycma tell failed: boom$"):
+        s.tell(x, np.ones(4))
+    s._es.ask = broken
+    with pytest.raises(SolverError, match=r"^pycma ask failed: boom$"):
+        s.ask()
