@@ -6,7 +6,7 @@
 #                 Narrow it with MUTATE (globs of files to mutate) and MUTATION_TESTS (pytest
 #                 arguments), e.g. make mutation MUTATE='ocskills/movement/synergies/*'
 #                 MUTATION_TESTS='tests/movement/test_synergies.py'; MUTATION_CHILDREN (default 2)
-#                 sets mutmut's parallel test runs
+#                 sets mutmut's parallel test runs, MUTATION_ISOLATION (forkserver or fork) its isolation
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -38,6 +38,7 @@ MUTATE ?= ocskills/symbolic/* ocskills/control/* ocskills/movement/* ocskills/le
 MUTATION_TESTS ?= tests
 MUTATION_DIR ?= build/mutation
 MUTATION_CHILDREN ?= 2
+MUTATION_ISOLATION ?= forkserver
 MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio mujoco hypothesis \
 	ocskills ocskills.robots.catalog ocskills.symbolic.model ocskills.control.costs.casadi_cost
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
@@ -47,7 +48,9 @@ MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio muj
 # module-level caches - the robot models' compiled CasADi functions - would hide mutants of
 # the code that built them); timeouts at 60x the clean run's time (the default 15x marks
 # plain failures as timeouts on loaded cores); PYTHONDONTWRITEBYTECODE is unset (with it
-# every child recompiles the imports: ~5x the CPU per mutant).
+# every child recompiles the imports: ~5x the CPU per mutant). The fork server costs more CPU
+# per mutant (each child collects its tests: 1.4-2 CPU-s against 0.2-0.5 s forked from the
+# stats process); MUTATION_ISOLATION=fork is the faster choice for code without such caches.
 # numba's default GNU OpenMP threading layer SIGTERMs a child forked from a process that
 # already used it ("fork() called from a process already using GNU OpenMP"; mutmut counts the
 # mutant "suspicious", seen with the default fork isolation), so the fork-safe workqueue layer
@@ -60,7 +63,7 @@ mutation: $(STAMP)
 	  echo 'only_mutate ='; printf '    %s\n' $(MUTATE); \
 	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q; \
 	  echo 'pytest_add_cli_args_test_selection ='; printf '    %s\n' $(MUTATION_TESTS); \
-	  echo 'timeout_multiplier = 60'; echo 'process_isolation = forkserver'; \
+	  echo 'timeout_multiplier = 60'; echo 'process_isolation = $(MUTATION_ISOLATION)'; \
 	  echo 'forkserver_warmup = import'; \
 	  echo 'preload_modules_file = $(abspath $(MUTATION_DIR))/preload.txt'; \
 	} > $(MUTATION_DIR)/setup.cfg
