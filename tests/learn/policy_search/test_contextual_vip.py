@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from vip_problems import random_projection_problem
 
 from ocskills.core.exceptions import ConfigError, NonFiniteCostError, ShapeError
 from ocskills.learn.policy_search import VIP, BoxSpace, VIPSettings, optimize_contextual
@@ -39,16 +40,7 @@ def toy_contexts(rng: np.random.Generator, n: int) -> np.ndarray:
 
 def _problem(seed: int, b: int = 3, n: int = 25, d: int = 4, j: int = 2
              ) -> tuple[ProjectionProblem, ProjectionParams]:
-    rng = np.random.default_rng(seed)
-    a = rng.normal(size=(b, j, d, d))
-    covs = a @ np.swapaxes(a, 2, 3) / d + 0.1 * np.eye(d)
-    problem = ProjectionProblem(rng.uniform(size=(n, d)),
-                                np.maximum(3.0 * rng.normal(size=(b, n)), -10.0),
-                                rng.uniform(size=(b, d)), np.array([1e4, 1e4, 1e-3, 1e-3]),
-                                covs, 1e-9)
-    params = ProjectionParams(rng.normal(size=(b, n)), rng.normal(size=b), rng.normal(size=b),
-                              rng.normal(size=(b, d)), rng.normal(size=(b, j)))
-    return problem, params
+    return random_projection_problem(seed, b, n, d, j, log_scale=3.0)
 
 
 # -- the I-projection objective ------------------------------------------------------------

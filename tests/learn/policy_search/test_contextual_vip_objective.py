@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
+from vip_problems import random_projection_problem
 
 from ocskills.core.exceptions import SolverError
 from ocskills.learn.policy_search.contextual import (
@@ -21,15 +22,7 @@ from ocskills.learn.policy_search.contextual.vip_objective import _solve
 
 def _problem(seed: int, b: int = 2, n: int = 20, d: int = 3, j: int = 1
              ) -> tuple[ProjectionProblem, ProjectionParams]:
-    rng = np.random.default_rng(seed)
-    a = rng.normal(size=(b, j, d, d))
-    covs = a @ np.swapaxes(a, 2, 3) / d + 0.1 * np.eye(d)
-    problem = ProjectionProblem(rng.uniform(size=(n, d)), np.maximum(2.0 * rng.normal(size=(b, n)),
-                                                                     -10.0),
-                                rng.uniform(size=(b, d)), np.array([1e4, 1e-3, 1e-3]), covs, 1e-9)
-    params = ProjectionParams(rng.normal(size=(b, n)), rng.normal(size=b), rng.normal(size=b),
-                              rng.normal(size=(b, d)), rng.normal(size=(b, j)))
-    return problem, params
+    return random_projection_problem(seed, b, n, d, j, log_scale=2.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
