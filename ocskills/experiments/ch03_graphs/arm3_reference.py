@@ -72,6 +72,19 @@ def joint_grid(task: Arm3Reach, spacing: float) -> tuple[FloatArray, tuple[int, 
     return q, shape, ~task.in_collision_many(q)
 
 
+def start_and_goal_cells(task: Arm3Reach, q: FloatArray, free: BoolArray
+                         ) -> tuple[int, BoolArray]:
+    """The grid point nearest to the start (max-norm) and the free points with the tip in the goal.
+
+    ``q`` (n, 3) and ``free`` (n,) as from :func:`joint_grid`; returns the start index and the
+    goal mask (n,).
+    """
+    start = int(np.argmin(np.max(np.abs(q - np.asarray(task.start)), axis=1)))
+    tips = task.joint_points_many(q)[:, -1]
+    goal = free & (np.linalg.norm(tips - np.asarray(task.goal), axis=1) <= task.goal_radius)
+    return start, np.asarray(goal)
+
+
 def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
     """Cheapest grid route of ``task`` (module docstring), grid spacing ``spacing`` [rad].
 
@@ -103,11 +116,9 @@ def grid_optimum(task: Arm3Reach, spacing: float = 0.1) -> GridRoute:
     n = q.shape[0]
     graph = coo_matrix((np.concatenate(cost), (np.concatenate(src), np.concatenate(dst))),
                        shape=(n, n)).tocsr()
-    start = int(np.argmin(np.max(np.abs(q - np.asarray(task.start)), axis=1)))
+    start, goal_mask = start_and_goal_cells(task, q, free)
     dist, pred = dijkstra(graph, indices=start, return_predecessors=True)
-    tips = task.joint_points_many(q)[:, -1]
-    goal = np.flatnonzero(free & (np.linalg.norm(tips - np.asarray(task.goal), axis=1)
-                                  <= task.goal_radius))
+    goal = np.flatnonzero(goal_mask)
     if goal.size == 0 or not np.any(np.isfinite(dist[goal])):
         return GridRoute(float("inf"), np.zeros((0, 3)))
     k = int(goal[np.argmin(dist[goal])])
@@ -140,9 +151,7 @@ def widest_route(task: Arm3Reach, spacing: float = 0.05) -> float:
     q, shape, free = joint_grid(task, spacing)
     padded = np.pad(free.reshape(shape), 1, constant_values=True)
     clear = (distance_transform_edt(padded) * spacing)[1:-1, 1:-1, 1:-1].ravel()
-    start = int(np.argmin(np.max(np.abs(q - np.asarray(task.start)), axis=1)))
-    tips = task.joint_points_many(q)[:, -1]
-    goal = free & (np.linalg.norm(tips - np.asarray(task.goal), axis=1) <= task.goal_radius)
+    start, goal = start_and_goal_cells(task, q, free)
     levels = np.unique(clear[free & (clear <= clear[start])])
     best, low, high = 0.0, 0, levels.size - 1
     while low <= high:  # the largest level whose free set still connects start and goal
