@@ -144,6 +144,29 @@ def test_energy_identities(name: str, model: SymbolicModel) -> None:
         assert kd[0] == pytest.approx(power, abs=1e-9 * (1 + abs(power) + np.abs(g).max()))
 
 
+@pytest.mark.parametrize("urdf", [TREE_URDF, UNIVERSAL_URDF], ids=["tree", "universal"])
+def test_body_velocities_are_the_time_derivatives_of_the_body_poses(urdf: str) -> None:
+    """``v_i = [w_i; v_i]`` in body axes: ``dR_i/dt = R_i [w_i]_x``, ``dp_i/dt = R_i v_i``.
+
+    The derivatives along ``qd`` by central differences of the poses, h = 1e-6 (truncation
+    ~1e-12, rounding ~1e-10); tolerance 1e-8. Seed 12. A velocity of the wrong sign (the kinetic
+    energy, quadratic in ``v``, cannot see one) or of a wrong joint term fails.
+    """
+    tree = SymbolicModel.from_urdf(urdf).tree
+    qs, qds = ca.SX.sym("q", tree.n), ca.SX.sym("qd", tree.n)
+    poses = ca.Function("poses", [qs], [ca.horzcat(r, p) for r, p in rb.body_poses(tree, qs)])
+    vels = ca.Function("vels", [qs, qds], rb.body_velocities(tree, qs, qds))
+    rng = np.random.default_rng(12)
+    h = 1e-6
+    for q, qd in (rng.uniform(-2.0, 2.0, (2, tree.n)) for _ in range(3)):
+        now, ahead, behind = (poses(q + s * h * qd) for s in (0.0, 1.0, -1.0))
+        for i, v in enumerate(vels(q, qd)):
+            rot, v = np.asarray(now[i])[:, :3], np.asarray(v).ravel()
+            rate = (np.asarray(ahead[i]) - np.asarray(behind[i])) / (2 * h)
+            np.testing.assert_allclose(rate[:, :3], rot @ np.asarray(rb.skew(v[:3])), atol=1e-8)
+            np.testing.assert_allclose(rate[:, 3], rot @ v[3:], atol=1e-8)
+
+
 @pytest.mark.parametrize(("name", "model"), MODELS, ids=IDS)
 def test_energy_conserved_without_torque(name: str, model: SymbolicModel) -> None:
     """Small-step RK4 (dt = 0.5 ms, 0.3 s) with zero torque: relative energy drift < 1e-6."""
