@@ -117,3 +117,63 @@ def test_backward_pass_names_each_array_argument() -> None:
     with pytest.raises(ConfigError,
                        match=r"^reg_type must be one of \('control', 'state'\), got 'lm'$"):
         backward_pass(A, B, model, U, reg_type="lm")
+
+
+def test_backward_pass_refuses_a_non_square_A() -> None:
+    """Defect found by the driver's mutation run: a (T, 2, 3) ``A`` raised numpy's ValueError."""
+    A, B, U = _pass_args()
+    wide = np.concatenate([A, A[..., :1]], axis=2)  # (3, 2, 3)
+    for compiled in (True, False):
+        with pytest.raises(ShapeError, match=r"^A must have shape \(3, 2, 2\), got shape "
+                                             r"\(3, 2, 3\)$"):
+            backward_pass(wide, B, _model(), U, compiled=compiled)
+
+
+def test_backward_pass_runs_the_kernel_by_default(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``compiled=True`` is the default: the reference loop runs only for ``compiled=False``."""
+    from ocskills.control.ilqg import recursion_reference
+
+    calls: list[int] = []
+    real = recursion_reference.reference_recursion
+
+    def spy(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(recursion_reference, "reference_recursion", spy)
+    A, B, U = _pass_args()
+    kernel = backward_pass(A, B, _model(), U)
+    assert calls == []
+    reference = backward_pass(A, B, _model(), U, compiled=False)
+    assert calls == [1]
+    np.testing.assert_allclose(kernel.k, reference.k, rtol=1e-12, atol=0)  # round-off
+
+
+def test_backward_pass_checks_the_noise_for_n_u() -> None:
+    A, B, U = _pass_args()
+    with pytest.raises(ShapeError, match=r"^control_std must have shape \(2,\), got shape \(3,\)$"):
+        backward_pass(A, B, _model(), U, noise=NoiseModel(control_std=np.ones(3)))
+
+
+def test_backward_pass_warm_starts_the_box_qps(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The reference loop starts each box QP from ``k_warm`` projected onto the step's box."""
+    from ocskills.control.ilqg import recursion_reference
+
+    starts: list[FloatArray] = []
+    real = recursion_reference.box_qp_core
+
+    def spy(H: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, x: FloatArray,
+            **kwargs: object) -> object:
+        starts.append(x.copy())
+        return real(H, g, lo, hi, x, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(recursion_reference, "box_qp_core", spy)
+    A, B, U = _pass_args()
+    U = np.full((T, NU), 0.05)
+    lo, hi = np.full(NU, -0.1), np.full(NU, 0.1)  # l_u = 1: the Newton step -1 leaves the box
+    warm = np.array([[0.2, -0.01], [-0.3, 0.0], [0.01, 0.02]])
+    bp = backward_pass(A, B, _model(), U, lo, hi, k_warm=warm, compiled=False)
+    assert bp.failed_step is None and len(starts) == T
+    # steps run from t = T - 1 down; the box of du is [lo - u, hi - u] = [-0.15, 0.05]
+    want = np.clip(warm, lo - U, hi - U)[::-1]
+    np.testing.assert_array_equal(np.array(starts), want)

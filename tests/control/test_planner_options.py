@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -89,3 +90,48 @@ def test_replace_options_names_unknown_fields() -> None:
         replace_options(AicoOptions(), {"X_init": None})
     with pytest.raises(ConfigError, match="eta"):
         replace_options(AicoOptions(), {"eta": 2.0})
+
+
+def test_ilqg_options_boundaries_and_messages_in_full() -> None:
+    """Each range end on both sides, and the whole message (control_ilqg_driver.md survivors)."""
+    tiny: Any = -1e-300
+    zero: Any = 0.0
+    yes: Any = "yes"
+    for field in ("tol_fun", "tol_grad", "gradient_mu_max", "mu_min", "mu_init"):
+        with pytest.raises(ConfigError, match=rf"^ILQGOptions\.{field} must be a finite number "
+                                              rf"in \[0, inf\), got -1e-300$"):
+            ILQGOptions(**{field: tiny})
+        assert getattr(ILQGOptions(**{field: zero}), field) == 0.0  # 0 is allowed
+    # mu_max >= mu_init: equality allowed, just below refused
+    assert ILQGOptions(mu_init=2.0, mu_max=2.0).mu_max == 2.0
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.mu_max must be a finite number in "
+                                          r"\[2, inf\), got 1\.9999999999999998$"):
+        ILQGOptions(mu_init=2.0, mu_max=float(np.nextafter(2.0, 0.0)))
+    assert ILQGOptions(mu_factor=float(np.nextafter(1.0, 2.0))).mu_factor > 1.0
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.mu_factor must be a finite number in "
+                                          r"\(1, inf\), got 1\.0$"):
+        ILQGOptions(mu_factor=1.0)
+    assert ILQGOptions(alphas=(1.0, 5e-324)).alphas == (1.0, 5e-324)  # (0, 1] both ends
+    for bad in ((), (0.0,), (1.0, float(np.nextafter(1.0, 2.0))), (0.5, "0.1"), (np.nan,)):
+        msg = r"^ILQGOptions\.alphas must be a non-empty tuple of step sizes in \(0, 1\], got "
+        with pytest.raises(ConfigError, match=msg + re.escape(repr(bad)) + "$"):
+            ILQGOptions(alphas=bad)  # type: ignore[arg-type]
+    assert ILQGOptions(z_min=-5.0).z_min == -5.0  # any finite ratio
+    assert ILQGOptions(max_state=5e-324).max_state == 5e-324
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.max_state must be a finite number in "
+                                          r"\(0, inf\), got -1\.0$"):
+        ILQGOptions(max_state=-1.0)
+    for flag in ("parallel_line_search", "compiled"):
+        with pytest.raises(ConfigError, match=rf"^ILQGOptions\.{flag} must be True or False, "
+                                              r"got 'yes'$"):
+            ILQGOptions(**{flag: yes})
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.noise must be a NoiseModel or None, "
+                                          r"got float$"):
+        ILQGOptions(noise=0.1)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.reg_type must be one of \('control', "
+                                          r"'state'\), got 'lm'$"):
+        ILQGOptions(reg_type="lm")
+    with pytest.raises(ConfigError, match=r"^ILQGOptions\.max_iter must be an integer >= 1, "
+                                          r"got 0$"):
+        ILQGOptions(max_iter=0)
+    assert ILQGOptions(max_iter=1).max_iter == 1

@@ -167,6 +167,15 @@ def backward_pass(
     BackwardPass
         On failure (``failed_step`` set), the arrays hold the steps done so far.
 
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        An array of the wrong shape (also an ``A_t`` that is not square) or not finite.
+    ConfigError
+        An unknown ``reg_type``, ``mu`` negative or not finite, or a bad noise model.
+    BoundsError
+        ``u_low > u_high`` somewhere.
+
     Notes
     -----
     This function validates its inputs and calls
@@ -180,6 +189,8 @@ def backward_pass(
         raise ConfigError(f"regularization mu must be finite and >= 0, got {mu}")
     Aa = check_array("A", A, ndim=3)
     T, n_x = Aa.shape[0], Aa.shape[1]
+    if Aa.shape[2] != n_x:  # A_t maps the state to the next state: square
+        raise ShapeError("A", (T, n_x, n_x), Aa.shape)
     Ba = check_array("B", B, (T, n_x, None))
     n_u = Ba.shape[2]
     Ua = check_array("U", U, (T, n_u))
