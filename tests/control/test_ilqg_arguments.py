@@ -160,11 +160,13 @@ def test_backward_pass_warm_starts_the_box_qps(monkeypatch: pytest.MonkeyPatch) 
     from ocskills.control.ilqg import recursion_reference
 
     starts: list[FloatArray] = []
+    factors: list[tuple[FloatArray, object]] = []
     real = recursion_reference.box_qp_core
 
     def spy(H: FloatArray, g: FloatArray, lo: FloatArray, hi: FloatArray, x: FloatArray,
             **kwargs: object) -> object:
         starts.append(x.copy())
+        factors.append((H.copy(), kwargs.get("chol")))
         return real(H, g, lo, hi, x, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(recursion_reference, "box_qp_core", spy)
@@ -177,3 +179,8 @@ def test_backward_pass_warm_starts_the_box_qps(monkeypatch: pytest.MonkeyPatch) 
     # steps run from t = T - 1 down; the box of du is [lo - u, hi - u] = [-0.15, 0.05]
     want = np.clip(warm, lo - U, hi - U)[::-1]
     np.testing.assert_array_equal(np.array(starts), want)
+    # and from the Cholesky factor of the QP's H already computed (lower; 1e-14 relative)
+    for H, L in factors:
+        assert isinstance(L, np.ndarray)
+        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, H, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(factors[0][0], 1.01 * np.eye(NU), rtol=1e-14)  # I + B^T I B

@@ -30,7 +30,7 @@ from ocskills.control.ilqg.driver import (
     solve_ilqg,
 )
 from ocskills.control.lq.riccati import solve_lq
-from ocskills.core.exceptions import ConfigError, DivergenceError
+from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.types import FloatArray
 
 LO, HI = np.array([-0.5, -0.5]), np.array([0.5, 0.5])
@@ -299,3 +299,89 @@ def test_overflow_at_the_first_iteration_returns_zero_gains() -> None:
     np.testing.assert_array_equal(plan.u, U0)
     np.testing.assert_array_equal(plan.k, U0)  # u = k + K x with K = 0
     assert plan.cost_history == (plan.cost,)
+
+
+def test_driver_passes_its_options_and_the_warm_start_to_the_recursion(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each backward pass gets reg_type, compiled and the previous pass's ``k`` as warm start."""
+    from ocskills.control.ilqg import driver
+
+    calls: list[dict[str, Any]] = []
+    real = driver.backward_recursion
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        out = real(*args, **kwargs)
+        calls.append({"reg_type": args[7], "k_warm": args[8], "compiled": kwargs["compiled"],
+                      "k": out.k, "failed": out.failed_step})
+        return out
+
+    monkeypatch.setattr(driver, "backward_recursion", spy)
+    dyn, cost, x0 = _box_problem()
+    opts = ILQGOptions(max_iter=3, reg_type="state", compiled=False)
+    plan = ilqg(dyn, cost, x0, np.zeros((cost.horizon, 2)), LO, HI, options=opts)
+    assert len(calls) == plan.info.calls.backward == 4  # 3 iterations and the final gains
+    assert all(c["reg_type"] == "state" and c["compiled"] is False for c in calls)
+    assert calls[0]["k_warm"] is None
+    for before, after in zip(calls[:-1], calls[1:], strict=True):
+        assert before["failed"] is None
+        assert after["k_warm"] is before["k"]
+
+
+def test_state_regularization_reaches_the_backward_pass() -> None:
+    """One iteration at mu = 0.25, state type: the records equal backward_pass(reg_type="state")."""
+    dyn, cost, x0 = _box_problem()
+    T = cost.horizon
+    U0 = np.clip(np.random.default_rng(7).standard_normal((T, 2)), LO, HI)
+    opts = ILQGOptions(max_iter=1, mu_init=0.25, mu_min=0.0, reg_type="state")
+    plan = ilqg(dyn, cost, x0, U0, LO, HI, options=opts)
+    X0 = _rollout(dyn, x0, U0)
+    A, B, _ = linearize_trajectory(dyn, X0, U0)
+    model = cost.quadratize(X0, U0)
+    state = backward_pass(A, B, model, U0, LO, HI, mu=0.25, reg_type="state")
+    control = backward_pass(A, B, model, U0, LO, HI, mu=0.25)
+    want, other = -(state.dV[0] + state.dV[1]), -(control.dV[0] + control.dV[1])
+    assert abs(want - other) > 1e-6 * abs(want)  # the two types differ here (1.8e-4)
+    assert plan.info.expected_improvement[0] == pytest.approx(want, rel=1e-12, abs=0)
+
+
+class _WrongShapeCost(_ShiftedCost):
+    """A cost whose expansion has one state (or control) column too many."""
+
+    def __init__(self, base: QuadraticCost, field: str) -> None:
+        super().__init__(base, 0.0)
+        self.field = field
+
+    def quadratize(self, X: FloatArray, U: FloatArray) -> QuadraticModel:
+        model = self.base.quadratize(X, U)
+        arr = getattr(model, self.field)
+        return model._replace(**{self.field: np.concatenate([arr, arr[..., :1]], axis=-1)})
+
+
+class _JacobianRaising(AffineDynamics):
+    """Affine dynamics whose Jacobians raise DivergenceError (as a model's NaN check would)."""
+
+    def jacobians(self, x: Any, u: Any) -> tuple[FloatArray, FloatArray]:
+        raise DivergenceError("Jacobians not finite")
+
+
+def test_expansion_checks_and_messages() -> None:
+    dyn, base, x0 = random_lq_problem(8)
+    U0 = np.zeros((base.horizon, 2))
+    for field, label, want in (("lx", "cost l_x", r"\(21, 4\), got shape \(21, 5\)"),
+                               ("lu", "cost l_u", r"\(20, 2\), got shape \(20, 3\)")):
+        cost = _WrongShapeCost(base, field)
+        with pytest.raises(ShapeError, match=rf"^{label} must have shape {want}$"):
+            ilqg(dyn, cost, x0, U0)
+    broken = _JacobianRaising(dyn.A, dyn.B, dyn.c)
+    with pytest.raises(DivergenceError, match=r"^iLQG iteration 0: Jacobians not finite$"):
+        ilqg(broken, base, x0, U0)
+
+
+def test_overflow_needs_mu_above_mu_max() -> None:
+    """f = 2 from mu = 1: mu = 2 = mu_max is still tried, 8 > mu_max overflows (exact floats)."""
+    dyn, base, x0 = random_lq_problem(8)
+    cost = _ShiftedCost(base, 1e14)
+    opts = ILQGOptions(mu_init=1.0, mu_min=0.0, mu_max=2.0, mu_factor=2.0)
+    plan = ilqg(dyn, cost, x0, np.zeros((base.horizon, 2)), options=opts)
+    assert plan.info.stop_reason == "regularization_overflow"
+    assert plan.info.calls.backward == 2 and plan.info.mu == 8.0  # tried mu = 1 and mu = 2
