@@ -385,3 +385,79 @@ def test_overflow_needs_mu_above_mu_max() -> None:
     plan = ilqg(dyn, cost, x0, np.zeros((base.horizon, 2)), options=opts)
     assert plan.info.stop_reason == "regularization_overflow"
     assert plan.info.calls.backward == 2 and plan.info.mu == 8.0  # tried mu = 1 and mu = 2
+
+
+def test_default_options_and_the_noise_checked_for_the_problem() -> None:
+    dyn, cost, x0 = random_lq_problem(9)
+    problem = OptimalControlProblem(dyn, cost, x0)
+    default = solve_ilqg(problem)
+    np.testing.assert_array_equal(default.u, solve_ilqg(problem, ILQGOptions()).u)
+    assert default.converged
+    wrong = ILQGOptions(noise=NoiseModel(control_std=np.ones(3)))
+    with pytest.raises(ShapeError, match=r"^control_std must have shape \(2,\), got shape \(3,\)$"):
+        solve_ilqg(problem, wrong)
+
+
+class _TurnsConcave(_ShiftedCost):
+    """The true expansion for the first ``good`` calls, then ``l_uu`` lowered by 1e14."""
+
+    def __init__(self, base: QuadraticCost, good: int) -> None:
+        super().__init__(base, 0.0)
+        self.good = good
+
+    def quadratize(self, X: FloatArray, U: FloatArray) -> QuadraticModel:
+        self.good -= 1
+        self.shift = 0.0 if self.good >= 0 else 1e14
+        return super().quadratize(X, U)
+
+
+def test_overflow_after_an_accepted_step_keeps_its_gains() -> None:
+    """Iteration 1 accepted, iteration 2's passes all fail: no further expansion, gains kept."""
+    dyn, base, x0 = random_lq_problem(8)
+    opts = ILQGOptions(mu_max=1e-3, tol_fun=0.0, tol_grad=0.0)
+    records: list[Any] = []
+    problem = OptimalControlProblem(dyn, _TurnsConcave(base, 1), x0)
+    plan = solve_ilqg(problem, opts, callback=records.append)
+    assert plan.info.stop_reason == "regularization_overflow" and plan.iterations == 2
+    assert plan.info.calls.linearize == plan.info.calls.cost_expansion == 2
+    assert np.isfinite(plan.info.alpha_history[0]) and len(plan.info.mu_history) == 1
+    # mu: 1e-6 accepted -> 0 (at mu_min), then raised from delta = 1/f until above 1e-3
+    mu, dmu = lower_regularization(opts.mu_init, 1.0, opts)
+    n = 0
+    while mu <= opts.mu_max:
+        mu, dmu = raise_regularization(mu, dmu, opts)
+        n += 1
+    assert plan.info.mu == mu and plan.info.calls.backward == 1 + n
+    # the overflowing iteration's record: its cost (unchanged), the overflowing mu, no step
+    last = records[-1]
+    assert [r.iteration for r in records] == [1, 2] and last.accepted is False
+    assert last.cost == plan.cost == records[0].cost and last.regularization == mu
+    assert np.isnan(last.step) and isinstance(last.step, float)
+    assert last.timings.backward > 0 and last.timings.linearize > 0
+    assert np.any(plan.K != 0.0)  # the gains of iteration 1's pass
+
+
+def test_relative_improvement_includes_the_noise_penalty() -> None:
+    """With multiplicative noise the stop compares J + 1/2 sum w u^2 before and after the step.
+
+    Seed 9, u_0 = 0.3: the threshold ``tol_fun`` at the ratio computed here from
+    ``backward_pass`` (1 +- 1e-9 relative) stops, or not, in iteration 1.
+    """
+    dyn, cost, x0 = random_lq_problem(9)
+    T = cost.horizon
+    U0 = np.full((T, 2), 0.3)
+    noise = NoiseModel(control_multiplicative_std=np.array([0.5, 0.8]))
+    base = ILQGOptions(max_iter=1, tol_fun=0.0, tol_grad=0.0, noise=noise)
+    step = ilqg(dyn, cost, x0, U0, options=base)
+    X0 = _rollout(dyn, x0, U0)
+    A, B, _ = linearize_trajectory(dyn, X0, U0)
+    w = backward_pass(A, B, cost.quadratize(X0, U0), U0, mu=base.mu_init, noise=noise)
+    w_t = w.noise_weights
+    J_old = cost.total(X0, U0) + 0.5 * float(np.sum(w_t * U0**2))
+    J_new = step.cost + 0.5 * float(np.sum(w_t * step.u**2))
+    ratio = (J_old - J_new) / abs(J_old)
+    assert 0 < ratio < 1 and float(np.sum(w_t * U0**2)) > 1e-3 * (J_old - J_new)
+    stop = ilqg(dyn, cost, x0, U0, options=replace(base, tol_fun=ratio * (1 + 1e-9)))
+    assert stop.info.stop_reason == "relative_improvement"
+    go = ilqg(dyn, cost, x0, U0, options=replace(base, tol_fun=ratio * (1 - 1e-9)))
+    assert go.info.stop_reason == "max_iterations"
