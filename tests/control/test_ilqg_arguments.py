@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from ocskills.control.costs.trajectory_cost import QuadraticModel
-from ocskills.control.ilqg.backward import NoiseModel, backward_pass, noise_terms
+from ocskills.control.ilqg.backward import NoiseModel, backward_pass, checked_model, noise_terms
+from ocskills.control.ilqg.recursion import backward_recursion
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.types import FloatArray
 
@@ -146,6 +147,11 @@ def test_backward_pass_runs_the_kernel_by_default(monkeypatch: pytest.MonkeyPatc
     assert calls == []
     reference = backward_pass(A, B, _model(), U, compiled=False)
     assert calls == [1]
+    direct = backward_recursion(np.array(A), np.array(B), checked_model(_model(), T, NX, NU),
+                                U, np.full(NU, -np.inf), np.full(NU, np.inf), 0.0, "control",
+                                None)
+    assert calls == [1]  # backward_recursion's default is the kernel too
+    np.testing.assert_array_equal(direct.k, kernel.k)
     np.testing.assert_allclose(kernel.k, reference.k, rtol=1e-12, atol=0)  # round-off
 
 

@@ -461,3 +461,52 @@ def test_relative_improvement_includes_the_noise_penalty() -> None:
     assert stop.info.stop_reason == "relative_improvement"
     go = ilqg(dyn, cost, x0, U0, options=replace(base, tol_fun=ratio * (1 - 1e-9)))
     assert go.info.stop_reason == "max_iterations"
+
+
+class _Uphill(_ShiftedCost):
+    """A cost whose expansion has the gradient's sign flipped: every step goes uphill."""
+
+    def quadratize(self, X: FloatArray, U: FloatArray) -> QuadraticModel:
+        model = self.base.quadratize(X, U)
+        return model._replace(lx=-model.lx, lu=-model.lu)
+
+
+def test_rejected_steps_raise_mu_until_overflow_stops() -> None:
+    """Every line search fails: mu rises by the schedule each iteration, the stop is overflow."""
+    dyn, base, x0 = random_lq_problem(8)
+    opts = ILQGOptions(mu_max=1e-2, max_iter=50)
+    seen: list[Any] = []
+    problem = OptimalControlProblem(dyn, _Uphill(base, 0.0), x0)
+    plan = solve_ilqg(problem, opts, callback=seen.append)
+    mu, dmu, n = opts.mu_init, 1.0, 0
+    while mu <= opts.mu_max:
+        mu, dmu = raise_regularization(mu, dmu, opts)
+        n += 1
+    assert plan.info.stop_reason == "regularization_overflow" and not plan.converged
+    assert plan.iterations == len(seen) == n < opts.max_iter
+    assert all(np.isnan(a) for a in plan.info.alpha_history) and plan.info.mu == mu
+    assert not any(r.accepted for r in seen)
+    assert plan.cost_history == (plan.cost,) * (n + 1)
+
+
+def test_final_expansion_and_final_pass() -> None:
+    dyn, base, x0 = random_lq_problem(8)
+    U0 = np.zeros((base.horizon, 2))
+    opts = ILQGOptions(max_iter=1, tol_fun=0.0, tol_grad=0.0)
+    # the final expansion names the last iteration
+    from test_ilqg import _NaNCost
+
+    with pytest.raises(DivergenceError, match=r"^iLQG iteration 1: the cost derivatives along "
+                                              r"the trajectory are not finite$"):
+        ilqg(dyn, _NaNCost(base, calls=1), x0, U0, options=opts)
+    # the final pass fails at every mu: the plan keeps iteration 1's gains and free set
+    kept = ilqg(dyn, _TurnsConcave(base, 1), x0, U0, LO, HI, options=replace(opts, mu_max=1.0))
+    first = ilqg(dyn, base, x0, U0, LO, HI, options=replace(opts, max_iter=1))
+    assert kept.info.free is not None and np.any(kept.K != 0.0)
+    X0 = _rollout(dyn, x0, U0)
+    A, B, _ = linearize_trajectory(dyn, X0, U0)
+    bp1 = backward_pass(A, B, base.quadratize(X0, U0), U0, LO, HI, mu=opts.mu_init)
+    np.testing.assert_array_equal(kept.K, bp1.K)
+    np.testing.assert_array_equal(kept.info.free, bp1.free)
+    np.testing.assert_array_equal(kept.u, first.u)
+    assert kept.info.mu > 1.0
