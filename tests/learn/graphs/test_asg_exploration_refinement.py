@@ -94,8 +94,10 @@ class _Normals:
 
     def __init__(self, *values: float | FloatArray) -> None:
         self.values = list(values)
+        self.sizes: list[int | None] = []
 
     def standard_normal(self, size: int | None = None) -> float | FloatArray:
+        self.sizes.append(size)
         return self.values.pop(0)
 
 
@@ -103,8 +105,10 @@ def test_vary_control_law_by_hand() -> None:
     controls = np.array([[0.1, -0.2], [0.3, 0.4], [0.5, 0.6]])
     lower, upper = np.array([-1.0, -0.5]), np.array([1.0, 0.5])
     # eta = log(2) / 0.3: round(3 * 2) = 6 steps (the last control held), eps = (1, -2)
-    rng = cast(np.random.Generator, _Normals(np.log(2.0) / 0.3, np.array([1.0, -2.0])))
-    law = vary_control_law(rng, controls, 0.2, 0.3, lower, upper, 10)
+    normals = _Normals(np.log(2.0) / 0.3, np.array([1.0, -2.0]))
+    law = vary_control_law(cast(np.random.Generator, normals), controls, 0.2, 0.3, lower, upper,
+                           10)
+    assert normals.sizes == [None, 2]  # one eta, one eps per control dimension
     base = controls[[0, 1, 2, 2, 2, 2]]
     expected = np.clip(base + 0.2 * np.array([1.0, 0.5]) * np.array([1.0, -2.0]), lower, upper)
     np.testing.assert_allclose(law, expected, atol=1e-12)

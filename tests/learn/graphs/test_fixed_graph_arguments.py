@@ -39,6 +39,16 @@ class RefusingController(StraightLineController):
         return super().plan(start, target)
 
 
+class StandingController(StraightLineController):
+    """Plans of one zero control step: the execution ends where it starts."""
+
+    def __init__(self, dt: float) -> None:
+        super().__init__(np.ones(2), dt)
+
+    def plan(self, start: FloatArray, target: FloatArray) -> LocalPlan | None:
+        return LocalPlan(start.copy(), target.copy(), np.zeros((1, 2)), self.dt)
+
+
 def _empty_agent(**cfg: float | str) -> FixedGraphAgent:
     task = make_task("puddle-static", puddles=())
     ctrl = StraightLineController(np.ones(2), task.dt)
@@ -86,6 +96,22 @@ def test_edge_outcomes_skip_edges_without_a_plan() -> None:
     assert out.reward[e_b] == pytest.approx(-0.5, abs=1e-12)
     assert out.dst[e_b] == ib and out.dst[e_g] == GOAL
     assert (out.reward[e_a], out.time[e_a]) == (0.0, 1.0)  # untouched defaults
+
+
+def test_an_execution_ending_at_the_arrival_tolerance_arrives() -> None:
+    # the executions stand still: S = (0.25, 0.5) is exactly 0.25 from a = (0.5, 0.5)
+    # (binary-exact) and 0.25 + 2^-10 from b; arrival means a distance <= the tolerance
+    task = make_task("puddle-static", puddles=())
+    cfg = AsgConfig(arrival_tolerance=0.25)
+    agent = FixedGraphAgent(task, StandingController(task.dt), np.zeros((0, 2)), cfg,
+                            start=np.array([0.25, 0.5]), rng=0)
+    g = agent.graph
+    a, b = g.add_node(np.array([0.5, 0.5])), g.add_node(np.array([0.5 + 2**-10, 0.5]))
+    g.add_edge(START, a, 0.25, -0.25, 0.1)
+    g.add_edge(START, b, 0.25, -0.25, 0.1)
+    out = edge_outcomes(agent)
+    np.testing.assert_array_equal(out.ok, [True, False])
+    assert out.time[0] == pytest.approx(task.dt, abs=1e-12)
 
 
 def _outcomes(dst: list[int], reward: list[float], time: list[float],

@@ -1,0 +1,95 @@
+"""Reward prediction (Sec. 3.4, Fig. 3.2) at the edges of its cases: which connections must
+*not* be updated, the ``only`` and ``edges`` restrictions, and the first experienced reward.
+
+Hand-built graphs: ``e_cur`` from ``x_i = (0, 0)`` to ``x_j = (1, 0)``, traversed with reward
+-2 in 1 s; starting and target radii 0.3; exact comparisons (no arithmetic on the rewards).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ocskills.learn.graphs import (
+    START,
+    PredictionConfig,
+    StateGraph,
+    predict_new_edge,
+    propagate_experience,
+)
+
+
+def _graph(traversed: bool = True) -> tuple[StateGraph, int, int, int]:
+    g = StateGraph(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
+    i = g.add_node(np.array([0.0, 0.0]))
+    j = g.add_node(np.array([1.0, 0.0]))
+    e_cur = g.add_edge(i, j, 1.0, -1.0, 0.1)
+    if traversed:
+        g.set_experienced(e_cur, -2.0, 1.0)
+    return g, i, j, e_cur
+
+
+def _cfg(*cases: str) -> PredictionConfig:
+    return PredictionConfig(start_radius=0.3, target_radius=0.3, cases=cases or ("a", "b", "c",
+                                                                                 "d"))
+
+
+def _node(g: StateGraph, x: float, y: float) -> int:
+    return g.add_node(np.array([x, y]))
+
+
+def test_two_edge_paths_of_unvisited_edges_are_not_updated() -> None:
+    # cases (b) and (c) need exactly one visited edge on the path; both unvisited: no update
+    g, _, _, e_cur = _graph()
+    x1, x2, x3 = _node(g, 0.05, -0.1), _node(g, 0.5, -0.1), _node(g, 1.0, -0.1)
+    e1 = g.add_edge(x1, x2, 0.45, -0.45, 0.1)
+    e2 = g.add_edge(x2, x3, 0.5, -0.5, 0.1)
+    assert propagate_experience(g, e_cur, _cfg("b", "c")) == 0
+    assert (g.reward[e1], g.reward[e2], g.weight[e1], g.weight[e2]) == (-0.45, -0.5, 0.1, 0.1)
+
+
+def test_case_d_needs_a_visited_edge_into_x_i() -> None:
+    # a visited edge q -> r that does not end in x_i is no predecessor: q -> T is not updated
+    g, _, _, e_cur = _graph()
+    q, r, t = _node(g, -0.5, 0.1), _node(g, -0.1, 0.1), _node(g, 1.0, 0.1)
+    g.set_experienced(g.add_edge(q, r, 0.4, -0.4, 0.1), -0.4, 0.4)
+    e = g.add_edge(q, t, 1.5, -1.5, 0.1)
+    assert propagate_experience(g, e_cur, _cfg("d")) == 0
+    assert g.reward[e] == -1.5
+
+
+def test_only_restricts_the_updated_edges() -> None:
+    g, _, _, e_cur = _graph()
+    a1 = g.add_edge(_node(g, 0.1, 0.1), _node(g, 1.05, 0.05), 0.9, -0.9, 0.1)
+    a2 = g.add_edge(_node(g, 0.1, -0.1), _node(g, 1.05, -0.05), 0.9, -0.9, 0.1)
+    assert propagate_experience(g, e_cur, _cfg("a"), only=[a1]) == 1
+    assert g.reward[a1] != -0.9 and g.reward[a2] == -0.9
+    assert propagate_experience(g, e_cur, _cfg("a"), only=[]) == 0
+    assert propagate_experience(g, e_cur, _cfg("a")) == 2
+
+
+def test_new_edge_prediction_uses_only_fully_visited_paths_and_the_given_edges() -> None:
+    # x_i -> mid visited, mid -> x_j unvisited: no known 2-edge path for a -> x_j
+    g, i, j, _ = _graph(traversed=False)
+    g.delete_edge(0)  # no direct edge x_i -> x_j
+    mid = _node(g, 0.5, 0.2)
+    g.set_experienced(g.add_edge(i, mid, 0.5, -1.0, 0.1), -1.0, 0.5)
+    g.add_edge(mid, j, 0.5, -1.5, 0.1)
+    e_new = g.add_edge(_node(g, 0.1, 0.0), j, 0.9, -0.9, 0.1)
+    assert predict_new_edge(g, e_new, _cfg()) == 0 and g.reward[e_new] == -0.9
+    # with a visited direct edge x_i -> x_j: searched among all edges, not among `edges`
+    h, _, j, e_cur = _graph()
+    e_new = h.add_edge(_node(h, 0.1, 0.0), j, 0.9, -0.9, 0.1)
+    assert predict_new_edge(h, e_new, _cfg(), edges=np.array([e_new])) == 0
+    assert h.reward[e_new] == -0.9
+    assert predict_new_edge(h, e_new, _cfg(), edges=np.array([e_cur, e_new])) == 1
+    # a visited edge is not predicted
+    assert predict_new_edge(h, e_cur, _cfg()) == 0 and h.reward[e_cur] == -2.0
+
+
+def test_the_first_experience_replaces_even_an_extreme_prediction() -> None:
+    # "mean" at the first traversal is the experienced value itself, not r + (r_1 - r) / 1
+    # (which loses it to round-off next to a prediction of -1e20)
+    g = StateGraph(np.zeros(1), np.ones(1))
+    e = g.add_edge(START, 1, 1e20, -1e20, 0.1)
+    g.set_experienced(e, -1.0, 0.5, "mean")
+    assert (g.reward[e], g.time[e]) == (-1.0, 0.5)
