@@ -93,3 +93,16 @@ def test_the_first_experience_replaces_even_an_extreme_prediction() -> None:
     e = g.add_edge(START, 1, 1e20, -1e20, 0.1)
     g.set_experienced(e, -1.0, 0.5, "mean")
     assert (g.reward[e], g.time[e]) == (-1.0, 0.5)
+
+
+def test_starting_and_target_areas_are_open_balls() -> None:
+    # S = {x : D(x, x_i) < eps_s}, T = {x : D(x, x_j) < eps_t} with eps = 0.25: an edge from a
+    # node exactly 0.25 from x_i (or into one exactly 0.25 from x_j; binary-exact distances) is
+    # not in the connection; 0.25 - 2^-10 is
+    cfg = PredictionConfig(start_radius=0.25, target_radius=0.25, cases=("a",))
+    for a, b, n in (((0.25, 0.0), (1.05, 0.0), 0), ((0.1, 0.0), (1.25, 0.0), 0),
+                    ((0.25 - 2**-10, 0.0), (1.25 - 2**-10, 0.0), 1)):
+        g, _, _, e_cur = _graph()
+        e = g.add_edge(_node(g, *a), _node(g, *b), 0.9, -0.9, 0.1)
+        assert propagate_experience(g, e_cur, cfg) == n
+        assert (g.reward[e] == -0.9) == (n == 0)
