@@ -106,3 +106,15 @@ def test_starting_and_target_areas_are_open_balls() -> None:
         e = g.add_edge(_node(g, *a), _node(g, *b), 0.9, -0.9, 0.1)
         assert propagate_experience(g, e_cur, cfg) == n
         assert (g.reward[e] == -0.9) == (n == 0)
+
+
+def test_the_angle_test_uses_the_scaled_metric() -> None:
+    # scale (1, 4), e_cur from x_i = (2, 1) to x_j = (1, 1.8): scaled direction (-1, 0.2); the
+    # edge (2.05, 1.2) -> (1, 1) runs at (-1.05, -0.05) scaled, 14 degrees off (aligned), but
+    # 48 degrees off unscaled; its ends lie in S and T of radius 0.3 in the scaled metric
+    g = StateGraph(np.zeros(2), np.ones(2), scale=np.array([1.0, 4.0]))
+    i, j = _node(g, 2.0, 1.0), _node(g, 1.0, 1.8)
+    e_cur = g.add_edge(i, j, 1.0, -1.0, 0.1)
+    g.set_experienced(e_cur, -2.0, 1.0)
+    e = g.add_edge(_node(g, 2.05, 1.2), _node(g, 1.0, 1.0), 1.0, -1.0, 0.1)
+    assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -1.0
