@@ -81,7 +81,8 @@ def value_iteration(
     tol : float
         Convergence threshold on the largest value change.
     max_iterations : int, optional
-        Sweep bound (default ``n_nodes + 2``, plus ``log(tol)/log(gamma)`` with discounting).
+        Sweep bound (default ``n_nodes + 2``, plus ``log(tol / D) / log(gamma_max)`` with
+        discounting, ``D`` a bound on the values' initial error: see ``_default_sweeps``).
 
     Raises
     ------
@@ -115,9 +116,7 @@ def value_iteration(
     order = np.argsort(e_src, kind="stable")
     starts = np.flatnonzero(np.r_[True, np.diff(e_src[order]) != 0]) if e_src.size else order
     if max_iterations is None:
-        g_max = float(discount.max()) if m else 1.0
-        extra = 0 if g_max >= 1.0 else math.ceil(math.log(max(tol, 1e-300)) / math.log(g_max))
-        max_iterations = n_nodes + 2 + extra
+        max_iterations = _default_sweeps(n_nodes, e_r, discount, base, tol)
     values = base.copy()
     for it in range(1, max_iterations + 1):
         q = e_r + e_g * values[e_dst]
@@ -134,6 +133,28 @@ def value_iteration(
         f"value iteration did not converge in {max_iterations} sweeps over {n_nodes} nodes "
         "(a cycle of positive reward without discounting?); use gamma < 1"
     )
+
+
+def _default_sweeps(
+    n_nodes: int, reward: FloatArray, discount: FloatArray, base: FloatArray, tol: float
+) -> int:
+    r"""Sweep bound ``n_nodes + 2 + ceil(log(tol / D) / log(gamma_max))`` (module docstring).
+
+    Every value, before and at the fixed point, is the return of a path, so
+    ``|V| <= B + R / (1 - gamma_max)`` with ``B`` the largest finite ``|base|`` (terminal and
+    exploration values) and ``R`` the largest ``|r(e)|``; the error of any iterate is at most
+    ``D = 2 (B + R / (1 - gamma_max))`` and shrinks by ``gamma_max`` per sweep once every
+    reachable value is finite (after at most ``n_nodes`` sweeps). Undiscounted: ``n_nodes + 2``.
+    """
+    g_max = float(discount.max()) if discount.size else 1.0
+    if g_max >= 1.0:
+        return n_nodes + 2
+    finite = base[np.isfinite(base)]
+    b = float(np.abs(finite).max()) if finite.size else 0.0
+    r = float(np.abs(reward).max()) if reward.size else 0.0
+    d = 2.0 * (b + r / (1.0 - g_max))
+    t = max(tol, 1e-300)
+    return n_nodes + 2 + (math.ceil(math.log(t / d) / math.log(g_max)) if d > t else 0)
 
 
 def _greedy(

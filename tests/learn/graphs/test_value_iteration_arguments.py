@@ -38,8 +38,9 @@ def test_a_chain_needs_one_sweep_per_node(tol: float) -> None:
 
 def test_default_sweep_bounds() -> None:
     """Undiscounted: n + 2 sweeps (5 for 3 nodes); discounted (gamma = 0.5): n + 2 +
-    ceil(log(tol) / log(gamma)) = 39, enough for the geometric convergence of a positive cycle
-    (V1 = 2, tolerance of the stop); no edges: the terminal values in one sweep."""
+    ceil(log(tol / D) / log(gamma)) = 41 with D = 2 (0 + 1 / 0.5) = 4, enough for the geometric
+    convergence of a positive cycle (V1 = 2, tolerance of the stop); no edges: the terminal
+    values in one sweep."""
     src, dst = np.array([1, 2, 1]), np.array([2, 1, 0])
     tv = np.array([0.0, np.nan, np.nan])
     r = np.array([1.0, 1.0, -1.0])
@@ -85,3 +86,22 @@ def test_argument_messages_in_full() -> None:
                                           r"exploration edge$"):
         value_iteration(2, np.array([1]), np.array([0]), zero, one, tv,
                         exit_src=np.array([1, 1]), exit_value=np.array([0.5]))
+
+
+@pytest.mark.parametrize("exit_reward", [-95.0, -1e6])
+def test_default_sweep_bound_scales_with_the_values(exit_reward: float) -> None:
+    """A discounted positive cycle whose value starts far from its fixed point: V1 climbs from
+    the exit's ``exit_reward`` to 2 (gamma = 0.5), which takes 43 sweeps for -95 and 56 for -1e6
+    (counted with a bound of 500), more than the scale-free bound n + 2 + ceil(log(tol) /
+    log(gamma)) = 39 that made the default raise "a cycle of positive reward without
+    discounting?". The default bound (with D = 2 |exit_reward| / (1 - gamma)) converges to the
+    same values and sweep count, exactly (the same iterates)."""
+    src, dst = np.array([1, 2, 1]), np.array([2, 1, 0])
+    tv = np.array([0.0, np.nan, np.nan])
+    r = np.array([1.0, 1.0, exit_reward])
+    wide = value_iteration(3, src, dst, r, np.full(3, 0.5), tv, max_iterations=500)
+    assert wide.iterations > 39
+    res = value_iteration(3, src, dst, r, np.full(3, 0.5), tv)
+    np.testing.assert_array_equal(res.values, wide.values)
+    assert res.iterations == wide.iterations
+    assert res.values[1] == pytest.approx(2.0, abs=1e-8)
