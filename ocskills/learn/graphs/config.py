@@ -6,11 +6,11 @@ from dataclasses import dataclass, field
 
 from ocskills.core.exceptions import ConfigError
 from ocskills.learn.graphs.reward_prediction import PredictionConfig
+from ocskills.learn.graphs.state_graph import EXPERIENCE_UPDATES
 from ocskills.tasks.options import check_nonnegative, check_positive, check_steps
 
 DISCOUNT_MODES = ("edge", "time")
 GREEDY_EDGES = ("all", "experienced")
-EXPERIENCE_UPDATES = ("last", "mean")
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,9 @@ from ocskills.core.exceptions import ConfigError, UnknownNameError
 from ocskills.core.shapes import check_array
 from ocskills.core.types import BoolArray, FloatArray, IntArray
 
+#: How later traversals update an edge's reward and time (``StateGraph.set_experienced``).
+EXPERIENCE_UPDATES = ("last", "mean")
+
 #: Index of the start node ``x^S``.
 START = 0
 #: Index of the goal node ``x^G``.
@@ -150,8 +153,15 @@ class StateGraph:
         a slightly different state, replace it again (``mode="last"``) or enter the running
         mean of all traversals, ``r <- r + (r_k - r) / k`` at the ``k``-th (``mode="mean"``;
         the time likewise).
+
+        Raises
+        ------
+        ConfigError
+            For a ``mode`` other than ``"last"`` and ``"mean"``, or an unknown edge.
         """
         self._check_edge(e)
+        if mode not in EXPERIENCE_UPDATES:
+            raise ConfigError(f"mode must be one of {EXPERIENCE_UPDATES}, got {mode!r}")
         k = int(self.visits[e]) + 1
         if mode == "mean" and k > 1:
             self.reward[e] += (float(reward) - self.reward[e]) / k

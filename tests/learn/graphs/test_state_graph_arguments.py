@@ -122,6 +122,9 @@ def test_experience_mean_starts_from_the_first_traversal() -> None:
     assert (g.reward[e], g.time[e], g.visits[e]) == (-3.0, 1.0, 2)
     g.set_experienced(e, -1.0, 0.25)  # the default mode "last"
     assert (g.reward[e], g.time[e], g.visits[e]) == (-1.0, 0.25, 3)
+    with pytest.raises(ConfigError, match=r"^mode must be one of \('last', 'mean'\), got 'Mean'$"):
+        g.set_experienced(e, -9.0, 2.0, "Mean")
+    assert (g.reward[e], g.time[e], g.visits[e]) == (-1.0, 0.25, 3)  # nothing stored
 
 
 def test_batched_prediction_updates_by_hand() -> None:
