@@ -8,11 +8,13 @@ up to the peak velocity ``v_p``, then ``-s a_max``, with
           T^*_i = \frac{v_p - v_0}{s\, a_{max}} + \frac{v_p - v_1}{s\, a_{max}},
 
 ``s = +1`` if ``Delta p`` exceeds the distance ``(v_0 + v_1) |v_1 - v_0| / (2 a_max)`` covered by
-the direct velocity change, else ``s = -1``. "The controller which reaches its target faster is
-then slowed down such that all state variables arrive at the target simultaneously": every axis
-gets the common duration ``T = max_i T*_i`` (rounded up to whole control steps) and the two-phase
-profile ``+A`` on ``[0, t_1)``, ``-A`` on ``[t_1, T]`` of that duration with the smallest ``|A|``,
-from the boundary conditions
+the direct velocity change, else ``s = -1``; at equality ``s = sign(v_0 + v_1)`` (then
+``v_p = v_1`` or ``v_0`` and ``T* = |v_1 - v_0| / a_max``: the other sign gives a valid but
+slower profile through a velocity of the opposite direction). "The controller which reaches its
+target faster is then slowed down such that all state variables arrive at the target
+simultaneously": every axis gets the common duration ``T = max_i T*_i`` (rounded up to whole
+control steps) and the two-phase profile ``+A`` on ``[0, t_1)``, ``-A`` on ``[t_1, T]`` of that
+duration with the smallest ``|A|``, from the boundary conditions
 
 .. math:: \Delta v = A (2 t_1 - T), \qquad \Delta p - v_0 T = A(-t_1^2 + 2 T t_1 - T^2/2)
 
@@ -58,7 +60,9 @@ class AxisProfile(NamedTuple):
 def axis_min_time(p0: float, v0: float, p1: float, v1: float, a_max: float) -> float:
     """Time-optimal duration ``T*`` of one axis (module docstring) [s]."""
     dp, dv = p1 - p0, v1 - v0
-    s = 1.0 if dp > (v0 + v1) * abs(dv) / (2.0 * a_max) else -1.0
+    direct = (v0 + v1) * abs(dv) / (2.0 * a_max)  # covered by the direct velocity change
+    # at equality the direct change is optimal: vp = v1 or v0 needs s = sign(v0 + v1)
+    s = 1.0 if dp > direct or (dp == direct and v0 + v1 > 0) else -1.0
     vp = s * math.sqrt(max(0.0, s * a_max * dp + 0.5 * (v0 * v0 + v1 * v1)))
     return max(0.0, (vp - v0) / (s * a_max)) + max(0.0, (vp - v1) / (s * a_max))
 
