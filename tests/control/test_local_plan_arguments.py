@@ -20,6 +20,7 @@ from ocskills.control.local import (
     StraightLineController,
     profile_state,
 )
+from ocskills.control.local.bang_bang import step_mean_accelerations
 from ocskills.control.local.local_plan import check_plan_options
 from ocskills.core.exceptions import ConfigError, ShapeError
 
@@ -100,3 +101,15 @@ def test_single_coordinate_and_one_step_limits_are_valid() -> None:
     ctrl = StraightLineController(np.array([0.5]), 0.1, max_steps=1)
     assert ctrl.max_steps == 1 and ctrl.max_speed.tolist() == [0.5]
     assert check_plan_options(1e-300, 1) == (1e-300, 1)
+
+
+@pytest.mark.parametrize("dt", [2.0, 0.5])
+def test_step_means_of_the_profile(dt: float) -> None:
+    """Mean acceleration per step of ``+1`` on ``[0, 3)``, ``-1`` on ``[3, 6]``: ``+1`` on the
+    steps before the switch, ``-1`` after it, and the average on the step that contains it
+    (exact binary fractions; a step longer than 1 s included)."""
+    prof = AxisProfile(1.0, 3.0, 6.0)
+    n = int(6.0 / dt)
+    t = np.arange(n) * dt
+    expected = np.where(t + dt <= 3.0, 1.0, np.where(t >= 3.0, -1.0, (2 * (3.0 - t) - dt) / dt))
+    np.testing.assert_array_equal(step_mean_accelerations(prof, dt, n), expected)
