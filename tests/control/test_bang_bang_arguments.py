@@ -134,6 +134,7 @@ def test_min_time_closed_forms() -> None:
     for p1, v0, v1 in ((0.75, 1.0, 2.0), (0.75, 2.0, 1.0), (-0.75, -1.0, -2.0),
                        (-0.75, -2.0, -1.0)):
         assert axis_min_time(0.0, v0, p1, v1, 2.0) == 0.5, (p1, v0, v1)
+    assert axis_min_time(0.0, 0.25, 0.09375, 0.5, 1.0) == 0.25  # v0 + v1 < 1 as well
 
 
 def test_profile_duration_must_be_positive() -> None:

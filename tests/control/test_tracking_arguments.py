@@ -52,10 +52,19 @@ def test_a_wide_mass_matrix_is_refused_by_its_rows() -> None:
 
 def test_a_square_singular_actuation_is_least_squares() -> None:
     """``S = [[1, 1], [1, 1]]`` is square but of rank 1: not invertible, so the weighted
-    least-squares branch runs, and it refuses ``S`` for its rank (``H`` singular)."""
+    least-squares branch runs, and it refuses ``S`` for its rank (``H`` singular); so it does
+    for ``S = 0`` (rank 0, also with one joint) and an over-actuated ``S`` (3 controls)."""
     with pytest.raises(ConfigError, match=r"^the actuation matrix S \(with the weight W\) must "
                                           r"have full column rank .*rank 1 < n_u = 2$"):
         inverse_dynamics_torque(M2, np.zeros(2), np.zeros(2), np.ones((2, 2)))
+    with pytest.raises(ConfigError, match=r"rank 0 < n_u = 2$"):
+        inverse_dynamics_torque(M2, np.zeros(2), np.zeros(2), np.zeros((2, 2)))
+    with pytest.raises(ConfigError, match=r"rank 0 < n_u = 1$"):  # one joint, S = 0
+        inverse_dynamics_torque(np.eye(1), np.zeros(1), np.zeros(1), np.zeros((1, 1)))
+    # over-actuated (n_u = 3 > n_q = 2, rank 2): no unique solution, refused like the others
+    with pytest.raises(ConfigError, match=r"rank 2 < n_u = 3$"):
+        inverse_dynamics_torque(M2, np.zeros(2), np.zeros(2),
+                                np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]))
     # a square invertible S: S^-1 (M z + n) (1e-12)
     S = np.array([[2.0, 0.0], [1.0, 1.0]])
     z, n = np.array([1.0, -1.0]), np.array([0.5, 0.2])
