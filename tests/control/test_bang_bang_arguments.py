@@ -161,3 +161,15 @@ def test_long_profiles_meet_the_boundary_values() -> None:
     prof = axis_profile(0.0, 0.0, 5e4, 1.0, 1e5)
     p, v = profile_state(0.0, 0.0, prof, 1e5)
     assert p == pytest.approx(5e4, rel=1e-6) and v == pytest.approx(1.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("v1", [1.1e-9, -1.1e-9, 3e-9, 1e-8, 1e-7, 1e-6, 1e-4])
+def test_near_symmetric_profiles_reach_their_target(v1: float) -> None:
+    """Velocity changes just above the symmetric-profile tolerance (|dv| > 1e-9 T scale, here
+    scale = |e| / T^2 = 0.5): the profile still ends at (p1, v1) to round-off (1e-12 in
+    position, 1e-15 in velocity) and switches near T / 2. The textbook root of the quadratic
+    in t_1 cancelled there: (0, 0) -> (2, 1.1e-9) in 2 s ended at p = -0.0046."""
+    prof = axis_profile(0.0, 0.0, 2.0, v1, 2.0)
+    p, v = profile_state(0.0, 0.0, prof, 2.0)
+    assert abs(p - 2.0) <= 1e-12 and abs(v - v1) <= 1e-15
+    assert abs(prof.switch - 1.0) <= 1e-3 and abs(prof.accel - 2.0) <= 1e-3

@@ -18,10 +18,11 @@ duration with the smallest ``|A|``, from the boundary conditions
 
 .. math:: \Delta v = A (2 t_1 - T), \qquad \Delta p - v_0 T = A(-t_1^2 + 2 T t_1 - T^2/2)
 
-(a quadratic in ``t_1``). Where such a profile would need ``|A| > a_max`` (the double
-integrator's inaccessible arrival times) the duration grows by whole steps until every axis fits.
-The plan holds each step's mean acceleration, so the discrete velocities are exact and positions
-are off by at most ``O(a_max dt^2)``.
+(a quadratic in ``t_1``, solved for ``s = 2 t_1 - T`` in the cancellation-free form). Where such
+a profile would need ``|A| > a_max`` (the double integrator's inaccessible arrival times) the
+duration grows by whole steps until every axis fits. The plan holds each step's mean
+acceleration, so the discrete velocities are exact and positions are off by at most ``O(a_max
+dt^2)``.
 """
 
 from __future__ import annotations
@@ -83,14 +84,17 @@ def axis_profile(p0: float, v0: float, p1: float, v1: float, duration: float) ->
     scale = max(abs(e) / T**2, abs(dv) / T, 1e-300)
     if abs(dv) <= _TOL * T * scale:  # symmetric profile
         return AxisProfile(4.0 * e / T**2, 0.5 * T, T)
-    a2, a1, a0 = dv, 2.0 * e - 2.0 * T * dv, 0.5 * dv * T**2 - e * T
-    disc = max(0.0, a1 * a1 - 4.0 * a2 * a0)
+    # the quadratic in s = 2 t_1 - T (then A = dv / s): dv s^2 + (4 e - 2 T dv) s - dv T^2 = 0,
+    # discriminant b1^2 + 4 dv^2 T^2 > 0; its roots in the cancellation-free form q / dv and
+    # -dv T^2 / q (near the symmetric profile, dv -> 0, the textbook form loses the small root)
+    b1 = 4.0 * e - 2.0 * T * dv
+    q = -0.5 * (b1 + math.copysign(math.sqrt(b1 * b1 + 4.0 * dv * dv * T * T), b1))
     best: AxisProfile | None = None
-    for t1 in ((-a1 + math.sqrt(disc)) / (2 * a2), (-a1 - math.sqrt(disc)) / (2 * a2)):
-        t1 = min(max(t1, 0.0), T) if -_TOL * T <= t1 <= T * (1 + _TOL) else math.nan
-        if math.isnan(t1) or abs(2 * t1 - T) <= _TOL * T:
+    for sw in (q / dv, -dv * T * T / q):
+        if not -T * (1 + 2 * _TOL) <= sw <= T * (1 + 2 * _TOL):
             continue
-        cand = AxisProfile(dv / (2 * t1 - T), t1, T)
+        sw = min(max(sw, -T), T)  # t_1 = (T + s) / 2 in [0, T]
+        cand = AxisProfile(dv / sw, 0.5 * (T + sw), T)
         if best is None or abs(cand.accel) < abs(best.accel):
             best = cand
     if best is None:  # cannot happen for real boundary values; keep a bounded answer
