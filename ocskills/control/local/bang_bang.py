@@ -21,8 +21,8 @@ duration with the smallest ``|A|``, from the boundary conditions
 (a quadratic in ``t_1``, solved for ``s = 2 t_1 - T`` in the cancellation-free form). Where such
 a profile would need ``|A| > a_max`` (the double integrator's inaccessible arrival times) the
 duration grows by whole steps until every axis fits. The plan holds each step's mean
-acceleration, so the discrete velocities are exact and positions are off by at most ``O(a_max
-dt^2)``.
+acceleration, so the discrete velocities are exact and positions are off by at most
+``O(a_max dt^2)``.
 """
 
 from __future__ import annotations
