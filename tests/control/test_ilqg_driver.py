@@ -298,6 +298,7 @@ def test_overflow_at_the_first_iteration_returns_zero_gains() -> None:
     np.testing.assert_array_equal(plan.K, 0.0)
     np.testing.assert_array_equal(plan.u, U0)
     np.testing.assert_array_equal(plan.k, U0)  # u = k + K x with K = 0
+    assert plan.info.gains_current is False
     assert plan.cost_history == (plan.cost,)
 
 
@@ -392,7 +393,7 @@ def test_default_options_and_the_noise_checked_for_the_problem() -> None:
     problem = OptimalControlProblem(dyn, cost, x0)
     default = solve_ilqg(problem)
     np.testing.assert_array_equal(default.u, solve_ilqg(problem, ILQGOptions()).u)
-    assert default.converged
+    assert default.converged and default.info.gains_current is True
     wrong = ILQGOptions(noise=NoiseModel(control_std=np.ones(3)))
     with pytest.raises(ShapeError, match=r"^control_std must have shape \(2,\), got shape \(3,\)$"):
         solve_ilqg(problem, wrong)
@@ -434,7 +435,10 @@ def test_overflow_after_an_accepted_step_keeps_its_gains() -> None:
     assert last.cost == plan.cost == records[0].cost and last.regularization == mu
     assert np.isnan(last.step) and isinstance(last.step, float)
     assert last.timings.backward > 0 and last.timings.linearize > 0
-    assert np.any(plan.K != 0.0)  # the gains of iteration 1's pass
+    assert np.any(plan.K != 0.0)  # the gains of iteration 1's pass, at the previous trajectory
+    assert plan.info.gains_current is False
+    np.testing.assert_allclose(plan.k + np.einsum("tij,tj->ti", plan.K, plan.x[:-1]), plan.u,
+                               rtol=0.0, atol=1e-12)  # the law still gives the nominal controls
 
 
 def test_relative_improvement_includes_the_noise_penalty() -> None:

@@ -24,9 +24,10 @@ Each iteration
 It stops on a small relative improvement ``(J - \hat J) < tol_fun |J|``, a small gradient
 ``mean_t max_i |k_{t,i}| / (|\bar u_{t,i}| + 1) < tol_grad`` (while ``mu < gradient_mu_max``),
 the iteration budget, ``mu > mu_max`` (regularization overflow, not converged) or at the
-callback's request. A final backward pass at the returned trajectory gives the gains, so the
-plan's law ``u_t = k_t + K_t x_t`` with ``k_t = \bar u_t - K_t \bar x_t`` reproduces the
-nominal trajectory on the model.
+callback's request. A final backward pass at the returned trajectory gives the gains (if it
+fails, the previous ones are kept and ``info.gains_current`` is false), so the plan's law
+``u_t = k_t + K_t x_t`` with ``k_t = \bar u_t - K_t \bar x_t`` reproduces the nominal
+trajectory on the model.
 
 References: E. Todorov, W. Li, ACC 2005, doi:10.1109/ACC.2005.1469949; Y. Tassa, T. Erez,
 E. Todorov, IROS 2012, doi:10.1109/IROS.2012.6386025; Y. Tassa, N. Mansard, E. Todorov,
@@ -285,6 +286,7 @@ def solve_ilqg(
     trace = _Trace([J], [], [], [], [])
     stop, converged, it = "max_iterations", False, 0
     bp: BackwardPass | None = None
+    current = False  # bp was computed at the current trajectory
     before = timer.timings()
     A, B, model = _expand(dynamics, cost, X, U, 0, timer, opts.compiled)
     changed = False
@@ -299,12 +301,13 @@ def solve_ilqg(
             stop_requested(callback, IterationRecord(it, J, mu, float("nan"), False,
                                                      timings_since(timer, before)))
             break
-        bp = new_bp
+        bp, current = new_bp, True
         gnorm = trace.add_backward(mu, bp, U)
         J_old = J + 0.5 * float(np.sum(bp.noise_weights * U**2))
         found = _line_search(dynamics, cost, X, U, J_old, bp, lo, hi, opts, timer)
         X, U, J, alpha, mu, dmu, outcome = _take_step(cost, found, X, U, J, J_old, mu, dmu, opts)
         changed = found is not None
+        current = current and not changed
         trace.alphas.append(alpha)
         if outcome is not None:
             stop, converged = outcome, outcome == "relative_improvement"
@@ -324,9 +327,10 @@ def solve_ilqg(
         A, B, model = _expand(dynamics, cost, X, U, it, timer, opts.compiled)
         final, mu, _ = _backward(A, B, model, U, lo, hi, mu, dmu, opts, nz,
                                  None if bp is None else bp.k, timer)
-        bp = final if final is not None else bp
-    return _plan(X, U, float(J), bp, nz is not None, stop, converged, it, lo, hi, mu, timer,
-                 trace)
+        if final is not None:
+            bp, current = final, True
+    return _plan(X, U, float(J), bp, current, nz is not None, stop, converged, it, lo, hi, mu,
+                 timer, trace)
 
 
 class _Trace(NamedTuple):
@@ -350,24 +354,25 @@ class _Trace(NamedTuple):
         return gnorm
 
 
-def _plan(X: FloatArray, U: FloatArray, J: float, bp: BackwardPass | None, noisy: bool,
-          stop: str, converged: bool, it: int, lo: FloatArray, hi: FloatArray, mu: float,
-          timer: PhaseTimer, trace: _Trace) -> Plan[ILQGInfo]:
-    """The :class:`Plan` of the returned trajectory and the gains ``bp`` at it.
+def _plan(X: FloatArray, U: FloatArray, J: float, bp: BackwardPass | None, current: bool,
+          noisy: bool, stop: str, converged: bool, it: int, lo: FloatArray, hi: FloatArray,
+          mu: float, timer: PhaseTimer, trace: _Trace) -> Plan[ILQGInfo]:
+    """The :class:`Plan` of the returned trajectory and the gains ``bp`` (at it if ``current``).
 
     With a noise model the expected cost adds ``1/2 sum w U^2`` and the noise constant of
-    ``bp`` to the deterministic cost ``J``.
+    ``bp`` to the deterministic cost ``J`` (only if ``current``: ``bp``'s noise terms belong
+    to its own trajectory).
     """
     K = np.zeros((U.shape[0], U.shape[1], X.shape[1])) if bp is None else bp.K
     expected_cost = None
-    if noisy and bp is not None:
+    if noisy and bp is not None and current:
         expected_cost = (J + 0.5 * float(np.sum(bp.noise_weights * U**2)) + bp.noise_constant)
     info = ILQGInfo(
         stop_reason=stop, timings=timer.timings(), calls=timer.calls(),
         expected_cost=expected_cost, mu_history=tuple(trace.mus),
         alpha_history=tuple(trace.alphas), gradient_norm=tuple(trace.gnorms),
         expected_improvement=tuple(trace.expected), free=None if bp is None else bp.free,
-        mu=mu,
+        mu=mu, gains_current=current,
     )
     return Plan(x=X, u=U, K=K, k=affine_terms(K, X, U), cost=J,
                 cost_history=tuple(trace.history), converged=converged, iterations=it,

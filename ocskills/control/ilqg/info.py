@@ -30,7 +30,14 @@ class ILQGInfo(SolveInfo):
     mu : float
         Regularization at the end.
     expected_cost : float or None
-        With a noise model: the expected cost of the plan's law under that noise.
+        With a noise model: the expected cost of the plan's law under that noise (``None``
+        when ``gains_current`` is false).
+    gains_current : bool
+        Whether ``K``, ``free`` and ``expected_cost`` come from a backward pass at the
+        returned trajectory. ``False`` when the pass there failed (regularization overflow
+        right after an accepted step: they are then the previous accepted trajectory's) or no
+        pass ever succeeded (``K = 0``). The law ``u = k + K x`` reproduces the nominal
+        trajectory either way (``k = u - K x``).
     """
 
     mu_history: tuple[float, ...] = ()
@@ -39,3 +46,4 @@ class ILQGInfo(SolveInfo):
     expected_improvement: tuple[float, ...] = ()
     free: BoolArray | None = None
     mu: float = 0.0
+    gains_current: bool = True
