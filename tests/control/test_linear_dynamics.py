@@ -39,3 +39,36 @@ def test_random_lq_problem_spectral_radius() -> None:
         dyn, cost, x0 = random_lq_problem(3, unstable=unstable)
         assert np.max(np.abs(np.linalg.eigvals(dyn.A))) == pytest.approx(radius, rel=1e-12)
         assert cost.horizon == 20 and x0.shape == (4,)
+
+
+def test_random_lq_problem_is_the_documented_draw() -> None:
+    # the docstring's construction transcribed draw by draw from the same seed (exact):
+    # A scaled to spectral radius 0.9, c = 0.1 N(0, 1), Q_t = L L^T / n_x + 0.01 I,
+    # R_t = L L^T / n_u + 0.1 I, x_ref ~ N(0, 1), u_ref = 0.3 N(0, 1), then x0 ~ N(0, 1);
+    # defaults n_x = 4, n_u = 2, T = 20, stable
+    dyn, cost, x0 = random_lq_problem(5)
+    rng = np.random.default_rng(5)
+    M = rng.standard_normal((4, 4))
+    A = M * (0.9 / np.max(np.abs(np.linalg.eigvals(M))))
+    B = rng.standard_normal((4, 2))
+    c = 0.1 * rng.standard_normal(4)
+    Ls = rng.standard_normal((21, 4, 4))
+    Lr = rng.standard_normal((20, 2, 2))
+    x_ref = rng.standard_normal((21, 4))
+    u_ref = 0.3 * rng.standard_normal((20, 2))
+    np.testing.assert_array_equal(dyn.A, A)
+    np.testing.assert_array_equal(dyn.B, B)
+    np.testing.assert_array_equal(dyn.c, c)
+    np.testing.assert_allclose(cost.Q, Ls @ np.swapaxes(Ls, 1, 2) / 4 + 0.01 * np.eye(4),
+                               rtol=1e-14, atol=1e-15)  # matmul vs einsum: round-off
+    np.testing.assert_allclose(cost.R, Lr @ np.swapaxes(Lr, 1, 2) / 2 + 0.1 * np.eye(2),
+                               rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(cost.x_ref, x_ref)
+    np.testing.assert_array_equal(cost.u_ref, u_ref)
+    np.testing.assert_array_equal(x0, rng.standard_normal(4))
+    # the seed decides the draw: the same seed again gives the same problem
+    dyn2, cost2, x02 = random_lq_problem(5)
+    np.testing.assert_array_equal(dyn2.A, dyn.A)
+    np.testing.assert_array_equal(cost2.Q, cost.Q)
+    np.testing.assert_array_equal(x02, x0)
+    assert dyn.n_u == 2 and cost.n_u == 2 and cost.horizon == 20

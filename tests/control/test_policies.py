@@ -69,3 +69,43 @@ def test_scheduled_inverse_dynamics() -> None:
         ScheduledInverseDynamics(model, traj, k_pos, k_vel[:-1], -lim, lim)
     with pytest.raises(ShapeError, match=r"k_pos must have shape \(any, 2\), got shape \(6, 1\)"):
         ScheduledInverseDynamics(model, traj, k_pos[:, :1], k_vel, -lim, lim)
+
+
+class _StepRecorder:
+    """A law that records the step it is asked for and returns it as the control."""
+
+    def __init__(self) -> None:
+        self.steps: list[object] = []
+
+    def act(self, x: np.ndarray, t: int) -> np.ndarray:
+        self.steps.append(t)
+        return np.array([float(t)])
+
+
+def test_held_policy_passes_the_integer_planning_step() -> None:
+    # u_t = pi(x, t // r): the inner law sees the integer t // r (not t / r), and r = 1
+    # (plan_dt = dt) is the identity, exactly
+    for ratio, expected in ((3, [0, 0, 0, 1, 1, 1, 2]), (1, [0, 1, 2, 3, 4, 5, 6])):
+        inner = _StepRecorder()
+        held = HeldPolicy(inner, ratio)
+        for t in range(7):
+            held.act(np.zeros(2), t)
+        assert inner.steps == expected
+        assert all(type(s) is int for s in inner.steps)
+        assert held.ratio == ratio
+    assert HeldPolicy(_StepRecorder(), 2.0).ratio == 2  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"^ratio plan_dt / dt must be a positive integer, "
+                                          r"got 0$"):
+        HeldPolicy(_StepRecorder(), 0)
+
+
+def test_scheduled_inverse_dynamics_limit_shapes_in_full() -> None:
+    spec = robot_spec("double_pendulum")
+    model = SymbolicModel.from_spec(spec)
+    traj = DesiredTrajectory(np.zeros((4, 2)), np.zeros((4, 2)))
+    k = np.ones((3, 2))
+    lim = np.ones(2)
+    for name, low, high in (("u_low", -np.ones(3), lim), ("u_high", -lim, np.ones(3))):
+        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(2,\), got shape "
+                                             rf"\(3,\)$"):
+            ScheduledInverseDynamics(model, traj, k, k, low, high)

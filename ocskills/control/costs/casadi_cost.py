@@ -31,7 +31,13 @@ def _column_sizes(fn: ca.Function, what: str, n_inputs: tuple[int, ...]) -> list
     if fn.n_in() not in n_inputs:
         valid = "(x, u) or (x, u, p)" if what == "stage" else "(x) or (x, p)"
         raise ConfigError(f"{what} cost {fn.name()!r} takes {fn.n_in()} inputs; valid: {valid}")
-    if fn.n_out() < 1 or fn.size_out(0) != (1, 1):
+    if fn.has_free():  # CasADi would evaluate its free variables as NaN
+        free = ", ".join(str(v) for v in fn.get_free())
+        raise ConfigError(f"{what} cost {fn.name()!r} has free variables ({free}); valid: "
+                          "functions of their inputs only")
+    if fn.n_out() < 1:
+        raise ShapeError(f"{what} cost output", (1, 1), (), received="a function without outputs")
+    if fn.size_out(0) != (1, 1):
         raise ShapeError(f"{what} cost output", (1, 1), tuple(fn.size_out(0)))
     sizes = []
     for i in range(fn.n_in()):
@@ -67,8 +73,9 @@ class CasadiCost(CostBase):
     Raises
     ------
     ConfigError
-        Wrong number of inputs, parameters missing or unexpected, a function CasADi cannot
-        expand (e.g. with external calls), non-positive horizon.
+        Wrong number of inputs, parameters missing or unexpected, a function with free
+        variables, a function CasADi cannot expand or differentiate twice (e.g. a callback
+        without derivatives), non-positive horizon.
     ShapeError
         Non-scalar output, non-column inputs, mismatched sizes between ``stage`` and ``final``.
     """
@@ -107,17 +114,18 @@ class CasadiCost(CostBase):
         self._T, self.n_x, self.n_u, self.n_p = T, n_x, n_u, n_p
 
         x, u, p = ca.SX.sym("x", n_x), ca.SX.sym("u", n_u), ca.SX.sym("p", n_p)
+        z = ca.vertcat(x, u)
         try:
             ls = stage(x, u, p) if len(s_sizes) == 3 else stage(x, u)
             lf = ca.SX(0.0) if final is None else (final(x, p) if len(f_sizes) == 2 else final(x))
+            Hs, gs = ca.hessian(ls, z)
+            Hf, gf = ca.hessian(lf, x)
         except RuntimeError as exc:
             raise ConfigError(
-                "CasADi could not expand the cost functions to SX (free variables or external "
-                "calls?); pass expandable functions or SX expressions"
+                "CasADi could not expand the cost functions to SX and differentiate them twice "
+                "(external calls, callbacks without derivatives?); pass expandable functions or "
+                "SX expressions"
             ) from exc
-        z = ca.vertcat(x, u)
-        Hs, gs = ca.hessian(ls, z)
-        Hf, gf = ca.hessian(lf, x)
         ix, iu = slice(0, n_x), slice(n_x, n_x + n_u)
         self._stage_value = ca.Function("l", [x, u, p], [ls]).map(T)
         self._final_value = ca.Function("l_T", [x, p], [lf])

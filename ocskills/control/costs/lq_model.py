@@ -118,8 +118,9 @@ def lq_model(
     T = int(horizon)
     Qa = np.asarray(Q, dtype=np.float64)
     Ra = np.asarray(R, dtype=np.float64)
-    if Qa.ndim not in (2, 3) or Ra.ndim not in (2, 3):
-        raise ShapeError("Q" if Qa.ndim not in (2, 3) else "R", (None, None), Qa.shape)
+    for name, arr in (("Q", Qa), ("R", Ra)):
+        if arr.ndim not in (2, 3):
+            raise ShapeError(name, (None, None), arr.shape)
     n_x, n_u = Qa.shape[-1], Ra.shape[-1]
 
     def per_step(name: str, v: ArrayLike | None, steps: int, shape: tuple[int, ...]) -> FloatArray:
