@@ -134,6 +134,13 @@ def test_quadratic_cost_refuses_bad_horizons_and_shapes() -> None:
         QuadraticCost(Q, np.ones((1, 1, 1, 1)), 3)
     with pytest.raises(ShapeError, match=r"^R must have shape \(any, any\), got shape \(1, 2\)"):
         QuadraticCost(Q, np.ones((1, 2)), 3)
+    # a stack of non-square matrices is refused as non-square (last two axes)
+    with pytest.raises(ShapeError, match=r"^Q must have shape \(any, any\), got shape "
+                                         r"\(4, 2, 3\)$"):
+        QuadraticCost(np.ones((4, 2, 3)), R, 3)
+    with pytest.raises(ShapeError, match=r"^R must have shape \(any, any\), got shape "
+                                         r"\(3, 1, 2\)$"):
+        QuadraticCost(Q, np.ones((3, 1, 2)), 3)
     with pytest.raises(ShapeError, match=r"^Q must have shape \(4, 2, 2\), got shape "
                                          r"\(3, 2, 2\)$"):
         QuadraticCost(np.stack([Q] * 3), R, 3)

@@ -72,3 +72,19 @@ def test_random_lq_problem_is_the_documented_draw() -> None:
     np.testing.assert_array_equal(cost2.Q, cost.Q)
     np.testing.assert_array_equal(x02, x0)
     assert dyn.n_u == 2 and cost.n_u == 2 and cost.horizon == 20
+
+
+def test_constructor_defaults_and_messages_in_full() -> None:
+    dyn = LinearDynamics([[1, 0], [0, 1]], [[0], [1]])  # integer lists converted
+    assert dyn.dt == 0.1 and isinstance(dyn.dt, float)
+    assert dyn.A.dtype == np.float64 and (dyn.n_x, dyn.n_u) == (2, 1)
+    np.testing.assert_array_equal(dyn.c, [0.0, 0.0])
+    assert LinearDynamics(np.eye(2), np.ones((2, 1)), dt=np.float32(0.5)).dt == 0.5  # type: ignore[arg-type]
+    with pytest.raises(ShapeError, match=r"^A must have shape \(any, any\), got shape \(2,\)$"):
+        LinearDynamics(np.ones(2), np.zeros((2, 1)))
+    with pytest.raises(ShapeError, match=r"^c must have shape \(2,\), got shape \(3,\)$"):
+        LinearDynamics(np.eye(2), np.zeros((2, 1)), np.zeros(3))
+    for bad in (-0.1, np.inf, np.nan):
+        with pytest.raises(ConfigError, match=rf"^dt must be a positive time step \[s\], got "
+                                              rf"{bad}$"):
+            LinearDynamics(np.eye(2), np.zeros((2, 1)), dt=bad)

@@ -103,3 +103,12 @@ def test_defaults_and_bounds_at_their_boundaries() -> None:
         LinearFeedback(np.eye(2), np.zeros(2), u_low=np.ones(2), u_high=np.array([0.0, 2.0]))
     with pytest.raises(ShapeError, match=r"^x must have shape \(2,\), got shape \(3,\)$"):
         law.act(np.zeros(3), 0)
+
+
+def test_arguments_are_converted_to_float_arrays() -> None:
+    """Lists and integer arrays become float64 arrays of the law (K, x_ref, u_ref, bounds)."""
+    law = LinearFeedback([[1, 2]], [1, 0], [0], [-1], [1])  # type: ignore[arg-type]
+    for name in ("K", "x_ref", "u_ref", "u_low", "u_high"):
+        value = getattr(law, name)
+        assert isinstance(value, np.ndarray) and value.dtype == np.float64, name
+    assert law.act(np.array([1.25, 0.0]), 0)[0] == 0.25
