@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from ilqg_lq_problems import AffineDynamics
@@ -64,14 +66,45 @@ def test_final_state_optional_and_single_step(double_pendulum_dynamics: OdeDynam
 
 def test_bad_shapes_and_divergence() -> None:
     dyn = AffineDynamics(np.eye(2), np.ones((2, 1)))
-    with pytest.raises(ShapeError, match=r"X must have shape \(any, 2\), got shape \(5, 3\)"):
+    with pytest.raises(ShapeError, match=r"^X must have shape \(any, 2\), got shape \(5, 3\)"):
         linearize_trajectory(dyn, np.zeros((5, 3)), np.zeros((4, 1)))
-    with pytest.raises(ShapeError, match=r"X must have shape \(5, 2\), got shape \(7, 2\)"):
+    with pytest.raises(ShapeError, match=r"^X must have shape \(5, 2\), got shape \(7, 2\)"):
         linearize_trajectory(dyn, np.zeros((7, 2)), np.zeros((4, 1)))
-    with pytest.raises(ShapeError, match=r"U must have shape \(any, 1\), got shape \(4, 2\)"):
+    with pytest.raises(ShapeError, match=r"^U must have shape \(any, 1\), got shape \(4, 2\)"):
         linearize_trajectory(dyn, np.zeros((5, 2)), np.zeros((4, 2)))
     nan_dyn = AffineDynamics(np.eye(2), np.ones((2, 1)))
     nan_dyn.A = np.full((2, 2), np.nan)  # a model that turns NaN (the constructor rejects NaN)
     with pytest.raises(DivergenceError,
                        match=r"linearization produced non-finite Jacobians or states"):
         linearize_trajectory(nan_dyn, np.zeros((5, 2)), np.zeros((4, 1)))
+
+
+def test_compiled_dynamics_linearize_in_one_compiled_call(
+        double_pendulum_dynamics: OdeDynamics) -> None:
+    """A CasADi dynamics is linearized by its compiled function, also for one step: the
+    protocol's ``jacobians`` and ``step`` are not called (a spy); same result to 1e-12."""
+    dyn = double_pendulum_dynamics
+    rng = np.random.default_rng(6)
+    X, U = rng.standard_normal((4, 4)), rng.standard_normal((3, 2))
+    calls: list[str] = []
+    jacobians, step = dyn.jacobians, dyn.step
+
+    def spy_jacobians(x: Any, u: Any) -> Any:
+        calls.append("jacobians")
+        return jacobians(x, u)
+
+    def spy_step(x: Any, u: Any) -> Any:
+        calls.append("step")
+        return step(x, u)
+
+    dyn.jacobians = spy_jacobians  # type: ignore[method-assign]
+    dyn.step = spy_step  # type: ignore[method-assign]
+    try:
+        for T in (1, 3):
+            A, B, c = linearize_trajectory(dyn, X[:T + 1], U[:T])
+            assert calls == []
+            A_ref, B_ref = jacobians(X[:T], U[:T])
+            np.testing.assert_allclose(A, A_ref, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(B, B_ref, rtol=1e-12, atol=1e-12)
+    finally:
+        del dyn.jacobians, dyn.step
