@@ -144,3 +144,13 @@ def test_functions_casadi_cannot_use_are_refused() -> None:
                                           r"functions or SX expressions$") as info:
         CasadiCost(no_derivs, None, 3)
     assert isinstance(info.value.__cause__, RuntimeError)
+
+
+def test_from_expressions_refuses_foreign_symbols_in_full() -> None:
+    x, u, y = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("y", 1)
+    message = (r"^cost expressions depend on symbols other than x, u \(and p\); the final "
+               r"cost may depend on x and p only$")
+    with pytest.raises(ConfigError, match=message):
+        CasadiCost.from_expressions(x, u, ca.sumsqr(x) + y[0], None, 3)
+    with pytest.raises(ConfigError, match=message):
+        CasadiCost.from_expressions(x, u, ca.sumsqr(x), u[0], 3)  # final cost of u
