@@ -131,8 +131,9 @@ def test_functions_casadi_cannot_use_are_refused() -> None:
     with pytest.raises(ConfigError, match=r"^stage cost 'l' has free variables \(y\); valid: "
                                           r"functions of their inputs only$"):
         CasadiCost(free, None, 3)
-    free_final = ca.Function("lT", [x], [ca.sumsqr(x) * y], {"allow_free": True})
-    with pytest.raises(ConfigError, match=r"^final cost 'lT' has free variables \(y\)"):
+    w = ca.MX.sym("w", 1)
+    free_final = ca.Function("lT", [x], [ca.sumsqr(x) * y + w], {"allow_free": True})
+    with pytest.raises(ConfigError, match=r"^final cost 'lT' has free variables \(y, w\)"):
         CasadiCost(STAGE, free_final, 3)
     # a callback without derivatives: CasADi's RuntimeError from the Hessian was raised
     # unwrapped before (fixed defect); now our error, chained to CasADi's
