@@ -131,3 +131,17 @@ def test_free_set_and_factor_follow_the_returned_point() -> None:
     assert not both.free.any() and both.chol_free.shape == (0, 0)
     with pytest.raises(ConfigError, match=r"^max_iter must be >= 1, got 0$"):
         box_qp(H, np.zeros(2), -np.ones(2), np.ones(2), max_iter=0)
+
+
+def test_argument_messages_in_full() -> None:
+    H, g, lo, hi = np.eye(2), np.zeros(2), [0.0, 0.0], [1.0, 1.0]
+    with pytest.raises(ShapeError, match=r"^H must have shape \(2, 2\), got shape \(2, 3\)$"):
+        box_qp(np.ones((2, 3)), g, lo, hi)
+    with pytest.raises(ShapeError, match=r"^H must have shape \(any, any\), got shape \(2,\)$"):
+        box_qp(np.ones(2), g, lo, hi)
+    with pytest.raises(ShapeError, match=r"^x0 must have shape \(2,\), got shape \(3,\)$"):
+        box_qp(H, g, lo, hi, [0.0, 0.0, 0.0])
+    with pytest.raises(ConfigError, match=r"^max_iter must be >= 1, got 0$"):
+        box_qp(H, g, lo, hi, max_iter=0)
+    res = box_qp(H, [-0.5, 0.5], lo, hi, max_iter=1)  # one iteration is a valid budget
+    assert res.iterations == 1
