@@ -269,3 +269,48 @@ def test_dmp_refuses_sizes_and_values_it_cannot_integrate() -> None:
         dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], cfg, 1e6, 50)
     ok = dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], cfg, 0.01, 50)  # the usual case runs
     assert np.all(np.isfinite(ok.y))
+
+
+def test_basis_of_one_and_two_functions_and_the_default_spacing() -> None:
+    """K = 1: the center is the midpoint of ``[s(T), 1]`` (phase) or 1 (time), its width
+    ``1 - s(T)``; K = 2: the two ends, width ``|c_2 - c_1| / sqrt(2)`` each (exact to 1e-15)."""
+    from ocskills.movement.dmp.primitive import basis_centers, basis_widths
+
+    s_end = np.exp(-CFG.alpha_s * CFG.duration / CFG.tau)
+    one = basis_centers(1, CFG.alpha_s, CFG.tau, CFG.duration)  # default spacing: phase
+    np.testing.assert_allclose(one, [0.5 * (1.0 + s_end)], rtol=1e-15)
+    np.testing.assert_array_equal(basis_centers(1, CFG.alpha_s, CFG.tau, CFG.duration, "time"),
+                                  [1.0])
+    np.testing.assert_allclose(basis_widths(one, CFG.alpha_s, CFG.tau, CFG.duration),
+                               [1.0 - s_end], rtol=1e-15)
+    two = basis_centers(2, CFG.alpha_s, CFG.tau, CFG.duration)
+    np.testing.assert_allclose(two, [1.0, s_end], rtol=1e-15)
+    np.testing.assert_allclose(basis_widths(two, CFG.alpha_s, CFG.tau, CFG.duration),
+                               np.full(2, (1.0 - s_end) / np.sqrt(2.0)), rtol=1e-15)
+    np.testing.assert_array_equal(basis_centers(10, CFG.alpha_s, CFG.tau, CFG.duration),
+                                  CFG.centers)
+
+
+def test_config_checks_in_full_and_read_only_basis() -> None:
+    """Sizes 1 and MAX_BASIS accepted; True, 2.0 and zero constants refused, each named."""
+    from ocskills.movement.dmp.primitive import MAX_BASIS, basis_centers
+
+    assert DmpConfig(n_basis=MAX_BASIS).n_basis == MAX_BASIS
+    for n in (True, 2.0, 0):
+        with pytest.raises(ConfigError, match=rf"^n_basis must be an integer in \[1, {MAX_BASIS}\]"
+                                              rf", got {n!r}$"):
+            DmpConfig(n_basis=n)  # type: ignore[arg-type]
+    for key in ("alpha_s", "alpha_z", "beta_z", "tau", "duration"):
+        with pytest.raises(ConfigError, match=rf"^DMP constant {key} must be a positive finite "
+                                              r"number, got 0\.0$"):
+            DmpConfig(**{key: 0.0})  # type: ignore[arg-type]
+    message = r"^unknown DMP basis spacing 'log'; valid DMP basis spacing names: phase, time$"
+    with pytest.raises(OcskillsError, match=message):
+        DmpConfig(spacing="log")
+    with pytest.raises(OcskillsError, match=message):
+        basis_centers(10, 1.0, 0.1, 0.5, "log")
+    cfg = DmpConfig()
+    for a in (cfg.centers, cfg.widths):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            a[0] = 0.0

@@ -199,3 +199,44 @@ def test_overflowing_forcing_term_is_our_error_without_warnings() -> None:
                                                   r"\S+ s\): reduce dt \(got 1e\+06 s, rk4, 1 "
                                                   r"substeps\) or the weights$"):
             dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], CFG, 1e6, 50, method="rk4")
+
+
+def test_acceleration_pd_default_and_its_feedforward_check() -> None:
+    """``AccelerationPD`` adds no ``ydd`` by default and names what feed-forward needs."""
+    from ocskills.control.tracking.controllers import DesiredTrajectory
+    from ocskills.movement.dmp.policy import AccelerationPD
+
+    y, yd, ydd = np.array([[0.5], [1.0]]), np.array([[0.2], [0.4]]), np.array([[9.0], [8.0]])
+    kp, kv = np.array([3.0]), np.array([2.0])
+    pd = AccelerationPD(DesiredTrajectory(y, yd, ydd), kp, kv)
+    x = np.array([0.1, -0.3])
+    # u = k_pos (y - q) + k_vel (yd - qd) at step 1 (exact arithmetic of the law)
+    assert pd.act(x, 1)[0] == 3.0 * (1.0 - 0.1) + 2.0 * (0.4 + 0.3)
+    with pytest.raises(ConfigError, match=r"^feedforward needs desired accelerations "
+                                          r"\(trajectory\.ydd\)$"):
+        AccelerationPD(DesiredTrajectory(y, yd), kp, kv, feedforward=True)
+
+
+def test_policy_steps_and_copies_of_start_velocity_and_tracker() -> None:
+    """At least one step; the copies keep ``start_yd`` and a custom tracker (seed 7)."""
+    rng = np.random.default_rng(7)
+    params = DmpParameters(rng.normal(size=(2, 10)) * 20, np.array([30.0, 40.0]),
+                           np.array([5.0, 6.0]))
+    # duration / dt = 0.5 / 0.4 rounds to 1 step; 0.5 / 1.0 to 0, raised to 1
+    for dt in (0.4, 1.0):
+        assert DmpPolicy(CFG, params, [0.0, 0.5], [1.0, -1.0], dt).desired.y.shape == (2, 2)
+    seen: list[Any] = []
+
+    def tracker(traj: Any, k_pos: Any, k_vel: Any) -> Any:
+        seen.append(traj)
+        return DmpPolicy(CFG, params, [0.0, 0.5], [1.0, -1.0], 0.01).tracker
+
+    pol = DmpPolicy(CFG, params, [0.0, 0.5], [1.0, -1.0], 0.01, start_yd=[1.5, -2.0],
+                    tracker=tracker)
+    for copy in (pol.with_goal([2.0, 0.0]), pol.with_start([0.3, 0.1])):
+        np.testing.assert_array_equal(copy.desired.yd[0], [1.5, -2.0])
+    assert len(seen) == 3  # the policy and its two copies built their trackers with it
+    other = DmpParameters(np.zeros((2, 9)), np.zeros(2), np.zeros(2))
+    with pytest.raises(ShapeError, match=r"^parameters\.weights must have shape \(2, 10\), got "
+                                         r"shape \(2, 9\)$"):
+        DmpPolicy(CFG, other, [0.0, 0.5], [1.0, -1.0], 0.01)

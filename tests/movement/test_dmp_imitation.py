@@ -202,3 +202,84 @@ def test_imitation_bad_inputs() -> None:
         imitate(demo, DT, CFG, regularization=-1.0)
     with pytest.raises(ConfigError, match="dt"):
         imitate(demo, -0.1, CFG)
+
+
+@pytest.mark.parametrize("form", DMP_FORMS)
+def test_target_forcing_by_hand_and_its_default_goal(form: str) -> None:
+    """``F_t`` of the module docstring written out; the goal defaults to the last sample.
+
+    Seed 14, 6 samples of 2 DoFs; the same arithmetic, 1e-12 relative.
+    """
+    from ocskills.movement.dmp.imitation import target_forcing
+
+    cfg = dataclasses.replace(CFG, form=form)
+    rng = np.random.default_rng(14)
+    y, yd, ydd = (rng.normal(size=(6, 2)) for _ in range(3))
+    s = np.exp(-cfg.alpha_s * np.arange(6) * 0.01 / cfg.tau)
+    tau, az, bz = cfg.tau, cfg.alpha_z, cfg.beta_z
+    g = y[-1]
+    F_hand = tau**2 * ydd - az * (bz * (g - y) - tau * yd)
+    if form == "pastor":
+        F_hand += az * bz * (g - y[0]) * s[:, None]
+    F, a = target_forcing(y, yd, ydd, s, cfg)
+    np.testing.assert_allclose(F, F_hand, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(a, g - y[0] if form == "schaal" else np.ones(2))
+    F_g, _ = target_forcing(y, yd, ydd, s, cfg, y[-1])
+    np.testing.assert_array_equal(F_g, F)
+
+
+def test_imitation_argument_messages_in_full() -> None:
+    """Three samples are enough; each bad argument is named with what is valid."""
+    demo = dip_demo()
+    short = imitate(demo[::250], DT * 250, CFG)  # 3 samples
+    assert short.weights.shape == (1, CFG.n_basis) and np.all(np.isfinite(short.weights))
+    with pytest.raises(ConfigError, match=r"^demonstration 0 needs at least 3 samples, got 2$"):
+        imitate(np.hstack([demo, demo, demo])[:2], DT, CFG)  # 2 samples of 3 DoFs
+    with pytest.raises(ConfigError, match=r"^imitate needs at least one demonstration$"):
+        imitate([], DT, CFG)
+    for name in ("velocities", "accelerations"):
+        one = {name: [demo]}
+        with pytest.raises(ConfigError, match=rf"^{name} must hold one array per demonstration "
+                                              r"\(2\), got 1$"):
+            imitate([demo, demo], DT, CFG, velocities=one.get("velocities"),
+                    accelerations=one.get("accelerations"))
+    # a 1-D array is a sequence of demonstrations: its first entry is a scalar
+    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must have shape \(any, any\), "
+                                         r"got shape \(\)$"):
+        imitate(demo[:, 0], DT, CFG)
+    with pytest.raises(ShapeError, match=r"^goals must have shape \(1, 1\), got shape \(2, 1\)$"):
+        imitate(demo, DT, CFG, goals=[[1.0], [1.0]])
+
+
+@pytest.mark.parametrize("form", ["pastor", "schaal"])
+def test_ridge_solution_and_residual_by_hand(form: str) -> None:
+    """Weights = ridge normal equations of the stacked rows; the RMS residual per DoF.
+
+    Two demonstrations (lengths 301 and 201) of 2 DoFs, ``lambda = 0.5``, derivatives by
+    ``demonstration_derivatives``; the same sums in another order, 1e-9 relative.
+    """
+    from ocskills.movement import forcing_features
+    from ocskills.movement.dmp.imitation import target_forcing
+
+    cfg = dataclasses.replace(CFG, form=form, spacing="time")
+    demos = [random_smooth_demo(2, seed=15)[:301], random_smooth_demo(2, seed=16)[:201]]
+    lam = 0.5
+    res = imitate(demos, DT, cfg, regularization=lam)
+    rows = []
+    for y in demos:
+        yd, ydd = demonstration_derivatives(y, DT)
+        s = np.exp(-cfg.alpha_s * np.arange(y.shape[0]) * DT / cfg.tau)
+        F, a = target_forcing(y, yd, ydd, s, cfg)
+        rows.append((forcing_features(s, cfg.centers, cfg.widths), F, a))
+    sq = np.zeros(2)
+    for d in range(2):
+        A = np.vstack([a[d] * phi for phi, _, a in rows])  # (501, K) design of DoF d
+        b = np.concatenate([F[:, d] for _, F, _ in rows])
+        w = np.linalg.solve(A.T @ A + lam * np.eye(cfg.n_basis), A.T @ b)
+        np.testing.assert_allclose(res.weights[d], w, rtol=1e-9, atol=1e-9)
+        sq[d] = np.mean((b - A @ w) ** 2)
+    np.testing.assert_allclose(res.forcing_rms_error, np.sqrt(sq), rtol=1e-9)
+    assert np.all(res.forcing_rms_error > 1e-3)  # the ridge leaves a residual to compare
+    with pytest.raises(ShapeError, match=r"^accelerations\[1\] must have shape \(201, 2\), got "
+                                         r"shape \(200, 2\)$"):
+        imitate(demos, DT, cfg, accelerations=[demos[0], demos[1][1:]])

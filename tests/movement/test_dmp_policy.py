@@ -178,3 +178,67 @@ def test_policy_bad_inputs() -> None:
     theta[-1] = 101.0
     with pytest.raises(BoundsError, match=r"k_vel\[1\]"):
         DmpPolicy.from_vector(theta, CFG, 2, [0.0, 0.0], [1.0, 1.0], DT)
+
+
+@pytest.mark.parametrize("form", DMP_FORMS)
+def test_gaussian_policy_mean_is_the_transformation_system(form: str) -> None:
+    """``mean`` is the DMP's acceleration ``Phi w + k`` per DoF, not only its own samples' mean.
+
+    Seed 40; same arithmetic up to the order of the sums, 1e-12 relative.
+    """
+    cfg = dataclasses.replace(CFG, form=form)
+    rng = np.random.default_rng(40)
+    w = rng.normal(size=(3, cfg.n_basis)) * 30
+    y0, g, y, yd = (rng.normal(size=3) for _ in range(4))
+    pol = DmpGaussianPolicy(cfg, w, y0, g)
+    for t in (0.0, 0.05, 0.21):
+        expected = acceleration(y, yd, g, drive(t, y0, g, w, cfg), cfg)
+        np.testing.assert_allclose(pol.mean(t, y, yd), expected, rtol=1e-12)
+
+
+def test_gaussian_policy_noise_and_arguments() -> None:
+    """Default ``noise_std = 0``: samples are the mean; a draw is ``mean + std z`` per DoF."""
+    w = np.random.default_rng(41).normal(size=(2, CFG.n_basis)) * 30
+    y, yd = np.array([0.1, -0.2]), np.array([0.5, 0.0])
+    quiet = DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0])
+    np.testing.assert_array_equal(quiet.noise_std, [0.0, 0.0])
+    np.testing.assert_array_equal(quiet.sample(0.1, y, yd, np.random.default_rng(0)),
+                                  quiet.mean(0.1, y, yd))
+    with pytest.raises(ConfigError, match=r"^log_prob needs noise_std > 0 on every DoF$"):
+        quiet.log_prob([0.0, 0.0], 0.1, y, yd)
+    noisy = DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=[2, 1])
+    assert noisy.noise_std.dtype == np.float64
+    z = np.random.default_rng(42).standard_normal(2)
+    np.testing.assert_allclose(noisy.sample(0.1, y, yd, np.random.default_rng(42)),
+                               noisy.mean(0.1, y, yd) + [2.0, 1.0] * z, rtol=1e-15)
+    with pytest.raises(ConfigError, match=r"^log_prob needs noise_std > 0 on every DoF$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], [1.0, 0.0]).log_prob(
+            [0.0, 0.0], 0.1, y, yd)
+    for bad, message in ((w[0], r"weights must have shape \(any, any\), got shape \(10,\)"),
+                         (w[:, :9], r"weights must have shape \(any, 10\), got shape \(2, 9\)")):
+        with pytest.raises(ShapeError, match=f"^{message}$"):
+            DmpGaussianPolicy(CFG, bad, [0.0, 0.0], [1.0, -1.0])
+    with pytest.raises(ShapeError, match=r"^start must have shape \(2,\), got shape \(3,\)$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0, 0.0], [1.0, -1.0])
+    with pytest.raises(ShapeError, match=r"^goal must have shape \(2,\), got shape \(1,\)$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0])
+
+
+def test_gaussian_density_normalisation_and_argument_names() -> None:
+    """``log N`` against scipy with ``prod(std) != 1`` (it was 1 in the test above; 1e-12)."""
+    w = np.random.default_rng(43).normal(size=(2, CFG.n_basis)) * 30
+    pol = DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=[2.0, 1.0])
+    y, yd = np.array([0.1, -0.2]), np.array([0.5, 0.0])
+    a = pol.mean(0.1, y, yd) + np.array([0.3, -0.1])
+    ref = multivariate_normal(pol.mean(0.1, y, yd), np.diag([4.0, 1.0])).logpdf(a)
+    np.testing.assert_allclose(pol.log_prob(a, 0.1, y, yd), ref, rtol=1e-12)
+    with pytest.raises(ShapeError, match=r"^a must have shape \(2,\), got shape \(3,\)$"):
+        pol.log_prob(np.zeros(3), 0.1, y, yd)
+    with pytest.raises(ShapeError, match=r"^start must have shape \(any,\), got shape \(1, 2\)$"):
+        policy_features(0.1, y, yd, [[0.0, 0.0]], [1.0, -1.0], CFG)
+    with pytest.raises(ShapeError, match=r"^goal must have shape \(2,\), got shape \(3,\)$"):
+        policy_features(0.1, y, yd, [0.0, 0.0], [1.0, -1.0, 0.0], CFG)
+    with pytest.raises(ShapeError, match=r"^y must have shape \(2,\), got shape \(1,\)$"):
+        policy_features(0.1, y[:1], yd, [0.0, 0.0], [1.0, -1.0], CFG)
+    with pytest.raises(ShapeError, match=r"^yd must have shape \(2,\), got shape \(3,\)$"):
+        policy_features(0.1, y, np.zeros(3), [0.0, 0.0], [1.0, -1.0], CFG)

@@ -175,3 +175,154 @@ def test_pmp_copies_change_only_the_named_part() -> None:
     swapped = pmp.with_dynamics(other)
     assert swapped.dynamics is other and swapped.dynamics is not pmp.dynamics
     np.testing.assert_array_equal(swapped.x0, pmp.x0)
+
+
+def test_shift_via_points_moves_every_free_via_point() -> None:
+    """N = 3, n_q = 2: both free via-points move by the offset, nothing else (exact; seed 5)."""
+    from ocskills.movement import pmp_factors, pmp_theta_size, shift_via_points
+
+    size = pmp_theta_size(3, 2, 1)  # 2 blocks of 1 + 3 n_q + n_u = 8, then r^[3], h^[3]
+    assert size == 21
+    theta = np.random.default_rng(5).uniform(-1.0, 1.0, size)
+    shifted = shift_via_points(theta, [0.25, -0.5], 3, 2, 1)
+    before, after = pmp_factors(theta, 3, 2, 1), pmp_factors(shifted, 3, 2, 1)
+    np.testing.assert_allclose(after["goals"], before["goals"] + [0.25, -0.5], rtol=0,
+                               atol=1e-15)
+    moved = np.zeros(size, dtype=bool)
+    moved[[1, 2, 9, 10]] = True  # g^[1] and g^[2]
+    np.testing.assert_array_equal(shifted[~moved], theta[~moved])
+    assert shift_via_points(theta[:8], 0.25, 2, 1, 1)[1] == theta[1] + 0.25  # scalar, n_q = 1
+    with pytest.raises(ShapeError, match=r"^theta must have shape \(21,\), got shape \(20,\)$"):
+        shift_via_points(theta[:-1], [0.25, -0.5], 3, 2, 1)
+    with pytest.raises(ShapeError, match=r"^offset must have shape \(2,\), got shape \(3,\)$"):
+        shift_via_points(theta, [0.25, -0.5, 0.0], 3, 2, 1)
+    with pytest.raises(ShapeError, match=r"^offset must be numeric"):
+        shift_via_points(theta[:8], "0.25", 2, 1, 1)  # text is not an offset (was accepted)
+
+
+def test_pmp_copies_keep_every_setting() -> None:
+    """with_target / with_start copy dt, N, bounds, limits and check_bounds (no planning)."""
+    task = make_task("viapoint-1d")
+    bounds = _bounds(duration=(0.02, 0.3))
+    pmp = PlanningMovementPrimitive(task.dynamics, [0.0, 0.0], [1.0], horizon=40, dt=0.0125,
+                                    n_phases=3, bounds=bounds, u_low=[-7.0], u_high=[8.0],
+                                    x_low=[-3.0, -np.inf], x_high=[2.0, np.inf])
+    assert pmp.dt != task.dynamics.dt
+    for copy in (pmp.with_target([0.5]), pmp.with_start([0.1, 0.0])):
+        assert (copy.dt, copy.n_phases, copy.bounds, copy.check_bounds) == (0.0125, 3, bounds,
+                                                                           True)
+        assert copy.horizon == 40 and copy.theta_size == pmp.theta_size
+        np.testing.assert_array_equal(copy.lower, pmp.lower)
+        for name in ("u_low", "u_high", "x_low", "x_high"):
+            np.testing.assert_array_equal(getattr(copy, name), getattr(pmp, name), err_msg=name)
+    assert pmp.with_target([0.5]).target.tolist() == [0.5]
+
+
+def test_to_theta_of_three_phases_keeps_the_middle_block() -> None:
+    """With N = 3 only the last block loses ``d^[N], g^[N]`` (eq. (8.4); 1e-14; seed 6)."""
+    rng = np.random.default_rng(6)
+    g = rng.standard_normal((3, 1))
+    r, h = rng.uniform(-1, 2, (3, 2)), rng.uniform(-3, -1, (3, 1))
+    cost = ViaPointCost(g, np.exp(r), np.exp(h), [0.1, 0.15], 0.01, 50)
+    blocks = [np.concatenate([[d], g[i], r[i], h[i]]) for i, d in enumerate([0.1, 0.15])]
+    expected = np.concatenate(blocks + [r[2], h[2]])
+    np.testing.assert_allclose(cost.to_theta(), expected, rtol=1e-14)
+    again = ViaPointCost.from_theta(expected, n_q=1, n_u=1, dt=0.01, horizon=50, final_goal=g[2])
+    np.testing.assert_allclose(again.state_weights, cost.state_weights, rtol=1e-14)
+
+
+def test_pmp_constructor_checks_each_argument_in_full() -> None:
+    """Sizes, horizon, dt, x0, target and the AICO settings: each bad value named (no planning)."""
+    from ocskills.control import AicoOptions
+
+    task = make_task("viapoint-1d")
+    dyn, args = task.dynamics, (task.dynamics, [0.0, 0.0], [1.0])
+    two_controls = PmpBounds((0.05, 0.4), (-2.0,), (2.0,), (1.0, 1e-6), (1e6, 1e4),
+                             (1e-4, 1e-4), (1e-2, 1e-2))
+    with pytest.raises(ConfigError, match=r"^the PMP bounds are for n_x = 2, n_u = 2, but the "
+                                          r"dynamics have n_x = 2, n_u = 1$"):
+        PlanningMovementPrimitive(*args, horizon=50, bounds=two_controls)
+    assert PlanningMovementPrimitive(*args, horizon=1).horizon == 1
+    for horizon in (0, 2.5, True):
+        with pytest.raises(ConfigError,
+                           match=rf"^horizon must be a positive integer, got {horizon!r}$"):
+            PlanningMovementPrimitive(*args, horizon=horizon)  # type: ignore[arg-type]
+    for dt in (0.0, -0.01, np.inf):
+        with pytest.raises(ConfigError,
+                           match=rf"^dt must be a positive time step \[s\], got {dt!r}$"):
+            PlanningMovementPrimitive(*args, horizon=50, dt=dt)
+    assert PlanningMovementPrimitive(*args, horizon=50, dt=0.02).dt == 0.02 != dyn.dt
+    with pytest.raises(ShapeError, match=r"^x0 must have shape \(2,\), got shape \(3,\)$"):
+        PlanningMovementPrimitive(dyn, [0.0, 0.0, 0.0], [1.0], horizon=50)
+    with pytest.raises(ShapeError, match=r"^target must have shape \(1,\), got shape \(2,\)$"):
+        PlanningMovementPrimitive(dyn, [0.0, 0.0], [1.0, 2.0], horizon=50)
+    with pytest.raises(ConfigError,
+                       match=r"^pass AICO's settings either as options or as aico_options$"):
+        PlanningMovementPrimitive(*args, horizon=50, options=AicoOptions(), aico_options={})
+    with pytest.raises(ConfigError, match=r"^options must be AicoOptions, got dict$"):
+        PlanningMovementPrimitive(*args, horizon=50, options={"eta": 1.0})  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=re.escape("AICO options ['U_init', 'X_init'] are set "
+                                                    "by the PMP; pass x0/target/limits")):
+        PlanningMovementPrimitive(*args, horizon=50, aico_options={"X_init": 0, "U_init": 0})
+    typed = AicoOptions(tol=1e-7)
+    assert PlanningMovementPrimitive(*args, horizon=50, options=typed).options is typed
+
+
+def test_pmp_state_limits_from_arguments_and_aico_options_combine() -> None:
+    """``x_low``/``x_high`` as arguments survive ``aico_options``; as keys they replace them."""
+    task = make_task("viapoint-1d")
+    args = (task.dynamics, [0.0, 0.0], [1.0])
+    low, high = [-1.0, -np.inf], [0.5, np.inf]
+    both = PlanningMovementPrimitive(*args, horizon=50, x_low=low, x_high=high,
+                                     aico_options={"tol": 1e-7})
+    assert (both.x_low, both.x_high, both.options.tol) == (low, high, 1e-7)
+    keyed = PlanningMovementPrimitive(*args, horizon=50, aico_options={"x_low": low})
+    assert (keyed.x_low, keyed.x_high) == (low, None)
+
+
+def test_pmp_plans_from_the_direct_path_with_its_limits(monkeypatch: pytest.MonkeyPatch) -> None:
+    """plan_cost hands AICO the straight line through the via-points (ch. 8.2.5), zero
+    controls and the control limits; a cost of another size is refused in full."""
+    import ocskills.movement.pmp.primitive as primitive
+    from ocskills.movement import viapoint_handset_theta
+    from ocskills.movement.pmp.viapoint_cost import straight_line_initialization
+
+    task = make_task("viapoint-1d")
+    pmp = PlanningMovementPrimitive(task.dynamics, [0.0, 0.0], [1.0], horizon=50,
+                                    u_low=[-7.0], u_high=[8.0], running_state_cost=False)
+    cost = pmp.cost(viapoint_handset_theta(task))
+    assert cost.running_state_cost is False
+    seen: dict[str, Any] = {}
+    monkeypatch.setattr(primitive, "solve", lambda problem, options, init: seen.update(
+        problem=problem, init=init))
+    pmp.plan_cost(cost)
+    X_init, U_init = seen["init"]
+    np.testing.assert_array_equal(X_init, straight_line_initialization([0.0, 0.0], cost))
+    np.testing.assert_array_equal(U_init, np.zeros((50, 1)))
+    np.testing.assert_array_equal(seen["problem"].u_low, [-7.0])
+    np.testing.assert_array_equal(seen["problem"].u_high, [8.0])
+    short = ViaPointCost([[0.0], [1.0]], np.ones((2, 2)), np.ones((2, 1)), [0.2], 0.01, 40)
+    wide = ViaPointCost([[0.0], [1.0]], np.ones((2, 2)), np.ones((2, 2)), [0.2], 0.01, 50)
+    for other, sizes in ((short, "T = 40, n_x = 2, n_u = 1"), (wide, "T = 50, n_x = 2, n_u = 2")):
+        with pytest.raises(ConfigError, match=rf"^the cost is for {sizes}; the PMP plans T = 50, "
+                                              r"n_x = 2, n_u = 1$"):
+            pmp.plan_cost(other)
+
+
+def test_viapoint_encodings_check_their_arguments() -> None:
+    """The hand-set velocity precision must be > 0; the exact encoding needs 2 <= v <= T - 2."""
+    from ocskills.movement import viapoint_handset_theta, viapoint_lqg_cost
+    from ocskills.tasks.viapoint import ViaPointTask
+
+    task = make_task("viapoint-1d")
+    for bad in (0.0, -1.0, np.inf):
+        with pytest.raises(ConfigError,
+                           match=rf"^velocity_precision must be > 0, got {re.escape(repr(bad))}$"):
+            viapoint_handset_theta(task, bad)
+    for v in (2, 48):  # T = 50: the smallest and largest via steps with four non-empty phases
+        assert viapoint_lqg_cost(ViaPointTask(via_time=v * 0.01)).phases.ends.tolist() == [
+            v - 1, v, 49, 50]
+    for v in (1, 49):
+        with pytest.raises(ConfigError, match=rf"^the exact via-point encoding needs 2 <= via "
+                                              rf"step <= T - 2, got via step {v} with T = 50$"):
+            viapoint_lqg_cost(ViaPointTask(via_time=v * 0.01))

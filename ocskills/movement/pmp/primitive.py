@@ -291,7 +291,7 @@ def shift_via_points(
     """
     size = pmp_theta_size(n_phases, n_q, n_u)
     th = check_array("theta", theta, (size,)).copy()
-    off = check_array("offset", np.atleast_1d(np.asarray(offset, dtype=float)), (n_q,))
+    off = check_array("offset", offset, (n_q,))  # a scalar is promoted for n_q = 1; text refused
     block = 1 + 3 * n_q + n_u
     for i in range(n_phases - 1):
         th[i * block + 1 : i * block + 1 + n_q] += off
