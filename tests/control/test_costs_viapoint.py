@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -214,3 +216,109 @@ def test_viapoint_bad_input() -> None:
                                 final_goal=[1.0])
     with pytest.raises(ConfigError, match="dt"):
         ViaPointCost(g, R, H, [0.2], 0.0, 50)
+
+
+def test_from_theta_of_one_phase_and_its_messages_in_full() -> None:
+    """One phase in both layouts (only ``[r^N, h^N]`` with the final goal fixed; one full
+    block ending at T); the valid lengths, a 2-D theta and the final goal named in full."""
+    dt, T = 0.01, 50
+    r, h = np.array([1.0, -1.0]), np.array([-2.0])
+    fixed = ViaPointCost.from_theta(np.concatenate([r, h]), n_q=1, n_u=1, dt=dt, horizon=T,
+                                    final_goal=[0.7])
+    full = ViaPointCost.from_theta(np.concatenate([[T * dt], [0.7], r, h]), n_q=1, n_u=1,
+                                   dt=dt, horizon=T)
+    for cost in (fixed, full):
+        np.testing.assert_array_equal(cost.phases.ends, [T])
+        np.testing.assert_array_equal(cost.phases.goals, [[0.7, 0.0]])
+        np.testing.assert_allclose(cost.state_weights[0], np.exp(r), rtol=1e-15)
+        np.testing.assert_allclose(cost.state_weights[T], np.exp(r) / dt, rtol=1e-15)
+        np.testing.assert_allclose(cost.control_weights[:, 0], np.exp(-2.0), rtol=1e-15)
+    with pytest.raises(ShapeError, match=r"^theta \(valid lengths \[3, 8, 13\], \.\.\.\) must "
+                                         r"have shape \(8,\), got shape \(7,\)$"):
+        ViaPointCost.from_theta(np.zeros(7), n_q=1, n_u=1, dt=dt, horizon=T, final_goal=[1.0])
+    with pytest.raises(ShapeError, match=r"^theta \(valid lengths \[5, 10, 15\], \.\.\.\) must "
+                                         r"have shape \(10,\), got shape \(7,\)$"):
+        ViaPointCost.from_theta(np.zeros(7), n_q=1, n_u=1, dt=dt, horizon=T)
+    with pytest.raises(ShapeError, match=r"^theta must have shape \(any,\), got shape \(1, 8\)$"):
+        ViaPointCost.from_theta(np.zeros((1, 8)), n_q=1, n_u=1, dt=dt, horizon=T,
+                                final_goal=[1.0])
+    with pytest.raises(ShapeError, match=r"^final_goal must have shape \(1,\), got shape \(2,\)$"):
+        ViaPointCost.from_theta(np.zeros(8), n_q=1, n_u=1, dt=dt, horizon=T,
+                                final_goal=[1.0, 2.0])
+
+
+def test_from_log_default_and_construction_messages_in_full() -> None:
+    """``from_log`` keeps the running state cost by default; every bad argument named."""
+    g, r, h = [[-0.2], [1.0]], np.zeros((2, 2)), np.zeros((2, 1))
+    cost = ViaPointCost.from_log(g, r, h, [0.3], 0.01, 50)
+    assert cost.running_state_cost is True
+    np.testing.assert_array_equal(cost.state_weights[[0, 29, 31, 49]], 1.0)  # exp(0) inside
+    with pytest.raises(ShapeError,
+                       match=r"^log_precisions must have shape \(any, any\), got shape \(2,\)$"):
+        ViaPointCost.from_log(g, np.zeros(2), h, [0.3], 0.01, 50)
+    with pytest.raises(ShapeError,
+                       match=r"^log_control_costs must have shape \(any, any\), got shape \(2,\)$"):
+        ViaPointCost.from_log(g, r, np.zeros(2), [0.3], 0.01, 50)
+    R, H = np.ones((2, 2)), np.ones((2, 1))
+    with pytest.raises(ShapeError, match=r"^durations must have shape \(1,\), got shape \(3,\)$"):
+        ViaPointCost(g, R, H, [0.1, 0.1, 0.1], 0.01, 50)
+    with pytest.raises(ConfigError,
+                       match=r"^durations\[0\] = 0 s; every phase duration must be > 0$"):
+        ViaPointCost(g, R, H, [0.0], 0.01, 50)
+    with pytest.raises(ShapeError, match=r"^goals must have shape \(2, 1\), got shape \(2, 3\)$"):
+        ViaPointCost(np.zeros((2, 3)), R, H, [0.3], 0.01, 50)
+
+
+def test_phase_and_step_checks_name_the_first_bad_entry_in_full() -> None:
+    """Durations, horizon and dt: each boundary on both sides, each message in full."""
+    g2, g3 = [[-0.2], [1.0]], [[-0.2], [0.5], [1.0]]
+    R2, H2, R3, H3 = np.ones((2, 2)), np.ones((2, 1)), np.ones((3, 2)), np.ones((3, 1))
+    with pytest.raises(ConfigError,
+                       match=r"^durations\[1\] = -0\.1 s; every phase duration must be > 0$"):
+        ViaPointCost(g3, R3, H3, [0.1, -0.1], 0.01, 50)
+    with pytest.raises(ConfigError, match=re.escape(
+            "the first 1 phase durations sum to 0.5 s (step 50), which does not leave the last "
+            "phase inside the horizon T dt = 0.5 s; they must sum to less than 0.495 s")):
+        ViaPointCost(g2, R2, H2, [0.5], 0.01, 50)
+    with pytest.raises(ConfigError, match=re.escape(
+            "the 3 phase durations sum to 0.3 s (step 30), but the last phase must end at the "
+            "horizon T dt = 0.5 s (step 50)")):
+        ViaPointCost(g3, R3, H3, [0.1, 0.1, 0.1], 0.01, 50)
+    with pytest.raises(ConfigError, match=r"^phase 2 covers 0 steps after rounding to dt = 0\.01 "
+                                          r"s; every phase must cover at least one step$"):
+        ViaPointCost(g3, R3, H3, [0.01, 0.003], 0.01, 50)  # ends 1, 1: phase 1 has one step
+    one = ViaPointCost([[1.0]], [[1.0, 1.0]], [[1.0]], [], 0.01, 1)  # T = 1, one phase
+    np.testing.assert_array_equal(one.phases.ends, [1])
+    for horizon in (0, 2.5, True):
+        with pytest.raises(ConfigError,
+                           match=rf"^horizon must be a positive integer, got {horizon!r}$"):
+            ViaPointCost(g2, R2, H2, [0.3], 0.01, horizon)  # type: ignore[arg-type]
+    for dt in (0.0, -0.01, np.inf):
+        with pytest.raises(ConfigError,
+                           match=rf"^dt must be a positive time step \[s\], got {dt!r}$"):
+            ViaPointCost(g2, R2, H2, [0.3], dt, 50)
+    with pytest.raises(ShapeError, match=r"^precisions must have shape \(any, any\), got shape "
+                                         r"\(2,\)$"):
+        ViaPointCost(g2, np.ones(2), H2, [0.3], 0.01, 50)
+
+
+def test_array_arguments_named_in_full() -> None:
+    """Phase count, the per-phase arrays and the first negative precision, in full."""
+    g2, R2, H2 = [[-0.2], [1.0]], np.ones((2, 2)), np.ones((2, 1))
+    with pytest.raises(ConfigError, match=r"^a via-point cost needs at least one phase$"):
+        ViaPointCost(np.zeros((0, 1)), np.zeros((0, 2)), np.zeros((0, 1)), [], 0.01, 50)
+    with pytest.raises(ShapeError,
+                       match=r"^control_costs must have shape \(2, any\), got shape \(3, 1\)$"):
+        ViaPointCost(g2, R2, np.ones((3, 1)), [0.3], 0.01, 50)
+    with pytest.raises(ShapeError, match=r"^goals must have shape \(2, any\), got shape \(3, 1\)$"):
+        ViaPointCost(np.zeros((3, 1)), R2, H2, [0.3], 0.01, 50)
+    with pytest.raises(ShapeError,
+                       match=r"^durations must have shape \(any,\), got shape \(1, 1\)$"):
+        ViaPointCost(g2, R2, H2, [[0.3]], 0.01, 50)
+    # the first negative entry is named, not the first entry below 1 or the first zero
+    with pytest.raises(ConfigError, match=r"^precisions\[1, 0\] = -1: R must be positive "
+                                          r"semi-definite \(diagonal entries >= 0\)$"):
+        ViaPointCost(g2, [[0.5, 0.0], [-1.0, 1.0]], H2, [0.3], 0.01, 50)
+    with pytest.raises(ConfigError, match=r"^control_costs\[1, 0\] = 0: H must be positive "
+                                          r"definite \(diagonal entries > 0\)$"):
+        ViaPointCost(g2, R2, [[0.5], [0.0]], [0.3], 0.01, 50)
