@@ -322,3 +322,19 @@ def test_array_arguments_named_in_full() -> None:
     with pytest.raises(ConfigError, match=r"^control_costs\[1, 0\] = 0: H must be positive "
                                           r"definite \(diagonal entries > 0\)$"):
         ViaPointCost(g2, R2, [[0.5], [0.0]], [0.3], 0.01, 50)
+
+
+def test_straight_line_arguments_and_its_time_step() -> None:
+    """A given ``dt`` scales the consistent velocities (slope / dt); bad inputs named in full."""
+    cost = ViaPointCost([[-0.2], [1.0]], np.ones((2, 2)), np.ones((2, 1)), [0.3], 0.01, 50)
+    x0 = np.array([0.0, 0.0])
+    own = straight_line_initialization(x0, cost, consistent_velocities=True)
+    half = straight_line_initialization(x0, cost, 0.02, consistent_velocities=True)
+    np.testing.assert_allclose(half[1:, 1], 0.5 * own[1:, 1], rtol=1e-15)  # slope / (2 dt)
+    np.testing.assert_allclose(own[1, 1], -0.2 / 0.3, rtol=1e-12)  # (g1 - q0) / t_1
+    with pytest.raises(ShapeError, match=r"^x0 must have shape \(2,\), got shape \(3,\)$"):
+        straight_line_initialization(np.zeros(3), cost)
+    odd = ViaPointCost(np.zeros((2, 3)), np.ones((2, 3)), np.ones((2, 1)), [0.3], 0.01, 50)
+    with pytest.raises(ConfigError, match=r"^consistent_velocities needs states x = \[q, qd\] "
+                                          r"\(even n_x\)$"):
+        straight_line_initialization(np.zeros(3), odd, consistent_velocities=True)
