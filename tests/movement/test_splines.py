@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from numpy.typing import ArrayLike
@@ -229,3 +231,37 @@ def test_bad_inputs_raise_package_errors() -> None:
         prim.desired_trajectory(0.0, 10)
     with pytest.raises(ConfigError, match=r"T must be a non-negative number of steps, got -1"):
         prim.desired_trajectory(0.01, -1)
+
+
+def test_primitive_passes_its_velocities_and_converts_its_inputs() -> None:
+    """The primitive's clamped velocities reach the spline; lists are converted (1e-10)."""
+    prim = SplinePrimitive([0.0, 0.5, 1.0], [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]],  # type: ignore[arg-type]
+                           start_velocity=[0.3, -0.2], end_velocity=[1.5, 0.0])
+    assert isinstance(prim.times, np.ndarray) and isinstance(prim.points, np.ndarray)
+    _, yd, _ = prim.evaluate([0.0, 1.0])
+    np.testing.assert_allclose(yd, [[0.3, -0.2], [1.5, 0.0]], atol=1e-10)
+    y, _, _ = prim.desired_trajectory(0.1, 0)  # T = 0: the start sample only
+    np.testing.assert_array_equal(y, [[0.0, 1.0]])
+    for T in (2.5, True):
+        with pytest.raises(ConfigError, match=rf"^T must be a non-negative number of steps, got "
+                                              rf"{T!r}$"):
+            prim.desired_trajectory(0.1, T)  # type: ignore[arg-type]
+    with pytest.raises(NonFiniteError, match=r"^start_velocity must be finite"):
+        SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), start_velocity=np.inf)
+    with pytest.raises(ShapeError, match=r"^t must have shape \(any,\), got shape \(1, 2\)$"):
+        prim.evaluate([[0.0, 1.0]])
+
+
+def test_primitive_messages_in_full() -> None:
+    times, points = np.array([0.0, 0.5, 1.0]), np.zeros((3, 2))
+    for name in ("position_lower", "position_upper"):
+        with pytest.raises(ShapeError, match=rf"^{name} must have shape \(2,\), got shape \(3,\)$"):
+            SplinePrimitive(times, points, **{name: np.zeros(3)})  # type: ignore[arg-type]
+    with pytest.raises(BoundsError, match=r"^duration: lower bound 1 > upper bound 0\.5"):
+        SplinePrimitive(times, points, duration_lower=1.0, duration_upper=0.5)
+    with pytest.raises(ConfigError, match=re.escape(
+            "a spline with 2 via-points, both fixed and fixed times, has no parameters; add "
+            "via-points, free an end point or set learn_durations=True")):
+        SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), fix_end=True)
+    with pytest.raises(BoundsError, match=r"^initial spline parameters\[0\] = 3 lies outside"):
+        SplinePrimitive(np.array([0.0, 1.0]), np.array([[0.0], [3.0]]), position_upper=1.0)
