@@ -16,7 +16,7 @@ from ocskills.learn.value.history import History, Transitions, concatenate
 
 def three() -> Transitions:
     """3 transitions, 2-D states, 1-D actions, options 0, 2, 0, durations 1, 4, 2."""
-    s = np.arange(6.0).reshape(3, 2)
+    s = np.arange(6, dtype=np.float64).reshape(3, 2)
     return Transitions(s, np.array([[0.5], [1.5], [2.5]]), np.array([-1.0, -2.0, -3.0]),
                        s + 10.0, np.array([1, 4, 2], dtype=np.int32), np.array([0, 1, 0]),
                        np.array([0, 2, 0], dtype=np.int32))
