@@ -218,6 +218,10 @@ def test_held_action_agent_trains_explores_and_evaluates() -> None:
     assert ret == pytest.approx(_rollout(1.0, [1.0] * 4)[1], abs=1e-12)
     one = GridAgent(LqTask(), Grid(-np.ones(1), np.ones(1), (3,)), np.ones((1, 1)))
     assert one.actions.shape == (1, 1) and one.action_steps == 1 and one.epsilon == 0.05
+    assert (one.ps.gamma, one.ps.optimistic_value, one.ps.n_backups, one.ps.theta) == (
+        0.99, 0.0, 50, 1e-6)
+    seeded = GridAgent(LqTask(), Grid(-np.ones(1), np.ones(1), (3,)), np.ones((1, 1)), rng=5)
+    assert seeded.rng.random() == np.random.default_rng(5).random()
     with pytest.raises(ShapeError, match=r"^actions must have shape \(any, 1\), got shape "
                                          r"\(3, 2\)$"):
         GridAgent(LqTask(), Grid(-np.ones(1), np.ones(1), (3,)), np.zeros((3, 2)))

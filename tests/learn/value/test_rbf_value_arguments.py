@@ -93,6 +93,7 @@ def test_agent_greedy_ties_and_terminal_steps() -> None:
     agent = RbfAgent(task, features, np.array([[-1.0], [0.0], [1.0]]), rng=0, alpha=1.0,
                      gamma=0.5, initial_value=-1.0)
     assert agent.learner.weights.shape == (3, 3) and agent.epsilon == 0.1
+    np.testing.assert_array_equal(agent.learner.weights, np.full((3, 3), -1.0))
     default = RbfAgent(task, features, np.zeros((2, 1)))
     assert default.action_steps == 1 and (default.learner.alpha, default.learner.gamma) == (
         0.5, 0.99)
