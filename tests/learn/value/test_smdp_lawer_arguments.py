@@ -99,5 +99,16 @@ def test_tree_kernel_seeds_and_backend() -> None:
         assert model.fitted is not None and model.fitted.trees is not None
         ref = fit_tree_kernel(s, y, 5, 20, 4, seed, backend).matrix(s, s)
         np.testing.assert_array_equal(model.fitted.kernel.toarray(), ref.toarray())
+        # queries use the tree kernel too: V^p at the data states is the fit's
+        np.testing.assert_allclose(model.greedy(s)[0], model.fitted.values, rtol=0, atol=1e-12)
+    # with ascent steps the trees are refitted to V^p at every refresh but the first (steps
+    # 0 and 10 of 20): the kernel is the refitted trees', not the first
+    model = TemplateLawer([0.0], [1.0], TemplateLawerSettings(
+        kernel="tree", param_metric=(1.0,), n_opt=20, m_opt=10, n_trees=5, n_min=4, seed=3))
+    model.fit(s, w, y)
+    f = model.fitted
+    assert f is not None and f.trees is not None
+    np.testing.assert_array_equal(f.kernel.toarray(), f.trees.matrix(s, s).toarray())
+    assert not np.array_equal(f.kernel.toarray(), ref.toarray())
     other = fit_tree_kernel(s, y, 5, 20, 4, seed, "sklearn").matrix(s, s).toarray()
     assert not np.array_equal(other, ref.toarray())  # the two backends' trees differ

@@ -289,3 +289,6 @@ def test_model_defaults_and_messages_in_full() -> None:
     with pytest.raises(ShapeError, match=r"^template states must have shape \(any, 2\), got "
                                          r"shape \(1, 3\)$"):
         given.greedy(np.zeros((1, 3)))
+    with pytest.raises(ShapeError, match=r"^template states must have shape \(any, any\), "
+                                         r"got shape \(30,\)$"):
+        given.fit(s[:, 0], w, y)
