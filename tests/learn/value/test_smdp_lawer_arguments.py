@@ -101,6 +101,17 @@ def test_tree_kernel_seeds_and_backend() -> None:
         np.testing.assert_array_equal(model.fitted.kernel.toarray(), ref.toarray())
         # queries use the tree kernel too: V^p at the data states is the fit's
         np.testing.assert_allclose(model.greedy(s)[0], model.fitted.values, rtol=0, atol=1e-12)
+    # a second fit on the same data grows new trees on the previous V^p, with the next seed
+    model = TemplateLawer([0.0], [1.0], TemplateLawerSettings(
+        kernel="tree", param_metric=(1.0,), n_opt=0, n_trees=5, n_min=4, seed=3))
+    model.fit(s, w, y)
+    assert model.fitted is not None
+    prev = model.fitted.values
+    model.fit(s, w, y)
+    gen = np.random.default_rng(3)
+    gen.integers(2**31 - 1)
+    again = fit_tree_kernel(s, prev, 5, 20, 4, int(gen.integers(2**31 - 1))).matrix(s, s)
+    np.testing.assert_array_equal(model.fitted.kernel.toarray(), again.toarray())
     # with ascent steps the trees are refitted to V^p at every refresh but the first (steps
     # 0 and 10 of 20): the kernel is the refitted trees', not the first
     model = TemplateLawer([0.0], [1.0], TemplateLawerSettings(

@@ -82,6 +82,7 @@ def test_q_values_and_activations_of_one_fit() -> None:
     np.testing.assert_array_equal(f.activations, initial_activations(f.kernel, 1.0, "uniform"))
     np.testing.assert_array_equal(f.exploration, np.ones(30))
     np.testing.assert_array_equal(f.residuals, np.zeros((30, 1)))
+    assert f.exploration.shape == (30,) and f.residuals.shape == (30, 1)
     np.testing.assert_allclose(f.values, reference_v(s, s, q, f.activations), atol=1e-12)
     assert f.trees is None
     ones = fitted(replace(BASE, start="ones")).fitted
@@ -183,6 +184,29 @@ def test_exploration_activations_use_the_settings() -> None:
         assert np.max(np.abs(reference(st)[1] - reference(other)[1])) > 0.1
 
 
+def test_activation_ascent_uses_the_settings() -> None:
+    # u: N_opt steps of eq. (7.8) for eta = 1, the problem refreshed every M_opt steps with
+    # V^p refitted with the current u (Gaussian kernel: no tree refits), with the settings'
+    # lambda, step size and rule
+    s, w, y = data()
+    st = replace(BASE, n_opt=20, m_opt=10, lam=0.1, max_step=0.05, step_rule="raw")
+    f = fitted(st).fitted
+    assert f is not None
+    kernel = sparse.csr_matrix(gauss(s, s))
+
+    def refresh(u: np.ndarray) -> object:
+        return make_problem(f.q_values, reference_v(s, s, f.regressed, u), kernel)
+
+    u0 = initial_activations(kernel, 1.0, "uniform")
+    ref = optimize_activations(u0, refresh, 1.0, 0.1, 20, 10, 0.05, rule="raw")[0]  # type: ignore[arg-type]
+    np.testing.assert_allclose(f.activations, ref, rtol=0, atol=1e-12)
+    for other in ({"max_step": 0.01}, {"rule": "projected"}, {"eta": 2.0}):
+        kw = {"eta": 1.0, "lam": 0.1, "n_opt": 20, "m_opt": 10, "max_step": 0.05, "rule": "raw"}
+        kw.update(other)  # type: ignore[arg-type]
+        alt = optimize_activations(u0, refresh, **kw)[0]  # type: ignore[arg-type]
+        assert np.max(np.abs(alt - ref)) > 1e-3
+
+
 def test_warm_start_continues_the_ascent() -> None:
     # two fits of 20 steps on the same data continue one ascent: 40 steps from the start
     # (20 is a multiple of M_opt = 10, so the refreshes fall on the same steps); without the
@@ -218,7 +242,7 @@ def test_settings_defaults_and_messages_in_full() -> None:
                                                                              "fitted", "fitted")
     assert (st.unsupported, st.start, st.step_rule, st.warm_start, st.seed) == (
         "extrapolate", "uniform", "projected", True, 0)
-    TemplateLawerSettings(lam=0.0, alpha0=0.0, n_opt=0, m_opt=1)  # the boundaries are valid
+    TemplateLawerSettings(lam=0.0, alpha0=0.0, n_opt=0, m_opt=1, eta_exp=0.5)  # valid
     for field, valid in (("kernel", "gauss, tree"), ("value_targets", "fitted, targets"),
                          ("advantage_q", "fitted, targets"),
                          ("unsupported", "extrapolate, worst"), ("start", "ones, uniform"),
