@@ -101,6 +101,9 @@ def test_tree_kernel_seeds_and_backend() -> None:
         np.testing.assert_array_equal(model.fitted.kernel.toarray(), ref.toarray())
         # queries use the tree kernel too: V^p at the data states is the fit's
         np.testing.assert_allclose(model.greedy(s)[0], model.fitted.values, rtol=0, atol=1e-12)
+        model.fit_policy()  # keeps the trees for the queries
+        assert model.fitted.trees is not None
+        np.testing.assert_allclose(model.greedy(s)[0], model.fitted.values, rtol=0, atol=1e-12)
     # a second fit on the same data grows new trees on the previous V^p, with the next seed
     model = TemplateLawer([0.0], [1.0], TemplateLawerSettings(
         kernel="tree", param_metric=(1.0,), n_opt=0, n_trees=5, n_min=4, seed=3))
