@@ -202,7 +202,7 @@ def test_activation_ascent_uses_the_settings() -> None:
     np.testing.assert_allclose(f.activations, ref, rtol=0, atol=1e-12)
     for other in ({"max_step": 0.01}, {"rule": "projected"}, {"eta": 2.0}):
         kw = {"eta": 1.0, "lam": 0.1, "n_opt": 20, "m_opt": 10, "max_step": 0.05, "rule": "raw"}
-        kw.update(other)  # type: ignore[arg-type]
+        kw.update(other)
         alt = optimize_activations(u0, refresh, **kw)[0]  # type: ignore[arg-type]
         assert np.max(np.abs(alt - ref)) > 1e-3
 
@@ -265,7 +265,7 @@ def test_settings_defaults_and_messages_in_full() -> None:
             TemplateLawerSettings(n_opt=n_opt, m_opt=m_opt)
     for metrics in ({"state_metric": (30.0, 0.0)}, {"param_metric": (-1.0,)}):
         with pytest.raises(ConfigError, match=r"^kernel metrics must be > 0$"):
-            TemplateLawerSettings(**metrics)  # type: ignore[arg-type]
+            TemplateLawerSettings(**metrics)
 
 
 def test_model_defaults_and_messages_in_full() -> None:
