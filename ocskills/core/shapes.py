@@ -71,7 +71,7 @@ def _as_float_array(name: str, value: ArrayLike,
                     shape: Sequence[int | None] | None) -> FloatArray:
     """``np.asarray(value, float64)``; :class:`ShapeError` for text or non-numeric input."""
     try:
-        if _textual(value):  # numpy would parse "0.01" as a number: text is never one here
+        if holds_text(value):  # numpy would parse "0.01" as a number: text is never one here
             raise TypeError("text is not a number")
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -80,7 +80,7 @@ def _as_float_array(name: str, value: ArrayLike,
         raise ShapeError(name, tuple(shape or ()), (), f"{type(value).__name__} {shown}") from exc
 
 
-def _textual(value: object) -> bool:
+def holds_text(value: object) -> bool:
     """Whether ``value`` is text or holds text (strings, bytes, arrays or lists of them)."""
     if isinstance(value, str | bytes):
         return True
@@ -89,7 +89,7 @@ def _textual(value: object) -> bool:
             return True
         return value.dtype.kind == "O" and any(isinstance(v, str | bytes) for v in value.flat)
     if isinstance(value, list | tuple):
-        return any(_textual(v) for v in value)
+        return any(holds_text(v) for v in value)
     return False
 
 

@@ -283,3 +283,17 @@ def test_ridge_solution_and_residual_by_hand(form: str) -> None:
     with pytest.raises(ShapeError, match=r"^accelerations\[1\] must have shape \(201, 2\), got "
                                          r"shape \(200, 2\)$"):
         imitate(demos, DT, cfg, accelerations=[demos[0], demos[1][1:]])
+
+
+def test_text_demonstrations_are_refused() -> None:
+    """Text is never a number (numpy would parse "0.1"): a string, and a demonstration of
+    strings in a list, are refused with the demonstration's name."""
+    y = dip_demo()
+    text = y.astype(str).tolist()
+    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
+                                         r"got str 'abc'$"):
+        imitate("abc", DT, CFG)  # type: ignore[arg-type]
+    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
+                                         r"got list \[\['0\.0'\]"):
+        imitate([text], DT, CFG)
+    assert imitate([y.tolist()], DT, CFG).weights.shape == imitate(y, DT, CFG).weights.shape

@@ -242,3 +242,19 @@ def test_gaussian_density_normalisation_and_argument_names() -> None:
         policy_features(0.1, y[:1], yd, [0.0, 0.0], [1.0, -1.0], CFG)
     with pytest.raises(ShapeError, match=r"^yd must have shape \(2,\), got shape \(3,\)$"):
         policy_features(0.1, y, np.zeros(3), [0.0, 0.0], [1.0, -1.0], CFG)
+
+
+def test_gaussian_policy_noise_std_text_and_shape_refused() -> None:
+    """Text is refused (numpy would read "0.5" as 0.5), a wrong size is our ShapeError (it was
+    numpy's broadcast ValueError), a scalar and a 1-entry list broadcast to every DoF."""
+    w = np.zeros((2, CFG.n_basis))
+    with pytest.raises(ShapeError,
+                       match=r"^noise_std must be numeric with shape \(\), got str '0\.5'$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std="0.5")
+    with pytest.raises(ShapeError, match=r"^noise_std must have shape \(2,\), got shape \(3,\)$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=np.ones(3))
+    with pytest.raises(ShapeError, match=r"^noise_std must have shape \(2,\), got shape \(1, 2\)$"):
+        DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=[[0.1, 0.2]])
+    for std in (0.3, [0.3]):
+        pol = DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=std)
+        np.testing.assert_array_equal(pol.noise_std, [0.3, 0.3])

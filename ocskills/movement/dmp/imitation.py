@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.shapes import FloatArray, check_array
+from ocskills.core.shapes import FloatArray, check_array, holds_text
 from ocskills.movement.dmp.primitive import DmpConfig, _check_dt, forcing_features, phase
 
 
@@ -93,6 +93,10 @@ def _as_list(value: Any) -> list[Any] | None:
     """One demonstration (2-D) -> ``[it]``; a stack (3-D) or ragged sequence -> a list."""
     if value is None:
         return None
+    if isinstance(value, str | bytes):
+        return [value]  # refused with its name by check_array
+    if holds_text(value):  # numpy would parse "0.5" as a number: keep the entries as given
+        return list(value)
     if not isinstance(value, np.ndarray):
         try:
             value = np.asarray(value, dtype=np.float64)

@@ -93,7 +93,10 @@ class DmpGaussianPolicy:
         n = w.shape[0]
         self.config, self.weights = config, w
         self.start, self.goal = check_array("start", start, (n,)), check_array("goal", goal, (n,))
-        std = np.broadcast_to(np.asarray(noise_std, dtype=np.float64), (n,)).copy()
+        raw = check_array("noise_std", noise_std, finite=False)
+        if raw.ndim > 1 or raw.size not in (1, n):
+            raise ShapeError("noise_std", (n,), raw.shape)
+        std = np.broadcast_to(raw, (n,)).copy()
         if not np.all(np.isfinite(std)) or np.any(std < 0):
             raise ConfigError(f"noise_std must be finite and >= 0, got {noise_std!r}")
         self.noise_std = std
