@@ -292,7 +292,7 @@ def test_text_demonstrations_are_refused() -> None:
     text = y.astype(str).tolist()
     with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
                                          r"got str 'abc'$"):
-        imitate("abc", DT, CFG)  # type: ignore[arg-type]
+        imitate("abc", DT, CFG)
     with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
                                          r"got list \[\['0\.0'\]"):
         imitate([text], DT, CFG)
