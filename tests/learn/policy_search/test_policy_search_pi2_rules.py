@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.types import FloatArray
 from ocskills.learn.policy_search import (
     PI2,
@@ -184,6 +184,7 @@ def test_defaults() -> None:
     ({"control_cost": -0.1}, r"^min_exploration and control_cost must be >= 0$"),
     ({"blocks": [[0], [3]]}, r"^block indices must lie in \[0, 3\)$"),
     ({"blocks": [[-1]]}, r"^block indices must lie in \[0, 3\)$"),
+    ({"blocks": [[0, 1], [1]]}, r"^a parameter may belong to one block only$"),
 ])
 def test_bad_configuration(kwargs: dict, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
@@ -195,6 +196,9 @@ def test_bounds_of_the_options_are_accepted() -> None:
     PI2(SPACE, 3, popsize=2, n_reuse=0, decay=1.0, h=0.5, exploration_rate=1e-300)
     pi2 = PI2(SPACE, 3, exploration_rate=[0.1, 0.2, 0.3], min_exploration=0.0)
     np.testing.assert_array_equal(pi2.exploration, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(PI2(SPACE, 3, mean=[0.5, 1.0, 2.1]).mean, [0.5, 1.0, 2.1])
+    with pytest.raises(BoundsError, match=r"^mean\[0\] = 5 lies outside its range \[-1, 1\]$"):
+        PI2(SPACE, 3, mean=[5.0, 1.0, 2.1])
 
 
 def test_rollouts_of_different_lengths_and_mixed_basis() -> None:

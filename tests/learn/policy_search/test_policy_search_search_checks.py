@@ -114,6 +114,13 @@ def test_a_record_of_lists_holds_float_arrays() -> None:
         assert isinstance(a, np.ndarray) and a.dtype == np.float64
     assert r.cost == 3.5 and r.n_steps == 2
     np.testing.assert_array_equal(r.cost_to_go(), [3.5, 2.5])
+    assert type(StepRollout(np.ones(3), NOISE, 2).final_cost) is float  # an int is converted
+    with pytest.raises(ShapeError, match=r"^basis must have shape \(3, 3\), got shape "
+                                         r"\(3, 2\)$"):
+        StepRollout(np.ones(3), NOISE, 0.0, np.ones((3, 2)))
+    with pytest.raises(ConfigError,
+                       match=r"^give n_iterations and/or n_episodes as the search budget$"):
+        Budget()
 
 
 @pytest.mark.parametrize(("args", "message"), [
