@@ -19,6 +19,11 @@ POSITIVE = ("theta_min", "connect_radius", "arrival_tolerance", "refine_theta",
 NONNEGATIVE = ("resolution_levels", "nodes_per_refinement")
 
 
+def _config(key: str, value: Any) -> AsgConfig:
+    options: dict[str, Any] = {key: value}
+    return AsgConfig(**options)
+
+
 def _raises(message: str, **options: Any) -> None:
     with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
         AsgConfig(**options)
@@ -49,14 +54,14 @@ def test_choices_accept_each_listed_value_and_name_them_in_the_error(
         key: str, valid: tuple[str, ...]) -> None:
     """Every listed choice passes; another string is refused with the list in the message."""
     for value in valid:
-        assert getattr(AsgConfig(**{key: value}), key) == value
+        assert getattr(_config(key, value), key) == value
     _raises(f"{key} must be one of {valid}, got 'XX'", **{key: "XX"})
 
 
 @pytest.mark.parametrize("key", STEPS)
 def test_step_counts_must_be_positive_integers(key: str) -> None:
     """1 passes; 0 and 1.5 fail with the option's name (``check_steps``)."""
-    assert getattr(AsgConfig(**{key: 1}), key) == 1
+    assert getattr(_config(key, 1), key) == 1
     for bad in (0, 1.5):
         _raises(f"{key} must be a positive integer, got {bad!r}", **{key: bad})
 
@@ -64,14 +69,14 @@ def test_step_counts_must_be_positive_integers(key: str) -> None:
 @pytest.mark.parametrize("key", POSITIVE)
 def test_radii_and_times_must_be_positive(key: str) -> None:
     """A tiny positive value passes; 0 fails with the option's name."""
-    assert getattr(AsgConfig(**{key: 1e-9}), key) == 1e-9
+    assert getattr(_config(key, 1e-9), key) == 1e-9
     _raises(f"AsgConfig: {key} must be positive and finite, got 0", **{key: 0})
 
 
 @pytest.mark.parametrize("key", NONNEGATIVE)
 def test_counts_may_be_zero_but_not_negative(key: str) -> None:
     """0 passes; -1 fails with the option's name."""
-    assert getattr(AsgConfig(**{key: 0}), key) == 0
+    assert getattr(_config(key, 0), key) == 0
     _raises(f"AsgConfig: {key} must be >= 0, got -1", **{key: -1})
 
 
