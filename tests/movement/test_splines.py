@@ -265,3 +265,41 @@ def test_primitive_messages_in_full() -> None:
         SplinePrimitive(np.array([0.0, 1.0]), np.zeros((2, 1)), fix_end=True)
     with pytest.raises(BoundsError, match=r"^initial spline parameters\[0\] = 3 lies outside"):
         SplinePrimitive(np.array([0.0, 1.0]), np.array([[0.0], [3.0]]), position_upper=1.0)
+
+
+def test_fit_messages_name_the_argument_and_the_first_bad_step() -> None:
+    """Full messages of ``fit_cubic_spline``'s checks (times, points, both velocities)."""
+    with pytest.raises(ShapeError, match=re.escape(
+            "times must have shape (any,), got shape (2, 2)")):
+        fit_cubic_spline(np.zeros((2, 2)), np.zeros((2, 1)))
+    # steps 2, 1, 0, -0.5: the first non-increasing one is times[2] -> times[3]
+    with pytest.raises(ConfigError, match=re.escape(
+            "via-point times must be strictly increasing, got times[2] = 3 >= times[3] = 3")):
+        fit_cubic_spline([0.0, 2.0, 3.0, 3.0, 2.5], np.zeros((5, 1)))
+    with pytest.raises(ShapeError, match=re.escape(
+            "points must have shape (2, any), got shape (2, 0)")):
+        fit_cubic_spline([0.0, 1.0], np.zeros((2, 0)))
+    for key in ("start_velocity", "end_velocity"):
+        for value in (np.inf, [0.0, np.nan]):
+            with pytest.raises(NonFiniteError, match=re.escape(
+                    f"{key} must be finite (no NaN or inf), found non-finite entries")):
+                velocities: dict[str, ArrayLike] = {key: value}
+                fit_cubic_spline([0.0, 1.0], np.zeros((2, 2)), "clamped", **velocities)
+    # natural splines ignore the velocities, even non-finite ones
+    natural = fit_cubic_spline([0.0, 1.0], [[0.0], [1.0]], "natural", start_velocity=np.inf)
+    np.testing.assert_allclose(natural(0.5), [0.5], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("knots, t, moving", [
+    ([0.0, 5.0, 10.0], 10.0 + 5e-12, True),  # slack 1e-12 * 10 = 1e-11: still the last knot
+    ([0.0, 1.5], 1.5 + 1.8e-12, False),  # slack 1.5e-12: already past the end
+    ([0.0, 1.0], 1.0 + 0.9e-12, True),  # slack 1e-12 (max(1, |t|)): the last knot
+])
+def test_slack_at_the_last_knot_scales_with_the_knot_times(knots: list[float], t: float,
+                                                           moving: bool) -> None:
+    """A grid time off by rounding at the last knot keeps the end velocity ``v_1 = 2``."""
+    m = len(knots)
+    spline = fit_cubic_spline(knots, np.linspace(0.0, 1.0, m)[:, None], end_velocity=2.0)
+    y, yd, _ = evaluate_spline(spline, [t])
+    np.testing.assert_allclose(y, [[1.0]], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(yd, [[2.0 if moving else 0.0]], rtol=1e-9, atol=0)

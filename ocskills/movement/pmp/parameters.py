@@ -230,8 +230,11 @@ def pmp_theta(
     R = check_array("precisions", precisions, ndim=2)
     N, n_x = R.shape
     H = check_array("control_costs", control_costs, (N, None))
-    d = check_array("durations", np.atleast_1d(np.asarray(durations, dtype=float)), (N - 1,))
-    g = check_array("goals", np.asarray(goals, dtype=float).reshape(N - 1, -1), (N - 1, n_x // 2))
+    d = check_array("durations", np.atleast_1d(check_array("durations", durations)), (N - 1,))
+    g_in = check_array("goals", goals)  # (N - 1, n_q) or the same entries flat
+    if g_in.size != (N - 1) * (n_x // 2):
+        raise ShapeError("goals", (N - 1, n_x // 2), g_in.shape)
+    g = g_in.reshape(N - 1, n_x // 2)
     if np.any(R <= 0) or np.any(H <= 0):
         raise ConfigError("PMP precisions and control costs must be > 0 (theta holds their logs)")
     parts = []
