@@ -83,6 +83,8 @@ def test_noise_checks_in_full(noise: np.ndarray, shape: tuple[int, ...] | None) 
     ("x_ref", np.ones((T + 1, 2)), "x_ref must have shape (5, 3), got shape (5, 2)"),
     ("control_weights", np.ones((T + 1, NU)),
      "control_weights must have shape (4, 2), got shape (5, 2)"),
+    ("control_weights", np.ones((T, 3)),
+     "control_weights must have shape (4, 2), got shape (4, 3)"),
 ])
 def test_weight_checks_in_full(key: str, value: np.ndarray, message: str) -> None:
     w = dict(_weights(), **{key: value})

@@ -137,6 +137,11 @@ def test_vector_round_trip_positions_and_durations() -> None:
     np.testing.assert_allclose(moved.to_vector(), w_new, atol=1e-14)
     y, _, _ = moved.evaluate(moved.times)
     np.testing.assert_allclose(y, moved.points, atol=1e-12)  # still interpolates; 1e-12
+    # the copy keeps every bound (a copy with a default duration_upper = inf would not)
+    for copy in (again, moved):
+        assert (copy.duration_lower, copy.duration_upper) == (0.01, 1.0)
+        np.testing.assert_array_equal(copy.bounds[0], lo)
+        np.testing.assert_array_equal(copy.bounds[1], hi)
 
 
 def test_parameter_layout_without_durations() -> None:
@@ -288,6 +293,9 @@ def test_fit_messages_name_the_argument_and_the_first_bad_step() -> None:
     # natural splines ignore the velocities, even non-finite ones
     natural = fit_cubic_spline([0.0, 1.0], [[0.0], [1.0]], "natural", start_velocity=np.inf)
     np.testing.assert_allclose(natural(0.5), [0.5], rtol=0, atol=1e-15)
+    # the fitted spline does not extrapolate (NaN outside [t_0, t_end]; evaluate_spline clips)
+    for spline in (natural, fit_cubic_spline([0.0, 1.0], [[0.0], [1.0]])):
+        assert np.isnan(spline(1.5)).all() and np.isnan(spline(-0.5)).all()
 
 
 @pytest.mark.parametrize("knots, t, moving", [
