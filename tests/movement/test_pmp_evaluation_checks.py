@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ocskills.core.exceptions import ShapeError
+from ocskills.core.exceptions import ConfigError, NonFiniteError, ShapeError
 from ocskills.movement.pmp.evaluation import (
+    AffineLawEvaluator,
     affine_policy_moments,
     affine_policy_rollout_costs,
     expected_affine_policy_cost,
@@ -119,3 +120,25 @@ def test_no_offset_is_a_zero_offset_and_the_defaults_are_noise_free() -> None:
     # per-control std (n_u,) against the scalar: the same cost when both entries are equal
     assert expected_affine_policy_cost(**s, **w, control_std=[0.3, 0.3]) == pytest.approx(
         expected_affine_policy_cost(**s, **w, control_std=0.3), rel=1e-14)
+
+
+@pytest.mark.parametrize("value, error, message", [
+    ("0.3", ShapeError, "control_std must be numeric with shape (), got str '0.3'"),
+    (np.ones(3), ShapeError, "control_std must have shape (2,), got shape (3,)"),
+    (np.ones((1, 2)), ShapeError, "control_std must have shape (2,), got shape (1, 2)"),
+    ([0.3, -0.1], ConfigError, "control_std must be >= 0, got [0.3, -0.1]"),
+    ([0.3, np.nan], NonFiniteError, "control_std must be finite (no NaN or inf), found "
+                                    "non-finite entries at flat indices [1]"),
+])
+def test_control_std_checked_in_full(value: Any, error: type[Exception], message: str) -> None:
+    """Text (numpy would read "0.3" as 0.3), a wrong size (numpy's broadcast error before), a
+    negative or NaN standard deviation: refused by all three entry points that take one."""
+    s, w = _system(), _weights()
+    match = "^" + re.escape(message)
+    with pytest.raises(error, match=match):
+        affine_policy_moments(**s, control_std=value)
+    with pytest.raises(error, match=match):
+        expected_affine_policy_cost(**s, **w, control_std=value)
+    ev = AffineLawEvaluator(s["A"], s["B"], s["c"], s["x0"], **w)
+    with pytest.raises(error, match=match):
+        ev.expected_cost(s["K"], s["k"], control_std=value)

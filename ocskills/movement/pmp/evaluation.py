@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.core.exceptions import ShapeError
+from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement.pmp.evaluation_kernel import (
     affine_rollouts,
@@ -59,6 +59,16 @@ def _check_noise(noise: ArrayLike, B: FloatArray) -> FloatArray:
     if eps.shape[1:] != (T, n_u):
         raise ShapeError("noise", (None, T, n_u), eps.shape)
     return eps
+
+
+def _check_std(control_std: ArrayLike, n_u: int) -> FloatArray:
+    """``control_std`` as a checked (n_u,) array: finite, ``>= 0``, a scalar or one per control."""
+    std = check_array("control_std", control_std)
+    if std.ndim > 1 or std.size not in (1, n_u):
+        raise ShapeError("control_std", (n_u,), std.shape)
+    if np.any(std < 0):
+        raise ConfigError(f"control_std must be >= 0, got {control_std!r}")
+    return np.broadcast_to(std, (n_u,))
 
 
 def _check_system(
@@ -107,7 +117,7 @@ def affine_policy_moments(
     """
     Aa, Ba, ca, Ka, ka = _check_system(A, B, c, K, k)
     n_u = Ba.shape[2]
-    std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
+    std = _check_std(control_std, n_u)
     return _moments(Aa, Ba, ca, Ka, ka, check_array("x0", x0, (ca.shape[1],)), std)
 
 
@@ -161,7 +171,7 @@ def expected_affine_policy_cost(
     T, n_x = ca.shape
     n_u = Ba.shape[2]
     W, G, H = _check_weights(state_weights, x_ref, control_weights, T, n_x, n_u)
-    std = np.broadcast_to(np.asarray(control_std, dtype=float), (n_u,))
+    std = _check_std(control_std, n_u)
     x0a = check_array("x0", x0, (n_x,))
     if compiled:
         return float(expected_quadratic_cost(*_contiguous(Aa, Ba, ca, Ka, ka, x0a, W, G, H),
@@ -287,6 +297,6 @@ class AffineLawEvaluator:
     def expected_cost(self, K: ArrayLike, k: ArrayLike, control_std: ArrayLike = 0.0) -> float:
         """Exact ``E[C]`` of the law under control noise of standard deviation ``control_std``."""
         Ka, ka = _contiguous(*_check_law(K, k, self.B))
-        std = np.broadcast_to(np.asarray(control_std, dtype=float), (self.B.shape[2],))
+        std = _check_std(control_std, self.B.shape[2])
         return float(expected_quadratic_cost(self.A, self.B, self.c, Ka, ka, self.x0, self.W,
                                              self.G, self.H, np.ascontiguousarray(std**2)))
