@@ -68,7 +68,7 @@ def test_transitions_store_the_validated_float_arrays() -> None:
     arrays check_array made (exact values), not as the lists given."""
     from ocskills.learn.value import Transitions
 
-    t = Transitions([[1]], [[2]], [3], [[4]], [1], [False], [0])
+    t = Transitions([[1]], [[2]], [3], [[4]], [1], [False], [0])  # type: ignore[arg-type]
     for name, value in (("states", [[1.0]]), ("actions", [[2.0]]), ("rewards", [3.0]),
                         ("next_states", [[4.0]])):
         got = getattr(t, name)
