@@ -5,11 +5,13 @@ survivors of the mutation run of ``base.py``, ``loop.py``, ``budget.py``, ``eval
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
-from ocskills.learn.policy_search import CEM, PGPE, BoxSpace
+from ocskills.learn.policy_search import CEM, PGPE, BoxSpace, Budget
 from ocskills.learn.policy_search.evaluator import CallableEvaluator, EpisodeRollouts
 from ocskills.learn.policy_search.loop import LearningCurve
 
@@ -134,7 +136,7 @@ def test_a_callable_evaluator_returns_float_costs_and_counts_rows() -> None:
 
 def test_a_callable_evaluator_refuses_a_non_callable() -> None:
     with pytest.raises(ConfigError, match=r"^an evaluator must be callable, got int$"):
-        CallableEvaluator(3)
+        CallableEvaluator(3)  # type: ignore[arg-type]
 
 
 def test_a_state_of_another_box_is_refused() -> None:
@@ -143,3 +145,24 @@ def test_a_state_of_another_box_is_refused() -> None:
         ConfigError, match=r"^state was saved for a different search space \(bounds differ\)$"
     ):
         CEM(SPACE, popsize=4, seed=0).load_state_dict(state)
+
+
+@pytest.mark.parametrize("bad", ["x", [1], float("inf"), float("nan"), None])
+def test_a_budget_that_int_cannot_read_is_refused_as_config(bad: object) -> None:
+    """``int()`` raises ValueError, TypeError or OverflowError; the budget raises ours."""
+    if bad is None:  # both budgets missing
+        with pytest.raises(
+            ConfigError, match=r"^give n_iterations and/or n_episodes as the search budget$"
+        ):
+            Budget()
+        return
+    with pytest.raises(
+        ConfigError, match=rf"^n_episodes must be a positive integer, got {re.escape(repr(bad))}$"
+    ):
+        Budget(n_iterations=2, n_episodes=bad)  # type: ignore[arg-type]
+
+
+def test_a_budget_holds_whole_floats_as_ints() -> None:
+    budget = Budget(n_iterations=3.0, n_episodes=np.int64(5))  # type: ignore[arg-type]
+    assert (budget.n_iterations, budget.n_episodes) == (3, 5)
+    assert type(budget.n_iterations) is int and type(budget.n_episodes) is int
