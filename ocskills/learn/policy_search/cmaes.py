@@ -88,7 +88,7 @@ class CMAES(EpisodeBasedSearch):
         if popsize is not None and (int(popsize) != popsize or popsize < 2):
             raise ConfigError(f"popsize must be an integer >= 2, got {popsize!r}")
         extra = dict(options or {})
-        clash = sorted(_RESERVED & set(extra))
+        clash = sorted(k for k in extra if str(k).lower() in _RESERVED)  # pycma: case-blind
         if clash:
             raise ConfigError(f"pycma options {clash} are set by CMAES; pass them as arguments")
         m0 = space.center if mean is None else space.check(mean, "mean")

@@ -328,10 +328,10 @@ def test_cmaes_stop_reason_and_reserved_options() -> None:
         x = s.ask()
         s.tell(x, np.ones(4))
     assert s.stop_reason is not None and "=" in s.stop_reason
-    for key in ("randn", "seed", "verbose", "popsize", "bounds"):
+    for key in ("randn", "seed", "verbose", "popsize", "bounds", "POPSIZE", "Seed"):
         with pytest.raises(ConfigError, match=rf"^pycma options \['{key}'\] are set by CMAES; "
                                               r"pass them as arguments$"):
-            CMAES(SPACE, options={key: 1})
+            CMAES(SPACE, options={key: 1})  # pycma reads option keys case-blind
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
