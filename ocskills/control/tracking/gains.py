@@ -35,7 +35,7 @@ def acceleration_weight(weight: ArrayLike | None, n_q: int) -> FloatArray:
     """
     if weight is None:
         return np.eye(n_q)
-    w = np.asarray(weight, dtype=np.float64)
+    w = check_array("weight", weight)
     W = np.diag(check_array("weight", w, (n_q,))) if w.ndim == 1 else check_array(
         "weight", w, (n_q, n_q))
     if not np.allclose(W, W.T, rtol=1e-12, atol=1e-14):
@@ -50,7 +50,7 @@ def acceleration_weight(weight: ArrayLike | None, n_q: int) -> FloatArray:
 
 def gain_vector(name: str, k: ArrayLike, size: int) -> FloatArray:
     """A gain vector (size,) from a scalar or a vector."""
-    arr = np.asarray(k, dtype=np.float64)
+    arr = check_array(name, k)
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     return check_array(name, arr, (size,))
@@ -63,7 +63,7 @@ def pd_gain_matrix(k: ArrayLike, n_q: int, actuated: Sequence[int]) -> FloatArra
     passive ones), or a full matrix (n_u, n_q) (the general PD law of ch. 5.2.6).
     """
     n_u = len(actuated)
-    arr = np.asarray(k, dtype=np.float64)
+    arr = check_array("gains", k)
     if arr.ndim == 2:
         return check_array("gain matrix", arr, (n_u, n_q))
     kv = gain_vector("gains", arr, n_u)
@@ -76,7 +76,7 @@ def bound_vector(name: str, value: ArrayLike | None, size: int, default: float) 
     """A bound vector (size,) from ``None`` (``default``), a scalar or a vector; inf allowed."""
     if value is None:
         return np.full(size, default)
-    arr = np.asarray(value, dtype=np.float64)
+    arr = check_array(name, value, finite=False)
     if arr.ndim == 0:
         return np.full(size, float(arr))
     return check_array(name, arr, (size,), finite=False).copy()
@@ -113,7 +113,7 @@ def actuation_matrix(model: RigidBodyModel, n_q: int) -> FloatArray:
     ShapeError
         If ``model.actuation_matrix`` does not have ``n_q`` rows (the trajectory's joints).
     """
-    S = np.asarray(model.actuation_matrix, dtype=np.float64)
+    S = check_array("model actuation matrix", model.actuation_matrix)
     if S.ndim != 2 or S.shape[0] != n_q:
         raise ShapeError("model actuation matrix", (n_q, None), S.shape)
     return S
