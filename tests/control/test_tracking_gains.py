@@ -106,7 +106,7 @@ def test_weight_forms_are_the_documented_matrices() -> None:
 
 
 @pytest.mark.parametrize("W", [
-    np.array([[1.0, 1e-8], [0.0, 1.0]]),  # 1e-8 > atol 1e-14 + rtol 1e-12 (rtol 1e-5 would pass)
+    np.array([[1.0, 1.0], [1.0 + 1e-8, 1.0]]),  # 1e-8 > 1e-14 + 1e-12 * 1 (rtol 1e-5 passes it)
     np.array([[0.0, 1e-10], [0.0, 0.0]]),  # on zero entries only atol 1e-14 counts (1e-8 would)
     np.array([[1.0, 0.5], [0.0, 1.0]]),
 ])
@@ -118,6 +118,8 @@ def test_asymmetric_weights_are_refused(W: FloatArray) -> None:
 def test_symmetry_tolerance_accepts_round_off() -> None:
     W = np.array([[1.0, 0.5], [0.5 + 1e-16, 1.0]])
     np.testing.assert_array_equal(acceleration_weight(W, 2), W)
+    big = np.array([[1e6, 5e5], [5e5 + 1e-7, 1e6]])  # 1e-7 <= 1e-14 + 1e-12 * 5e5: relative
+    np.testing.assert_array_equal(acceleration_weight(big, 2), big)
 
 
 @pytest.mark.parametrize(("diag", "ok"), [
