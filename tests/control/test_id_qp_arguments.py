@@ -1,0 +1,82 @@
+"""The torque-constrained inverse-dynamics QP's problem object and policy arguments (ch. 5).
+
+Written against survivors of the mutation run of ``control/tracking/id_qp.py``
+(``docs/mutation/control_tracking_local_validation.md``): messages in full, the policy passing
+its ``S`` and ``W`` to the QP (an underactuated toy whose weighted least-squares torque is
+known by hand, limits inactive, so the QP's optimum is that torque), ``last_solution``
+before the first step. Deterministic; tolerances next to each check.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ocskills.control.tracking.controllers import DesiredTrajectory
+from ocskills.control.tracking.id_qp import (
+    ConstrainedInverseDynamicsPolicy,
+    build_id_qp,
+    solve_id_qp,
+)
+from ocskills.core.exceptions import ShapeError, UnknownNameError
+from ocskills.core.types import FloatArray
+
+M_TOY = np.array([[2.0, 0.5], [0.5, 1.0]])
+
+
+class _Toy:
+    """Two joints, the first actuated (``S = e_0``), constant ``M``, zero bias."""
+
+    actuation_matrix: Any = np.array([[1.0], [0.0]])
+
+    def mass_matrix(self, q: Any) -> FloatArray:
+        return M_TOY
+
+    def bias(self, q: Any, qd: Any) -> FloatArray:
+        return np.zeros(2)
+
+
+def _full(message: str) -> str:
+    return "^" + re.escape(message) + "$"
+
+
+def test_accelerations_check_the_control_shape() -> None:
+    problem = build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), None, -1.0, 1.0)
+    np.testing.assert_array_equal(problem.accelerations([1.0, -0.5]), [1.0, -0.5])  # M = I
+    with pytest.raises(ShapeError, match=_full("u must have shape (2,), got shape (3,)")):
+        problem.accelerations(np.zeros(3))
+
+
+def test_unknown_solver_is_named() -> None:
+    problem = build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), None, -1.0, 1.0)
+    message = "unknown QP solver 'nope'; valid QP solver names: osqp"
+    with pytest.raises(UnknownNameError, match=_full(message)):
+        solve_id_qp(problem, "nope")
+    traj = DesiredTrajectory(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)))
+    with pytest.raises(UnknownNameError, match=_full(message)):
+        ConstrainedInverseDynamicsPolicy(_Toy(), traj, 1.0, 1.0, -1.0, 1.0, solver="nope")
+
+
+def test_policy_passes_its_actuation_and_weight() -> None:
+    """``u = a^T W c / (a^T W a)`` with ``a = M^-1 e_0``, ``c = z`` (zero bias): the scalar
+    normal equation by hand (1e-7: OSQP then the active-set refinement); the weight moves
+    it by more than 0.1; limits [-10, 10] inactive."""
+    y = np.array([[1.0, 0.5], [1.0, 0.5]])
+    traj = DesiredTrajectory(y, np.zeros((2, 2)), np.zeros((2, 2)))
+    x = np.zeros(4)
+    z = 2.0 * y[0]
+    a = np.linalg.solve(M_TOY, [1.0, 0.0])
+    W = np.diag([3.0, 5.0])
+    pol = ConstrainedInverseDynamicsPolicy(_Toy(), traj, 2.0, 1.0, -10.0, 10.0,
+                                           weight=[3.0, 5.0])
+    assert pol.last_solution is None
+    u = pol.act(x, 0)
+    assert u.shape == (1,)
+    assert u[0] == pytest.approx(float(a @ W @ z / (a @ W @ a)), abs=1e-7)
+    assert abs(u[0] - float(a @ z / (a @ a))) > 0.1
+    assert pol.last_solution is not None
+    np.testing.assert_array_equal(pol.last_solution.problem.weight, W)
+    np.testing.assert_array_equal(pol.problem(x, 0).weight, W)
