@@ -80,3 +80,12 @@ def test_policy_passes_its_actuation_and_weight() -> None:
     assert pol.last_solution is not None
     np.testing.assert_array_equal(pol.last_solution.problem.weight, W)
     np.testing.assert_array_equal(pol.problem(x, 0).weight, W)
+
+
+def test_solution_records_its_solver_and_problem() -> None:
+    """A box-active QP (M = I, z = (3, -3), limits [-1, 1]): ``u = (1, -1)`` exactly."""
+    problem = build_id_qp(np.eye(2), np.zeros(2), np.array([3.0, -3.0]), None, -1.0, 1.0)
+    sol = solve_id_qp(problem)
+    assert sol.solver == "osqp" and sol.problem is problem and sol.refined
+    np.testing.assert_array_equal(sol.u, [1.0, -1.0])
+    assert sol.active_set == (0, 1)
