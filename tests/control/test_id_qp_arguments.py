@@ -21,7 +21,7 @@ from ocskills.control.tracking.id_qp import (
     build_id_qp,
     solve_id_qp,
 )
-from ocskills.core.exceptions import ShapeError, UnknownNameError
+from ocskills.core.exceptions import ConfigError, ShapeError, UnknownNameError
 from ocskills.core.types import FloatArray
 
 M_TOY = np.array([[2.0, 0.5], [0.5, 1.0]])
@@ -89,3 +89,33 @@ def test_solution_records_its_solver_and_problem() -> None:
     assert sol.solver == "osqp" and sol.problem is problem and sol.refined
     np.testing.assert_array_equal(sol.u, [1.0, -1.0])
     assert sol.active_set == (0, 1)
+
+
+I2 = np.eye(2)
+Z2 = np.zeros(2)
+
+
+@pytest.mark.parametrize(("args", "error", "message"), [
+    ((np.ones(2), Z2, Z2, None, -1, 1), ShapeError, "M must have shape (any, any), got shape (2,)"),
+    ((np.ones((2, 3)), Z2, Z2, None, -1, 1), ShapeError,
+     "M must have shape (2, 2), got shape (2, 3)"),
+    ((I2, Z2, np.zeros(3), None, -1, 1), ShapeError,
+     "qdd_des must have shape (2,), got shape (3,)"),
+    ((I2, Z2, Z2, None, -1, np.ones(3)), ShapeError, "u_max must have shape (2,), got shape (3,)"),
+    # 1e-9 > 1e-12 + 1e-10 * 1 (rtol 1e-5 would pass it); 1e-11 on a zero entry > atol 1e-12
+    ((np.array([[1.0, 1.0], [1.0 + 1e-9, 1.0]]), Z2, Z2, None, -1, 1), ConfigError,
+     "mass matrix M must be symmetric"),
+    ((np.array([[1.0, 1e-11], [0.0, 1.0]]), Z2, Z2, None, -1, 1), ConfigError,
+     "mass matrix M must be symmetric"),
+    ((np.array([[1.0, 2.0], [2.0, 1.0]]), Z2, Z2, None, -1, 1), ConfigError,
+     "mass matrix M must be positive definite"),
+])
+def test_build_names_each_argument(args: tuple[Any, ...], error: type, message: str) -> None:
+    with pytest.raises(error, match=_full(message)):
+        build_id_qp(*args)
+
+
+def test_unset_bounds_are_infinite() -> None:
+    problem = build_id_qp(I2, Z2, Z2, None, None, None)
+    np.testing.assert_array_equal(problem.lb, [-np.inf, -np.inf])
+    np.testing.assert_array_equal(problem.ub, [np.inf, np.inf])
