@@ -175,3 +175,43 @@ def test_expected_change_sums_from_the_last_step_down() -> None:
             assert got[j] == summed(terms[j], range(49, first - 1, -1))
             assert got[j] != summed(terms[j], range(first, 50))  # the other order differs
     np.testing.assert_array_equal(expected_change(k, Qu, Quu_k, 49), [0.0, 0.0])
+
+
+@pytest.mark.parametrize("side", ["lower", "upper"])
+def test_a_bound_on_one_side_only_is_kept(side: str) -> None:
+    """One finite side of the box (the other infinite) still makes the step a box QP: the
+    reference loop equals the compiled kernel (round-off, RTOL) and ``U + k`` respects the
+    finite side, which binds somewhere (seed 4; the unconstrained Newton step violates it)."""
+    A, B, model, U, lo, hi, _ = _problem(4, 4, 2, T=30, limit=0.3)
+    if side == "lower":
+        hi = np.full(2, np.inf)
+    else:
+        lo = -np.full(2, np.inf)
+    ref = backward_pass(A, B, model, U, lo, hi, compiled=False)
+    ker = backward_pass(A, B, model, U, lo, hi, compiled=True)
+    assert ref.failed_step is None and 0 < int((~ref.free).sum())  # the finite side binds
+    assert np.all(U + ref.k >= lo - 1e-12) and np.all(U + ref.k <= hi + 1e-12)
+    assert np.array_equal(ref.free, ker.free)
+    for got, want in zip(ref[:5], ker[:5], strict=True):
+        assert np.max(np.abs(got - want)) <= RTOL * max(np.max(np.abs(want)), 1e-300)
+
+
+@pytest.mark.parametrize("term", ["state_cov", "control_std", "control_multiplicative_std"])
+def test_each_noise_term_alone_reaches_the_reference_loop(term: str) -> None:
+    """A noise model with one term only: the reference loop equals the compiled kernel
+    (RTOL, seed 5) and differs from the noise-free pass (multiplicative noise changes the
+    gains, additive noise only the noise constant)."""
+    A, B, model, U, lo, hi, _ = _problem(5, 4, 2, T=20, limit=1.0)
+    value = 1e-2 * np.eye(4) if term == "state_cov" else 0.2 * np.ones(2)
+    noise = NoiseModel(**{term: value})
+    ref = backward_pass(A, B, model, U, lo, hi, noise=noise, compiled=False)
+    ker = backward_pass(A, B, model, U, lo, hi, noise=noise, compiled=True)
+    for got, want in zip(ref[:5], ker[:5], strict=True):
+        assert np.max(np.abs(got - want)) <= RTOL * max(np.max(np.abs(want)), 1e-300)
+    np.testing.assert_allclose(ref.noise_weights, ker.noise_weights, rtol=RTOL, atol=0.0)
+    assert ref.noise_constant == pytest.approx(ker.noise_constant, rel=RTOL)
+    plain = backward_pass(A, B, model, U, lo, hi, compiled=False)
+    if term == "control_multiplicative_std":
+        assert np.max(np.abs(ref.k - plain.k)) > 1e-6 and np.all(ref.noise_weights > 0.0)
+    else:
+        assert ref.noise_constant > 0.0 and plain.noise_constant == 0.0
