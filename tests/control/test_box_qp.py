@@ -247,3 +247,12 @@ def test_small_improvement_stop() -> None:
     assert res.status == BoxQPStatus.SMALL_IMPROVEMENT and res.iterations == 2
     np.testing.assert_array_equal(res.x, [-0.3, 0.0])
     assert res.success and res.free.all()
+
+
+def test_step_too_small_stop() -> None:
+    """The backtracking problem with ``min_step = 0.1``: the Armijo step 0.6^5 = 0.078 is
+    below it, so iteration 1 stops with STEP_TOO_SMALL at the start point 0 (exact)."""
+    res = box_qp(np.eye(1), [-100.0], [-1.0], [1.0], min_step=0.1)
+    assert res.status == BoxQPStatus.STEP_TOO_SMALL and res.iterations == 1
+    np.testing.assert_array_equal(res.x, [0.0])
+    assert res.value == 0.0 and res.success
