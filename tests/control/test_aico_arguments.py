@@ -7,10 +7,9 @@ different error of the same class fails. Inputs are small hand-made matrices (no
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.aico import gaussian_messages as gm
 from ocskills.control.aico import riccati_messages as rm
@@ -19,10 +18,6 @@ from ocskills.core.exceptions import ConfigError, ShapeError, SolverError
 
 I2, Z2, z2 = np.eye(2), np.zeros((2, 2)), np.zeros(2)
 
-
-def full(message: str) -> str:
-    """A regular expression that matches exactly ``message``."""
-    return "^" + re.escape(message) + "$"
 
 
 def singular(what: str) -> str:

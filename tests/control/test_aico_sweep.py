@@ -6,11 +6,11 @@ floating-point operations, messages matched in full.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.aico import riccati_kernel as rk
 from ocskills.control.aico import riccati_messages as rm
@@ -25,11 +25,6 @@ from ocskills.control.costs.quadratic_cost import QuadraticCost
 from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.control.dynamics.linear_dynamics import random_lq_problem
 from ocskills.core.exceptions import ConfigError, ShapeError
-
-
-def full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
-
 
 # -- process noise Q_t of eq. (8.12) ------------------------------------------------------------
 

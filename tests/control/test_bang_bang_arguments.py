@@ -10,11 +10,11 @@ same float: powers of two and the same product). Deterministic.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.local import (
     AxisProfile,
@@ -24,10 +24,6 @@ from ocskills.control.local import (
     profile_state,
 )
 from ocskills.core.exceptions import ConfigError, ShapeError
-
-
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
 
 
 def test_defaults_unit_mass_and_200_steps() -> None:
@@ -55,7 +51,7 @@ def test_defaults_unit_mass_and_200_steps() -> None:
 def test_bad_settings_are_named_in_full(kwargs: dict[str, Any], error: type[Exception],
                                         message: str) -> None:
     settings: dict[str, Any] = {"max_accel": np.ones(2), "dt": 0.1, **kwargs}
-    with pytest.raises(error, match=_full(message)):
+    with pytest.raises(error, match=full(message)):
         BangBangController(**settings)
 
 
@@ -66,9 +62,9 @@ def test_small_single_axis_bounds_are_valid() -> None:
 
 def test_start_and_target_shapes_are_named() -> None:
     ctrl = BangBangController(np.ones(2), 0.1)
-    with pytest.raises(ShapeError, match=_full("start must have shape (4,), got shape (3,)")):
+    with pytest.raises(ShapeError, match=full("start must have shape (4,), got shape (3,)")):
         ctrl.plan(np.zeros(3), np.zeros(4))
-    with pytest.raises(ShapeError, match=_full("target must have shape (4,), got shape (2,)")):
+    with pytest.raises(ShapeError, match=full("target must have shape (4,), got shape (2,)")):
         ctrl.plan(np.zeros(4), np.zeros(2))
 
 
@@ -138,7 +134,7 @@ def test_min_time_closed_forms() -> None:
 
 
 def test_profile_duration_must_be_positive() -> None:
-    with pytest.raises(ConfigError, match=_full("profile duration must be positive, got 0.0")):
+    with pytest.raises(ConfigError, match=full("profile duration must be positive, got 0.0")):
         axis_profile(0.0, 0.0, 1.0, 0.0, 0.0)
 
 

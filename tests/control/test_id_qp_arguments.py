@@ -9,11 +9,11 @@ before the first step. Deterministic; tolerances next to each check.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.tracking.controllers import DesiredTrajectory
 from ocskills.control.tracking.id_qp import (
@@ -39,24 +39,21 @@ class _Toy:
         return np.zeros(2)
 
 
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
-
 
 def test_accelerations_check_the_control_shape() -> None:
     problem = build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), None, -1.0, 1.0)
     np.testing.assert_array_equal(problem.accelerations([1.0, -0.5]), [1.0, -0.5])  # M = I
-    with pytest.raises(ShapeError, match=_full("u must have shape (2,), got shape (3,)")):
+    with pytest.raises(ShapeError, match=full("u must have shape (2,), got shape (3,)")):
         problem.accelerations(np.zeros(3))
 
 
 def test_unknown_solver_is_named() -> None:
     problem = build_id_qp(np.eye(2), np.zeros(2), np.zeros(2), None, -1.0, 1.0)
     message = "unknown QP solver 'nope'; valid QP solver names: osqp"
-    with pytest.raises(UnknownNameError, match=_full(message)):
+    with pytest.raises(UnknownNameError, match=full(message)):
         solve_id_qp(problem, "nope")
     traj = DesiredTrajectory(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)))
-    with pytest.raises(UnknownNameError, match=_full(message)):
+    with pytest.raises(UnknownNameError, match=full(message)):
         ConstrainedInverseDynamicsPolicy(_Toy(), traj, 1.0, 1.0, -1.0, 1.0, solver="nope")
 
 
@@ -111,7 +108,7 @@ Z2 = np.zeros(2)
      "mass matrix M must be positive definite"),
 ])
 def test_build_names_each_argument(args: tuple[Any, ...], error: type, message: str) -> None:
-    with pytest.raises(error, match=_full(message)):
+    with pytest.raises(error, match=full(message)):
         build_id_qp(*args)
 
 

@@ -9,10 +9,9 @@ end points, and every message in full. Deterministic.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.local import (
     AxisProfile,
@@ -23,10 +22,6 @@ from ocskills.control.local import (
 from ocskills.control.local.bang_bang import step_mean_accelerations
 from ocskills.control.local.local_plan import check_plan_options
 from ocskills.core.exceptions import ConfigError, ShapeError
-
-
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
 
 
 @pytest.mark.parametrize("prof", [AxisProfile(1.5, 0.7, 2.0), AxisProfile(-2.0, 0.0, 1.0),
@@ -93,7 +88,7 @@ def test_straight_line_steps_at_exact_multiples_and_max_steps() -> None:
 ])
 def test_local_controller_messages_in_full(make: object, error: type[Exception],
                                            message: str) -> None:
-    with pytest.raises(error, match=_full(message)):
+    with pytest.raises(error, match=full(message)):
         make()  # type: ignore[operator]
 
 

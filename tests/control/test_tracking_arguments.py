@@ -9,11 +9,11 @@ least-squares solution is known by hand. Deterministic; tolerances next to each 
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.tracking.controllers import (
     DesiredTrajectory,
@@ -23,11 +23,6 @@ from ocskills.control.tracking.controllers import (
 )
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.types import FloatArray
-
-
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
-
 
 M2 = np.array([[2.0, 0.3], [0.3, 1.0]])
 
@@ -41,12 +36,12 @@ M2 = np.array([[2.0, 0.3], [0.3, 1.0]])
                                                       "(3, 1)"),
 ])
 def test_inverse_dynamics_names_each_argument(args: tuple[Any, ...], message: str) -> None:
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         inverse_dynamics_torque(*args)
 
 
 def test_a_wide_mass_matrix_is_refused_by_its_rows() -> None:
-    with pytest.raises(ShapeError, match=_full("M must have shape (3, 3), got shape (3, 2)")):
+    with pytest.raises(ShapeError, match=full("M must have shape (3, 3), got shape (3, 2)")):
         inverse_dynamics_torque(np.ones((3, 2)), np.zeros(3), np.zeros(3))
 
 

@@ -11,11 +11,11 @@ Deterministic (no random draws); tolerances next to each check.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.tracking.controllers import (
     AccelerationTracker,
@@ -33,10 +33,6 @@ from ocskills.control.tracking.gains import (
 )
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.types import FloatArray
-
-
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
 
 
 class _Toy:
@@ -68,7 +64,7 @@ def _traj(ydd: bool = True) -> DesiredTrajectory:
     (lambda: gain_vector("k_pos", np.ones(3), 2), "k_pos must have shape (2,), got shape (3,)"),
 ])
 def test_shape_messages_name_the_argument(call: Any, message: str) -> None:
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         call()
 
 
@@ -90,7 +86,7 @@ def test_non_numeric_actuation_matrix_is_our_error() -> None:
 
     with pytest.raises(ShapeError, match=r"^model actuation matrix must be numeric .*'abc'$"):
         actuation_matrix(Bad(), 2)  # type: ignore[arg-type]
-    with pytest.raises(ShapeError, match=_full(
+    with pytest.raises(ShapeError, match=full(
             "model actuation matrix must have shape (3, any), got shape (2, 1)")):
         actuation_matrix(_Toy(), 3)
 
@@ -111,7 +107,7 @@ def test_weight_forms_are_the_documented_matrices() -> None:
     np.array([[1.0, 0.5], [0.0, 1.0]]),
 ])
 def test_asymmetric_weights_are_refused(W: FloatArray) -> None:
-    with pytest.raises(ConfigError, match=_full("weight W must be symmetric")):
+    with pytest.raises(ConfigError, match=full("weight W must be symmetric")):
         acceleration_weight(W, 2)
 
 
@@ -135,7 +131,7 @@ def test_psd_threshold_is_relative_to_the_largest_eigenvalue(diag: list[float], 
     if ok:
         np.testing.assert_array_equal(acceleration_weight(W, 2), W)
     else:
-        with pytest.raises(ConfigError, match=_full(
+        with pytest.raises(ConfigError, match=full(
                 f"weight W must be positive semi-definite; its smallest eigenvalue is "
                 f"{diag[1]:.3g}")):
             acceleration_weight(W, 2)
@@ -156,7 +152,7 @@ def test_bounds_keep_infinities_and_defaults() -> None:
     (np.zeros((2, 0)), "y must have shape (any, any), got shape (2, 0)"),
 ])
 def test_trajectory_positions_must_be_a_nonempty_matrix(y: FloatArray, message: str) -> None:
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         DesiredTrajectory(y, y)
 
 
@@ -165,9 +161,9 @@ def test_trajectory_stores_float_arrays_and_checks_each_shape() -> None:
     for arr, ref in ((traj.y, [[1, 2]]), (traj.yd, [[3, 4]]), (traj.ydd, [[5, 6]])):
         assert isinstance(arr, np.ndarray) and arr.dtype == np.float64
         np.testing.assert_array_equal(arr, ref)
-    with pytest.raises(ShapeError, match=_full("ydd must have shape (1, 2), got shape (2, 2)")):
+    with pytest.raises(ShapeError, match=full("ydd must have shape (1, 2), got shape (2, 2)")):
         DesiredTrajectory(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((2, 2)))
-    with pytest.raises(ShapeError, match=_full("yd must have shape (1, 2), got shape (1, 3)")):
+    with pytest.raises(ShapeError, match=full("yd must have shape (1, 2), got shape (1, 3)")):
         DesiredTrajectory(np.zeros((1, 2)), np.zeros((1, 3)))
 
 
@@ -202,7 +198,7 @@ def test_from_positions_is_second_order_differences_by_hand() -> None:
     (1.0, 0.1, ShapeError, "y must have shape (any, any), got shape ()"),
 ])
 def test_from_positions_refuses(y: Any, dt: float, error: type, message: str) -> None:
-    with pytest.raises(error, match=_full(message)):
+    with pytest.raises(error, match=full(message)):
         DesiredTrajectory.from_positions(y, dt)
 
 
@@ -215,7 +211,7 @@ def test_at_returns_rows_and_holds_the_last() -> None:
         np.testing.assert_array_equal(ydd, 10.0 * traj.y[i])
     assert _traj(ydd=False).at(1)[2] is None
     for bad in (True, 1.5, -1):
-        with pytest.raises(ConfigError, match=_full(
+        with pytest.raises(ConfigError, match=full(
                 f"time step must be a non-negative integer, got {bad!r}")):
             traj.at(bad)  # type: ignore[arg-type]
 
@@ -225,7 +221,7 @@ def test_pd_policy_actuated_joints() -> None:
     pol = PDPolicy(_traj(), 1.0, 0.5, actuated=[1])
     assert pol.actuated == (1,) and pol.n_u == 1
     for bad in ([], [0, 0], [2], [-1]):
-        with pytest.raises(ConfigError, match=_full(
+        with pytest.raises(ConfigError, match=full(
                 f"actuated must list distinct joint indices in 0..1, got {bad!r}")):
             PDPolicy(_traj(), 1.0, 0.5, actuated=bad)
 
@@ -239,10 +235,10 @@ def test_tracker_defaults_feedforward_and_keeps_its_weight() -> None:
     np.testing.assert_array_equal(default.weight, np.eye(2))
     weighted = InverseDynamicsPolicy(_Toy(), traj, 0.0, 0.0, weight=[3.0, 5.0])
     np.testing.assert_array_equal(weighted.weight, np.diag([3.0, 5.0]))
-    with pytest.raises(ConfigError, match=_full(
+    with pytest.raises(ConfigError, match=full(
             "feedforward=True needs desired accelerations: build the trajectory with ydd "
             "(e.g. DesiredTrajectory.from_positions) or pass feedforward=False")):
         AccelerationTracker(_Toy(), _traj(ydd=False), 1.0, 1.0)
     for name, k_pos, k_vel in (("k_pos", np.ones(3), 1.0), ("k_vel", 1.0, np.ones(3))):
-        with pytest.raises(ShapeError, match=_full(f"{name} must have shape (2,), got shape (3,)")):
+        with pytest.raises(ShapeError, match=full(f"{name} must have shape (2,), got shape (3,)")):
             AccelerationTracker(_Toy(), traj, k_pos, k_vel)
