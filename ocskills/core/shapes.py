@@ -67,6 +67,23 @@ def check_array(
     return arr
 
 
+def broadcast_vector(name: str, value: ArrayLike, size: int, *, finite: bool = True
+                     ) -> FloatArray:
+    """``value`` (a scalar, one entry or ``size`` entries) broadcast to a vector (size,).
+
+    Raises
+    ------
+    ShapeError
+        Not numeric, more than one dimension, or neither 1 nor ``size`` entries.
+    NonFiniteError
+        NaN or inf entries while ``finite`` is set.
+    """
+    arr = check_array(name, value, finite=finite)
+    if arr.ndim > 1 or arr.size not in (1, size):
+        raise ShapeError(name, (size,), arr.shape)
+    return np.broadcast_to(arr, (size,))
+
+
 def _as_float_array(name: str, value: ArrayLike,
                     shape: Sequence[int | None] | None) -> FloatArray:
     """``np.asarray(value, float64)``; :class:`ShapeError` for text or non-numeric input."""

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 from ocskills.control.tracking.controllers import DesiredTrajectory, pd_acceleration, split_state
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.protocols import Policy
-from ocskills.core.shapes import FloatArray, check_array
+from ocskills.core.shapes import FloatArray, broadcast_vector, check_array
 from ocskills.movement.dmp.integration import DmpTrajectory, dmp_rollout
 from ocskills.movement.dmp.parameters import DmpParameters
 from ocskills.movement.dmp.primitive import DmpConfig, _check_dt, forcing_features, phase
@@ -93,10 +93,7 @@ class DmpGaussianPolicy:
         n = w.shape[0]
         self.config, self.weights = config, w
         self.start, self.goal = check_array("start", start, (n,)), check_array("goal", goal, (n,))
-        raw = check_array("noise_std", noise_std, finite=False)
-        if raw.ndim > 1 or raw.size not in (1, n):
-            raise ShapeError("noise_std", (n,), raw.shape)
-        std = np.broadcast_to(raw, (n,)).copy()
+        std = broadcast_vector("noise_std", noise_std, n, finite=False).copy()
         if not np.all(np.isfinite(std)) or np.any(std < 0):
             raise ConfigError(f"noise_std must be finite and >= 0, got {noise_std!r}")
         self.noise_std = std

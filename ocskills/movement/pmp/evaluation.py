@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.core.exceptions import ConfigError, ShapeError
-from ocskills.core.shapes import FloatArray, check_array
+from ocskills.core.shapes import FloatArray, broadcast_vector, check_array
 from ocskills.movement.pmp.evaluation_kernel import (
     affine_rollouts,
     expected_quadratic_cost,
@@ -63,12 +63,10 @@ def _check_noise(noise: ArrayLike, B: FloatArray) -> FloatArray:
 
 def _check_std(control_std: ArrayLike, n_u: int) -> FloatArray:
     """``control_std`` as a checked (n_u,) array: finite, ``>= 0``, a scalar or one per control."""
-    std = check_array("control_std", control_std)
-    if std.ndim > 1 or std.size not in (1, n_u):
-        raise ShapeError("control_std", (n_u,), std.shape)
+    std = broadcast_vector("control_std", control_std, n_u)
     if np.any(std < 0):
         raise ConfigError(f"control_std must be >= 0, got {control_std!r}")
-    return np.broadcast_to(std, (n_u,))
+    return std
 
 
 def _check_system(
