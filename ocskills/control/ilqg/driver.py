@@ -307,7 +307,7 @@ def solve_ilqg(
         found = _line_search(dynamics, cost, X, U, J_old, bp, lo, hi, opts, timer)
         X, U, J, alpha, mu, dmu, outcome = _take_step(cost, found, X, U, J, J_old, mu, dmu, opts)
         changed = found is not None
-        current = current and not changed
+        current = not changed  # a step moved the trajectory away from bp
         trace.alphas.append(alpha)
         if outcome is not None:
             stop, converged = outcome, outcome == "relative_improvement"
