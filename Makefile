@@ -6,7 +6,8 @@
 #                 Narrow it with MUTATE (globs of files to mutate) and MUTATION_TESTS (pytest
 #                 arguments), e.g. make mutation MUTATE='ocskills/movement/synergies/*'
 #                 MUTATION_TESTS='tests/movement/test_synergies.py'; MUTATION_CHILDREN (default 2)
-#                 sets mutmut's parallel test runs, MUTATION_ISOLATION (forkserver or fork) its isolation
+#                 sets mutmut's parallel test runs, MUTATION_ISOLATION (forkserver or fork) its isolation,
+#                 MUTATION_TIMEOUT (default 300) pytest-timeout's limit in seconds per test
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -39,6 +40,7 @@ MUTATION_TESTS ?= tests
 MUTATION_DIR ?= build/mutation
 MUTATION_CHILDREN ?= 2
 MUTATION_ISOLATION ?= forkserver
+MUTATION_TIMEOUT ?= 300
 MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio mujoco hypothesis \
 	ocskills ocskills.robots.catalog ocskills.symbolic.model ocskills.control.costs.casadi_cost
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
@@ -54,14 +56,16 @@ MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio muj
 # numba's default GNU OpenMP threading layer SIGTERMs a child forked from a process that
 # already used it ("fork() called from a process already using GNU OpenMP"; mutmut counts the
 # mutant "suspicious", seen with the default fork isolation), so the fork-safe workqueue layer
-# is used (results do not depend on the layer).
+# is used (results do not depend on the layer). A mutant that loops forever (a budget set to
+# None, a line-search factor above 1) can outlast mutmut's own timeout on loaded cores;
+# pytest-timeout fails its test after MUTATION_TIMEOUT seconds (the mutant counts as killed).
 mutation: $(STAMP)
 	rm -rf $(MUTATION_DIR) && mkdir -p $(MUTATION_DIR)
 	git ls-files -z | xargs -0 cp --parents -t $(MUTATION_DIR)
 	set -f; { echo '[mutmut]'; echo 'source_paths = ocskills'; \
 	  echo 'also_copy ='; printf '    %s\n' models tutorials benchmarks README.md; \
 	  echo 'only_mutate ='; printf '    %s\n' $(MUTATE); \
-	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q; \
+	  echo 'pytest_add_cli_args ='; printf '    %s\n' -p no:cacheprovider -q --timeout=$(MUTATION_TIMEOUT); \
 	  echo 'pytest_add_cli_args_test_selection ='; printf '    %s\n' $(MUTATION_TESTS); \
 	  echo 'timeout_multiplier = 60'; echo 'process_isolation = $(MUTATION_ISOLATION)'; \
 	  echo 'forkserver_warmup = import'; \

@@ -8,8 +8,10 @@ equations of :mod:`~ocskills.learn.regression.lwr`,
           = \sum_j K_j u_j y_j X_j + \lambda [y_g(q); S_g^T],
 
 in one pass over the neighbours (no ``(Q, k, d + 1)`` temporaries) and a Cholesky solve (the
-substitutions of :func:`~ocskills.control.dense_kernels.cholesky_solve`) of the
-``(d + 1) x (d + 1)`` system, the matrix being positive definite for ``lambda > 0``. It is the
+factor and substitutions of :func:`~ocskills.control.dense_kernels.cholesky_lower` and
+:func:`~ocskills.control.dense_kernels.cholesky_solve`) of the ``(d + 1) x (d + 1)`` system, the
+matrix being positive definite for ``lambda > 0`` in exact arithmetic (a non-positive pivot in
+floating point raises :class:`~ocskills.core.exceptions.SolverError`). It is the
 same mathematics as :func:`~ocskills.learn.regression.lwr.solve_local_fits` with the sums in
 another order, so the two agree to round-off (tested). The queries are solved in parallel
 (``numba.prange``) on the threads that :func:`numba_threads` allows (numba's default: all
@@ -27,10 +29,10 @@ import numba
 import numpy as np
 from numba import prange
 
-from ocskills.control.dense_kernels import cholesky_solve
-from ocskills.core.exceptions import ConfigError
+from ocskills.control.dense_kernels import cholesky_lower, cholesky_solve
+from ocskills.core.exceptions import ConfigError, SolverError
 from ocskills.core.numba_cache import njit
-from ocskills.core.types import FloatArray, IntArray
+from ocskills.core.types import BoolArray, FloatArray, IntArray
 
 
 @contextmanager
@@ -62,9 +64,10 @@ def _weighted_fits(
     prior_value: FloatArray,
     prior_slope: FloatArray,
     ridge: float,
-) -> FloatArray:  # pragma: no cover - compiled; tested through weighted_local_fits
+) -> tuple[FloatArray, BoolArray]:  # pragma: no cover - compiled; tested through the wrapper
     n_q, k, d1 = rows.shape
     coef = np.empty((n_q, d1))
+    ok = np.ones(n_q, dtype=np.bool_)
     for q in prange(n_q):  # pylint: disable=not-an-iterable
         G = np.empty((d1, d1))
         r = np.empty(d1)
@@ -84,16 +87,15 @@ def _weighted_fits(
                 wa = w * xa
                 for b in range(a + 1):
                     G[a, b] += wa * rows[q, j, b]
-        for a in range(d1):  # Cholesky G = L L^T in the lower triangle
-            for b in range(a + 1):
-                s = G[a, b]
-                for c in range(b):
-                    s -= G[a, c] * G[b, c]
-                G[a, b] = np.sqrt(s) if a == b else s / G[b, b]
-        cholesky_solve(G, d1, r)  # L L^T c = r with L in G's lower triangle
+        L = np.empty((d1, d1))
+        if not cholesky_lower(G, np.arange(d1), d1, L):  # G = L L^T, or not positive definite
+            ok[q] = False
+            coef[q, :] = np.nan
+            continue
+        cholesky_solve(L, d1, r)
         for a in range(d1):
             coef[q, a] = r[a]
-    return coef
+    return coef, ok
 
 
 def weighted_local_fits(
@@ -131,8 +133,15 @@ def weighted_local_fits(
         Predictions ``b``.
     slope : ndarray, shape (Q, d)
         Slopes w.r.t. the scaled inputs.
+
+    Raises
+    ------
+    SolverError
+        If a query's normal-equation matrix is not positive definite in floating point (a
+        non-positive Cholesky pivot, ``dpotrf``'s ``info > 0``), as when ``lambda`` is lost to
+        round-off beside huge weights; the numpy path raises the same error.
     """
-    coef = _weighted_fits(
+    coef, ok = _weighted_fits(
         np.ascontiguousarray(idx, dtype=np.int64),
         np.ascontiguousarray(kernel, dtype=np.float64),
         np.ascontiguousarray(rows, dtype=np.float64),
@@ -142,6 +151,8 @@ def weighted_local_fits(
         np.ascontiguousarray(prior_slope, dtype=np.float64),
         float(ridge),
     )
+    if not np.all(ok):
+        raise SolverError("LWR normal equations could not be solved")
     return coef[:, 0], coef[:, 1:]
 
 

@@ -225,7 +225,8 @@ def test_errors_name_the_bad_argument() -> None:
 
 def test_singular_normal_equations_raise_solver_error() -> None:
     """Sample weights 1e20 on 3 equal inputs one bandwidth off the query: G = W [[1, 1], [1, 1]]
-    and ``+ 1e-3 I`` is lost to round-off, so G is exactly singular (numpy raises LinAlgError)."""
+    and ``+ 1e-3 I`` is lost to round-off, so G is exactly singular (numpy raises LinAlgError;
+    the compiled kernel's second Cholesky pivot is 0 and it raised nothing before session 10)."""
     z, y = np.ones((3, 1)), np.zeros((3, 1))
     index = build_index(z, y, 1.0, np.full(3, 1e20))
     q = np.zeros((1, 1))
@@ -235,8 +236,10 @@ def test_singular_normal_equations_raise_solver_error() -> None:
         build_smoother(index, z, q, idx, w, 1e-3)
     with pytest.raises(SolverError, match=msg):
         lwr_predict(index, q)
-    with pytest.raises(SolverError, match=msg):
-        refit(build_design(index, z, q, idx, w), y[:, 0], np.full(3, 1e20), 1e-3, compiled=False)
+    for compiled in (False, True):  # the numba kernel's Cholesky pivot is exactly 0 here
+        with pytest.raises(SolverError, match=msg):
+            refit(build_design(index, z, q, idx, w), y[:, 0], np.full(3, 1e20), 1e-3,
+                  compiled=compiled)
 
 
 def test_smooth_defaults_to_numpy_and_checks_targets() -> None:
