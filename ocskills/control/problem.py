@@ -35,7 +35,8 @@ def box(name: str, bounds: Bounds | None, n: int) -> tuple[FloatArray, FloatArra
     Raises
     ------
     ShapeError
-        A bound that is neither a scalar nor shape (n,), or ``bounds`` not a pair.
+        A bound that is neither a scalar nor shape (n,) of real numbers, or ``bounds`` not a
+        pair.
     BoundsError
         ``lower > upper`` somewhere, or a NaN bound.
     """
@@ -45,7 +46,8 @@ def box(name: str, bounds: Bounds | None, n: int) -> tuple[FloatArray, FloatArra
         raise ShapeError(f"{name} (a pair (lower, upper))", (2,), np.shape(bounds))
     sides = []
     for side, value, fill in (("lower", bounds[0], -np.inf), ("upper", bounds[1], np.inf)):
-        arr = np.full(n, fill) if value is None else np.asarray(value, dtype=np.float64)
+        arr = np.full(n, fill) if value is None else check_array(
+            f"{name} {side} bound", value, finite=False)
         if arr.ndim == 0:
             arr = np.full(n, float(arr))
         if arr.shape != (n,):

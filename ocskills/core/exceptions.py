@@ -23,24 +23,25 @@ class ShapeError(OcskillsError, ValueError):
     ----------
     name : str
         Name of the offending argument.
-    expected : tuple
-        Expected shape; ``None`` entries match any size.
+    expected : tuple or None
+        Expected shape; ``None`` entries match any size, ``None`` any shape (with ``received``).
     actual : tuple
         Shape that was received.
     received : str, optional
         What was received instead of an array (e.g. ``"str 'abc'"``): the value is not numeric.
     """
 
-    def __init__(self, name: str, expected: Sequence[int | None], actual: Sequence[int],
+    def __init__(self, name: str, expected: Sequence[int | None] | None, actual: Sequence[int],
                  received: str = "") -> None:
         self.name = name
-        self.expected = tuple(expected)
+        self.expected = None if expected is None else tuple(expected)
         self.actual = tuple(actual)
         self.received = received
-        sizes = ["any" if e is None else str(e) for e in self.expected]
+        sizes = ["any" if e is None else str(e) for e in self.expected or ()]
         exp = "(" + ", ".join(sizes) + ("," if len(sizes) == 1 else "") + ")"
         if received:
-            message = f"{name} must be numeric with shape {exp}, got {received}"
+            shaped = "" if self.expected is None else f" with shape {exp}"
+            message = f"{name} must be numeric{shaped}, got {received}"
         else:
             message = f"{name} must have shape {exp}, got shape {self.actual}"
         super().__init__(message)

@@ -50,7 +50,8 @@ def check_array(
     if type(value) is np.ndarray and value.dtype == np.float64:
         arr = value  # the common case: what np.asarray would return
     else:
-        arr = _as_float_array(name, value, shape)
+        arr = _as_float_array(name, value, shape if shape is not None else
+                              (None if ndim is None else (None,) * ndim))
     if shape is not None:
         expected = tuple(shape)
         if arr.ndim == 0 and expected == (1,):
@@ -86,15 +87,22 @@ def broadcast_vector(name: str, value: ArrayLike, size: int, *, finite: bool = T
 
 def _as_float_array(name: str, value: ArrayLike,
                     shape: Sequence[int | None] | None) -> FloatArray:
-    """``np.asarray(value, float64)``; :class:`ShapeError` for text or non-numeric input."""
+    """``np.asarray(value, float64)``; :class:`ShapeError` for text, complex or non-numeric input.
+
+    numpy casts a complex array to its real part (with a warning only) and parses ``"0.01"`` as a
+    number; neither is a real number here.
+    """
+    shown = repr(value)
+    shown = f"{type(value).__name__} {shown if len(shown) <= 40 else shown[:37] + '...'}"
     try:
-        if holds_text(value):  # numpy would parse "0.01" as a number: text is never one here
+        if holds_text(value):
             raise TypeError("text is not a number")
-        return np.asarray(value, dtype=np.float64)
+        arr = np.asarray(value)
+        if arr.dtype.kind != "c":
+            return np.asarray(arr, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        shown = repr(value)
-        shown = shown if len(shown) <= 40 else shown[:37] + "..."
-        raise ShapeError(name, tuple(shape or ()), (), f"{type(value).__name__} {shown}") from exc
+        raise ShapeError(name, shape, (), shown) from exc
+    raise ShapeError(name, shape, (), f"complex values ({shown})")
 
 
 def holds_text(value: object) -> bool:

@@ -76,7 +76,7 @@ def test_shape_messages_name_the_argument(call: Any, message: str) -> None:
 ])
 def test_non_numeric_arguments_raise_our_shape_error(call: Any, name: str) -> None:
     """Defect (fixed): a string gave numpy's bare ``ValueError`` ('could not convert')."""
-    with pytest.raises(ShapeError, match=rf"^{name} must be numeric .*got str 'abc'$"):
+    with pytest.raises(ShapeError, match=rf"^{name} must be numeric, got str 'abc'$"):
         call()
 
 
@@ -84,7 +84,8 @@ def test_non_numeric_actuation_matrix_is_our_error() -> None:
     class Bad(_Toy):
         actuation_matrix = "abc"
 
-    with pytest.raises(ShapeError, match=r"^model actuation matrix must be numeric .*'abc'$"):
+    with pytest.raises(ShapeError,
+                       match=full("model actuation matrix must be numeric, got str 'abc'")):
         actuation_matrix(Bad(), 2)  # type: ignore[arg-type]
     with pytest.raises(ShapeError, match=full(
             "model actuation matrix must have shape (3, any), got shape (2, 1)")):

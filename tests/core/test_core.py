@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ocskills.control.problem import box
 from ocskills.core import (
     BoundsError,
     ConfigError,
@@ -77,6 +78,43 @@ def test_check_array_shapes_and_values() -> None:
     with pytest.raises(ShapeError, match=r"x must be numeric with shape \(2,\), got list"):
         check_array("x", ["a", "b"], (2,))
     assert np.isnan(check_array("x", [np.nan], (1,), finite=False)[0])
+
+
+def test_complex_input_is_refused_not_truncated() -> None:
+    """numpy casts complex to its real part with only a warning (before session 10 ``[1 + 2j]``
+    became ``[1.0]``); a complex list raised numpy's TypeError. Both now raise ShapeError, and an
+    unshaped check says so instead of showing shape ``()``."""
+    msg = (r"^x must be numeric with shape \(2,\), got complex values "
+           r"\(ndarray array\(\[1\.\+2\.j, 3\.\+0\.j\]\)\)$")
+    with pytest.raises(ShapeError, match=msg):
+        check_array("x", np.array([1 + 2j, 3]), (2,))
+    with pytest.raises(ShapeError, match=r"^x must be numeric with shape \(2,\), got complex "
+                       r"values \(list \[1j, 2\]\)$"):
+        check_array("x", [1j, 2], (2,))
+    with pytest.raises(ShapeError, match=r"^M must be numeric with shape \(any, any\), got str "
+                       r"'ab'$"):
+        check_array("M", "ab", ndim=2)
+    with pytest.raises(ShapeError, match=r"^v must be numeric, got str 'ab'$"):
+        check_array("v", "ab")
+    err = pickle.loads(pickle.dumps(ShapeError("q", None, (), "str 'a'")))
+    assert str(err) == "q must be numeric, got str 'a'" and err.expected is None
+    np.testing.assert_array_equal(check_array("b", [True, 2], (2,)), [1.0, 2.0])  # not complex
+
+
+def test_box_refuses_complex_and_text_bounds() -> None:
+    """The problem's bound check (``control.problem.box``): a complex bound was truncated to its
+    real part (array) or gave numpy's TypeError (list) before session 10."""
+    with pytest.raises(ShapeError, match=r"^u_bounds lower bound must be numeric, got complex "
+                       r"values \(ndarray array\(\[1\.\+1\.j, 2\.\+0\.j\]\)\)$"):
+        box("u_bounds", (np.array([1 + 1j, 2]), None), 2)
+    with pytest.raises(ShapeError, match=r"^u_bounds upper bound must be numeric, got complex "
+                       r"values \(list \[1j, 2\]\)$"):
+        box("u_bounds", (0, [1j, 2]), 2)
+    with pytest.raises(ShapeError, match=r"^x_bounds upper bound must be numeric, got str 'a'$"):
+        box("x_bounds", (-1, "a"), 2)
+    lo, hi = box("u_bounds", (-1, [np.inf, 2]), 2)
+    np.testing.assert_array_equal(lo, [-1, -1])
+    np.testing.assert_array_equal(hi, [np.inf, 2])
 
 
 def test_bounds_checks() -> None:

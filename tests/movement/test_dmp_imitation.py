@@ -290,10 +290,10 @@ def test_text_demonstrations_are_refused() -> None:
     strings in a list, are refused with the demonstration's name."""
     y = dip_demo()
     text = y.astype(str).tolist()
-    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
-                                         r"got str 'abc'$"):
+    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape "
+                                         r"\(any, any\), got str 'abc'$"):
         imitate("abc", DT, CFG)
-    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape \(\), "
-                                         r"got list \[\['0\.0'\]"):
+    with pytest.raises(ShapeError, match=r"^demonstrations\[0\] must be numeric with shape "
+                                         r"\(any, any\), got list \[\['0\.0'\]"):
         imitate([text], DT, CFG)
     assert imitate([y.tolist()], DT, CFG).weights.shape == imitate(y, DT, CFG).weights.shape

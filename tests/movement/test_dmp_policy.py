@@ -249,7 +249,7 @@ def test_gaussian_policy_noise_std_text_and_shape_refused() -> None:
     numpy's broadcast ValueError), a scalar and a 1-entry list broadcast to every DoF."""
     w = np.zeros((2, CFG.n_basis))
     with pytest.raises(ShapeError,
-                       match=r"^noise_std must be numeric with shape \(\), got str '0\.5'$"):
+                       match=r"^noise_std must be numeric, got str '0\.5'$"):
         DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std="0.5")
     with pytest.raises(ShapeError, match=r"^noise_std must have shape \(2,\), got shape \(3,\)$"):
         DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=np.ones(3))

@@ -123,7 +123,7 @@ def test_no_offset_is_a_zero_offset_and_the_defaults_are_noise_free() -> None:
 
 
 @pytest.mark.parametrize("value, error, message", [
-    ("0.3", ShapeError, "control_std must be numeric with shape (), got str '0.3'"),
+    ("0.3", ShapeError, "control_std must be numeric, got str '0.3'"),
     (np.ones(3), ShapeError, "control_std must have shape (2,), got shape (3,)"),
     (np.ones((1, 2)), ShapeError, "control_std must have shape (2,), got shape (1, 2)"),
     ([0.3, -0.1], ConfigError, "control_std must be >= 0, got [0.3, -0.1]"),
