@@ -248,3 +248,70 @@ def test_grid_agent_learns_the_model_of_its_cells() -> None:
     agent.learn_from(np.zeros(1), 1, Traversal(np.array([0.2]), -1.0, 0.1, True))
     assert agent.ps.terminal_counts[1, 1] == 1.0 and agent.ps.next_counts[(1, 1)] == {}
     assert agent.greedy_action(np.zeros(1)) == 1  # Q(1, 1) = -1 beats the optimistic -7
+
+
+def test_grid_actions_leave_out_the_centre_of_an_asymmetric_box() -> None:
+    # [0, 2] x [1, 2] on 3 levels: the centre (1, 1.5) is the only point left out (a centre
+    # at 1.5 (lo + hi) or a distance |a + c| would keep all 9)
+    acts = grid_actions(np.array([0.0, 1.0]), np.array([2.0, 2.0]))
+    expect = [[a, b] for a in (0.0, 1.0, 2.0) for b in (1.0, 1.5, 2.0) if (a, b) != (1.0, 1.5)]
+    np.testing.assert_array_equal(acts, expect)
+    with pytest.raises(BoundsError, match=r"^control: lower bound 1 > upper bound 0 at index 0; "
+                                          r"each lower bound must not exceed its upper bound$"):
+        grid_actions(np.ones(1), np.zeros(1))
+
+
+class _Starts(_Counting):
+    """A random start drawn from the agent's generator; records the states it learns from."""
+
+    def __init__(self, rng: int) -> None:
+        super().__init__(0.0, rng)
+        self.task = LqTask(horizon_steps=2, random_start=True)
+        self.seen: list[float] = []
+
+    def learn_from(self, x: FloatArray, a: int, trav: Traversal) -> None:
+        self.seen.append(float(x[0]))
+
+
+def test_episodes_start_from_the_agents_generator_and_train_stops_at_the_time() -> None:
+    agent = _Starts(rng=8)
+    agent.run_episode()
+    gen = np.random.default_rng(8)  # x_0 ~ U(-1, 1) first, then one uniform per choice
+    assert agent.seen == [float(gen.uniform(-1.0, 1.0, 1)[0])]
+    # training stops once training_time >= until_time (exact sums of 0.5 s episodes)
+    counter = _Counting(epsilon=0.0, rng=0)
+    calls: list[bool] = []
+
+    def half_second(learn: bool = True) -> tuple[float, bool]:
+        calls.append(learn)
+        counter.training_time += 0.5
+        return 0.0, False
+
+    counter.run_episode = half_second  # type: ignore[method-assign]
+    counter.train(1.0)
+    assert calls == [True, True] and counter.training_time == 1.0
+    # the default cap: 100 000 episodes that add no time
+    idle = _Counting(epsilon=0.0, rng=0)
+    n = [0]
+
+    def no_time(learn: bool = True) -> tuple[float, bool]:
+        n[0] += 1
+        return 0.0, False
+
+    idle.run_episode = no_time  # type: ignore[method-assign]
+    idle.train(1.0)
+    assert n[0] == 100_000
+
+
+def test_sweep_counts_its_backups_and_terminal_visits_are_counted() -> None:
+    # states 1, 2, 4 each lead to 3; 3 is observed terminal with reward -4 (Delta = 4): three
+    # predecessors of priority 4 are queued, observe's sweep (n_backups = 1) does one, the
+    # next sweep the other two
+    ps = PrioritizedSweeping(5, 1, gamma=1.0, n_backups=1)
+    for p in (1, 2, 4):
+        ps.observe(p, 0, 0.0, 3)
+    ps.observe(3, 0, -4.0, None)
+    assert ps.sweep(5) == 2 and ps.sweep(5) == 0
+    np.testing.assert_array_equal(ps.values, [0.0, -4.0, -4.0, -4.0, -4.0])
+    ps.observe(3, 0, -4.0, None)  # a second terminal visit
+    np.testing.assert_array_equal(ps.terminal_counts[:, 0], [0.0, 0.0, 0.0, 2.0, 0.0])

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from value_lq_task import LqTask
 
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.learn.graphs.environment import Traversal
 from ocskills.learn.value.rbf_value import RbfAgent, RbfFeatures, RbfQLearning
 
@@ -119,3 +119,22 @@ def test_agent_greedy_ties_and_terminal_steps() -> None:
     agent.learn_from(x, 0, Traversal(x2, -0.5, 0.1, False))  # bootstraps max Q(x2, .)
     delta = -0.5 + 0.5 * float(q_next[1]) - before
     assert agent.learner.q(phi)[0] - before == pytest.approx(delta * phi @ phi, abs=1e-12)
+
+
+def test_features_normalize_a_total_below_one_and_check_the_state() -> None:
+    # centres 0, 1, 2 with sigma 0.1: at x = 1.5 the two nearest Gaussians are exp(-12.5) each
+    # (their sum is far below 1 but positive), so the normalization splits the weight evenly;
+    # the nearest-centre fallback is only for a total that underflows to 0
+    f = RbfFeatures(np.zeros(1), np.full(1, 2.0), (3,), width=0.1)
+    g = np.exp(-0.5 * ((1.5 - np.array([0.0, 1.0, 2.0])) / 0.1) ** 2)
+    assert 0.0 < g.sum() < 1e-5
+    np.testing.assert_allclose(f(np.array([1.5])), g / g.sum(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(f(np.array([1.5]))[1:], [0.5, 0.5], rtol=0, atol=1e-12)
+    two = RbfFeatures(np.zeros(2), np.ones(2), (2, 2))
+    for bad in (np.zeros(3), np.zeros(1)):
+        with pytest.raises(ShapeError, match=rf"^state must have shape \(2,\), got shape "
+                                             rf"\({bad.size},\)$"):
+            two(bad)
+    with pytest.raises(BoundsError, match=r"^rbf box: lower bound 1 > upper bound 0 at index 0; "
+                                          r"each lower bound must not exceed its upper bound$"):
+        RbfFeatures(np.ones(1), np.zeros(1), (3,))
