@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.control.costs.limit_costs import (
     JointLimitCost,
@@ -17,6 +18,8 @@ from ocskills.control.costs.limit_costs import (
     box_penalty,
 )
 from ocskills.control.costs.quadratic_cost import QuadraticCost
+from ocskills.control.costs.sum_cost import SumCost
+from ocskills.control.costs.trajectory_cost import QuadraticModel
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.core.types import FloatArray
 
@@ -279,3 +282,115 @@ def test_limit_cost_arguments_at_their_boundaries() -> None:
             TorqueLimitCost([-1.0], [1.0], weight=1.0, horizon=bad, n_x=1)  # type: ignore[arg-type]
     one = np.int64(1)  # numpy integers are accepted
     assert TorqueLimitCost([-1.0], [1.0], weight=1.0, horizon=one, n_x=1).horizon == 1  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------------------------
+# SumCost and CostBase (docs/mutation/control_ilqg_driver.md, "Small files")
+
+
+class _WideGradient:
+    """A TrajectoryCost whose model's ``lx`` has one column more than the state (a bad term)."""
+
+    def __init__(self, inner: QuadraticCost) -> None:
+        self.inner = inner
+
+    @property
+    def horizon(self) -> int:
+        return self.inner.horizon
+
+    def values(self, X: FloatArray, U: FloatArray) -> FloatArray:
+        return self.inner.values(X, U)
+
+    def total(self, X: FloatArray, U: FloatArray) -> float:
+        return self.inner.total(X, U)
+
+    def quadratize(self, X: FloatArray, U: FloatArray) -> QuadraticModel:
+        m = self.inner.quadratize(X, U)
+        return m._replace(lx=np.hstack([m.lx, np.zeros((m.lx.shape[0], 1))]))
+
+
+def test_sum_cost_messages_in_full() -> None:
+    T = 6
+    a = QuadraticCost(np.eye(2), [[0.1]], T)
+    with pytest.raises(ConfigError, match=full("SumCost needs at least one cost")):
+        SumCost()
+    with pytest.raises(ConfigError, match=full(
+            "term 1 (object) is not a TrajectoryCost (needs horizon, values, total, "
+            "quadratize)")):
+        SumCost(a, object())  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=full(
+            "all terms of a SumCost need the same horizon, got [6, 6, 7]")):
+        SumCost(a, a, QuadraticCost(np.eye(2), [[0.1]], T + 1))
+    X, U = np.zeros((T + 1, 2)), np.zeros((T, 1))
+    with pytest.raises(ShapeError, match=full(
+            "term 1 model lx must have shape (7, 2), got shape (7, 3)")):
+        SumCost(a, _WideGradient(a)).quadratize(X, U)
+    with pytest.raises(ShapeError, match=full(
+            "term 2 model lx must have shape (7, 2), got shape (7, 3)")):
+        SumCost(a, a, _WideGradient(a)).quadratize(X, U)
+
+
+def test_sum_of_one_and_of_repeated_terms_by_hand() -> None:
+    """SumCost(a) is a; SumCost(a, a, a) is 3 a (exact: sums of equal floats); seed 6."""
+    rng = np.random.default_rng(6)
+    T = 5
+    a = QuadraticCost(_spd(rng, 2), [[0.3]], T, x_ref=rng.standard_normal(2))
+    X, U = rng.standard_normal((T + 1, 2)), rng.standard_normal((T, 1))
+    one, three = SumCost(a), SumCost(a, a, a)
+    assert one.horizon == three.horizon == T and three.costs == (a, a, a)
+    np.testing.assert_array_equal(one.values(X, U), a.values(X, U))
+    np.testing.assert_array_equal(three.values(X, U), a.values(X, U) * 3)
+    assert three.values(X, U).shape == (T + 1,)
+    assert three.total(X, U) == pytest.approx(3 * a.total(X, U), rel=1e-15)
+    m, m3 = a.quadratize(X, U), three.quadratize(X, U)
+    assert m3.total == float(np.sum(m3.value))
+    assert m3.total == pytest.approx(3 * m.total, rel=1e-14)  # 3 (a + b) vs 3a + 3b: ulps
+    for name in QuadraticModel._fields:
+        assert getattr(m3, name).shape == getattr(m, name).shape
+        np.testing.assert_array_equal(getattr(m3, name), getattr(m, name) * 3, err_msg=name)
+
+
+def test_cost_base_checks_and_total() -> None:
+    """``_check`` names X and U with their shapes; ``total`` is the sum of ``values``."""
+    rng = np.random.default_rng(7)
+    T = 4
+    cost = QuadraticCost(np.eye(3), np.eye(2), T)
+    with pytest.raises(ShapeError, match=full("X must have shape (5, 3), got shape (4, 3)")):
+        cost.values(np.zeros((4, 3)), np.zeros((4, 2)))
+    with pytest.raises(ShapeError, match=full("U must have shape (4, 2), got shape (4, 3)")):
+        cost.values(np.zeros((5, 3)), np.zeros((4, 3)))
+    X, U = rng.standard_normal((T + 1, 3)), rng.standard_normal((T, 2))
+    Xc, Uc = cost._check(X.tolist(), U.tolist())
+    np.testing.assert_array_equal(Xc, X)
+    np.testing.assert_array_equal(Uc, U)
+    assert cost.total(X, U) == float(np.sum(cost.values(X, U)))
+    assert cost.horizon == T
+
+
+class _IntegerCost:
+    """A TrajectoryCost that reports integer arrays (values 1, model fields 2)."""
+
+    horizon = 3
+
+    def values(self, X: FloatArray, U: FloatArray) -> FloatArray:
+        return np.ones(4, dtype=np.int64)
+
+    def total(self, X: FloatArray, U: FloatArray) -> float:
+        return 4.0
+
+    def quadratize(self, X: FloatArray, U: FloatArray) -> QuadraticModel:
+        shapes = [(4,), (4, 1), (3, 1), (4, 1, 1), (3, 1, 1), (3, 1, 1)]
+        fields = [np.full(s, 2, dtype=np.int64) for s in shapes]  # integer on purpose
+        return QuadraticModel(*fields)  # type: ignore[arg-type]
+
+
+def test_sum_cost_returns_float64_for_integer_terms() -> None:
+    """The sums are float64 arrays (what the planners' kernels take) whatever the terms give."""
+    s = SumCost(_IntegerCost(), _IntegerCost())
+    X, U = np.zeros((4, 1)), np.zeros((3, 1))
+    v = s.values(X, U)
+    assert v.dtype == np.float64
+    np.testing.assert_array_equal(v, np.full(4, 2.0))
+    for name, field in zip(QuadraticModel._fields, s.quadratize(X, U), strict=True):
+        assert field.dtype == np.float64, name
+        np.testing.assert_array_equal(field, np.full(field.shape, 4.0))

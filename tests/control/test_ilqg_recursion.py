@@ -115,20 +115,24 @@ def test_recursion_equals_the_plain_equations(seed: int, n_x: int, n_u: int, mu:
         # (1e-10: the reference's box QP and the recursion's Cholesky solve round differently)
 
 
+@pytest.mark.parametrize("step", [0, 7, 19])
 @pytest.mark.parametrize("limited", [False, True])
 @pytest.mark.parametrize("compiled", [True, False])
-def test_failure_returns_the_steps_done_so_far(limited: bool, compiled: bool) -> None:
+def test_failure_returns_the_steps_done_so_far(limited: bool, compiled: bool,
+                                               step: int) -> None:
+    """A failure at ``step``: the last step done first (19), one inside, and step 0 (the
+    kernel's ``-1`` sentinel is "no failure", so 0 is the boundary); seed 3, RTOL."""
     A, B, model, U, lo, hi, _ = _problem(3, 4, 2, T=20, limit=1.0)
     luu = model.luu.copy()
-    luu[7] -= 50.0 * np.eye(2)  # Q_uu indefinite at step 7 (and no box-QP rescue)
+    luu[step] -= 50.0 * np.eye(2)  # Q_uu indefinite at `step` (and no box-QP rescue)
     bad = model._replace(luu=luu)
     bp = backward_pass(A, B, bad, U, lo if limited else None, hi if limited else None,
                        compiled=compiled)
     ref = _plain_backward_pass(A, B, bad, U, lo if limited else -np.full(2, np.inf),
                                hi if limited else np.full(2, np.inf), 0.0, "control",
                                np.zeros_like(U), None)
-    assert bp.failed_step == ref[-1] == 7
-    assert np.all(bp.k[:8] == 0.0) and np.all(bp.K[:8] == 0.0)
+    assert bp.failed_step == ref[-1] == step
+    assert np.all(bp.k[:step + 1] == 0.0) and np.all(bp.K[:step + 1] == 0.0)
     for got, want in zip(bp[:5], ref[:5], strict=True):
         assert np.max(np.abs(got - want)) <= RTOL * max(np.max(np.abs(want)), 1e-300)
 
