@@ -110,7 +110,9 @@ def test_warm_start_messages_in_full() -> None:
         warm_start(problem, _plan(19, 4, 2))  # the plan's horizon checked through its states
     bad = np.zeros((20, 2))
     bad[3, 1] = np.nan
-    with pytest.raises(NonFiniteError, match="init controls U"):
+    with pytest.raises(NonFiniteError, match=full(
+            "init controls U must be finite (no NaN or inf), found non-finite entries at flat "
+            "indices [7]")):
         warm_start(problem, (np.zeros((21, 4)), bad))
 
 
