@@ -7,7 +7,7 @@
 #                 arguments), e.g. make mutation MUTATE='ocskills/movement/synergies/*'
 #                 MUTATION_TESTS='tests/movement/test_synergies.py'; MUTATION_CHILDREN (default 2)
 #                 sets mutmut's parallel test runs, MUTATION_ISOLATION (forkserver or fork) its isolation,
-#                 MUTATION_TIMEOUT (default 300) pytest-timeout's limit in seconds per test
+#                 MUTATION_TIMEOUT (default 900) pytest-timeout's limit in seconds per test
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -40,7 +40,7 @@ MUTATION_TESTS ?= tests
 MUTATION_DIR ?= build/mutation
 MUTATION_CHILDREN ?= 2
 MUTATION_ISOLATION ?= forkserver
-MUTATION_TIMEOUT ?= 300
+MUTATION_TIMEOUT ?= 900
 MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio mujoco hypothesis \
 	ocskills ocskills.robots.catalog ocskills.symbolic.model ocskills.control.costs.casadi_cost
 # mutmut works in a copy of the tracked files (its `mutants/` folder goes there, not into the
@@ -59,6 +59,8 @@ MUTATION_PRELOAD ?= numpy scipy scipy.linalg scipy.optimize casadi pinocchio muj
 # is used (results do not depend on the layer). A mutant that loops forever (a budget set to
 # None, a line-search factor above 1) can outlast mutmut's own timeout on loaded cores;
 # pytest-timeout fails its test after MUTATION_TIMEOUT seconds (the mutant counts as killed).
+# The limit also applies to the coverage pass, where a test's first numba compilation took
+# 113 s wall at load 16 and one of AICO's passed 300 s: keep it well above that.
 mutation: $(STAMP)
 	rm -rf $(MUTATION_DIR) && mkdir -p $(MUTATION_DIR)
 	git ls-files -z | xargs -0 cp --parents -t $(MUTATION_DIR)
