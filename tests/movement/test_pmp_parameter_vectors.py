@@ -125,8 +125,20 @@ def test_check_theta_shape_message_lists_the_names() -> None:
             "PMP theta (eq. (8.4) without the fixed final goal and duration) must have shape "
             "(5,)")):
         check_pmp_theta(lo[:4], lo, hi)
-    with pytest.raises(ShapeError, match="theta"):
+    with pytest.raises(ShapeError, match=re.escape(
+            "theta must have shape (any,), got shape (1, 5)") + "$"):
         check_pmp_theta(np.zeros((1, 5)), lo, hi)
+
+
+def test_check_theta_kind_follows_the_names_first_letter() -> None:
+    """Caller names: ``r...``/``h...`` are log importance factors, any other a parameter."""
+    lo, hi = pmp_parameter_bounds(_bounds(), 1)
+    for names, kind in ((["X0", "r1", "r2", "r3", "h"], "parameter"),
+                        (["r0", "X1", "X2", "X3", "X4"], "log importance factor")):
+        with pytest.raises(BoundsError, match=re.escape(
+                f"theta[0] ({names[0]}) = 100 must be a finite {kind} in "
+                f"[{lo[0]:g}, {hi[0]:g}]") + "$"):
+            check_pmp_theta(np.r_[100.0, hi[1:]], lo, hi, names)
 
 
 def _factors() -> dict[str, np.ndarray]:
@@ -172,12 +184,13 @@ def test_theta_and_factors_by_hand() -> None:
 
 def test_theta_and_factors_messages_in_full() -> None:
     f = _factors()
-    for key, value in (("precisions", 0.0), ("control_costs", -1.0)):
+    for key, value in (("precisions", 0.0), ("control_costs", -1.0), ("precisions", -1.0),
+                       ("control_costs", 0.0)):
         bad = dict(f)
         bad[key] = f[key].copy()
         bad[key][2, 0] = value
-        with pytest.raises(ConfigError, match=re.escape(
-                "PMP precisions and control costs must be > 0 (theta holds their logs)")):
+        with pytest.raises(ConfigError, match="^" + re.escape(
+                "PMP precisions and control costs must be > 0 (theta holds their logs)") + "$"):
             pmp_theta(**bad)
     with pytest.raises(ShapeError, match=re.escape("control_costs must have shape (3, any)")):
         pmp_theta(f["durations"], f["goals"], f["precisions"], f["control_costs"][:2])
@@ -205,3 +218,15 @@ def test_theta_refuses_text_and_odd_goal_counts_in_full() -> None:
         pmp_theta(["0.2", "0.3"], f["goals"], f["precisions"], f["control_costs"])
     with pytest.raises(ShapeError, match="goals must be numeric"):
         pmp_theta(f["durations"], [["1", "2"], ["3", "4"]], f["precisions"], f["control_costs"])
+
+
+def test_theta_refuses_an_odd_state_size_in_full() -> None:
+    """``n_x = 2 n_q``: an odd width of ``precisions`` fits no layout of eq. (8.4).
+
+    Before the fix, ``n_x = 3`` with one goal entry per free phase (``n_x // 2 = 1``) gave a
+    10-entry vector, which is ``pmp_theta_size(2, n_q, 1)`` for no ``n_q`` (8 or 13).
+    """
+    with pytest.raises(ConfigError, match=re.escape(
+            "PMP precisions need states x = [q, qd] (even n_x), got n_x = 3") + "$"):
+        pmp_theta([0.2], [[1.0]], np.ones((2, 3)), np.ones((2, 1)))
+    assert {pmp_theta_size(2, n_q, 1) for n_q in (1, 2)} == {8, 13}

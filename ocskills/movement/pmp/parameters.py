@@ -223,12 +223,21 @@ def pmp_theta(
     goals : array_like, shape (N - 1, n_q)
         Free via-point positions.
     precisions : array_like, shape (N, n_x)
-        Diagonals of ``R^{[i]}`` (``> 0``).
+        Diagonals of ``R^{[i]}`` (``> 0``), ``n_x = 2 n_q`` even.
     control_costs : array_like, shape (N, n_u)
         Diagonals of ``H^{[i]}`` (``> 0``).
+
+    Raises
+    ------
+    ShapeError
+        An array of the wrong shape (``goals`` must hold ``(N - 1) n_q`` entries).
+    ConfigError
+        An odd ``n_x`` or a factor ``<= 0``.
     """
     R = check_array("precisions", precisions, ndim=2)
     N, n_x = R.shape
+    if n_x % 2:
+        raise ConfigError(f"PMP precisions need states x = [q, qd] (even n_x), got n_x = {n_x}")
     H = check_array("control_costs", control_costs, (N, None))
     d = check_array("durations", np.atleast_1d(check_array("durations", durations)), (N - 1,))
     g_in = check_array("goals", goals)  # (N - 1, n_q) or the same entries flat
