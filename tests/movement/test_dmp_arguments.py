@@ -201,32 +201,42 @@ def test_overflowing_forcing_term_is_our_error_without_warnings() -> None:
             dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], CFG, 1e6, 50, method="rk4")
 
 
-def test_divergence_names_the_first_non_finite_step() -> None:
-    """Euler at ``dt = 0.5`` s diverges at the step the hand recursion gives, named with ``k dt``.
+def test_divergence_names_the_first_non_finite_sample() -> None:
+    """Euler at ``dt = 0.5`` s diverges at the sample the hand recursion gives, named with ``k dt``.
 
     ``y0 = g = 0`` with zero weights makes ``b = 0`` in every form, so with ``yd(0) = 1`` the
     roll-out is ``x_{k+1} = [[1, h], [-h a_y, 1 - h a_v]] x_k`` (``a_y = alpha_z beta_z /
-    tau^2``, ``a_v = alpha_z / tau``), the kernel's operations written out in floats. ``yd``
-    overflows one step before ``y``: ``n_steps`` one short of it is finite, at it and two steps
-    later (``y`` infinite too) the error names that step (an ``or`` of the two finiteness
-    tests, the first row where both are infinite, a test over all of ``y`` at once, or
-    ``t = k / dt`` would not).
+    tau^2``, ``a_v = alpha_z / tau``; the kernel's operations written out in floats) and
+    ``ydd_k = alpha_z (beta_z (g - y_k) - tau yd_k) / tau^2`` (:func:`acceleration`). The first
+    sample with a non-finite ``y``, ``yd`` or ``ydd`` is named: ``ydd`` overflows first (one
+    sample before ``yd``, two before ``y``), so ``n_steps`` one short of it is finite, and at
+    it and two steps later (all three infinite) the error names it; an ``or`` of the tests, the
+    first sample where all are infinite, a test over all of ``y`` at once, or ``t = k / dt``
+    would not. Before the fix the last acceleration overflowed with a RuntimeWarning and the
+    roll-out returned an infinite ``ydd``.
     """
     h = 0.5
     ay, av = CFG.alpha_z * CFG.beta_z / CFG.tau**2, CFG.alpha_z / CFG.tau
-    y, v, bad = np.float64(0.0), np.float64(1.0), 0
+    first: dict[str, int] = {}
+    y, v = np.float64(0.0), np.float64(1.0)
     with np.errstate(over="ignore", invalid="ignore"):
-        while np.isfinite(y) and np.isfinite(v):
+        for k in range(2000):
+            a = CFG.alpha_z * (CFG.beta_z * (0.0 - y) - CFG.tau * v) / CFG.tau**2 + 0.0
+            for name, value in (("y", y), ("yd", v), ("ydd", a)):
+                if not np.isfinite(value):
+                    first.setdefault(name, k)
+            if len(first) == 3:
+                break
             y, v = y + h * v, v + h * (0.0 - ay * y - av * v + 0.0)
-            bad += 1
-    assert np.isfinite(y) and not np.isfinite(v) and bad > 100  # the velocity goes first
+    bad = first["ydd"]
+    assert bad + 1 == first["yd"] and bad + 2 == first["y"] and bad > 100
     args = (np.zeros((1, CFG.n_basis)), [0.0], [0.0], CFG, h)
-    with np.errstate(over="ignore"):  # its last acceleration ydd = a_y (g - y) - ... overflows
-        ok = dmp_rollout(*args, bad - 1, start_yd=[1.0])
-    assert np.all(np.isfinite(ok.y)) and np.all(np.isfinite(ok.yd))
+    ok = dmp_rollout(*args, bad - 1, start_yd=[1.0])
+    assert np.all(np.isfinite(ok.y)) and np.all(np.isfinite(ok.yd)) and np.all(
+        np.isfinite(ok.ydd))
     message = (rf"^DMP integration diverged at step {bad} \(t = {bad * h:g} s\): reduce dt "
                r"\(got 0\.5 s, euler, 1 substeps\) or the weights$")
-    for n_steps in (bad, bad + 2):  # past it both y and yd are infinite: still the first one
+    for n_steps in (bad, bad + 1, bad + 3):
         with pytest.raises(DivergenceError, match=message):
             dmp_rollout(*args, n_steps, start_yd=[1.0])
 

@@ -34,13 +34,22 @@ def _system(seed: int, T: int = 30, n_x: int = 3, n_u: int = 2) -> dict[str, Any
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_rollout_costs_match_the_reference(seed: int) -> None:
-    """Costs and states to 1e-12 relative (seeds 0-2, 5 noisy roll-outs)."""
+    """Costs and states to 1e-12 relative (seeds 0-2, 5 noisy roll-outs).
+
+    Each path's states are its own roll-outs bit for bit: ``compiled`` is passed on to
+    :func:`simulate_affine_policy` (its two paths differ by up to ~1.6e-12 on these seeds with
+    this machine's numpy and numba, so states of the other path would not pass).
+    """
     s = _system(seed)
     noise = np.random.default_rng(seed + 10).standard_normal((5, 30, 2))
     costs, X = affine_policy_rollout_costs(noise=noise, **s)
     ref_costs, ref_X = affine_policy_rollout_costs(noise=noise, compiled=False, **s)
     assert costs == pytest.approx(ref_costs, rel=1e-12)
     assert X == pytest.approx(ref_X, rel=1e-12, abs=1e-12)
+    law = {key: s[key] for key in ("A", "B", "c", "K", "k", "x0")}
+    for compiled, states in ((True, X), (False, ref_X)):
+        np.testing.assert_array_equal(
+            states, simulate_affine_policy(**law, noise=noise, compiled=compiled)[0])
     W, G, H = s["state_weights"], s["x_ref"], s["control_weights"]
     U = s["k"][None] + np.einsum("tux,ntx->ntu", s["K"], X[:, :-1]) + noise
     by_hand = np.sum(W * (X - G) ** 2, axis=(1, 2)) + np.sum(H * U**2, axis=(1, 2))

@@ -209,6 +209,12 @@ def dmp_rollout(
         ``t, s`` (n_steps + 1,) and ``y, yd, ydd`` (n_steps + 1, n_dofs); ``ydd[k]`` is the
         acceleration at the start of step ``k`` (with that step's noise).
 
+    Raises
+    ------
+    DivergenceError
+        A non-finite ``y``, ``yd`` or ``ydd`` (the integration diverged); the message names the
+        first such sample ``k`` and ``t = k dt``.
+
     Notes
     -----
     The phase-dependent input ``b(t)`` of :func:`drive` is evaluated for all (sub)steps at once,
@@ -252,11 +258,13 @@ def dmp_rollout(
                 for j in range(substeps):
                     cy, cv = _advance(cy, cv, g, B[k * substeps + j], h, method, config)
                 y[k + 1], yd[k + 1] = cy, cv
-    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(yd))):
-        bad = int(np.argmax(~(np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1))))
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is the divergence below
+        ydd = acceleration(y, yd, g, np.vstack([B[::substeps, 0], b[-1:]]), config)
+    finite = np.isfinite(y).all(axis=1) & np.isfinite(yd).all(axis=1) & np.isfinite(ydd).all(axis=1)
+    if not np.all(finite):
+        bad = int(np.argmax(~finite))
         raise DivergenceError(
             f"DMP integration diverged at step {bad} (t = {bad * dt:g} s): reduce dt "
             f"(got {dt:g} s, {method}, {substeps} substeps) or the weights"
         )
-    ydd = acceleration(y, yd, g, np.vstack([B[::substeps, 0], b[-1:]]), config)
     return DmpTrajectory(grid.t.copy(), grid.s_t.copy(), y, yd, ydd)
