@@ -212,8 +212,8 @@ def test_divergence_names_the_first_non_finite_sample() -> None:
     sample before ``yd``, two before ``y``), so ``n_steps`` one short of it is finite, and at
     it and two steps later (all three infinite) the error names it; an ``or`` of the tests, the
     first sample where all are infinite, a test over all of ``y`` at once, or ``t = k / dt``
-    would not. Before the fix the last acceleration overflowed with a RuntimeWarning and the
-    roll-out returned an infinite ``ydd``.
+    would not; no RuntimeWarning comes first. Before the fix the last acceleration overflowed
+    with a RuntimeWarning and the roll-out returned an infinite ``ydd``.
     """
     h = 0.5
     ay, av = CFG.alpha_z * CFG.beta_z / CFG.tau**2, CFG.alpha_z / CFG.tau
@@ -236,9 +236,16 @@ def test_divergence_names_the_first_non_finite_sample() -> None:
         np.isfinite(ok.ydd))
     message = (rf"^DMP integration diverged at step {bad} \(t = {bad * h:g} s\): reduce dt "
                r"\(got 0\.5 s, euler, 1 substeps\) or the weights$")
-    for n_steps in (bad, bad + 1, bad + 3):
-        with pytest.raises(DivergenceError, match=message):
-            dmp_rollout(*args, n_steps, start_yd=[1.0])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the overflow is our error, not a RuntimeWarning first
+        for n_steps in (bad, bad + 1, bad + 3):
+            with pytest.raises(DivergenceError, match=message):
+                dmp_rollout(*args, n_steps, start_yd=[1.0])
+        # at dt = 3 s the states reach y = -inf, yd = +inf: ydd's inf - inf is no warning either
+        with pytest.raises(DivergenceError, match=r"^DMP integration diverged at step \d+ "):
+            dmp_rollout(*args[:-1], 3.0, 500, start_yd=[1.0])
 
 
 def test_acceleration_pd_default_and_its_feedforward_check() -> None:
