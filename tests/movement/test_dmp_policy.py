@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from typing import Any
 
 import numpy as np
@@ -258,3 +259,13 @@ def test_gaussian_policy_noise_std_text_and_shape_refused() -> None:
     for std in (0.3, [0.3]):
         pol = DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=std)
         np.testing.assert_array_equal(pol.noise_std, [0.3, 0.3])
+
+
+def test_gaussian_policy_noise_std_value_messages_in_full() -> None:
+    """NaN, inf and negative standard deviations: one ConfigError naming the value given."""
+    w = np.zeros((2, CFG.n_basis))
+    for std, shown in ((np.nan, "nan"), ([0.1, np.inf], "[0.1, inf]"), (-1.0, "-1.0"),
+                       ([0.2, -0.5], "[0.2, -0.5]")):
+        with pytest.raises(ConfigError, match=r"^noise_std must be finite and >= 0, got "
+                                              + re.escape(shown) + "$"):
+            DmpGaussianPolicy(CFG, w, [0.0, 0.0], [1.0, -1.0], noise_std=std)
