@@ -131,10 +131,12 @@ def test_check_theta_shape_message_lists_the_names() -> None:
 
 
 def test_check_theta_kind_follows_the_names_first_letter() -> None:
-    """Caller names: ``r...``/``h...`` are log importance factors, any other a parameter."""
+    """Caller names: ``r...``/``h...`` are log importance factors, any other (also an empty
+    name, which raised IndexError before session 10) a parameter."""
     lo, hi = pmp_parameter_bounds(_bounds(), 1)
     for names, kind in ((["X0", "r1", "r2", "r3", "h"], "parameter"),
-                        (["r0", "X1", "X2", "X3", "X4"], "log importance factor")):
+                        (["r0", "X1", "X2", "X3", "X4"], "log importance factor"),
+                        (["", "r1", "r2", "r3", "h"], "parameter")):  # IndexError before
         with pytest.raises(BoundsError, match=re.escape(
                 f"theta[0] ({names[0]}) = 100 must be a finite {kind} in "
                 f"[{lo[0]:g}, {hi[0]:g}]") + "$"):

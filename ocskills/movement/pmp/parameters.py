@@ -191,7 +191,7 @@ def check_pmp_theta(
     if bad.size:
         i = int(bad[0])
         label = f"theta[{i}]" + (f" ({names[i]})" if names else "")
-        kind = "log importance factor" if names and names[i][0] in "rh" else "parameter"
+        kind = "log importance factor" if names and names[i].startswith(("r", "h")) else "parameter"
         raise BoundsError(
             f"{label} = {arr[i]:g} must be a finite {kind} in [{lower[i]:g}, {upper[i]:g}]"
             + (f"; {bad.size} entries are invalid" if bad.size > 1 else "")
