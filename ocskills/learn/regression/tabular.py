@@ -60,7 +60,18 @@ class TabularRegressor:
     def fit(
         self, inputs: FloatArray, targets: FloatArray, sample_weight: FloatArray | None = None
     ) -> TablePredictor:
-        """Weighted mean target per distinct input."""
+        """Weighted mean target per distinct input.
+
+        Weights ``u_i >= 0``; a key whose weights sum to 0 gets ``default``.
+
+        Raises
+        ------
+        ConfigError
+            No samples, or a negative weight (the weighted least squares of the module
+            docstring has no minimizer then).
+        ShapeError
+            Inputs not (N, d), targets or weights not (N,).
+        """
         z = check_array("inputs", inputs, (None, None))
         y = check_array("targets", targets, (z.shape[0],))
         if z.shape[0] == 0:
@@ -68,6 +79,11 @@ class TabularRegressor:
         u = np.ones_like(y) if sample_weight is None else check_array(
             "sample_weight", sample_weight, (z.shape[0],)
         )
+        if np.any(u < 0):
+            i = int(np.argmin(u))
+            raise ConfigError(
+                f"TabularRegressor's sample_weight must be >= 0, got {u[i]} at index {i}"
+            )
         keys, inverse = np.unique(z, axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
         wsum = np.bincount(inverse, weights=u, minlength=keys.shape[0])
