@@ -201,6 +201,7 @@ def test_extra_trees_equal_scikit_learns_with_the_same_settings() -> None:
     ref = ExtraTreesRegressor(n_estimators=3, max_features=2, min_samples_split=5,
                               random_state=7).fit(z, y, sample_weight=u)
     np.testing.assert_array_equal(f.predict(q), ref.predict(q))
+    assert f.predict(np.zeros((0, 3))).shape == (0,)  # scikit-learn itself refuses 0 rows
     np.testing.assert_array_equal(f.input_mean, np.zeros(3))
     np.testing.assert_array_equal(f.input_scale, np.ones(3))
     assert (f.target_mean, f.target_scale) == (0.0, 1.0)

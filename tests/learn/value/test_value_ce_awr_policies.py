@@ -138,10 +138,12 @@ def test_ce_baselines_have_the_thesis_settings() -> None:
     ref = CrossEntropyMax(np.array(lo), np.array(hi))
     assert (ce.n_samples, ce.elite_fraction, ce.iterations) == (
         ref.n_samples, ref.elite_fraction, ref.iterations)
-    net = ce_net(2, lo, hi, seed=5)
+    net = ce_net(2, lo, hi, seed=5, gamma=0.7, iterations=2)
     assert net.regressor == MlpRegression(seed=5)
+    assert (net.gamma, net.iterations) == (0.7, 2)
     assert net.rng.random() == np.random.default_rng(5).random()
-    lwr = ce_lwr(2, lo, hi, [1.0, 2.0, 8.0, 0.5], seed=6)
+    lwr = ce_lwr(2, lo, hi, [1.0, 2.0, 8.0, 0.5], seed=6, exploration_std=0.4)
+    assert lwr.exploration_std == 0.4
     assert isinstance(lwr.regressor, LwrRegression)
     np.testing.assert_array_equal(lwr.regressor.metric, [1.0, 2.0, 8.0, 0.5])
     assert lwr.rng.random() == np.random.default_rng(6).random()
