@@ -174,6 +174,17 @@ def test_max_iter_and_the_tolerances_bound_an_entry(flat: SynergySetup) -> None:
     loose = build_table(flat, StubIK(flat, 1 / 32, REACH, bias=1.1e-6, foot_bias=1.1e-6), 1, 4,
                         tol=2e-6, foot_tol=2e-6)
     assert loose.s.size == 5
+    # a residual exactly at the tolerance is not accepted (strict <): one full step lands at
+    # target + 2^-20 m (exact on binary fractions, identity sole poses so that log6 is exact)
+    exact = replace(flat, left_pose=np.eye(4), right_in_left=np.eye(4))
+    tiny = 2.0 ** -20
+    with pytest.raises(SolverError, match=r"^synergy y: not even"):
+        build_table(exact, StubIK(exact, 1.0, REACH, bias=tiny), 1, 4, tol=tiny)
+    with pytest.raises(SolverError, match=r"^synergy y: not even"):
+        build_table(exact, StubIK(exact, 1.0, REACH, foot_bias=tiny), 1, 4, foot_tol=tiny)
+    assert build_table(exact, StubIK(exact, 1.0, REACH, bias=tiny), 1, 4, tol=2 * tiny).s.size == 5
+    assert build_table(exact, StubIK(exact, 1.0, REACH, foot_bias=tiny), 1, 4,
+                       foot_tol=2 * tiny).s.size == 5
 
 
 def test_single_support_has_no_step_2_and_reports_the_support_sole(flat: SynergySetup) -> None:
@@ -193,12 +204,18 @@ def test_construction_arguments_in_full(flat: SynergySetup) -> None:
     for axis in (2, -1, "x"):
         with pytest.raises(ConfigError, match=full(f"axis must be 0 (x) or 1 (y), got {axis!r}")):
             build_table(flat, stub, axis, 4)  # type: ignore[arg-type]
-    for kwargs, shown in (({"tol": 0.0}, "0.0, 1e-06, 50"), ({"foot_tol": -1.0}, "1e-06, -1.0, 50"),
+    for kwargs, shown in (({"tol": 0.0}, "0.0, 1e-06, 50"),
+                          ({"foot_tol": -1.0}, "1e-06, -1.0, 50"),
+                          ({"foot_tol": 0.0}, "1e-06, 0.0, 50"),
                           ({"max_iter": 0}, "1e-06, 1e-06, 0")):
         with pytest.raises(ConfigError, match=full(
                 f"tolerances must be > 0 and max_iter >= 1, got {shown}")):
             build_table(flat, stub, 0, 4, **kwargs)
     assert build_table(flat, stub, 0, 4, max_iter=4).s.size == 4
+    # one full step per entry: max_iter = 1 suffices; the default grid has 80 intervals
+    assert build_table(flat, StubIK(flat, 1.0, REACH), 0, 4, max_iter=1).s.size == 4
+    whole = build_table(flat, StubIK(flat, 1.0, [[0.25, 0.75], [-0.375, -0.125]]), 0)
+    np.testing.assert_array_equal(whole.s, parameter_grid(80))
     for bad in (81, 0, -2, True, 4.0, "4"):
         with pytest.raises(ConfigError, match=full(
                 f"table intervals must be an even integer >= 2, got {bad!r}")):
@@ -250,6 +267,11 @@ def test_lookup_interpolates_uneven_entries_and_saturates() -> None:
     assert out.shape == (2, 3, 3) and out.dtype == np.float64
     np.testing.assert_array_equal(out[1, 2], [-0.5, 0.0, 0.25])
     assert table.s_range == (-0.5, 1.0)
+    # a table reaching only s = 0.5 saturates above it; a one-entry table is constant
+    short = replace(table, s=table.s[:3], offsets=table.offsets[:3])
+    np.testing.assert_array_equal(short.lookup([0.5, 0.75, 1.0]), [table.offsets[2]] * 3)
+    one = replace(table, s=np.array([0.0]), offsets=np.array([[1.0, -2.0, 0.5]]))
+    np.testing.assert_array_equal(one.lookup([-1.0, 0.0, 0.5]), [[1.0, -2.0, 0.5]] * 3)
     with pytest.raises(BoundsError, match=full(
             "s must lie in [-1, 1] (the support polygon's borders), got 1.25")):
         table.lookup([0.0, 1.25])

@@ -143,6 +143,8 @@ def test_pcom_of_postures_and_r_squared(setup: SynergySetup) -> None:
     assert r_squared(x, 3 * x - 2) == pytest.approx(1.0, abs=1e-12)
     with pytest.raises(ShapeError, match=full("y must have shape (any,), got shape (1, 5)")):
         r_squared(x, y[None])
+    with pytest.raises(ShapeError, match=full("x must have shape (any,), got shape (1, 5)")):
+        r_squared(x[None], y)
 
 
 def test_superposition_map_entry_by_entry(setup: SynergySetup) -> None:
@@ -172,6 +174,8 @@ def test_superposition_map_entry_by_entry(setup: SynergySetup) -> None:
     assert np.all(m.deviation > 1e-6)
     with pytest.raises(ShapeError, match=full("sy must have shape (any,), got shape (1, 2)")):
         superposition_map(setup, syn, sx, sy[None])
+    with pytest.raises(ShapeError, match=full("sx must have shape (any,), got shape (1, 3)")):
+        superposition_map(setup, syn, sx[None], sy)
 
 
 def test_rounded_rectangle_at_hand_computed_points() -> None:
