@@ -200,6 +200,10 @@ def test_rounded_rectangle_at_hand_computed_points() -> None:
                                atol=1e-15)
     np.testing.assert_allclose(rounded_rectangle(phase + 1.0, [a, b], r),
                                rounded_rectangle(phase - 2.0, [a, b], r), atol=1e-15)
+    # the last ulp of a lap: on this square the arc length rounds onto the end of the last
+    # segment (searchsorted gives 9; the index is clipped to 8): the start point (1e-15 m)
+    np.testing.assert_allclose(rounded_rectangle(np.nextafter(1.0, 0.0), [0.03, 0.03], 0.01),
+                               [0.03, 0.0], atol=1e-15)
     grid = rounded_rectangle(np.zeros((2, 3)), [a, b], r)
     assert grid.shape == (2, 3, 2)
     np.testing.assert_allclose(grid, np.broadcast_to([a, 0.0], (2, 3, 2)), atol=1e-15)
