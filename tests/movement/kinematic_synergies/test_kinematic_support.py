@@ -28,6 +28,7 @@ from ocskills.movement.synergies.kinematic import (
     cache_dir,
     cached_synergies,
     chain_joints,
+    initial_posture,
     pcom_of_postures,
     placo_ik,
     residuals,
@@ -39,6 +40,7 @@ from ocskills.movement.synergies.kinematic.single_support import (
     single_support_setup,
     weight_shift,
 )
+from ocskills.robots.hoap2 import SYNERGY_POSTURE
 
 #: The right leg lifted by 2.6 cm (knee 1.2 rad), as in the ch6-single-support budgets.
 LIFT = {"right_hip_pitch": -0.6, "right_knee": 1.2, "right_ankle_pitch": -0.6}
@@ -229,3 +231,44 @@ def test_cache_key_and_folder(setup: SynergySetup, tmp_path: Path,
     np.testing.assert_array_equal(again.x.offsets, built.x.offsets)
     with np.load(path) as data:
         assert str(data["key"]) == key(tol=1e-5, max_iter=20)
+
+
+def test_initial_posture_boundaries_and_messages(setup: SynergySetup) -> None:
+    # the torso kept upright by the pCoM shift (1e-9 rad); joints exactly at their limits
+    # accepted; a right sole 5.9e-7 m higher (under FLAT_TOL = 1e-6) accepted, the base from the
+    # left sole (on z = 0 to 1e-12 m); the right leg lifted 2.6 cm refused (message in full);
+    # four sole corners suffice (the left sole's: its 9.5 x 6.5 cm polygon), three do not; a
+    # frame that is not a body may be the upright one
+    np.testing.assert_allclose(setup.upright_rotation, np.eye(3), atol=1e-9)
+    spec = setup.spec
+    lo, hi = spec.joint_limits
+    i = spec.joint_names.index("neck_yaw")
+    for value in (float(lo[i]), float(hi[i])):
+        assert initial_posture(spec, {**SYNERGY_POSTURE, "neck_yaw": value}).q_init[i] == value
+    raised = {**SYNERGY_POSTURE, "right_hip_pitch": -0.3 - 1e-5, "right_knee": 0.6 + 2e-5,
+              "right_ankle_pitch": -0.3 - 1e-5}
+    kin = JpiTwoStep(initial_posture(spec, raised))
+    p = kin.poses()
+    assert abs(p.left[2, 3]) < 1e-12 and 1e-7 < p.right[2, 3] < 1e-6
+    with pytest.raises(ConfigError, match=r"^infeasible initial posture: the soles are not flat "
+                                          r"on a common floor \(tilt \S+, height difference "
+                                          r"0\.026 m\); the synergies need both feet flat and "
+                                          r"level$"):
+        initial_posture(spec, {**SYNERGY_POSTURE, **LIFT})
+    four = replace(spec, sensors=(), frames=tuple(
+        f for f in spec.frames if not f.name.startswith("right_sole_")))
+    np.testing.assert_allclose(initial_posture(four, SYNERGY_POSTURE).polygon.half,
+                               [0.0475, 0.0325], atol=1e-12)
+    three = replace(four, frames=tuple(f for f in four.frames
+                                       if f.name != "left_sole_front_left"))
+    with pytest.raises(ConfigError, match=full(
+            "the support polygon needs the sole corner frames '{foot}_*' of ['left_sole', "
+            "'right_sole']; found ['left_sole_front_right', 'left_sole_back_left', "
+            "'left_sole_back_right']")):
+        initial_posture(three, SYNERGY_POSTURE)
+    top = initial_posture(spec, SYNERGY_POSTURE, upright="torso_top")
+    assert top.upright == "torso_top"
+    np.testing.assert_allclose(top.upright_rotation, np.eye(3), atol=1e-9)
+    with pytest.raises(UnknownNameError, match=r"^unknown frame 'chest'; valid frame names: "
+                                               r"left_hand_tip, left_sole, "):
+        initial_posture(spec, SYNERGY_POSTURE, upright="chest")
