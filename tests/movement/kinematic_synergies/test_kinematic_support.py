@@ -272,3 +272,25 @@ def test_initial_posture_boundaries_and_messages(setup: SynergySetup) -> None:
     with pytest.raises(UnknownNameError, match=r"^unknown frame 'chest'; valid frame names: "
                                                r"left_hand_tip, left_sole, "):
         initial_posture(spec, SYNERGY_POSTURE, upright="chest")
+
+
+def test_cached_synergies_defaults_reach_the_builder(setup: SynergySetup, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    # the defaults (placo, 80 intervals, 1e-6, 1e-6, 50) and given values are those built and
+    # named in the file (a spy builder returning hand-made tables)
+    calls: list[tuple[object, ...]] = []
+    n = setup.spec.n_joints
+    table = SynergyTable(0, np.array([-1.0, 1.0]), np.ones((2, n)), np.zeros((2, 2)),
+                         np.zeros((2, 3)), np.zeros(2))
+
+    def spy(stp: SynergySetup, backend: str, intervals: int, **kw: float) -> KinematicSynergies:
+        calls.append((stp, backend, intervals, kw))
+        return KinematicSynergies(stp.q_init.copy(), table, replace(table, axis=1), backend)
+
+    monkeypatch.setattr(cache_module, "build_synergies", spy)
+    cached_synergies(setup, folder=tmp_path)
+    assert calls == [(setup, "placo", 80, {"tol": 1e-6, "foot_tol": 1e-6, "max_iter": 50})]
+    key = cache_key(setup, "placo", 80, 1e-6, 1e-6, 50)
+    assert (tmp_path / f"{setup.spec.name}-placo-80-{key[:16]}.npz").is_file()
+    cached_synergies(setup, "jpi", 6, tol=1e-4, foot_tol=2e-4, max_iter=9, folder=tmp_path)
+    assert calls[1] == (setup, "jpi", 6, {"tol": 1e-4, "foot_tol": 2e-4, "max_iter": 9})
