@@ -92,6 +92,16 @@ def test_weight_shift_fixed_point(setup: SynergySetup, jpi4: KinematicSynergies)
     with pytest.raises(SolverError, match=full(
             "weight shift did not converge in 1 steps (pCoM error 0.039 m)")):
         weight_shift(setup, jpi4, LIFT, max_iter=1)
+    # tol = 0 is never met: the default cap of 50 steps ends it (the error at round-off)
+    with pytest.raises(SolverError, match=r"^weight shift did not converge in 50 steps \(pCoM "
+                                          r"error \S+ m\)$"):
+        weight_shift(setup, jpi4, LIFT, tol=0.0)
+    # a polygon centred 1 cm forward: the same physical target, the left sole's centre (1e-7 m)
+    moved = replace(setup, polygon=setup.polygon._replace(
+        center=setup.polygon.center + [0.01, 0.0]))
+    _, qm = weight_shift(moved, jpi4, LIFT)
+    pm = pcom_of_postures(moved, qm[None])[0] + moved.polygon.center
+    np.testing.assert_allclose(pm, setup.left_pose[:2, 3], atol=1e-7)
 
 
 def test_weight_shift_outside_the_range_and_in_single_support(setup: SynergySetup,
@@ -127,7 +137,9 @@ def test_single_support_setup_fields(setup: SynergySetup, jpi4: KinematicSynergi
     np.testing.assert_allclose(ss.polygon.half, [0.0475, 0.0325], atol=1e-12)
     np.testing.assert_allclose(ss.polygon.center, setup.left_pose[:2, 3], atol=1e-12)
     assert ss.synergy_joints == chain_joints(setup.spec, "left_sole") and ss.right_joints == ()
-    assert not ss.double_support and ss.spec is setup.spec
+    assert ss.double_support is False and ss.spec is setup.spec
+    with pytest.raises(ShapeError, match=full("q must have shape (25,), got shape (24,)")):
+        single_support_setup(setup, q[1:])
     assert (ss.left_foot, ss.right_foot, ss.upright) == (setup.left_foot, setup.right_foot,
                                                           setup.upright)
     with pytest.raises(ConfigError, match=full(
@@ -269,6 +281,15 @@ def test_initial_posture_boundaries_and_messages(setup: SynergySetup) -> None:
     top = initial_posture(spec, SYNERGY_POSTURE, upright="torso_top")
     assert top.upright == "torso_top"
     np.testing.assert_allclose(top.upright_rotation, np.eye(3), atol=1e-9)
+    # the returned base and right sole are those of the posture (Pinocchio, 1e-9)
+    p = JpiTwoStep(top).poses()
+    np.testing.assert_allclose(top.base_pose, p.base, atol=1e-9)
+    np.testing.assert_allclose(top.right_in_left, np.linalg.inv(p.left) @ p.right, atol=1e-9)
+    joints = top.joints(top.q_init)
+    assert list(joints) == list(spec.joint_names) and joints["left_knee"] == top.q_init[
+        spec.joint_names.index("left_knee")]
+    with pytest.raises(ValueError, match=r"^zip\(\) argument 2 is shorter than argument 1$"):
+        top.joints(top.q_init[:3])
     with pytest.raises(UnknownNameError, match=r"^unknown frame 'chest'; valid frame names: "
                                                r"left_hand_tip, left_sole, "):
         initial_posture(spec, SYNERGY_POSTURE, upright="chest")
