@@ -92,10 +92,16 @@ def test_weight_shift_fixed_point(setup: SynergySetup, jpi4: KinematicSynergies)
     with pytest.raises(SolverError, match=full(
             "weight shift did not converge in 1 steps (pCoM error 0.039 m)")):
         weight_shift(setup, jpi4, LIFT, max_iter=1)
-    # tol = 0 is never met: the default cap of 50 steps ends it (the error at round-off)
-    with pytest.raises(SolverError, match=r"^weight shift did not converge in 50 steps \(pCoM "
-                                          r"error \S+ m\)$"):
-        weight_shift(setup, jpi4, LIFT, tol=0.0)
+    # tol = 0 would never be met (it ran the 50 steps before session 10); max_iter = 0 raised
+    # UnboundLocalError
+    for bad in (0.0, -1e-3, np.nan, np.inf, "1e-3"):
+        with pytest.raises(ConfigError, match=full(
+                f"weight_shift's tol must be a positive finite distance [m], got {bad!r}")):
+            weight_shift(setup, jpi4, LIFT, tol=bad)  # type: ignore[arg-type]
+    for bad_n in (0, -2, 1.5, True):
+        with pytest.raises(ConfigError, match=full(
+                f"weight_shift's max_iter must be a positive integer, got {bad_n!r}")):
+            weight_shift(setup, jpi4, LIFT, max_iter=bad_n)  # type: ignore[arg-type]
     # a polygon centred 1 cm forward: the same physical target, the left sole's centre (1e-7 m)
     moved = replace(setup, polygon=setup.polygon._replace(
         center=setup.polygon.center + [0.01, 0.0]))
@@ -288,7 +294,8 @@ def test_initial_posture_boundaries_and_messages(setup: SynergySetup) -> None:
     joints = top.joints(top.q_init)
     assert list(joints) == list(spec.joint_names) and joints["left_knee"] == top.q_init[
         spec.joint_names.index("left_knee")]
-    with pytest.raises(ValueError, match=r"^zip\(\) argument 2 is shorter than argument 1$"):
+    n = len(spec.joint_names)  # zip(strict=True)'s bare ValueError before session 10
+    with pytest.raises(ShapeError, match=rf"^q must have shape \({n},\), got shape \(3,\)$"):
         top.joints(top.q_init[:3])
     with pytest.raises(UnknownNameError, match=r"^unknown frame 'chest'; valid frame names: "
                                                r"left_hand_tip, left_sole, "):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocskills.core.exceptions import BoundsError, ConfigError, SolverError, UnknownNameError
-from ocskills.core.shapes import FloatArray
+from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement.synergies.kinematic.polygon import SupportPolygon, support_polygon
 from ocskills.numeric.com_ik import shift_com
 from ocskills.numeric.placo_model import load_placo, set_placo_configuration
@@ -76,8 +76,15 @@ class SynergySetup:
     double_support: bool = True
 
     def joints(self, q: FloatArray) -> dict[str, float]:
-        """Joint angles (n,) [rad] as a dict by name."""
-        return dict(zip(self.spec.joint_names, (float(v) for v in q), strict=True))
+        """Joint angles (n,) [rad] as a dict by name.
+
+        Raises
+        ------
+        ShapeError
+            ``q`` is not one angle per joint of ``spec``.
+        """
+        angles = check_array("q", q, (len(self.spec.joint_names),))
+        return dict(zip(self.spec.joint_names, (float(v) for v in angles), strict=True))
 
     @property
     def synergy_index(self) -> FloatArray:

@@ -63,11 +63,18 @@ def weight_shift(setup: SynergySetup, synergies: KinematicSynergies,
 
     Raises
     ------
+    ConfigError
+        Not the double-support setup, ``tol`` not a positive finite number [m] or ``max_iter``
+        not a positive integer.
     SolverError
         If the iteration leaves [-1, 1] or does not converge in ``max_iter`` steps.
     """
     if not setup.double_support:
         raise ConfigError("weight_shift needs the double-support setup")
+    if not (isinstance(tol, int | float) and np.isfinite(tol) and tol > 0):
+        raise ConfigError(f"weight_shift's tol must be a positive finite distance [m], got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 1:
+        raise ConfigError(f"weight_shift's max_iter must be a positive integer, got {max_iter!r}")
     target = setup.left_pose[:2, 3] - setup.polygon.center
     s = np.zeros(2)
     for _ in range(max_iter):
