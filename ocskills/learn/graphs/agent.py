@@ -306,16 +306,21 @@ class GraphAgent:
         return i if d <= self.config.arrival_tolerance else self._add_node(x)
 
     def _record(self, a: int, b: int, trav: Traversal) -> None:
-        """Store an experienced connection ``a -> b`` (adding the edge if needed)."""
+        """Store an experienced connection ``a -> b`` (adding the edge if needed).
+
+        The values are re-planned if the edge is new or its reward differs from the prediction
+        by more than ``replan_tolerance`` (module docstring).
+        """
         g = self.graph
         e = g.find_edge(a, b)
+        added = e is None
         if e is None:
             e = g.add_edge(a, b, max(trav.time, 1e-9), trav.reward, 1.0)
         surprise = abs(g.reward[e] - trav.reward) > self.config.replan_tolerance
         g.set_experienced(e, trav.reward, max(trav.time, 1e-9), self.config.experience_update)
         if self.config.use_prediction:
             propagate_experience(g, e, self.config.prediction)
-        self._dirty = self._dirty or surprise or not g.visited[e]
+        self._dirty = self._dirty or surprise or added
 
     def _take_edge(
         self, i: int, e: int, x: FloatArray, max_steps: int

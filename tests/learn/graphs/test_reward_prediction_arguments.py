@@ -7,15 +7,21 @@ Hand-built graphs: ``e_cur`` from ``x_i = (0, 0)`` to ``x_j = (1, 0)``, traverse
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
+import numpy as np
+import pytest
+
+from ocskills.core.exceptions import ConfigError
 from ocskills.learn.graphs import (
     START,
     PredictionConfig,
     StateGraph,
     predict_new_edge,
     propagate_experience,
+    time_similarity,
 )
+from ocskills.learn.graphs.reward_prediction import _Updates
 
 
 def _graph(traversed: bool = True) -> tuple[StateGraph, int, int, int]:
@@ -118,3 +124,53 @@ def test_the_angle_test_uses_the_scaled_metric() -> None:
     g.set_experienced(e_cur, -2.0, 1.0)
     e = g.add_edge(_node(g, 2.05, 1.2), _node(g, 1.0, 1.0), 1.0, -1.0, 0.1)
     assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -1.0
+
+
+def test_prediction_config_boundaries_and_messages() -> None:
+    # radii > 0, beta >= 0, w0 > 0, max_angle in (0, pi]; cases a subset of "abcd"
+    PredictionConfig(start_radius=1e-12, target_radius=1e-12, beta=0.0, initial_weight=1e-12,
+                     max_angle=math.pi, cases=())
+    PredictionConfig(max_angle=1e-12)
+    radii = r"^reward prediction radii eps_s, eps_t must be positive$"
+    for kw in ({"start_radius": 0.0}, {"target_radius": 0.0}, {"start_radius": -1.0}):
+        with pytest.raises(ConfigError, match=radii):
+            PredictionConfig(**kw)  # type: ignore[arg-type]
+    rest = r"^need beta >= 0, initial_weight > 0 and max_angle in \(0, pi\]$"
+    for kw in ({"beta": -1e-12}, {"initial_weight": 0.0}, {"max_angle": 0.0},
+               {"max_angle": math.pi + 1e-12}, {"beta": math.nan}):
+        with pytest.raises(ConfigError, match=rest):
+            PredictionConfig(**kw)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"^unknown reward-prediction cases \['e', 'x'\]; "
+                       r"valid: a, b, c, d$"):
+        PredictionConfig(cases=("x", "a", "e"))
+
+
+def test_time_similarity_in_closed_form() -> None:
+    # w = exp(-beta |log t1 - log t2|): symmetric, 1 at equal times, (t_min / t_max)^beta
+    t1 = np.array([1.0, 2.0, 0.5, 4.0])
+    t2 = np.array([1.0, 1.0, 2.0, 0.25])
+    w = time_similarity(t1, t2, 1.5)
+    np.testing.assert_allclose(w, [1.0, 0.5**1.5, 0.25**1.5, (1 / 16) ** 1.5], rtol=1e-12)
+    np.testing.assert_allclose(time_similarity(t2, t1, 1.5), w, rtol=1e-12)
+    np.testing.assert_array_equal(time_similarity(t1, t2, 0.0), np.ones(4))
+    assert time_similarity(3.0, 0.75, 0.5) == pytest.approx(0.5, rel=1e-12)
+
+
+def test_updates_of_one_batch_are_one_confidence_weighted_mean() -> None:
+    # the batch of updates on its own: a scalar value broadcast to its edges, visited edges
+    # dropped, `only` applied, one confidence-weighted mean per edge (w_e = 0.5 at first)
+    g = StateGraph(np.zeros(1), np.ones(1))
+    e = g.add_edge(START, 1, 1.0, -1.0, 0.5)
+    v = g.add_edge(1, START, 1.0, -1.0, 0.5)
+    g.set_experienced(v, -3.0, 1.0)
+    ups = _Updates()
+    ups.add(np.array([e, v]), np.array(-2.0), np.array([0.25, 1.0]))
+    ups.add(np.array([e]), np.array([-4.0]), np.array([0.25]))
+    assert ups.apply(g, None) == 2  # two updates of e; v is visited
+    assert g.reward[e] == pytest.approx((0.5 * -1 + 0.25 * -2 + 0.25 * -4) / 1.0, abs=1e-12)
+    assert g.weight[e] == 1.0 and g.reward[v] == -3.0
+    assert _Updates().apply(g, None) == 0
+    ups = _Updates()
+    ups.add(np.array([e]), np.array(0.0), np.array([1.0]))
+    assert ups.apply(g, [v]) == 0 and g.reward[e] == -2.0
+    assert ups.apply(g, iter([e])) == 1 and g.reward[e] == pytest.approx(-1.0, abs=1e-12)
