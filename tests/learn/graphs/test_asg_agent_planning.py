@@ -139,6 +139,7 @@ def test_values_and_actions_on_a_chain(mode: str, v_a: float, v_s: float) -> Non
     agent = _agent(gamma=0.5, discount_mode=mode)
     a, e1, e2 = _chain(agent)
     res = agent.plan()
+    assert isinstance(res.iterations, int) and res.iterations >= 1
     np.testing.assert_allclose(res.values, [v_s, 10.0, v_a], atol=1e-12)
     assert res.action.tolist() == [e1, -1, e2]
     assert agent.best_path_value == pytest.approx(v_s, abs=1e-12)

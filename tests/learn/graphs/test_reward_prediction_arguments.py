@@ -174,3 +174,40 @@ def test_updates_of_one_batch_are_one_confidence_weighted_mean() -> None:
     ups.add(np.array([e]), np.array(0.0), np.array([1.0]))
     assert ups.apply(g, [v]) == 0 and g.reward[e] == -2.0
     assert ups.apply(g, iter([e])) == 1 and g.reward[e] == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_the_angle_test_is_independent_of_the_length_of_e_cur() -> None:
+    # e_cur of length 0.5, (0, 0) -> (0.5, 0); the edge (0.1, 0.05) -> (0.55, 0.25) runs 24
+    # degrees off (cos 0.91 >= cos 45 degrees): case (a) updates it. The cosine is
+    # d . ref / (|d| |ref|); dividing by |ref| instead, or bounding |ref| below by 1, gives
+    # 0.23 or 0.46 and would drop it
+    g = StateGraph(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
+    i, j = _node(g, 0.0, 0.0), _node(g, 0.5, 0.0)
+    e_cur = g.add_edge(i, j, 0.5, -0.5, 0.1)
+    g.set_experienced(e_cur, -1.0, 0.5)
+    e = g.add_edge(_node(g, 0.1, 0.05), _node(g, 0.55, 0.25), 0.5, -0.5, 0.1)
+    assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -0.5
+
+
+def test_an_edge_at_exactly_the_largest_angle_is_aligned() -> None:
+    # max_angle = pi / 2: the first edge of the path x_1 = (0, 0.1) -> x_2 = (0, 0.5) is
+    # perpendicular to e_cur (cos = 0, exact), the second x_2 -> x_3 = (1, 0.1) visited:
+    # case (b) updates the first (cos 0 >= cos(pi / 2) = 6e-17 up to the 1e-12 slack)
+    g, _, _, e_cur = _graph()
+    x1, x2, x3 = _node(g, 0.0, 0.1), _node(g, 0.0, 0.5), _node(g, 1.0, 0.1)
+    e1 = g.add_edge(x1, x2, 0.4, -0.4, 0.1)
+    g.set_experienced(g.add_edge(x2, x3, 1.0, -1.0, 0.1), -1.0, 1.0)
+    cfg = PredictionConfig(start_radius=0.3, target_radius=0.3, max_angle=math.pi / 2,
+                           cases=("b",))
+    assert propagate_experience(g, e_cur, cfg) == 1 and g.reward[e1] != -0.4
+
+
+def test_only_does_not_let_visited_edges_be_updated() -> None:
+    g = StateGraph(np.zeros(1), np.ones(1))
+    e = g.add_edge(START, 1, 1.0, -1.0, 0.5)
+    v = g.add_edge(1, START, 1.0, -1.0, 0.5)
+    g.set_experienced(v, -3.0, 1.0)
+    ups = _Updates()
+    ups.add(np.array([e, v]), np.array(-2.0), np.array([0.5, 0.5]))
+    assert ups.apply(g, [e, v]) == 1
+    assert g.reward[v] == -3.0 and g.reward[e] == pytest.approx(-1.5, abs=1e-12)
