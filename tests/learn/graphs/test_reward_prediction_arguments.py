@@ -43,6 +43,18 @@ def _node(g: StateGraph, x: float, y: float) -> int:
     return g.add_node(np.array([x, y]))
 
 
+def _case_a_updates(x_i: tuple[float, float], x_j: tuple[float, float],
+                    a: tuple[float, float], b: tuple[float, float],
+                    scale: tuple[float, float]) -> bool:
+    """Whether case (a) (radii 0.3) updates the edge a -> b after e_cur = x_i -> x_j (1 s,
+    reward -2) in a graph of that metric scale."""
+    g = StateGraph(np.zeros(2), np.ones(2), scale=np.array(scale))
+    e_cur = g.add_edge(_node(g, *x_i), _node(g, *x_j), 1.0, -1.0, 0.1)
+    g.set_experienced(e_cur, -2.0, 1.0)
+    e = g.add_edge(_node(g, *a), _node(g, *b), 1.0, -1.0, 0.1)
+    return propagate_experience(g, e_cur, _cfg("a")) == 1 and bool(g.reward[e] != -1.0)
+
+
 def test_two_edge_paths_of_unvisited_edges_are_not_updated() -> None:
     # cases (b) and (c) need exactly one visited edge on the path; both unvisited: no update
     g, _, _, e_cur = _graph()
@@ -118,12 +130,7 @@ def test_the_angle_test_uses_the_scaled_metric() -> None:
     # scale (1, 4), e_cur from x_i = (2, 1) to x_j = (1, 1.8): scaled direction (-1, 0.2); the
     # edge (2.05, 1.2) -> (1, 1) runs at (-1.05, -0.05) scaled, 14 degrees off (aligned), but
     # 48 degrees off unscaled; its ends lie in S and T of radius 0.3 in the scaled metric
-    g = StateGraph(np.zeros(2), np.ones(2), scale=np.array([1.0, 4.0]))
-    i, j = _node(g, 2.0, 1.0), _node(g, 1.0, 1.8)
-    e_cur = g.add_edge(i, j, 1.0, -1.0, 0.1)
-    g.set_experienced(e_cur, -2.0, 1.0)
-    e = g.add_edge(_node(g, 2.05, 1.2), _node(g, 1.0, 1.0), 1.0, -1.0, 0.1)
-    assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -1.0
+    assert _case_a_updates((2.0, 1.0), (1.0, 1.8), (2.05, 1.2), (1.0, 1.0), (1.0, 4.0))
 
 
 def test_prediction_config_boundaries_and_messages() -> None:
@@ -181,12 +188,7 @@ def test_the_angle_test_is_independent_of_the_length_of_e_cur() -> None:
     # degrees off (cos 0.91 >= cos 45 degrees): case (a) updates it. The cosine is
     # d . ref / (|d| |ref|); dividing by |ref| instead, or bounding |ref| below by 1, gives
     # 0.23 or 0.46 and would drop it
-    g = StateGraph(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
-    i, j = _node(g, 0.0, 0.0), _node(g, 0.5, 0.0)
-    e_cur = g.add_edge(i, j, 0.5, -0.5, 0.1)
-    g.set_experienced(e_cur, -1.0, 0.5)
-    e = g.add_edge(_node(g, 0.1, 0.05), _node(g, 0.55, 0.25), 0.5, -0.5, 0.1)
-    assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -0.5
+    assert _case_a_updates((0.0, 0.0), (0.5, 0.0), (0.1, 0.05), (0.55, 0.25), (1.0, 1.0))
 
 
 def test_an_edge_at_exactly_the_largest_angle_is_aligned() -> None:
