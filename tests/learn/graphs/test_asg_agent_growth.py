@@ -127,35 +127,47 @@ def test_a_new_edge_is_predicted_from_a_two_edge_path_reaching_far_from_the_node
 
 
 # -- successor candidates --------------------------------------------------------------------
-@pytest.mark.parametrize(("x_i", "scale"), [((0.5, 0.5), None), ((0.06, 0.5), (1.0, 2.0))])
+@pytest.mark.parametrize(("x_i", "scale", "level"), [
+    ((0.5, 0.5), None, 0), ((0.06, 0.5), (1.0, 2.0), 0), ((0.94, 0.3), (2.0, 1.0), 0),
+    ((0.1, 0.5), None, 1), ((0.9, 0.5), None, 1)])
 def test_successor_candidates_by_hand(x_i: tuple[float, float],
-                                      scale: tuple[float, float] | None) -> None:
-    # 8 constant laws on the border of the control box, 4 steps each (0.2 s): x = x_i + 0.2 u;
-    # kept if inside the unit square, at least theta from every node and every earlier
-    # candidate (in the graph metric); worth -0.2 plus the direct plan to x^G plus r^goal
+                                      scale: tuple[float, float] | None, level: int) -> None:
+    # 8 constant laws on the border of the control box, 4 // 2^level steps of 0.05 s each:
+    # x = x_i + 0.05 u per step; kept if inside the closed unit square, at least theta from
+    # every node and every earlier candidate (in the graph metric); worth -0.05 per step plus
+    # the direct plan to x^G plus r^goal. At level 1 from x = 0.1 or 0.9 a law with u_x = -1
+    # or +1 ends exactly on the border (0.1 - 0.05 - 0.05 = 0 and 0.9 + 0.05 + 0.05 = 1)
     agent = _agent(scale=scale)
+    agent.level = level
+    steps, theta = 4 // 2**level, 0.08 / 2**level
     g = agent.graph
     i = g.add_node(np.array(x_i))
     rng = copy.deepcopy(agent.rng)
     laws = constant_control_laws(rng, -np.ones(2), np.ones(2), 8)
     sc = np.ones(2) if scale is None else np.array(scale)
     kept: list[np.ndarray] = []
+    on_border = False
     for u in laws:
-        x = g.states[i] + 0.05 * 4 * u
+        x = g.states[i].copy()
+        for _ in range(steps):
+            x = x + 0.05 * u
+        on_border |= bool(np.any((x == 0.0) | (x == 1.0)))
         d_nodes = np.min(np.linalg.norm((g.states - x) / sc, axis=1))
         d_queue = min((float(np.linalg.norm((k - x) / sc)) for k in kept), default=np.inf)
-        if np.all((x >= 0) & (x <= 1)) and d_nodes >= 0.08 and d_queue >= 0.08:
+        if np.all((x >= 0) & (x <= 1)) and d_nodes >= theta and d_queue >= theta:
             kept.append(x)
     agent._candidates_of(i)
     assert len(agent.queue) == len(kept) and 0 < len(kept) <= 8
     for c, x in zip(agent.queue.items, kept, strict=True):
         np.testing.assert_allclose(c.state, x, atol=1e-12)
-        assert c.parent == i and c.controls.shape == (4, 2)
-        assert c.edge_reward == pytest.approx(-0.2, abs=1e-12)
+        assert c.parent == i and c.controls.shape == (steps, 2)
+        assert c.edge_reward == pytest.approx(-0.05 * steps, abs=1e-12)
         goal = np.array([0.9, 0.9])
         assert c.to_goal == pytest.approx(10.0 - _duration(x, goal), abs=1e-12)
-    if x_i[0] < 0.1:
-        assert len(kept) < 8  # laws to the left leave the square
+    if x_i[0] in (0.06, 0.94):
+        assert len(kept) < 8  # laws towards the near border leave the square
+    if level == 1:  # one kept candidate lies exactly on the border
+        assert on_border and any(bool(np.any((k == 0.0) | (k == 1.0))) for k in kept)
 
 
 def test_candidates_at_a_finer_resolution_and_without_a_direct_plan() -> None:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ocskills.control.local import StraightLineController
-from ocskills.core.exceptions import ConfigError
+from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.core.types import FloatArray
 from ocskills.learn.graphs import GOAL, START, AsgConfig, GraphAgent
 from ocskills.learn.graphs.agent import default_goal, state_check
@@ -38,6 +38,15 @@ class WithGoalState(StaticPuddleWorld):
     """The empty world with a ``goal_state`` that differs from its goal disc's center."""
 
     goal_state: tuple[float, float] = (0.25, 0.75)
+
+
+@dataclass(eq=False)
+class RandomStart(StaticPuddleWorld):
+    """The empty world whose episodes start at a random point of [0.2, 0.4]^2."""
+
+    def initial_state(self, rng: np.random.Generator,
+                      context: FloatArray | None = None) -> FloatArray:
+        return rng.uniform(0.2, 0.4, 2)
 
 
 def _task(**kw: Any) -> StaticPuddleWorld:
@@ -65,7 +74,7 @@ def test_defaults_of_a_new_agent() -> None:
     np.testing.assert_array_equal(agent.graph.scale, [1.0, 1.0])
     assert (agent.phase, agent.level, agent._level_since, agent.training_time) == (
         "explore", 0, 0.0, 0.0)
-    assert agent.exploration_end is None and not agent.goal_reached
+    assert agent.exploration_end is None and agent.goal_reached is False
     assert agent.episodes == [] and agent.n_traversals == 0
     assert agent.theta == 0.08 and agent._steps() == 4
 
@@ -84,6 +93,10 @@ def test_start_goal_scale_and_seed_are_used() -> None:
     assert states[0].shape != states[2].shape or not np.array_equal(states[0], states[2])
     goal_state = GraphAgent(WithGoalState(puddles=()), ctrl, rng=0)
     np.testing.assert_array_equal(goal_state.goal, [0.25, 0.75])  # goal_state before goal
+    drawn = GraphAgent(RandomStart(puddles=()), ctrl, rng=5)  # x^S from the agent's seed
+    np.testing.assert_array_equal(drawn.start, np.random.default_rng(5).uniform(0.2, 0.4, 2))
+    with pytest.raises(ShapeError, match=r"^start must have shape \(2,\), got shape \(3,\)$"):
+        GraphAgent(task, ctrl, start=np.full(3, 0.5))
 
 
 def test_the_controller_time_step_must_be_the_tasks() -> None:
@@ -110,6 +123,7 @@ def test_state_check_refuses_states_in_an_obstacle() -> None:
 def test_default_goal_needs_a_full_state() -> None:
     g = default_goal(_task())
     assert g.dtype == np.float64 and g.tolist() == [0.9, 0.9]
+    assert default_goal(WithGoalState(puddles=(), goal_state=(1, 0))).dtype == np.float64
     task = WithGoalState(puddles=())
     object.__setattr__(task, "goal_state", (0.5,))  # not a state: falls back to goal
     assert default_goal(task).tolist() == [0.9, 0.9]

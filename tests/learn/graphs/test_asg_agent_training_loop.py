@@ -294,6 +294,14 @@ def test_a_finer_resolution_after_resolution_time(elapsed: float, finer: bool) -
     assert agent.level == (1 if finer else 0)
 
 
+def test_the_first_resolution_starts_at_time_zero() -> None:
+    agent = _agent(resolution_time=5.0)
+    _candidate(agent, START, -0.25, 1.0)
+    agent.training_time = 5.5
+    agent._update_phase()
+    assert agent.level == 1 and agent._level_since == 5.5
+
+
 def test_unreachable_goal_at_the_finest_resolution() -> None:
     agent = _agent(resolution_levels=1)
     agent._update_phase()
