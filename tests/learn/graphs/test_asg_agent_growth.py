@@ -19,7 +19,7 @@ import pytest
 
 from ocskills.control.local import StraightLineController
 from ocskills.learn.graphs import GOAL, START, AsgConfig, GraphAgent, PredictionConfig
-from ocskills.learn.graphs.exploration import constant_control_laws
+from ocskills.learn.graphs.exploration import Candidate, constant_control_laws
 from ocskills.tasks import make_task
 
 
@@ -206,3 +206,30 @@ def test_the_start_gets_its_candidates_at_construction() -> None:
     agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt), rng=0)
     assert agent.visited_nodes == {START} and len(agent.queue) > 0
     assert all(c.parent == START for c in agent.queue.items)
+
+
+@pytest.mark.parametrize("blocker", ["queued at x_0", "queued at theta", "node at theta"])
+def test_candidate_rejection_by_earlier_candidates_and_nodes(blocker: str) -> None:
+    # node i = (0.5, 0.5); x_0 = x_i + 0.2 u_0 is the first law's state. A candidate already
+    # queued at x_0 rejects it and the later laws are still tried; a queued candidate or a node
+    # at exactly theta from x_0 (theta_min set to that distance, computed as the agent does)
+    # does not reject it: the rejection radius is open, D < theta
+    probe = _agent()
+    laws = constant_control_laws(copy.deepcopy(probe.rng), -np.ones(2), np.ones(2), 8)
+    x_i = np.array([0.5, 0.5])
+    x0 = x_i + 0.05 * laws[0] + 0.05 * laws[0] + 0.05 * laws[0] + 0.05 * laws[0]
+    other = x0 + np.array([0.0, 0.08]) * np.sign(0.5 - x0[1])
+    theta = float(np.linalg.norm(other - x0)) if blocker != "queued at x_0" else 0.08
+    agent = _agent(theta_min=theta)
+    g = agent.graph
+    i = g.add_node(x_i)
+    if blocker == "node at theta":
+        g.add_node(other)
+    else:
+        at = x0 if blocker == "queued at x_0" else other
+        agent.queue.items.append(Candidate(at, START, np.zeros((1, 2)), 0.0, 0.0))
+    agent._candidates_of(i)
+    states = [c.state for c in agent.queue.items if c.parent == i]
+    first_kept = bool(states) and np.allclose(states[0], x0, atol=1e-12)
+    assert first_kept == (blocker != "queued at x_0")
+    assert len(states) >= 4  # the later laws were tried

@@ -308,3 +308,17 @@ def test_an_exploration_edge_is_cut_by_the_horizon_and_episodes_time_themselves(
     second = agent.run_episode(greedy=True)  # no action: holds still for the 5 steps
     assert second.time == pytest.approx(0.25, abs=1e-12)
     assert second.training_time == pytest.approx(0.5, abs=1e-12) == agent.training_time
+
+
+def test_a_greedy_episode_adds_the_hold_still_reward_to_the_edges_before() -> None:
+    # x^S -> a = (0.3, 0.1) (4 steps, -0.2), a -> x^G has no plan (16 steps > 8): deleted, one
+    # horizon step; then a has no action and holds still for the 35 steps left (-1.75)
+    agent = _agent(_task(horizon_steps=40), max_steps=8)
+    g = agent.graph
+    a = g.add_node(np.array([0.3, 0.1]))
+    g.add_edge(START, a, 0.2, -0.2, 0.1)
+    g.add_edge(a, GOAL, 0.8, -0.8, 0.1)
+    agent._dirty = True
+    ep = agent.run_episode(greedy=True)
+    assert ep.reward == pytest.approx(-0.2 - 35 * 0.05, abs=1e-12) and not ep.reached_goal
+    assert ep.time == pytest.approx(0.2 + 35 * 0.05, abs=1e-12)

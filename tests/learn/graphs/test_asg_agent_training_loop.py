@@ -25,9 +25,9 @@ from ocskills.learn.graphs.refinement import selection_probabilities
 from ocskills.tasks import make_task
 
 
-def _agent(**cfg: Any) -> GraphAgent:
+def _agent(max_steps: int = 1000, **cfg: Any) -> GraphAgent:
     task = make_task("puddle-static", puddles=())
-    agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt),
+    agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt, max_steps),
                        AsgConfig(**cfg), rng=0)
     agent.queue.items.clear()
     agent._dirty = True
@@ -121,10 +121,10 @@ class ScriptedRng:
         return v if size is None else np.full(size, v)
 
 
-def _refine_graph(**cfg: Any) -> tuple[GraphAgent, int]:
+def _refine_graph(max_steps: int = 1000, **cfg: Any) -> tuple[GraphAgent, int]:
     """x^S = (0.1, 0.1) -> a = (0.2, 0.1) (2 steps of u = (1, 0), edge 0) -> x^G (predicted,
     16 steps of u = (0.875, 1))."""
-    agent = _agent(**cfg)
+    agent = _agent(max_steps, **cfg)
     g = agent.graph
     a = g.add_node(np.array([0.2, 0.1]))
     g.add_edge(START, a, 0.1, -0.1, 0.1)
@@ -165,6 +165,15 @@ def test_refine_counts_the_inserted_nodes_after_a_rejection() -> None:
     assert agent.refine() == 2 and g.n_nodes == 5
     np.testing.assert_allclose(g.states[3], [0.2, 0.2], atol=1e-12)
     np.testing.assert_array_equal(g.states[4], [0.1, 0.0])
+
+
+def test_refine_goes_on_after_a_node_whose_best_edge_has_no_plan() -> None:
+    # the controller plans at most 8 steps: a's edge to x^G (16) has none, x^S's (2) has
+    agent, a = _refine_graph(max_steps=8, nodes_per_refinement=2, control_variation=1.0,
+                             time_variation=2.0)
+    agent.rng = ScriptedRng([a, START], [0.0, 1.0])  # type: ignore[assignment]
+    assert agent.refine() == 1
+    np.testing.assert_allclose(agent.graph.states[3], [0.2, 0.2], atol=1e-12)
 
 
 def test_refine_keeps_a_state_on_the_upper_border_and_at_refine_theta() -> None:
