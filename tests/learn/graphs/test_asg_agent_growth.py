@@ -233,3 +233,23 @@ def test_candidate_rejection_by_earlier_candidates_and_nodes(blocker: str) -> No
     first_kept = bool(states) and np.allclose(states[0], x0, atol=1e-12)
     assert first_kept == (blocker != "queued at x_0")
     assert len(states) >= 4  # the later laws were tried
+
+
+def test_the_search_radius_of_new_edges_reaches_a_far_middle_node() -> None:
+    # on the line y = 0.5: new node n = 0.6, its neighbor m = 0.45; visited path
+    # x_1 = 0.3 -> x_2 = 0.1 -> x_3 = 0.46 (0.2 s, 0.36 s; the longest edge L = 0.36) runs from
+    # S(m) into T(n) (eps_s = eps_t = 0.2, max_angle = pi). Its middle node lies 0.5 from n:
+    # beyond r_c - eps_s + L = 0.41, within r_c + eps_s + L = 0.81 (r_c = 0.25), so the new
+    # edge m -> n is predicted from it: (w0 (-0.15) + w (-2)) / (w0 + w), w of 0.56 s vs 0.15 s
+    pc = PredictionConfig(start_radius=0.2, target_radius=0.2, max_angle=math.pi)
+    agent = _agent(prediction=pc, connect_radius=0.25)
+    g = agent.graph
+    x1, x2, x3 = (g.add_node(np.array([x, 0.5])) for x in (0.3, 0.1, 0.46))
+    for s, d, t in ((x1, x2, 0.2), (x2, x3, 0.36)):
+        g.set_experienced(g.add_edge(s, d, t, -t, 0.1), -1.0, t)
+    m = g.add_node(np.array([0.45, 0.5]))
+    n = agent._add_node(np.array([0.6, 0.5]))
+    e = g.find_edge(m, n)
+    assert e is not None and g.time[e] == pytest.approx(0.15, abs=1e-12)
+    w = math.exp(-2.0 * abs(math.log(0.56) - math.log(0.15)))
+    assert g.reward[e] == pytest.approx((0.1 * -0.15 + w * -2.0) / (0.1 + w), abs=1e-12)
