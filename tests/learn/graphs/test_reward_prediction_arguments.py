@@ -7,15 +7,21 @@ Hand-built graphs: ``e_cur`` from ``x_i = (0, 0)`` to ``x_j = (1, 0)``, traverse
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
+import numpy as np
+import pytest
+
+from ocskills.core.exceptions import ConfigError
 from ocskills.learn.graphs import (
     START,
     PredictionConfig,
     StateGraph,
     predict_new_edge,
     propagate_experience,
+    time_similarity,
 )
+from ocskills.learn.graphs.reward_prediction import _Updates
 
 
 def _graph(traversed: bool = True) -> tuple[StateGraph, int, int, int]:
@@ -35,6 +41,18 @@ def _cfg(*cases: str) -> PredictionConfig:
 
 def _node(g: StateGraph, x: float, y: float) -> int:
     return g.add_node(np.array([x, y]))
+
+
+def _case_a_updates(x_i: tuple[float, float], x_j: tuple[float, float],
+                    a: tuple[float, float], b: tuple[float, float],
+                    scale: tuple[float, float]) -> bool:
+    """Whether case (a) (radii 0.3) updates the edge a -> b after e_cur = x_i -> x_j (1 s,
+    reward -2) in a graph of that metric scale."""
+    g = StateGraph(np.zeros(2), np.ones(2), scale=np.array(scale))
+    e_cur = g.add_edge(_node(g, *x_i), _node(g, *x_j), 1.0, -1.0, 0.1)
+    g.set_experienced(e_cur, -2.0, 1.0)
+    e = g.add_edge(_node(g, *a), _node(g, *b), 1.0, -1.0, 0.1)
+    return propagate_experience(g, e_cur, _cfg("a")) == 1 and bool(g.reward[e] != -1.0)
 
 
 def test_two_edge_paths_of_unvisited_edges_are_not_updated() -> None:
@@ -112,9 +130,86 @@ def test_the_angle_test_uses_the_scaled_metric() -> None:
     # scale (1, 4), e_cur from x_i = (2, 1) to x_j = (1, 1.8): scaled direction (-1, 0.2); the
     # edge (2.05, 1.2) -> (1, 1) runs at (-1.05, -0.05) scaled, 14 degrees off (aligned), but
     # 48 degrees off unscaled; its ends lie in S and T of radius 0.3 in the scaled metric
-    g = StateGraph(np.zeros(2), np.ones(2), scale=np.array([1.0, 4.0]))
-    i, j = _node(g, 2.0, 1.0), _node(g, 1.0, 1.8)
-    e_cur = g.add_edge(i, j, 1.0, -1.0, 0.1)
-    g.set_experienced(e_cur, -2.0, 1.0)
-    e = g.add_edge(_node(g, 2.05, 1.2), _node(g, 1.0, 1.0), 1.0, -1.0, 0.1)
-    assert propagate_experience(g, e_cur, _cfg("a")) == 1 and g.reward[e] != -1.0
+    assert _case_a_updates((2.0, 1.0), (1.0, 1.8), (2.05, 1.2), (1.0, 1.0), (1.0, 4.0))
+
+
+def test_prediction_config_boundaries_and_messages() -> None:
+    # radii > 0, beta >= 0, w0 > 0, max_angle in (0, pi]; cases a subset of "abcd"
+    PredictionConfig(start_radius=1e-12, target_radius=1e-12, beta=0.0, initial_weight=1e-12,
+                     max_angle=math.pi, cases=())
+    PredictionConfig(max_angle=1e-12)
+    radii = r"^reward prediction radii eps_s, eps_t must be positive$"
+    for kw in ({"start_radius": 0.0}, {"target_radius": 0.0}, {"start_radius": -1.0}):
+        with pytest.raises(ConfigError, match=radii):
+            PredictionConfig(**kw)  # type: ignore[arg-type]
+    rest = r"^need beta >= 0, initial_weight > 0 and max_angle in \(0, pi\]$"
+    for kw in ({"beta": -1e-12}, {"initial_weight": 0.0}, {"max_angle": 0.0},
+               {"max_angle": math.pi + 1e-12}, {"beta": math.nan}):
+        with pytest.raises(ConfigError, match=rest):
+            PredictionConfig(**kw)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"^unknown reward-prediction cases \['e', 'x'\]; "
+                       r"valid: a, b, c, d$"):
+        PredictionConfig(cases=("x", "a", "e"))
+
+
+def test_time_similarity_in_closed_form() -> None:
+    # w = exp(-beta |log t1 - log t2|): symmetric, 1 at equal times, (t_min / t_max)^beta
+    t1 = np.array([1.0, 2.0, 0.5, 4.0])
+    t2 = np.array([1.0, 1.0, 2.0, 0.25])
+    w = time_similarity(t1, t2, 1.5)
+    np.testing.assert_allclose(w, [1.0, 0.5**1.5, 0.25**1.5, (1 / 16) ** 1.5], rtol=1e-12)
+    np.testing.assert_allclose(time_similarity(t2, t1, 1.5), w, rtol=1e-12)
+    np.testing.assert_array_equal(time_similarity(t1, t2, 0.0), np.ones(4))
+    assert time_similarity(3.0, 0.75, 0.5) == pytest.approx(0.5, rel=1e-12)
+
+
+def test_updates_of_one_batch_are_one_confidence_weighted_mean() -> None:
+    # the batch of updates on its own: a scalar value broadcast to its edges, visited edges
+    # dropped, `only` applied, one confidence-weighted mean per edge (w_e = 0.5 at first)
+    g = StateGraph(np.zeros(1), np.ones(1))
+    e = g.add_edge(START, 1, 1.0, -1.0, 0.5)
+    v = g.add_edge(1, START, 1.0, -1.0, 0.5)
+    g.set_experienced(v, -3.0, 1.0)
+    ups = _Updates()
+    ups.add(np.array([e, v]), np.array(-2.0), np.array([0.25, 1.0]))
+    ups.add(np.array([e]), np.array([-4.0]), np.array([0.25]))
+    assert ups.apply(g, None) == 2  # two updates of e; v is visited
+    assert g.reward[e] == pytest.approx((0.5 * -1 + 0.25 * -2 + 0.25 * -4) / 1.0, abs=1e-12)
+    assert g.weight[e] == 1.0 and g.reward[v] == -3.0
+    assert _Updates().apply(g, None) == 0
+    ups = _Updates()
+    ups.add(np.array([e]), np.array(0.0), np.array([1.0]))
+    assert ups.apply(g, [v]) == 0 and g.reward[e] == -2.0
+    assert ups.apply(g, iter([e])) == 1 and g.reward[e] == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_the_angle_test_is_independent_of_the_length_of_e_cur() -> None:
+    # e_cur of length 0.5, (0, 0) -> (0.5, 0); the edge (0.1, 0.05) -> (0.55, 0.25) runs 24
+    # degrees off (cos 0.91 >= cos 45 degrees): case (a) updates it. The cosine is
+    # d . ref / (|d| |ref|); dividing by |ref| instead, or bounding |ref| below by 1, gives
+    # 0.23 or 0.46 and would drop it
+    assert _case_a_updates((0.0, 0.0), (0.5, 0.0), (0.1, 0.05), (0.55, 0.25), (1.0, 1.0))
+
+
+def test_an_edge_at_exactly_the_largest_angle_is_aligned() -> None:
+    # max_angle = pi / 2: the first edge of the path x_1 = (0, 0.1) -> x_2 = (0, 0.5) is
+    # perpendicular to e_cur (cos = 0, exact), the second x_2 -> x_3 = (1, 0.1) visited:
+    # case (b) updates the first (cos 0 >= cos(pi / 2) = 6e-17 up to the 1e-12 slack)
+    g, _, _, e_cur = _graph()
+    x1, x2, x3 = _node(g, 0.0, 0.1), _node(g, 0.0, 0.5), _node(g, 1.0, 0.1)
+    e1 = g.add_edge(x1, x2, 0.4, -0.4, 0.1)
+    g.set_experienced(g.add_edge(x2, x3, 1.0, -1.0, 0.1), -1.0, 1.0)
+    cfg = PredictionConfig(start_radius=0.3, target_radius=0.3, max_angle=math.pi / 2,
+                           cases=("b",))
+    assert propagate_experience(g, e_cur, cfg) == 1 and g.reward[e1] != -0.4
+
+
+def test_only_does_not_let_visited_edges_be_updated() -> None:
+    g = StateGraph(np.zeros(1), np.ones(1))
+    e = g.add_edge(START, 1, 1.0, -1.0, 0.5)
+    v = g.add_edge(1, START, 1.0, -1.0, 0.5)
+    g.set_experienced(v, -3.0, 1.0)
+    ups = _Updates()
+    ups.add(np.array([e, v]), np.array(-2.0), np.array([0.5, 0.5]))
+    assert ups.apply(g, [e, v]) == 1
+    assert g.reward[v] == -3.0 and g.reward[e] == pytest.approx(-1.5, abs=1e-12)
