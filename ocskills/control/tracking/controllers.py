@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 
 from ocskills.control.tracking.gains import (
     acceleration_weight,
+    actuation_argument,
     actuation_matrix,
     bound_vector,
     control_bounds,
@@ -203,14 +204,15 @@ def inverse_dynamics_torque(
     ShapeError, NonFiniteError
         Bad shapes or entries.
     ConfigError
-        If ``S`` does not have full column rank or ``W`` is not positive semi-definite.
+        If ``S`` has no column or does not have full column rank, or ``W`` is not positive
+        semi-definite.
     """
     Ma = check_array("M", M, ndim=2)
     nq = Ma.shape[0]
     Ma = check_array("M", Ma, (nq, nq))
     na = check_array("n", n, (nq,))
     za = check_array("z", z, (nq,))
-    Sa = np.eye(nq) if S is None else check_array("S", S, (nq, None))
+    Sa = actuation_argument(S, nq)
     tau = Ma @ za + na
     if Sa.shape[1] == nq and np.linalg.matrix_rank(Sa) == nq:
         return np.asarray(np.linalg.solve(Sa, tau))

@@ -103,6 +103,26 @@ def split_state(x: ArrayLike, n_q: int) -> tuple[FloatArray, FloatArray]:
     return xv[:n_q], xv[n_q:]
 
 
+def actuation_argument(S: ArrayLike | None, n_q: int) -> FloatArray:
+    """The actuation matrix argument ``S`` (n_q, n_u), ``n_u >= 1``; ``None`` is the identity.
+
+    Raises
+    ------
+    ShapeError
+        If ``S`` does not have ``n_q`` rows.
+    ConfigError
+        If ``S`` has no column: there is no control to solve for.
+    """
+    if S is None:
+        return np.eye(n_q)
+    Sa = check_array("S", S, (n_q, None))
+    if Sa.shape[1] == 0:
+        raise ConfigError(
+            f"S must have at least one column (one per control), got shape {Sa.shape}"
+        )
+    return Sa
+
+
 
 
 def actuation_matrix(model: RigidBodyModel, n_q: int) -> FloatArray:

@@ -41,6 +41,7 @@ from ocskills.control.tracking.controllers import (
 )
 from ocskills.control.tracking.gains import (
     acceleration_weight,
+    actuation_argument,
     bound_vector,
     control_bounds,
     split_state,
@@ -211,7 +212,8 @@ def build_id_qp(
     ShapeError, NonFiniteError
         Bad shapes or entries.
     ConfigError
-        ``M`` not symmetric positive definite, ``W`` not positive semi-definite.
+        ``M`` not symmetric positive definite, ``W`` not positive semi-definite, ``S`` with
+        no column.
     InfeasibleIdQpError
         ``u_min > u_max`` somewhere (also a :class:`BoundsError`); carries the built problem.
     """
@@ -220,7 +222,7 @@ def build_id_qp(
     Ma = check_array("M", Ma, (nq, nq))
     na = check_array("n", n, (nq,))
     qdd = check_array("qdd_des", qdd_des, (nq,))
-    Sa = np.eye(nq) if S is None else check_array("S", S, (nq, None))
+    Sa = actuation_argument(S, nq)
     n_u = Sa.shape[1]
     if not np.allclose(Ma, Ma.T, rtol=1e-10, atol=1e-12):
         raise ConfigError("mass matrix M must be symmetric")
