@@ -25,9 +25,10 @@ from ocskills.control.dynamics.linear_dynamics import LinearDynamics
 from ocskills.control.info import SolveInfo
 from ocskills.control.plan import Plan, TimeVaryingLinearPolicy
 from ocskills.control.tracking.controllers import DesiredTrajectory, PDPolicy
+from ocskills.control.validation.execute import bound_violation as bound_violation_fn
 from ocskills.control.validation.execute import execute
 from ocskills.control.validation.execute_batch import execute_batch
-from ocskills.core.exceptions import ConfigError, ShapeError
+from ocskills.core.exceptions import ConfigError, DivergenceError, ShapeError
 from ocskills.core.seeding import make_rng
 from ocskills.robots.catalog import robot_spec
 from ocskills.sim.twin import MujocoTwin
@@ -210,3 +211,125 @@ def test_linear_feedback_with_a_twin_runs_batched(pendulum: Pendulum,
     assert rep.max_cost_gap < 1e-8
     with pytest.raises(AssertionError, match=full("executed seed by seed")):
         execute_batch(_pd(), dyn, QuadraticCost(Q, R, T), [0.1, 0.0], seeds=[0], twin=twin)
+
+
+class _Constant:
+    """Open-loop constant torque."""
+
+    def __init__(self, u: float) -> None:
+        self.u = u
+
+    def act(self, x: np.ndarray, t: int) -> np.ndarray:
+        return np.array([self.u])
+
+
+class _Drifting:
+    """A simulator (``reset``/``step``, no ``set_state``, no ``.twin``) whose state drifts by
+    ``+1`` per step whatever the control, or becomes NaN from step 3 on when ``explode``."""
+
+    def __init__(self, explode: bool = False) -> None:
+        self.explode, self.x, self.t = explode, np.zeros(2), 0
+
+    def get_state(self) -> np.ndarray:
+        return self.x.copy()
+
+    def reset(self, x: np.ndarray) -> np.ndarray:
+        self.x, self.t = np.asarray(x, dtype=np.float64).copy(), 0
+        return self.x.copy()
+
+    def step(self, u: np.ndarray) -> np.ndarray:
+        self.t += 1
+        self.x = np.full(2, np.nan) if self.explode and self.t >= 3 else self.x + [1.0, 0.0]
+        return self.x.copy()
+
+
+def test_report_records_backends_time_steps_and_missing_twin(pendulum: Pendulum) -> None:
+    dyn, twin = pendulum
+    cost = QuadraticCost(Q, R, T)
+    rep = execute(_pd(), dyn, cost, [0.4, 0.0], twin=twin)
+    assert rep.mujoco is not None
+    assert rep.model.info["backend"] == "symbolic" and rep.mujoco.info["backend"] == "mujoco"
+    assert rep.model.dt == DT and rep.mujoco.dt == DT
+    alone = execute(_pd(), dyn, cost, [0.4, 0.0])
+    assert alone.mujoco is None and alone.max_state_difference is None
+    with pytest.raises(ConfigError, match=full("x0 is required unless a Plan is executed")):
+        execute(_pd(), dyn, cost)
+
+
+def test_bounds_tighter_than_the_ctrlrange_hold_in_mujoco(pendulum: Pendulum) -> None:
+    """Clipped to +-2 Nm inside MuJoCo's +-5 ctrlrange: MuJoCo applies 2, not its own 5; with a
+    task simulator (reset/step with a ``.twin``) and ``clip=False`` MuJoCo's clamp (5) is
+    what is reported as applied."""
+    from ocskills.tasks.rigid import TwinSimulator
+
+    dyn, twin = pendulum
+    cost = QuadraticCost(Q, R, T)
+    rep = execute(_Constant(8.0), dyn, cost, [0.0, 0.0], twin=twin, u_low=-2.0, u_high=2.0)
+    assert rep.mujoco is not None
+    np.testing.assert_array_equal(rep.mujoco.controls, 2.0)
+    assert rep.mujoco_cost == pytest.approx(rep.model_cost, rel=1e-8)
+    sim = TwinSimulator(robot_spec("pendulum"), DT, "semi_implicit_euler", 1)
+    raw = execute(_Constant(8.0), dyn, cost, [0.0, 0.0], twin=sim, u_low=-2.0, u_high=2.0,
+                  clip=False)
+    assert raw.mujoco is not None
+    np.testing.assert_array_equal(raw.mujoco.controls, 5.0)
+    np.testing.assert_array_equal(raw.model.controls, 8.0)
+
+
+def test_simulator_without_twin_and_its_violations(pendulum: Pendulum) -> None:
+    """A drifting simulator (no ``set_state``, no ``.twin``) is driven through reset/step; its
+    run's larger PD commands (the state runs away) set both violations (``clip=False``)."""
+    dyn, _ = pendulum
+    cost = QuadraticCost(Q, R, T)
+    lo, hi = np.array([-1.0]), np.array([1.0])
+    rep = execute(_pd(), dyn, cost, [0.1, 0.0], twin=_Drifting(), u_low=-1.0, u_high=1.0,  # type: ignore[arg-type]
+                  clip=False)
+    assert rep.mujoco is not None
+    np.testing.assert_array_equal(rep.mujoco.states[:, 0], 0.1 + np.arange(T + 1))
+    mj_viol = bound_violation_fn(rep.mujoco.info["commanded"], lo, hi)
+    assert mj_viol > bound_violation_fn(rep.model.info["commanded"], lo, hi)
+    assert rep.commanded_violation == mj_viol
+    assert rep.applied_violation == bound_violation_fn(rep.mujoco.controls, lo, hi) == mj_viol
+    with pytest.raises(DivergenceError,
+                       match="^execution in MuJoCo produced a non-finite state at step"):
+        execute(_pd(), dyn, cost, [0.1, 0.0], twin=_Drifting(explode=True))  # type: ignore[arg-type]
+
+
+class _OnlyStep:
+    def step(self, u: np.ndarray) -> np.ndarray:
+        return np.zeros(2)
+
+
+class _OnlySetState:
+    def set_state(self, x: np.ndarray) -> None:
+        pass
+
+
+@pytest.mark.parametrize("twin", [_OnlyStep(), _OnlySetState(), None])
+def test_objects_that_are_no_simulator_are_named(pendulum: Pendulum, twin: Any) -> None:
+    dyn, _ = pendulum
+    name = type(twin).__name__ if twin is not None else "int"
+    message = ("twin must be a MujocoTwin or a simulator with reset(x) and step(u), got "
+               f"{name}")
+    with pytest.raises(ConfigError, match=full(message)):
+        execute(_pd(), dyn, QuadraticCost(Q, R, T), [0.1, 0.0],
+                twin=twin if twin is not None else 3)  # type: ignore[arg-type]
+
+
+def test_bound_violation_of_one_and_of_no_entry() -> None:
+    lo, hi = np.array([-5.0]), np.array([5.0])
+    assert bound_violation_fn([[7.0]], lo, hi) == 2.0
+    assert bound_violation_fn(np.zeros((0, 1)), lo, hi) == 0.0
+    assert bound_violation_fn([[-6.5], [0.0]], lo, hi) == 1.5
+
+
+def test_single_execution_noise_per_input() -> None:
+    dyn, pol, cost = _linear()
+    rep = execute(pol, dyn, cost, [1.0, -1.0], noise_std=[0.5, 2.0], seed=4)
+    np.testing.assert_array_equal(rep.model.info["noise"],
+                                  make_rng(4).standard_normal((T, 2)) * [0.5, 2.0])
+    rep = execute(pol, dyn, cost, [1.0, -1.0], noise_std=0.5, seed=4)
+    np.testing.assert_array_equal(rep.model.info["noise"],
+                                  make_rng(4).standard_normal((T, 2)) * 0.5)
+    with pytest.raises(ShapeError, match=full("noise_std must have shape (2,), got shape (3,)")):
+        execute(pol, dyn, cost, [1.0, -1.0], noise_std=[0.1, 0.2, 0.3])
