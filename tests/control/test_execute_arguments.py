@@ -333,3 +333,65 @@ def test_single_execution_noise_per_input() -> None:
                                   make_rng(4).standard_normal((T, 2)) * 0.5)
     with pytest.raises(ShapeError, match=full("noise_std must have shape (2,), got shape (3,)")):
         execute(pol, dyn, cost, [1.0, -1.0], noise_std=[0.1, 0.2, 0.3])
+
+
+def test_batched_mujoco_report_is_the_single_executions(pendulum: Pendulum) -> None:
+    """The batched MuJoCo path, unclipped (+-1 Nm bounds inside the +-5 ctrlrange, noise 8 Nm):
+    every field equals the single executions' (1e-12; MuJoCo's clamp to +-5 on both sides)."""
+    dyn, twin = pendulum
+    plan, cost = _lqr_plan(dyn), QuadraticCost(Q, R, T)
+    kw: dict[str, Any] = {"u_low": -1.0, "u_high": 1.0, "noise_std": 8.0, "clip": False}
+    rep = execute_batch(plan, dyn, cost, seeds=[5, 6], twin=twin, **kw)
+    singles = [execute(plan, dyn, cost, twin=twin, seed=s, **kw) for s in (5, 6)]
+    assert rep.mujoco_states is not None and rep.mujoco_controls is not None
+    for b, r in enumerate(singles):
+        assert r.mujoco is not None
+        np.testing.assert_allclose(rep.commanded[b], r.model.info["commanded"], rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(rep.mujoco_states[b], r.mujoco.states, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rep.mujoco_controls[b], r.mujoco.controls, rtol=0,
+                                   atol=1e-12)
+    assert rep.mujoco_controls.min() == -5.0 and rep.mujoco_controls.max() == 5.0
+    assert rep.model_controls.max() > 5.0  # clip=False: the model applies the command
+    diffs = [r.max_state_difference or 0.0 for r in singles]
+    assert rep.max_state_difference == pytest.approx(max(diffs), rel=1e-9) and max(diffs) > 0
+    assert rep.commanded_violation == pytest.approx(max(r.commanded_violation for r in singles),
+                                                    rel=1e-12)
+    assert rep.applied_violation == pytest.approx(max(r.applied_violation for r in singles),
+                                                  rel=1e-12)
+    clipped = execute_batch(plan, dyn, cost, seeds=[5], twin=twin, u_low=-1.0, u_high=1.0,
+                            noise_std=8.0)
+    assert clipped.mujoco_controls is not None
+    assert clipped.mujoco_controls.min() == -1.0 and clipped.mujoco_controls.max() == 1.0
+    alone = execute_batch(plan, dyn, cost, seeds=[5], **kw)
+    assert alone.mujoco_states is None and alone.mujoco_controls is None
+    assert alone.mujoco_costs is None and alone.max_state_difference is None
+
+
+def test_batched_twin_substeps(pendulum: Pendulum) -> None:
+    """A twin of dt / 2 is stepped twice per control: equal to single executions (1e-12)."""
+    spec = robot_spec("pendulum")
+    dyn2 = SymbolicModel.from_spec(spec).discrete(DT, "semi_implicit_euler", 2)
+    fine = MujocoTwin.from_spec(spec, DT / 2)
+    plan, cost = _lqr_plan(dyn2), QuadraticCost(Q, R, T)
+    rep = execute_batch(plan, dyn2, cost, seeds=[1], twin=fine, noise_std=0.5)
+    single = execute(plan, dyn2, cost, twin=fine, seed=1, noise_std=0.5)
+    assert rep.mujoco_costs is not None and single.mujoco_cost is not None
+    assert rep.mujoco_costs[0] == pytest.approx(single.mujoco_cost, rel=1e-12)
+
+
+class _NanTwin:
+    """A batchable twin whose roll-outs are NaN (a diverging simulation)."""
+
+    dt = DT
+    ctrl_range = (np.array([-5.0]), np.array([5.0]))
+
+    def batch_rollout(self, x: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        return np.full((len(x), controls.shape[1] + 1, 2), np.nan)
+
+
+def test_batched_mujoco_divergence_is_labelled(pendulum: Pendulum) -> None:
+    dyn, _ = pendulum
+    with pytest.raises(DivergenceError,
+                       match="^batched execution in MuJoCo produced a non-finite state at step"):
+        execute_batch(_lqr_plan(dyn), dyn, QuadraticCost(Q, R, T), seeds=[0], twin=_NanTwin())
