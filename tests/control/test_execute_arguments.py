@@ -395,3 +395,31 @@ def test_batched_mujoco_divergence_is_labelled(pendulum: Pendulum) -> None:
     with pytest.raises(DivergenceError,
                        match="^batched execution in MuJoCo produced a non-finite state at step"):
         execute_batch(_lqr_plan(dyn), dyn, QuadraticCost(Q, R, T), seeds=[0], twin=_NanTwin())
+
+
+class _DriftTwin:
+    """A batchable twin whose states drift by ``+1`` rad per step whatever the control."""
+
+    dt = DT
+    ctrl_range = (np.array([-np.inf]), np.array([np.inf]))
+
+    def batch_rollout(self, x: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        out = np.repeat(np.asarray(x)[:, None, :], controls.shape[1] + 1, axis=1)
+        out[:, -1, 0] += 1.0
+        return out
+
+
+def test_batched_mujoco_violations_count(pendulum: Pendulum) -> None:
+    """The drifting twin's run commands far more than the model's (feedback on a runaway
+    state): both violations are the MuJoCo run's (``clip=False``, bounds +-1)."""
+    dyn, _ = pendulum
+    plan = _lqr_plan(dyn)
+    free = TimeVaryingLinearPolicy(plan.K, plan.k, np.array([-np.inf]), np.array([np.inf]))
+    lo, hi = np.array([-1.0]), np.array([1.0])
+    rep = execute_batch(free, dyn, QuadraticCost(Q, R, T), [0.1, 0.0], seeds=[0],
+                        twin=_DriftTwin(), u_low=-1.0, u_high=1.0, clip=False)
+    assert rep.mujoco_controls is not None
+    mj_applied = bound_violation_fn(rep.mujoco_controls, lo, hi)
+    assert mj_applied > bound_violation_fn(rep.model_controls, lo, hi)
+    assert rep.applied_violation == mj_applied
+    assert rep.commanded_violation == mj_applied  # no noise: commanded = applied
