@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from ilqg_lq_problems import AffineDynamics
 
+from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.core.exceptions import DivergenceError, ShapeError
 from ocskills.robots.catalog import robot_spec
@@ -86,6 +87,9 @@ def test_compiled_dynamics_linearize_in_one_compiled_call(
     dyn = double_pendulum_dynamics
     rng = np.random.default_rng(6)
     X, U = rng.standard_normal((4, 4)), rng.standard_normal((3, 2))
+    # the fast path is built once per dynamics object, checking ``step`` at a test point: build
+    # it before the spy, so that the test does not depend on an earlier test having built it
+    assert compiled_dynamics(dyn) is not None
     calls: list[str] = []
     jacobians, step = dyn.jacobians, dyn.step
 
