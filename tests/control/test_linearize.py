@@ -112,3 +112,17 @@ def test_compiled_dynamics_linearize_in_one_compiled_call(
             np.testing.assert_allclose(B, B_ref, rtol=1e-12, atol=1e-12)
     finally:
         del dyn.jacobians, dyn.step
+
+
+def test_non_finite_step_with_finite_jacobians_raises() -> None:
+    """Finite Jacobians but a NaN step (so only ``c`` is non-finite): still a DivergenceError,
+    message in full (survivors of session 10: the finiteness test's ``and`` for ``or``)."""
+
+    class _NanStep(AffineDynamics):
+        def step(self, x: Any, u: Any) -> Any:
+            return np.full(np.shape(x), np.nan)
+
+    with pytest.raises(DivergenceError,
+                       match="^linearization produced non-finite Jacobians or states$"):
+        linearize_trajectory(_NanStep(np.eye(2), np.ones((2, 1))), np.zeros((5, 2)),
+                             np.zeros((4, 1)))
