@@ -126,3 +126,13 @@ def test_non_finite_step_with_finite_jacobians_raises() -> None:
                        match="^linearization produced non-finite Jacobians or states$"):
         linearize_trajectory(_NanStep(np.eye(2), np.ones((2, 1))), np.zeros((5, 2)),
                              np.zeros((4, 1)))
+
+
+def test_empty_trajectory_of_a_casadi_dynamics(double_pendulum_dynamics: OdeDynamics) -> None:
+    """Defect (session 10): ``T = 0`` (only a start state) gave empty arrays for a numpy
+    dynamics but CasADi's bare RuntimeError ("Degenerate map operation") for a CasADi one, on
+    the compiled and on the protocol path alike; now empty arrays for both."""
+    for dyn, n_x, n_u in ((double_pendulum_dynamics, 4, 2),
+                          (AffineDynamics(np.eye(3), np.ones((3, 1))), 3, 1)):
+        A, B, c = linearize_trajectory(dyn, np.zeros((1, n_x)), np.zeros((0, n_u)))
+        assert A.shape == (0, n_x, n_x) and B.shape == (0, n_x, n_u) and c.shape == (0, n_x)

@@ -81,7 +81,9 @@ def linearize_trajectory(dynamics: Dynamics, X: ArrayLike, U: ArrayLike,
     if Xa.shape[0] not in (T, T + 1):
         raise ShapeError("X", (T + 1, n_x), Xa.shape)
     Xs = Xa[:T]
-    fast = compiled_dynamics(dynamics) if T > 0 else None
+    if T == 0:  # nothing to linearize (CasADi's batched map refuses n = 0)
+        return Linearization(np.zeros((0, n_x, n_x)), np.zeros((0, n_x, n_u)), np.zeros((0, n_x)))
+    fast = compiled_dynamics(dynamics)
     if fast is not None:
         F, A, B = fast.linearize(Xs, Ua, c_code)
         with np.errstate(all="ignore"):  # non-finite values are handled below
