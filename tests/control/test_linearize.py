@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from ilqg_lq_problems import AffineDynamics
 
+from ocskills.control.dynamics.compiled_dynamics import compiled_dynamics
 from ocskills.control.dynamics.linearize import linearize_trajectory
 from ocskills.core.exceptions import DivergenceError, ShapeError
 from ocskills.robots.catalog import robot_spec
@@ -86,6 +87,9 @@ def test_compiled_dynamics_linearize_in_one_compiled_call(
     dyn = double_pendulum_dynamics
     rng = np.random.default_rng(6)
     X, U = rng.standard_normal((4, 4)), rng.standard_normal((3, 2))
+    # the fast path is built once per dynamics object, checking ``step`` at a test point: build
+    # it before the spy, so that the test does not depend on an earlier test having built it
+    assert compiled_dynamics(dyn) is not None
     calls: list[str] = []
     jacobians, step = dyn.jacobians, dyn.step
 
@@ -108,3 +112,27 @@ def test_compiled_dynamics_linearize_in_one_compiled_call(
             np.testing.assert_allclose(B, B_ref, rtol=1e-12, atol=1e-12)
     finally:
         del dyn.jacobians, dyn.step
+
+
+def test_non_finite_step_with_finite_jacobians_raises() -> None:
+    """Finite Jacobians but a NaN step (so only ``c`` is non-finite): still a DivergenceError,
+    message in full (survivors of session 10: the finiteness test's ``and`` for ``or``)."""
+
+    class _NanStep(AffineDynamics):
+        def step(self, x: Any, u: Any) -> Any:
+            return np.full(np.shape(x), np.nan)
+
+    with pytest.raises(DivergenceError,
+                       match="^linearization produced non-finite Jacobians or states$"):
+        linearize_trajectory(_NanStep(np.eye(2), np.ones((2, 1))), np.zeros((5, 2)),
+                             np.zeros((4, 1)))
+
+
+def test_empty_trajectory_of_a_casadi_dynamics(double_pendulum_dynamics: OdeDynamics) -> None:
+    """Defect (session 10): ``T = 0`` (only a start state) gave empty arrays for a numpy
+    dynamics but CasADi's bare RuntimeError ("Degenerate map operation") for a CasADi one, on
+    the compiled and on the protocol path alike; now empty arrays for both."""
+    for dyn, n_x, n_u in ((double_pendulum_dynamics, 4, 2),
+                          (AffineDynamics(np.eye(3), np.ones((3, 1))), 3, 1)):
+        A, B, c = linearize_trajectory(dyn, np.zeros((1, n_x)), np.zeros((0, n_u)))
+        assert A.shape == (0, n_x, n_x) and B.shape == (0, n_x, n_u) and c.shape == (0, n_x)
