@@ -10,7 +10,16 @@ import numpy as np
 import pytest
 
 from ocskills.core.exceptions import ConfigError, ShapeError
-from ocskills.learn.policy_search import CMAES, RWR, BoxSpace, optimize_contextual
+from ocskills.learn.policy_search import (
+    CEM,
+    CMAES,
+    RWR,
+    BoxSpace,
+    IterationInfo,
+    LearningCurve,
+    optimize,
+    optimize_contextual,
+)
 from ocskills.learn.policy_search.contextual import ContextualIterationInfo
 
 SPACE = BoxSpace.uniform(2, -5.0, 5.0)
@@ -133,3 +142,116 @@ def test_optimize_contextual_progress_and_float_costs(capsys: pytest.CaptureFixt
                               seed=1, test_contexts=TESTS, test_cost=toy_cost, progress=True)
     err = capsys.readouterr().err
     assert "RWR" in err and "2/2" in err and f"test={res.curve.test_cost[-1]:.4g}" in err
+
+
+# -- optimize (the episode- and step-based loop) -------------------------------------------------
+class _CountedEpisodes:
+    """An episode evaluator that has counted 50 episodes before the run, one per candidate."""
+
+    def __init__(self) -> None:
+        self.episodes = 50
+
+    def costs(self, params: np.ndarray) -> np.ndarray:
+        self.episodes += len(params)
+        return np.round(np.sum((params - 1.0) ** 2, axis=1), 6)
+
+
+def test_optimize_records_every_iteration() -> None:
+    # CEM (popsize 6, seed 2) for four iterations; each curve row against what the callback
+    # and mean_evaluate saw (exact: the same floats)
+    infos: list[IterationInfo] = []
+    means: list[np.ndarray] = []
+
+    def mean_cost(mean: np.ndarray) -> np.ndarray:
+        means.append(mean.copy())
+        return np.array([[np.sum(mean**2)]])  # shape (1, 1): its one value is read
+
+    ev = _CountedEpisodes()
+    cem = CEM(SPACE, popsize=6, seed=2)
+    res = optimize(cem, ev, n_iterations=4, mean_evaluate=mean_cost, callback=infos.append)
+    assert (res.iterations, res.episodes, res.stop_reason, ev.episodes) == (4, 24, "n_iterations",
+                                                                          74)
+    np.testing.assert_array_equal(res.curve.episodes, [6, 12, 18, 24])
+    assert res.curve.episodes.dtype == np.int64
+    best = np.inf
+    for i, info in enumerate(infos):
+        assert (info.iteration, info.episodes, info.search) == (i + 1, 6 * (i + 1), cem)
+        assert means[i].shape == (1, 2)
+        np.testing.assert_array_equal(info.costs, ev.costs(info.params))
+        best = min(best, info.costs.min())
+        row = [res.curve.batch_best[i], res.curve.batch_mean[i], res.curve.best_so_far[i],
+               res.curve.mean_cost[i]]
+        assert row == [info.costs.min(), info.costs.mean(), best, np.sum(means[i] ** 2)]
+        assert (info.best_cost, info.mean_cost) == (best, np.sum(means[i] ** 2))
+    np.testing.assert_array_equal(res.mean, cem.mean)
+    np.testing.assert_array_equal(res.best_params, cem.best[0])
+    assert res.best_cost == best == cem.best[1]
+    np.testing.assert_array_equal(ev.costs(res.best_params[None]), [best])
+
+
+def test_optimize_without_mean_evaluate_stops_on_the_callback(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    class IntCosts(_CountedEpisodes):
+        def costs(self, params: np.ndarray) -> np.ndarray:
+            return np.round(super().costs(params)).astype(np.int64)
+
+    infos: list[IterationInfo] = []
+
+    def two(info: IterationInfo) -> bool:
+        infos.append(info)
+        return info.iteration < 2
+
+    res = optimize(CEM(SPACE, popsize=6, seed=2), IntCosts(), n_iterations=5, callback=two)
+    assert (res.iterations, res.episodes, res.stop_reason) == (2, 12, "callback")
+    assert all(info.costs.dtype == np.float64 for info in infos)  # integer costs as floats
+    assert np.all(np.isnan(res.curve.mean_cost)) and res.curve.mean_cost.shape == (2,)
+    assert capsys.readouterr().err == ""
+    res = optimize(CEM(SPACE, popsize=6, seed=2), _CountedEpisodes(), n_iterations=2,
+                   progress=True)
+    err = capsys.readouterr().err
+    assert "CEM" in err and "2/2" in err and f"best={res.best_cost:.4g}" in err
+
+
+def test_optimize_messages() -> None:
+    with pytest.raises(ConfigError, match=r"^optimize runs an EpisodeBasedSearch or a "
+                                          r"StepBasedSearch, got RWR; a contextual search runs "
+                                          r"with optimize_contextual$"):
+        optimize(RWR(SPACE, 2, popsize=5), _CountedEpisodes(),  # type: ignore[arg-type]
+                 n_iterations=1)
+    with pytest.raises(ConfigError, match=r"^evaluate must be an EpisodeEvaluator, a "
+                                          r"StepEvaluator or a callable params -> costs, got "
+                                          r"str$"):
+        optimize(CEM(SPACE), "cost", n_iterations=1)  # type: ignore[arg-type]
+
+
+def test_learning_curve_shapes_in_full() -> None:
+    fields: dict = {"episodes": np.arange(3), "batch_best": np.zeros(3), "batch_mean": np.zeros(3),
+              "best_so_far": np.zeros(3), "mean_cost": np.zeros(3)}
+    for name, bad, message in (
+            ("episodes", np.zeros((2, 1), dtype=int),
+             r"^episodes must have shape \(any,\), got shape \(2, 1\)$"),
+            ("batch_best", np.zeros(2), r"^batch_best must have shape \(3,\), got shape \(2,\)$"),
+            ("mean_cost", np.zeros(4), r"^mean_cost must have shape \(3,\), got shape \(4,\)$")):
+        with pytest.raises(ShapeError, match=message):
+            LearningCurve(**{**fields, name: bad})
+
+
+def test_best_candidate_keeps_the_first_of_equal_costs_and_counts_rows() -> None:
+    # CEM with popsize 5 in 2 dimensions (rows != columns): 5 candidates per update; equal
+    # costs in the second update do not replace the first update's best (strictly lower only)
+    cem = CEM(SPACE, popsize=5, seed=3)
+    first = cem.ask()
+    cem.tell(first, [2.0, 1.0, 3.0, 1.0, 4.0])
+    np.testing.assert_array_equal(cem.best[0], first[1])
+    second = cem.ask()
+    cem.tell(second, [1.0, 1.0, 1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(cem.best[0], first[1])
+    assert (cem.best[1], cem.iteration, cem.n_candidates) == (1.0, 2, 10)
+    third = cem.ask()
+    cem.tell(third, [5.0, 0.5, 5.0, 5.0, 5.0])
+    np.testing.assert_array_equal(cem.best[0], third[1])
+    assert cem.best[1] == 0.5 and type(cem.best[1]) is float
+    fresh = CEM(SPACE, popsize=5)
+    assert fresh.best[0] is None and fresh.best[1] == np.inf
+    with pytest.raises(ConfigError, match=r"^space must be a BoxSpace, got str$"):
+        CEM("box")  # type: ignore[arg-type]
