@@ -305,3 +305,29 @@ def test_target_without_baseline_and_with_a_reference() -> None:
                                    rho_scale=2.0)
     np.testing.assert_array_equal(out, floor_log_target(soften(log_p, 1.5)[0], 2.0, "max"))
     assert out.max() == 0.0
+
+
+def test_cost_baseline_ridge_and_floor_of_a_noise_free_linear_cost() -> None:
+    # C = 0.5 s exactly (one context variable, equal weights; seed 42). With the ridge r
+    # relative to each variance, Sigma' = Sigma (1 + r) on the diagonal, so
+    # var = c_CC ((1 + r) - 1 / (1 + r)) = c_CC (2 r + r^2) / (1 + r) (round-off of the
+    # difference: 1e-5 relative); with r = 0 the residual variance is round-off and rho is its
+    # floor sqrt(1e-12 c_CC) (1e-9 relative). Contexts scaled by 1e-6 change neither.
+    s = np.random.default_rng(42).uniform(size=(30, 1))
+    costs = 0.5 * s[:, 0]
+    c_cc = np.var(costs)
+    log_v = np.zeros((1, 30))
+    for scale in (1.0, 1e-6):
+        base, rho = cost_baseline(scale * s, costs, log_v)
+        np.testing.assert_allclose(base[0], costs, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(rho, np.sqrt(c_cc * (2e-9 + 1e-18) / (1 + 1e-9)), rtol=1e-5)
+        base, rho = cost_baseline(scale * s, costs, log_v, ridge=0.0)
+        np.testing.assert_allclose(rho, np.sqrt(1e-12 * c_cc), rtol=1e-9)
+
+
+def test_floor_relative_to_the_sum_of_rows_far_apart() -> None:
+    # the log-sum-exp of each row relative to that row's max: a row 1000 below the other gives
+    # the same result as unshifted (round-off 1e-12)
+    log_p = np.array([[-1.0, -50.0, 2.0], [0.0, np.log(3.0), -7.0]])
+    np.testing.assert_allclose(floor_log_target(log_p + [[0.0], [-1000.0]], 10.0, "sum"),
+                               floor_log_target(log_p, 10.0, "sum"), rtol=0, atol=1e-12)

@@ -157,8 +157,8 @@ class _CountedEpisodes:
 
 
 def test_optimize_records_every_iteration() -> None:
-    # CEM (popsize 6, seed 2) for four iterations; each curve row against what the callback
-    # and mean_evaluate saw (exact: the same floats)
+    # CEM (popsize 10, two elites, seed 2) for four iterations; each curve row against what
+    # the callback and mean_evaluate saw (exact: the same floats)
     infos: list[IterationInfo] = []
     means: list[np.ndarray] = []
 
@@ -167,15 +167,15 @@ def test_optimize_records_every_iteration() -> None:
         return np.array([[np.sum(mean**2)]])  # shape (1, 1): its one value is read
 
     ev = _CountedEpisodes()
-    cem = CEM(SPACE, popsize=6, seed=2)
+    cem = CEM(SPACE, popsize=10, seed=2)
     res = optimize(cem, ev, n_iterations=4, mean_evaluate=mean_cost, callback=infos.append)
-    assert (res.iterations, res.episodes, res.stop_reason, ev.episodes) == (4, 24, "n_iterations",
-                                                                          74)
-    np.testing.assert_array_equal(res.curve.episodes, [6, 12, 18, 24])
+    assert (res.iterations, res.episodes, res.stop_reason, ev.episodes) == (4, 40, "n_iterations",
+                                                                          90)
+    np.testing.assert_array_equal(res.curve.episodes, [10, 20, 30, 40])
     assert res.curve.episodes.dtype == np.int64
     best = np.inf
     for i, info in enumerate(infos):
-        assert (info.iteration, info.episodes, info.search) == (i + 1, 6 * (i + 1), cem)
+        assert (info.iteration, info.episodes, info.search) == (i + 1, 10 * (i + 1), cem)
         assert means[i].shape == (1, 2)
         np.testing.assert_array_equal(info.costs, ev.costs(info.params))
         best = min(best, info.costs.min())
@@ -185,6 +185,7 @@ def test_optimize_records_every_iteration() -> None:
         assert (info.best_cost, info.mean_cost) == (best, np.sum(means[i] ** 2))
     np.testing.assert_array_equal(res.mean, cem.mean)
     np.testing.assert_array_equal(res.best_params, cem.best[0])
+    assert not np.array_equal(res.best_params, res.mean)  # the mean of two elites is no sample
     assert res.best_cost == best == cem.best[1]
     np.testing.assert_array_equal(ev.costs(res.best_params[None]), [best])
 
@@ -255,3 +256,44 @@ def test_best_candidate_keeps_the_first_of_equal_costs_and_counts_rows() -> None
     assert fresh.best[0] is None and fresh.best[1] == np.inf
     with pytest.raises(ConfigError, match=r"^space must be a BoxSpace, got str$"):
         CEM("box")  # type: ignore[arg-type]
+
+
+class _ConvergedCEM(CEM):
+    """A CEM that reports convergence before its first iteration."""
+
+    @property
+    def stop_reason(self) -> str | None:
+        return "converged"
+
+
+class _ConvergedRWR(RWR):
+    """An RWR that reports convergence before its first iteration."""
+
+    @property
+    def stop_reason(self) -> str | None:
+        return "converged"
+
+
+def test_a_search_converged_from_the_start_runs_no_iteration() -> None:
+    # no candidate told: the result is the search mean with cost inf, no episode, empty curves
+    cem = _ConvergedCEM(SPACE, mean=[1.0, -2.0], popsize=5)
+    res = optimize(cem, _CountedEpisodes(), n_iterations=3)
+    assert (res.iterations, res.episodes, res.stop_reason) == (0, 0, "converged")
+    np.testing.assert_array_equal(res.best_params, [1.0, -2.0])
+    assert res.best_cost == np.inf and res.curve.episodes.shape == (0,)
+    res_c = optimize_contextual(_ConvergedRWR(SPACE, 2, popsize=5), _Counted(),
+                                lambda rng, n: rng.uniform(-1, 1, (n, 2)), n_iterations=3)
+    assert (res_c.iterations, res_c.episodes, res_c.stop_reason) == (0, 0, "converged")
+    assert res_c.curve.test_cost.shape == (0,)
+
+
+def test_optimize_contextual_holds_an_evaluators_integer_costs_as_floats() -> None:
+    class IntCounted(_Counted):
+        def context_costs(self, contexts: np.ndarray, params: np.ndarray) -> np.ndarray:
+            return np.round(super().context_costs(contexts, params)).astype(np.int64)
+
+    infos: list[ContextualIterationInfo] = []
+    optimize_contextual(RWR(SPACE, 2, popsize=5, seed=0), IntCounted(),
+                        lambda rng, n: rng.uniform(-1, 1, (n, 2)), n_iterations=2,
+                        callback=infos.append)
+    assert [info.costs.dtype for info in infos] == [np.float64, np.float64]
