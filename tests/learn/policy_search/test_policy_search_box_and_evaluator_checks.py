@@ -98,8 +98,7 @@ def test_box_maps_name_their_argument_and_let_nan_through() -> None:
             call(3.0)
         with pytest.raises(ShapeError, match=rf"^{name} must have shape \(2,\), got shape \(3,\)$"):
             call(np.zeros(3))
-        with pytest.raises(ShapeError, match=rf"^{name} must be numeric with shape \(\), got str "
-                                             r"'ab'$"):
+        with pytest.raises(ShapeError, match=rf"^{name} must be numeric, got str 'ab'$"):
             call("ab")
     # NaN is mapped, clipped and never contained (no error: the maps are not validators)
     np.testing.assert_array_equal(box.to_unit([np.nan, 0.0]), [np.nan, 0.5])
