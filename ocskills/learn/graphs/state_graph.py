@@ -69,7 +69,6 @@ class StateGraph:
         self.alive: BoolArray = np.zeros(64, dtype=bool)
         self.n_edge_slots = 0
         self.max_edge_length = 0.0
-        self.version = 0
         self.add_node(x_s)
         self.add_node(x_g)
 
@@ -87,7 +86,6 @@ class StateGraph:
         self._out.append([])
         self._in.append([])
         self.n_nodes += 1
-        self.version += 1
         return self.n_nodes - 1
 
     def distances(self, x: FloatArray) -> FloatArray:
@@ -131,7 +129,6 @@ class StateGraph:
         self._in[j].append(e)
         self.n_edge_slots += 1
         self.max_edge_length = max(self.max_edge_length, self.distance(self._x[i], self._x[j]))
-        self.version += 1
         return e
 
     def _check_edge(self, e: int) -> None:
@@ -144,7 +141,6 @@ class StateGraph:
         self.alive[e] = False
         self._out[int(self.src[e])].remove(e)
         self._in[int(self.dst[e])].remove(e)
-        self.version += 1
 
     def set_experienced(self, e: int, reward: float, time: float, mode: str = "last") -> None:
         """Store an experienced traversal of edge ``e``: its ``reward`` and ``time`` [s].
@@ -169,7 +165,6 @@ class StateGraph:
         else:
             self.reward[e], self.time[e] = float(reward), float(time)
         self.visited[e], self.visits[e] = True, k
-        self.version += 1
 
     def update_prediction(self, e: int, value: float, similarity: float) -> None:
         """Confidence-weighted update of an unvisited edge's prediction (Sec. 3.4).
@@ -179,7 +174,6 @@ class StateGraph:
         w_e = self.weight[e]
         self.reward[e] = (w_e * self.reward[e] + similarity * value) / (w_e + similarity)
         self.weight[e] = w_e + similarity
-        self.version += 1
 
     def update_predictions(self, edges: IntArray, values: FloatArray, weights: FloatArray) -> None:
         """All updates ``(edges[k], values[k], weights[k])`` at once (the mean is order-free).
@@ -196,7 +190,6 @@ class StateGraph:
         w_e = self.weight[hit]
         self.reward[hit] = (w_e * self.reward[hit] + num[hit]) / (w_e + den[hit])
         self.weight[hit] = w_e + den[hit]
-        self.version += 1
 
     def live_edges(self) -> IntArray:
         """Indices of the edges that were not deleted."""
