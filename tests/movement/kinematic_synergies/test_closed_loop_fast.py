@@ -132,14 +132,14 @@ def test_feet_cop_in_the_sole_frame_closed_form() -> None:
     # minus the centre, against the homogeneous-matrix solve (round-off 1e-15)
     forces = np.array([2.0, 5.0, 1.0])
     rest = _pose([0.0, 0.05, -0.3], [0.28, -0.09, 0.02])
-    twin = FakeTwin(("a",), 0.002, lambda k: forces, lambda k: 0.0, SOLE, POINTS)
+    twin: Any = FakeTwin(("a",), 0.002, lambda k: forces, lambda k: 0.0, SOLE, POINTS)
     setup = _sole_setup(rest, (0.29, -0.11))
     np.testing.assert_allclose(feet_cop(twin, setup), _expected_cop(forces, SOLE, rest,
                                                                     (0.29, -0.11)), atol=1e-14)
 
 
 def test_feet_cop_without_force_raises() -> None:
-    twin = FakeTwin(("a",), 0.002, lambda k: np.zeros(3), lambda k: 0.0, SOLE, POINTS)
+    twin: Any = FakeTwin(("a",), 0.002, lambda k: np.zeros(3), lambda k: 0.0, SOLE, POINTS)
     with pytest.raises(BoundsError, match=r"no contact force \(all forces are 0\)"):
         feet_cop(twin, _sole_setup(SOLE, (0.0, 0.0)))
 
@@ -195,6 +195,10 @@ class _Synergies:
         return self.q_init + s[0] * self.a + s[1] * self.b
 
 
+def _syn(robot: SynergySetup) -> Any:
+    return _Synergies(robot.q_init)
+
+
 class _Controller:
     """Records its inputs; ``s`` moves by (0.1, -0.1) per update, targets = the synergies'."""
 
@@ -218,7 +222,7 @@ def _forces(k: int) -> np.ndarray:
     return np.zeros(3) if k in (8, 14) else np.array([1.0 + k, 2.0, 3.0 + 0.5 * k])
 
 
-def _twin(robot: SynergySetup, tilt: Any = lambda k: 0.0) -> FakeTwin:
+def _twin(robot: SynergySetup, tilt: Any = lambda k: 0.0) -> Any:
     sole = robot.left_pose @ _pose([0.02, -0.01, 0.1], [0.001, 0.002, 0.0])
     return FakeTwin(robot.spec.joint_names, DT, _forces, tilt, sole, POINTS)
 
@@ -227,7 +231,7 @@ def test_run_balance_open_loop_schedule_and_records(robot: SynergySetup) -> None
     # gains None: the targets stay q(s0) through 5 settle steps and 5 x 3 control substeps, in
     # the twin's (reversed) joint order; samples every control step before its substeps; the
     # perturbation sees t_k + i dt; where no sensor has force the previous CoP is kept (exact)
-    syn = _Synergies(robot.q_init)
+    syn: Any = _Synergies(robot.q_init)
     twin = _twin(robot)
     seen: list[float] = []
     run = run_balance(twin, robot, syn, 0.03, gains=None, control_dt=CONTROL_DT, s0=(0.3, -0.2),
@@ -242,7 +246,7 @@ def test_run_balance_open_loop_schedule_and_records(robot: SynergySetup) -> None
                                       for i in range(3)], rtol=0, atol=1e-15)
     np.testing.assert_array_equal(run.qpos, np.repeat(5.0 + 3 * np.arange(5), twin.nq)
                                   .reshape(5, twin.nq))
-    cops = []
+    cops: list[np.ndarray] = []
     for k in range(5):
         twin.steps = 5 + 3 * k
         cops.append(cops[-1] if k in (1, 3) else feet_cop(twin, robot))
@@ -256,7 +260,7 @@ def test_run_balance_open_loop_schedule_and_records(robot: SynergySetup) -> None
 def test_run_balance_cop_held_at_zero_before_any_force(robot: SynergySetup) -> None:
     twin = _twin(robot)
     twin.forces = lambda k: np.zeros(3) if k == 5 else np.ones(3)
-    run = run_balance(twin, robot, _Synergies(robot.q_init), 0.012, gains=None,
+    run = run_balance(twin, robot, _syn(robot), 0.012, gains=None,
                       control_dt=CONTROL_DT, settle=SETTLE)
     np.testing.assert_array_equal(run.cop[0], [0.0, 0.0])
     twin.steps = 8
@@ -273,14 +277,14 @@ def test_run_balance_stops_at_the_first_tilt_over_the_limit(
     twin = _twin(robot, tilt=lambda k: 0.04 * k)
     watched = fall_body or robot.upright
     twin.model.body = lambda name: SimpleNamespace(id=1 if name == watched else 0)
-    run = run_balance(twin, robot, _Synergies(robot.q_init), 0.06, gains=None,
+    run = run_balance(twin, robot, _syn(robot), 0.06, gains=None,
                       control_dt=CONTROL_DT, settle=SETTLE, fall_body=fall_body)
     assert run.fall_time == pytest.approx(3 * CONTROL_DT, abs=1e-15) and run.fell
     assert run.t.size == 4 and len(twin.ctrls) == 5 + 3 * 3
     tilted = _twin(robot, tilt=lambda k: 0.04 * k)
     tilted.model.body = twin.model.body
     tolerant = run_balance(tilted, robot,
-                           _Synergies(robot.q_init), 0.06, gains=None, control_dt=CONTROL_DT,
+                           _syn(robot), 0.06, gains=None, control_dt=CONTROL_DT,
                            settle=SETTLE, fall_tilt=0.6, fall_body=fall_body)
     assert tolerant.fall_time == pytest.approx(4 * CONTROL_DT, abs=1e-15)  # 0.68 rad at 17
 
@@ -290,7 +294,7 @@ def test_run_balance_filter_motion_and_controller(robot: SynergySetup) -> None:
     # y_{k-1}), a = dt / (T + dt), and the reference r(t) = (t, -t); the recorded s is the one
     # before the update; motion(t, q) = q + t is applied to the start posture (t = 0) and to
     # every control step's targets (round-off 1e-15)
-    syn = _Synergies(robot.q_init)
+    syn: Any = _Synergies(robot.q_init)
     ctrl = _Controller(syn, (0.1, 0.2))
     twin = _twin(robot)
     run = run_balance(twin, robot, syn, 0.03, gains=Gains(1.0, 0.0), control_dt=CONTROL_DT,
@@ -320,7 +324,7 @@ def test_run_balance_filter_motion_and_controller(robot: SynergySetup) -> None:
 def test_run_balance_default_controller_integrates_the_pd_law(robot: SynergySetup) -> None:
     # without a controller: BalanceController(synergies, gains, control_dt, s0), s_1 = s_0 +
     # dt K_P (r - y_0) (eq. (6.7), no derivative kick at the first step), targets q(s_1)
-    syn = _Synergies(robot.q_init)
+    syn: Any = _Synergies(robot.q_init)
     twin = _twin(robot)
     ref = np.array([0.01, -0.02])
     run = run_balance(twin, robot, syn, 0.012, gains=Gains(10.0, 0.0), control_dt=CONTROL_DT,
