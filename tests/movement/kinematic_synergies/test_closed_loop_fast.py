@@ -333,3 +333,23 @@ def test_run_balance_default_controller_integrates_the_pd_law(robot: SynergySetu
     np.testing.assert_allclose(run.s[1], s1, rtol=0, atol=1e-15)
     np.testing.assert_allclose(twin.ctrls[5], syn.joint_targets(s1)[::-1], rtol=0, atol=1e-15)
     assert run.control_time >= 0.0
+
+
+def test_run_balance_defaults(robot: SynergySetup) -> None:
+    # control_dt = 0.008 s (4 substeps of 2 ms), settle = 0.5 s (250 steps), no CoP filter
+    # (the controller gets the measured CoP itself), s0 = (0, 0), fall_tilt = 0.5 rad (a tilt
+    # of 0.49 rad is no fall, 0.51 rad is)
+    syn: Any = _Synergies(robot.q_init)
+    ctrl = _Controller(syn, (0.0, 0.0))
+    twin = _twin(robot)
+    run = run_balance(twin, robot, syn, 0.024, gains=Gains(1.0, 0.0), controller=ctrl)
+    assert len(twin.ctrls) == 250 + 3 * 4
+    np.testing.assert_allclose(run.t, [0.0, 0.008, 0.016], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal([i[0] for i in ctrl.inputs], run.cop)
+    assert not np.allclose(run.cop[0], run.cop[1], atol=1e-6)
+    plain = run_balance(_twin(robot), robot, syn, 0.008, gains=None)
+    np.testing.assert_array_equal(plain.s, [[0.0, 0.0]])
+    np.testing.assert_array_equal(plain.qpos, [[250.0] * twin.nq])
+    for tilt, fell in ((0.49, False), (0.51, True)):
+        run = run_balance(_twin(robot, tilt=lambda k, a=tilt: a), robot, syn, 0.016, gains=None)
+        assert run.fell is fell
