@@ -7,6 +7,7 @@ forces, tilts and a permuted joint order), so that every number they return has 
 
 from __future__ import annotations
 
+import warnings
 from types import SimpleNamespace
 from typing import Any
 
@@ -72,6 +73,7 @@ class FakeTwin:
         self.points = dict(zip(names, points, strict=True))
         self.sole, self.forces, self.tilt = sole, forces, tilt
         self.steps = 0
+        self.zz: float | None = None
         self.ctrls: list[np.ndarray] = []
         self.state: np.ndarray | None = None
         self.data = SimpleNamespace(site=self._site, sensor=self._sensor, xmat=np.zeros((2, 9)),
@@ -81,6 +83,8 @@ class FakeTwin:
     def _site(self, name: str) -> _Site:
         if name in self.points:
             return _Site(self.points[name], np.eye(3))
+        if name != "left_sole":
+            raise KeyError(f"no site {name!r}")
         return _Site(self.sole[:3, 3], self.sole[:3, :3])
 
     def _sensor(self, name: str) -> SimpleNamespace:
@@ -88,6 +92,8 @@ class FakeTwin:
 
     def _pose(self) -> None:
         self.data.xmat[1] = Rotation.from_rotvec([self.tilt(self.steps), 0, 0]).as_matrix().ravel()
+        if self.zz is not None:  # the entry the tilt is read from, set by hand
+            self.data.xmat[1, 8] = self.zz
         self.data.qpos = np.full(self.nq, float(self.steps))
 
     def neutral(self) -> np.ndarray:
@@ -160,7 +166,7 @@ def test_standing_qpos_puts_the_left_sole_at_rest(robot: SynergySetup) -> None:
     for name in ("left_knee", "right_hip_pitch", "waist"):
         j = twin.model.joint(name)
         assert qpos[j.qposadr[0]] == q[robot.spec.joint_names.index(name)]
-    with pytest.raises(ShapeError, match="q"):
+    with pytest.raises(ShapeError, match=r"^q must have shape \(25,\), got shape \(24,\)$"):
         standing_qpos(robot, q[:-1], twin)
 
 
@@ -235,10 +241,11 @@ def test_run_balance_open_loop_schedule_and_records(robot: SynergySetup) -> None
     twin = _twin(robot)
     seen: list[float] = []
     run = run_balance(twin, robot, syn, 0.03, gains=None, control_dt=CONTROL_DT, s0=(0.3, -0.2),
-                      settle=SETTLE, perturb=lambda tw, t: seen.append(t))
+                      settle=SETTLE, perturb=lambda tw, t: seen.append(t if tw is twin else -1.0))
     q0 = syn.joint_targets([0.3, -0.2])
     assert twin.state is not None
     np.testing.assert_array_equal(twin.state, standing_qpos(robot, q0, twin))
+    np.testing.assert_array_equal(twin.state[7:], q0[::-1])  # in the twin's order
     assert len(twin.ctrls) == 5 + 5 * 3
     np.testing.assert_array_equal(np.array(twin.ctrls), np.tile(q0[::-1], (20, 1)))
     np.testing.assert_allclose(run.t, CONTROL_DT * np.arange(5), rtol=0, atol=1e-15)
@@ -316,7 +323,8 @@ def test_run_balance_filter_motion_and_controller(robot: SynergySetup) -> None:
         np.testing.assert_allclose(np.array(twin.ctrls[5 + 3 * k: 8 + 3 * k]),
                                    np.tile(sent, (3, 1)), rtol=0, atol=1e-15)
     assert run.control_time >= 0.0
-    with pytest.raises(ShapeError, match="reference"):
+    with pytest.raises(ShapeError,
+                       match=r"^reference must have shape \(2,\), got shape \(3,\)$"):
         run_balance(_twin(robot), robot, syn, 0.03, gains=None, control_dt=CONTROL_DT,
                     settle=SETTLE, reference=lambda t: np.zeros(3))
 
@@ -353,3 +361,43 @@ def test_run_balance_defaults(robot: SynergySetup) -> None:
     for tilt, fell in ((0.49, False), (0.51, True)):
         run = run_balance(_twin(robot, tilt=lambda k, a=tilt: a), robot, syn, 0.016, gains=None)
         assert run.fell is fell
+
+
+def test_run_balance_tilt_from_round_off_rotations(robot: SynergySetup) -> None:
+    # the tilt is arccos of the upright frame's zz entry clipped to [-1, 1]: an upside-down
+    # frame with zz = -1 - 2 ulp falls at once (tilt pi), an upright one with zz = 1 + 1 ulp
+    # stands without a NaN (no RuntimeWarning), and a tilt equal to fall_tilt is no fall
+    # ("more than fall_tilt")
+    syn = _syn(robot)
+    down = _twin(robot)
+    down.zz = -1.0 - 4.440892098500626e-16
+    run = run_balance(down, robot, syn, 0.012, gains=None, control_dt=CONTROL_DT, settle=SETTLE)
+    assert run.fall_time == 0.0
+    up = _twin(robot)
+    up.zz = 1.0 + 2.220446049250313e-16
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        run = run_balance(up, robot, syn, 0.012, gains=None, control_dt=CONTROL_DT,
+                          settle=SETTLE)
+    assert not run.fell
+    edge = _twin(robot)
+    edge.zz = 0.5
+    run = run_balance(edge, robot, syn, 0.012, gains=None, control_dt=CONTROL_DT,
+                      settle=SETTLE, fall_tilt=float(np.arccos(0.5)))
+    assert not run.fell and run.t.size == 2
+
+
+def test_run_balance_control_time_sums_the_updates(robot: SynergySetup,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    # a CPU clock that advances by exactly 1 s per reading: each of the 3 updates is timed
+    # as 1 s, so control_time is their sum, 3 s (no timing of the real clock); 0 without control
+    from ocskills.movement.synergies.kinematic import closed_loop
+
+    ticks = iter(range(100))
+    monkeypatch.setattr(closed_loop.time, "process_time", lambda: float(next(ticks)))
+    syn = _syn(robot)
+    run = run_balance(_twin(robot), robot, syn, 0.018, gains=Gains(1.0, 0.0),
+                      control_dt=CONTROL_DT, settle=SETTLE)
+    assert run.control_time == 3.0
+    assert run_balance(_twin(robot), robot, syn, 0.018, gains=None, control_dt=CONTROL_DT,
+                       settle=SETTLE).control_time == 0.0
