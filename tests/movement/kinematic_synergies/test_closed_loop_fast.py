@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ocskills.core.exceptions import BoundsError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.movement.synergies.kinematic import (
     Gains,
     SynergySetup,
@@ -401,3 +401,28 @@ def test_run_balance_control_time_sums_the_updates(robot: SynergySetup,
     assert run.control_time == 3.0
     assert run_balance(_twin(robot), robot, syn, 0.018, gains=None, control_dt=CONTROL_DT,
                        settle=SETTLE).control_time == 0.0
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"duration": -0.008}, r"^duration must be finite and >= 0 \[s\], got -0\.008$"),
+    ({"duration": np.inf}, r"^duration must be finite and >= 0 \[s\], got inf$"),
+    ({"settle": -0.5}, r"^settle must be finite and >= 0 \[s\], got -0\.5$"),
+    ({"cop_filter": -0.006}, r"^cop_filter must be finite and >= 0 \[s\], got -0\.006$"),
+    ({"cop_filter": np.nan}, r"^cop_filter must be finite and >= 0 \[s\], got nan$"),
+    ({"fall_tilt": 0.0}, r"^fall_tilt must be > 0 \[rad\], got 0\.0$"),
+    ({"fall_tilt": np.nan}, r"^fall_tilt must be > 0 \[rad\], got nan$"),
+])
+def test_run_balance_refuses_bad_times_and_tilt_limits(robot: SynergySetup, kwargs: dict[str, Any],
+                                                       message: str) -> None:
+    # before this check cop_filter = -control_dt raised ZeroDivisionError, a negative settle
+    # skipped the settling and a fall_tilt <= 0 fell at the first sample, all silently
+    args: dict[str, Any] = {"duration": 0.012, "settle": SETTLE, **kwargs}
+    duration = args.pop("duration")
+    twin = _twin(robot)
+    with pytest.raises(ConfigError, match=message):
+        run_balance(twin, robot, _syn(robot), duration, gains=None, control_dt=CONTROL_DT,
+                    **args)
+    assert twin.ctrls == []  # refused before any step
+    # the bounds themselves are valid
+    run_balance(_twin(robot), robot, _syn(robot), 0.0, gains=None, control_dt=CONTROL_DT,
+                settle=0.0, cop_filter=0.0)

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.core.exceptions import BoundsError
+from ocskills.core.exceptions import BoundsError, ConfigError
 from ocskills.core.shapes import FloatArray, check_array
 from ocskills.movement.synergies.kinematic.balance import BalanceController, Gains
 from ocskills.movement.synergies.kinematic.jpi_ik import JpiTwoStep
@@ -163,6 +163,22 @@ def synergy_twin(setup: SynergySetup, dt: float = 0.002, *, servo_kp: float = SE
     return twin
 
 
+def _check_run_arguments(duration: float, settle: float, cop_filter: float,
+                         fall_tilt: float) -> None:
+    """Refuse a negative or non-finite time [s] or a tilt limit [rad] <= 0 of :func:`run_balance`.
+
+    Raises
+    ------
+    ConfigError
+        Naming the argument, its value and the valid range.
+    """
+    for name, value in (("duration", duration), ("settle", settle), ("cop_filter", cop_filter)):
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ConfigError(f"{name} must be finite and >= 0 [s], got {value}")
+    if not fall_tilt > 0.0:
+        raise ConfigError(f"fall_tilt must be > 0 [rad], got {fall_tilt}")
+
+
 def run_balance(
     twin: TreeTwin,
     setup: SynergySetup,
@@ -216,7 +232,14 @@ def run_balance(
         its ``s`` at the start gives the start posture ``q(s)`` of ``synergies``.
     fall_body : str, optional
         Body whose tilt is watched instead of ``setup.upright``.
+
+    Raises
+    ------
+    ConfigError
+        If ``duration``, ``settle`` or ``cop_filter`` is negative or not finite, or
+        ``fall_tilt`` is not > 0.
     """
+    _check_run_arguments(duration, settle, cop_filter, fall_tilt)
     substeps = control_substeps(control_dt, float(twin.model.opt.timestep))
     ref: Reference = reference if reference is not None else (lambda t: np.zeros(2))
     if controller is None:
