@@ -250,6 +250,8 @@ def test_c_compiler_from_the_environment(monkeypatch: pytest.MonkeyPatch,
     monkeypatch.delenv("OCSKILLS_CASADI_C", raising=False)
     monkeypatch.delenv("CC", raising=False)
     assert c_compiler() is None  # no `cc` on this PATH
+    (tmp_path / "cc").symlink_to(fake)
+    assert c_compiler() == str(tmp_path / "cc")  # the default name
     monkeypatch.setenv("CC", "mycc")
     assert c_compiler() == str(fake)
     for off, want in (("0", None), ("1", str(fake)), ("", str(fake)), ("no", str(fake))):
@@ -271,7 +273,9 @@ def test_failed_compilation_leaves_no_file(cache: Path, monkeypatch: pytest.Monk
     fast = CompiledDynamics(fn, 2, 1)
     assert not fast.compile_c() and fast._c_tried
     X, U = _data(2, 6)
-    assert fast._closed_loop_c(1) is fast._closed_c[1]  # the virtual machine's, kept
+    vm = fast._closed_loop_c(1)
+    assert fast._closed_loop_c(1) is vm is fast._closed_c[1]  # the virtual machine's, kept
+    assert vm.class_name() == "SXFunction"
     F = fast.linearize(X, U)[0]  # falls back to the virtual machine
     np.testing.assert_allclose(F[1], _f(X[1], U[1]), rtol=0, atol=ATOL)
 
@@ -336,3 +340,104 @@ def test_a_step_that_raises_or_has_another_shape_gets_no_fast_path() -> None:
 
     assert compiled_dynamics(Raises()) is None
     assert compiled_dynamics(Flat()) is None
+
+
+def _two_control_function() -> ca.Function:
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 2)
+    return ca.Function("tiny2", [x, u], [ca.vertcat(x[0] + H * u[1], x[1] + H * u[0] * x[0])])
+
+
+@needs_cc
+@pytest.mark.parametrize("c_code", [False, True])
+def test_two_controls_against_the_closed_form(cache: Path, c_code: bool) -> None:
+    """n_u = 2 (CasADi would broadcast a scalar control symbol silently): f = (x_0 + h u_1,
+    x_1 + h u_0 x_0), A = [[1, 0], [h u_0, 1]], B = [[0, h], [h x_0, 0]]; limits per
+    control (seed 7), 1e-15."""
+    fast = CompiledDynamics(_two_control_function(), 2, 2)
+    if c_code:
+        assert fast.compile_c()
+    rng = np.random.default_rng(7)
+    X, U = rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (3, 2))
+    F, A, B = fast.linearize(X[:3], U, c_code=c_code)
+    for t in range(3):
+        (x0, _), (u0, u1) = X[t], U[t]
+        np.testing.assert_allclose(F[t], [x0 + H * u1, X[t, 1] + H * u0 * x0], rtol=0, atol=ATOL)
+        np.testing.assert_allclose(A[t], [[1, 0], [H * u0, 1]], rtol=0, atol=ATOL)
+        np.testing.assert_allclose(B[t], [[0, H], [H * x0, 0]], rtol=0, atol=ATOL)
+    k, K = rng.uniform(-1, 1, (3, 2)), rng.uniform(-1, 1, (3, 2, 2))
+    lo, hi = np.array([-0.2, -0.9]), np.array([0.3, 0.1])
+    Xn, Un = fast.rollout_feedback(X, U, k, K, np.ones(1), lo, hi, c_code=c_code)
+    x = X[0]
+    for t in range(3):
+        u = np.clip(U[t] + k[t] + K[t] @ (x - X[t]), lo, hi)
+        np.testing.assert_allclose(Un[0, t], u, rtol=0, atol=ATOL)
+        x = np.array([x[0] + H * u[1], x[1] + H * u[0] * x[0]])
+        np.testing.assert_allclose(Xn[0, t + 1], x, rtol=0, atol=ATOL)
+
+
+@needs_cc
+def test_mapped_functions_are_built_once_and_the_c_step_used_only_when_allowed(
+        cache: Path) -> None:
+    """The mapped functions are cached per (kind, horizon, step sizes); the closed-loop step
+    is compiled (a loaded library, not the SX function) only after ``compile_c`` and with
+    ``c_code=True`` (the default)."""
+    fast = CompiledDynamics(_tiny_function(), 2, 1)
+    assert fast._get("open", 3) is fast._get("open", 3)
+    assert fast._get("lin", 3) is fast._get("lin", 3)
+    X, U = _data(3, 8)
+    k, K, al = np.zeros((3, 1)), np.zeros((3, 1, 2)), np.array([1.0, 0.5])
+    lim = np.ones(1)
+    fast.rollout_feedback(X, U, k, K, al, -lim, lim)
+    assert fast._closed_c == {} and set(fast._cache) == {("open", 3, 1), ("lin", 3, 1),
+                                                         ("closed", 3, 2)}
+    assert fast.compile_c()
+    fast.rollout_feedback(X, U, k, K, al, -lim, lim, c_code=False)
+    assert fast._closed_c == {}
+    want = fast.rollout_feedback(X, U, k, K, al, -lim, lim, c_code=False)
+    got = fast.rollout_feedback(X, U, k, K, al, -lim, lim)  # default: C
+    assert set(fast._closed_c) == {2} and ("closed_c", 3, 2) in fast._cache
+    c_step = fast._closed_loop_c(2)
+    assert fast._closed_loop_c(2) is c_step and c_step.class_name() != "SXFunction"
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+
+
+def _script(path: Path, body: str) -> str:
+    path.write_text("#!/bin/sh\n" + body + "\n")
+    path.chmod(0o755)
+    return str(path)
+
+
+@needs_cc
+def test_compiler_exit_status_output_and_timeout(cache: Path, tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch,
+                                                 capfd: pytest.CaptureFixture[str]) -> None:
+    """A compiler that builds the library but exits 1 is a failure (None); its output is
+    captured (nothing reaches the terminal); one slower than ``COMPILE_TIMEOUT`` is a
+    failure; a nested ``$OCSKILLS_CACHE`` is created, and a second function in the same
+    folder is built too. The temporary folder is inside the cache folder (same file system:
+    the final ``os.replace`` is atomic)."""
+    real = c_compiler()
+    assert real is not None
+    exit1 = f'"{real}" "$@"; echo noise >&2; exit 1'
+    monkeypatch.setenv("CC", _script(tmp_path / "cc_exit1", exit1))
+    assert compiled_c_function(_tiny_function("t_exit")) is None
+    out = capfd.readouterr()
+    assert "noise" not in out.err + out.out
+    monkeypatch.setattr(c_codegen, "COMPILE_TIMEOUT", 0.3)
+    monkeypatch.setenv("CC", _script(tmp_path / "cc_slow", f'sleep 1.5; exec "{real}" "$@"'))
+    assert compiled_c_function(_tiny_function("t_slow")) is None
+    monkeypatch.setattr(c_codegen, "COMPILE_TIMEOUT", 900.0)
+    monkeypatch.setenv("CC", real)
+    monkeypatch.setenv("OCSKILLS_CACHE", str(tmp_path / "a" / "b"))
+    dirs: list[Any] = []
+    temporary = c_codegen.tempfile.TemporaryDirectory
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        dirs.append(kwargs.get("dir"))
+        return temporary(*args, **kwargs)
+
+    monkeypatch.setattr(c_codegen.tempfile, "TemporaryDirectory", spy)
+    assert compiled_c_function(_tiny_function("t_one")) is not None
+    assert compiled_c_function(_tiny_function("t_two")) is not None
+    assert dirs == [tmp_path / "a" / "b" / "casadi"] * 2
