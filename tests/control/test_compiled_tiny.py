@@ -357,18 +357,21 @@ def test_two_controls_against_the_closed_form(cache: Path, c_code: bool) -> None
     if c_code:
         assert fast.compile_c()
     rng = np.random.default_rng(7)
-    X, U = rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (3, 2))
-    F, A, B = fast.linearize(X[:3], U, c_code=c_code)
-    for t in range(3):
+    T = 8
+    X, U = rng.uniform(-1, 1, (T + 1, 2)), rng.uniform(-1, 1, (T, 2))
+    F, A, B = fast.linearize(X[:T], U, c_code=c_code)
+    for t in range(T):
         (x0, _), (u0, u1) = X[t], U[t]
         np.testing.assert_allclose(F[t], [x0 + H * u1, X[t, 1] + H * u0 * x0], rtol=0, atol=ATOL)
         np.testing.assert_allclose(A[t], [[1, 0], [H * u0, 1]], rtol=0, atol=ATOL)
         np.testing.assert_allclose(B[t], [[0, H], [H * x0, 0]], rtol=0, atol=ATOL)
-    k, K = rng.uniform(-1, 1, (3, 2)), rng.uniform(-1, 1, (3, 2, 2))
-    lo, hi = np.array([-0.2, -0.9]), np.array([0.3, 0.1])
+    k, K = rng.uniform(-2, 2, (T, 2)), rng.uniform(-1, 1, (T, 2, 2))
+    lo, hi = np.array([-0.2, -0.05]), np.array([0.3, 0.1])
     Xn, Un = fast.rollout_feedback(X, U, k, K, np.ones(1), lo, hi, c_code=c_code)
+    for i in range(2):  # each limit of each control active at some step
+        assert np.any(Un[0, :, i] == lo[i]) and np.any(Un[0, :, i] == hi[i])
     x = X[0]
-    for t in range(3):
+    for t in range(T):
         u = np.clip(U[t] + k[t] + K[t] @ (x - X[t]), lo, hi)
         np.testing.assert_allclose(Un[0, t], u, rtol=0, atol=ATOL)
         x = np.array([x[0] + H * u[1], x[1] + H * u[0] * x[0]])
