@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ocskills.control.dynamics.c_codegen import compiled_c_function
-from ocskills.core.exceptions import OcskillsError
+from ocskills.core.exceptions import OcskillsError, ShapeError
 from ocskills.core.protocols import Dynamics
 from ocskills.core.types import FloatArray
 
@@ -55,7 +55,20 @@ def _clip(u: ca.SX, lo: ca.SX, hi: ca.SX) -> ca.SX:
 
 
 def _evaluate(fn: ca.Function, args: list[FloatArray], outs: list[FloatArray]) -> None:
-    """Evaluate ``fn`` on C-contiguous float64 arrays (CasADi reads them column-major)."""
+    """Evaluate ``fn`` on C-contiguous float64 arrays (CasADi reads them column-major).
+
+    Raises
+    ------
+    ShapeError
+        An array whose size is not its input's or output's number of entries: CasADi would read
+        only part of it or leave part of an output unwritten (``np.empty`` garbage).
+    """
+    for kind, arrays, nnz, names in (("input", args, fn.nnz_in, fn.name_in),
+                                     ("output", outs, fn.nnz_out, fn.name_out)):
+        for i, arr in enumerate(arrays):
+            if arr.size != nnz(i):
+                raise ShapeError(f"{fn.name()} {kind} {names(i)} (values)", (nnz(i),),
+                                 (arr.size,))
     buf, run = fn.buffer()
     # the Python binding takes the size from the buffer itself; the stubs show the C++
     # signature (i, buffer, size)
