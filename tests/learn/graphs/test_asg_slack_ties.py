@@ -65,6 +65,37 @@ def test_the_search_radius_of_connect_includes_a_source_just_inside_it() -> None
     assert g.reward[e] == pytest.approx((0.1 * -0.15 - 2.0) / 1.1, abs=1e-12)
 
 
+
+def test_the_search_radius_of_connect_is_closed_at_a_round_off_tie() -> None:
+    # metric scale 2^-15 (scaled distances up to 2^15, where 1e-12 is below half an ulp):
+    # r_c = eps_s = R = 2^-8, eps_t = 4 R, max_angle = pi. On a line of direction 0.558 rad
+    # (the nodes rounded to floats): new node n, its neighbor m (R - 0.45 ulp from n), the
+    # visited path x_1 (R - 0.15 ulp from m) -> x_2 (the longest edge, L ~ 2^14) -> x_3 (3 R
+    # from n, in T(n)). Round-off puts x_2 at D(n, x_2) == fl(r_c + eps_s + L + 1e-12)
+    # exactly, on the closed search radius: the edge m -> n (1 step, 0.05 s, prior -0.05) is
+    # predicted from the path (0.025 s + 0.025 s, weight 1, reward -2). Found by a seeded
+    # search (seed 0, trial 249) over directions and offsets
+    pc = PredictionConfig(start_radius=2.0**-8, target_radius=2.0**-6, max_angle=math.pi)
+    task = make_task("puddle-static", puddles=())
+    agent = GraphAgent(task, StraightLineController(np.ones(2), task.dt), AsgConfig(
+        prediction=pc, connect_radius=2.0**-8, time_reward=1.0), rng=0,
+        scale=np.full(2, 2.0**-15))
+    agent.queue.items.clear()
+    g = agent.graph
+    x1, x2, x3 = (g.add_node(np.array(x)) for x in (
+        (0.7490810421925772, 0.7509658079748354), (0.3248262181917547, 0.4863758529273485),
+        (0.7490809410423449, 0.7509657448916742)))
+    for s, d in ((x1, x2), (x2, x3)):
+        g.set_experienced(g.add_edge(s, d, 0.025, -0.025, 0.1), -1.0, 0.025)
+    m = g.add_node(np.array([0.7490811433428095, 0.7509658710579965]))
+    n = agent._add_node(np.array([0.7490812444930418, 0.7509659341411576]))
+    reach = 2.0**-8 + 2.0**-8 + g.max_edge_length
+    assert g.max_edge_length == g.distance(g.states[x1], g.states[x2])
+    assert g.distances(g.states[n])[x2] == reach + 1e-12 == reach
+    e = g.find_edge(m, n)
+    assert e is not None and g.time[e] == pytest.approx(0.05, abs=1e-12)
+    assert g.reward[e] == pytest.approx((0.1 * -0.05 - 2.0) / 1.1, abs=1e-12)
+
 def _straight_graph() -> tuple[StateGraph, int]:
     """x_i = (0, 0) -> x_j = (0.5, 0) (unvisited, 0.5 s, prior -0.5, weight 0.1)."""
     g = StateGraph(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
