@@ -6,7 +6,9 @@ controller and task, the search radius of ``_connect`` (``r_c + eps_s + L``), th
 areas (``eps_s + L``) and the angle test (``cos >= cos(max_angle) - 1e-12``). Each test builds a
 case exactly at (or just inside) the slack with dyadic numbers, whose sums and differences are
 exact in floating point (``delta = 2^-50``, far below ``1e-12 ~ 2^-39.9``), so that a sign flip
-of the slack or a strict comparison changes the result. Seed 0; exact comparisons or 1e-12.
+of the slack or a strict comparison changes the result; the closed search radius of ``_connect``
+needs a round-off tie in a coarse metric instead (found by a seeded search). Seed 0; exact
+comparisons or 1e-12.
 """
 
 from __future__ import annotations
