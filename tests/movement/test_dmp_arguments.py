@@ -287,3 +287,22 @@ def test_policy_steps_and_copies_of_start_velocity_and_tracker() -> None:
     with pytest.raises(ShapeError, match=r"^parameters\.weights must have shape \(2, 10\), got "
                                          r"shape \(2, 9\)$"):
         DmpPolicy(CFG, other, [0.0, 0.5], [1.0, -1.0], 0.01)
+
+
+@pytest.mark.parametrize("form", ["schaal", "pastor"])
+def test_infinite_amplitude_is_named_without_warnings(form: str) -> None:
+    """``g - y0`` overflowing to inf (finite ``g``, ``y0``) names the amplitude, not the weights.
+
+    Zero weights in the schaal form give ``0 * inf = NaN`` in the drive (an "invalid" operation
+    that must not warn first); the pastor form's ``-alpha_z beta_z (g - y0) s`` is ``-inf``.
+    Exact: no tolerance, no randomness.
+    """
+    import warnings
+
+    cfg = dataclasses.replace(CFG, form=form)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ConfigError, match=r"^the DMP's forcing term overflows: its "
+                                              r"amplitude g - y0 \(largest inf\) is too large "
+                                              r"for double precision$"):
+            dmp_rollout(np.zeros((1, 10)), [-1e308], [1e308], cfg, 0.01, 5)

@@ -226,3 +226,26 @@ def test_push_velocity_jump_names_bad_arguments() -> None:
         push_velocity_jump(model, np.zeros(3), "torso_tip", [1.0, 0.0, 0.0])
     with pytest.raises(ShapeError, match=r"^impulse must have shape \(3,\), got shape \(2,\)$"):
         push_velocity_jump(model, np.zeros(2), "torso_tip", [1.0, 0.0])
+
+
+def test_transition_checks_every_point_of_the_step() -> None:
+    """An obstacle thinner than the check spacing is seen at each check point ``k / n``.
+
+    Upright arm, ``u = (-1, 0, 0)``: the step tilts it by 0.05 rad towards +x; with 4 checks
+    the tip of link 3 is at x = 0.019, 0.037, 0.056, 0.075 m. A sliver at x in
+    [0.017, 0.019] m, z in [1.3, 1.6] m meets link 3 only at the first check point (k = 1):
+    the arm does not move. A sliver met only at the third point stops it at the second.
+    Exact comparisons (the check points are ``x + (target - x) k / n``).
+    """
+    x, u = np.zeros(3), np.array([-1.0, 0.0, 0.0])
+    target = x + 0.05 * u
+    free = Arm3Reach(obstacles=((5.0, 6.0, 5.0, 6.0),), collision_checks=4)
+    np.testing.assert_array_equal(free.transition(x, u, 0), target)
+    first = Arm3Reach(obstacles=((0.017, 0.019, 1.3, 1.6),), collision_checks=4)
+    assert first.in_collision(target * 0.25) and not first.in_collision(target * 0.5)
+    np.testing.assert_array_equal(first.transition(x, u, 0), x)
+    # a sliver met only at the third check point (tip x = 0.056): the arm stops at the second
+    third = Arm3Reach(obstacles=((0.05, 0.052, 1.3, 1.6),), collision_checks=4)
+    hits = [third.in_collision(target * (k / 4)) for k in range(1, 5)]
+    assert hits == [False, False, True, False]
+    np.testing.assert_array_equal(third.transition(x, u, 0), target * 0.5)

@@ -123,6 +123,17 @@ def _validate(
     return w, check_array("start", start, (n,)), check_array("goal", goal, (n,))
 
 
+def _overflow_message(w: FloatArray, y0: FloatArray, g: FloatArray, config: DmpConfig) -> str:
+    """What made the drive ``b`` non-finite: the amplitude ``g - y0`` (scaled forms) or ``w``."""
+    with np.errstate(over="ignore"):
+        amplitude = g - y0
+    if config.form != "schaal-unscaled" and not np.all(np.isfinite(amplitude)):
+        return ("the DMP's forcing term overflows: its amplitude g - y0 (largest "
+                f"{np.max(np.abs(amplitude)):.3g}) is too large for double precision")
+    return ("the DMP's forcing term overflows: its weights (largest "
+            f"{np.max(np.abs(w)):.3g}) are too large for double precision")
+
+
 def dmp_step(
     y: ArrayLike,
     yd: ArrayLike,
@@ -211,6 +222,9 @@ def dmp_rollout(
 
     Raises
     ------
+    ConfigError
+        The drive ``b(t)`` overflows; the message names the amplitude ``g - y0`` if it is
+        infinite (the scaled forms), else the weights.
     DivergenceError
         A non-finite ``y``, ``yd`` or ``ydd`` (the integration diverged); the message names the
         first such sample ``k`` and ``t = k dt``.
@@ -230,10 +244,7 @@ def dmp_rollout(
     with np.errstate(over="ignore", invalid="ignore"):
         b = drive_from_features(grid.s, grid.phi, y0, g, w, config)
     if not np.all(np.isfinite(b)):
-        raise ConfigError(
-            "the DMP's forcing term overflows: its weights (largest "
-            f"{np.max(np.abs(w)):.3g}) are too large for double precision"
-        )
+        raise ConfigError(_overflow_message(w, y0, g, config))
     # input of sub-step m at its start, midpoint and end: (n_steps * substeps, 3, n_dofs)
     B = np.stack([b[0:-1:2], b[1::2], b[2::2]], axis=1)
     if weight_noise is not None:

@@ -66,3 +66,25 @@ def test_refit_rejects_bad_weights_and_shapes() -> None:
         refit(design, np.zeros(19), np.ones(20), 1e-3)
     with pytest.raises(ConfigError, match="ridge must be a positive finite number"):
         refit(design, np.zeros(20), np.ones(20), 0.0)
+
+
+def test_finite_check_refuses_a_non_finite_value_or_slope_alone() -> None:
+    """``refit``'s guard raises if the value *or* the slope has a non-finite entry.
+
+    Called on ``_finite`` directly: no data found gives ``refit`` a finite value with an
+    overflowing slope (both overflow together with the prior's slope), but the guard must not
+    rely on that. Exact inputs, no randomness.
+    """
+    from ocskills.core.exceptions import SolverError
+    from ocskills.learn.regression.lwr_smoother import _finite
+
+    value, slope = np.array([1.0, -2.0]), np.zeros((2, 3))
+    np.testing.assert_array_equal(_finite(value, slope), value)
+    message = r"^LWR produced non-finite predictions; check the data scale and ridge$"
+    for bad in (np.inf, -np.inf, np.nan):
+        s = slope.copy()
+        s[1, 2] = bad
+        with pytest.raises(SolverError, match=message):
+            _finite(value, s)  # finite value, non-finite slope
+        with pytest.raises(SolverError, match=message):
+            _finite(np.array([1.0, bad]), slope)  # non-finite value, finite slope
