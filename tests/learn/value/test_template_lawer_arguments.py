@@ -319,12 +319,12 @@ def test_model_defaults_and_messages_in_full() -> None:
 
 
 def test_value_fallback_is_the_weighted_mean_for_weights_summing_to_at_most_one() -> None:
-    """Where no sample is near, ``V^p`` is ``sum u y / sum u`` for any ``sum u > 0``.
+    """Where no sample is near, ``V^p`` is ``sum u y / sum u`` for any ``sum u > 0``, else mean y.
 
     Called on ``_value_fit`` directly: the ascent's activations sum to more than 1 (the
     ``eta = 1`` target of eq. (7.8)), so a fit cannot produce ``sum u`` in (0, 1]. Activations
-    (0.25, 0.5), targets (1, 4): ``(0.25 + 2) / 0.75 = 3`` (the plain mean would be 2.5);
-    exact in floating point, no randomness.
+    (0.25, 0.5), targets (1, 4): ``(0.25 + 2) / 0.75 = 3`` (the plain mean would be 2.5); with
+    every activation 0 the plain mean 2.5. Exact in floating point, no randomness.
     """
     s = np.array([[0.0, 0.0], [0.5, 0.5]])
     y, queries = np.array([1.0, 4.0]), np.array([[9.0, 9.0], [-9.0, 9.0]])
@@ -332,6 +332,6 @@ def test_value_fallback_is_the_weighted_mean_for_weights_summing_to_at_most_one(
     for bound in (True, False):
         model = TemplateLawer([0.0], [1.0], replace(BASE, bound_value=bound))
         for u, expected in ((np.array([0.25, 0.5]), 3.0), (np.array([0.5, 0.5]), 2.5),
-                            (np.array([1.5, 0.5]), 1.75)):
+                            (np.array([1.5, 0.5]), 1.75), (np.zeros(2), 2.5)):
             v = model._value_fit(empty, s, y, u, queries)
             np.testing.assert_array_equal(v, [expected, expected])
