@@ -294,7 +294,8 @@ def test_infinite_amplitude_is_named_without_warnings(form: str) -> None:
     """``g - y0`` overflowing to inf (finite ``g``, ``y0``) names the amplitude, not the weights.
 
     Zero weights in the schaal form give ``0 * inf = NaN`` in the drive (an "invalid" operation
-    that must not warn first); the pastor form's ``-alpha_z beta_z (g - y0) s`` is ``-inf``.
+    that must not warn first); the pastor form's ``-alpha_z beta_z (g - y0) s`` is ``-inf``;
+    the unscaled form (tau = 0.1 s) names weights of 1e308 (``f / tau^2`` overflows) instead.
     Exact: no tolerance, no randomness.
     """
     import warnings
@@ -306,3 +307,9 @@ def test_infinite_amplitude_is_named_without_warnings(form: str) -> None:
                                               r"amplitude g - y0 \(largest inf\) is too large "
                                               r"for double precision$"):
             dmp_rollout(np.zeros((1, 10)), [-1e308], [1e308], cfg, 0.01, 5)
+        # the unscaled form does not use the amplitude: there only the weights can overflow
+        unscaled = dataclasses.replace(CFG, form="schaal-unscaled")
+        with pytest.raises(ConfigError, match=r"^the DMP's forcing term overflows: its weights "
+                                              r"\(largest 1e\+308\) are too large for double "
+                                              r"precision$"):
+            dmp_rollout(np.full((1, 10), 1e308), [-1e308], [1e308], unscaled, 0.01, 5)
