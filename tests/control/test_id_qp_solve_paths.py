@@ -193,7 +193,8 @@ def test_sparse_hessian_of_an_edited_problem() -> None:
 
 def test_data_limit_at_equality_and_its_message() -> None:
     """``|q| = 2 |qdd_des| = 1e20`` (exact in floats) is accepted, just above refused; the
-    message names the largest linear term (0 when only ``P`` overflows: ``S = 1e200``)."""
+    message names the largest linear term (0 when only ``P`` overflows: ``S = 1e200``, with no
+    numpy notice first)."""
     problem = build_id_qp(np.eye(1), np.zeros(1), [5e19], None, -1.0, 1.0)
     assert abs(problem.q[0]) == id_qp.QP_DATA_LIMIT
     tail = (": qdd_des, n or the weights are too large to solve in double precision; scale them "
@@ -202,7 +203,7 @@ def test_data_limit_at_equality_and_its_message() -> None:
             "the inverse-dynamics QP's data exceed 1e+20 (largest linear term 1e+20)" + tail)):
         build_id_qp(np.eye(1), np.zeros(1), [5.0000001e19], None, -1.0, 1.0)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # P's own overflow
+        warnings.simplefilter("error")  # P's overflow warned before session 10; now refused quietly
         with pytest.raises(ConfigError, match=full(
                 "the inverse-dynamics QP's data exceed 1e+20 (largest linear term 0)" + tail)):
             build_id_qp(np.eye(1), np.zeros(1), [0.0], [[1e200]], -1.0, 1.0)

@@ -313,3 +313,22 @@ def test_infinite_amplitude_is_named_without_warnings(form: str) -> None:
                                               r"\(largest 1e\+308\) are too large for double "
                                               r"precision$"):
             dmp_rollout(np.full((1, 10), 1e308), [-1e308], [1e308], unscaled, 0.01, 5)
+
+
+def test_a_goal_or_weight_noise_near_the_float_range_diverges_without_warnings() -> None:
+    """``alpha_z beta_z g / tau^2`` (180 g here) and the noise term overflowed with numpy's
+    RuntimeWarning before our DivergenceError (session 10); with warnings as errors both now
+    raise only the DivergenceError, on both integrators. Exact: no tolerance, no randomness."""
+    import warnings
+
+    unscaled = dataclasses.replace(CFG, form="schaal-unscaled")
+    msg = (r"^DMP integration diverged at step 0 \(t = 0 s\): reduce dt \(got 0\.01 s, {m}, 1 "
+           r"substeps\) or the weights$")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for method in ("euler", "rk4"):
+            with pytest.raises(DivergenceError, match=msg.format(m=method)):
+                dmp_rollout(np.zeros((1, 10)), [0.0], [1e306], unscaled, 0.01, 5, method=method)
+        with pytest.raises(DivergenceError, match=msg.format(m="euler")):
+            dmp_rollout(np.zeros((1, 10)), [0.0], [1.0], CFG, 0.01, 5,
+                        weight_noise=np.full((5, 1, 10), 1e308))

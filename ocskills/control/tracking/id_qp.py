@@ -234,9 +234,9 @@ def build_id_qp(
     d = -np.linalg.solve(chol.T, np.linalg.solve(chol, na))
     W = acceleration_weight(weight, nq)
     c = qdd - d
-    P = 2.0 * A.T @ W @ A
-    P = 0.5 * (P + P.T)
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below
+        P = 2.0 * A.T @ W @ A
+        P = 0.5 * (P + P.T)
         qv = -2.0 * A.T @ W @ c
     if not (np.all(np.isfinite(P)) and np.all(np.isfinite(qv))
             and np.max(np.abs(qv), initial=0.0) <= QP_DATA_LIMIT):

@@ -251,14 +251,16 @@ def dmp_rollout(
         eps = check_array("weight_noise", weight_noise, (n_steps, y0.size, config.n_basis))
         phi = grid.phi3  # (M, 3, K)
         scale = (g - y0) if config.form == "schaal" else np.ones_like(y0)
-        B = B + np.einsum("mjk,mdk->mjd", phi, np.repeat(eps, substeps, axis=0)) \
-            * scale / config.tau**2
+        with np.errstate(over="ignore", invalid="ignore"):  # the divergence below
+            B = B + np.einsum("mjk,mdk->mjd", phi, np.repeat(eps, substeps, axis=0)) \
+                * scale / config.tau**2
     h = dt / substeps
     y = np.empty((n_steps + 1, y0.size))
     yd = np.empty_like(y)
     y[0], yd[0] = y0, yd0
     ay = config.alpha_z * config.beta_z / config.tau**2
-    av, gy = config.alpha_z / config.tau, ay * g
+    with np.errstate(over="ignore"):  # a goal near the float range: the divergence below
+        av, gy = config.alpha_z / config.tau, ay * g
     if method == "euler":  # the hot path: the update of _advance, compiled
         euler_rollout(np.ascontiguousarray(B[:, 0]), y0, yd0, np.asarray(gy, dtype=np.float64),
                       float(ay), float(av), float(h), int(substeps), y, yd)
