@@ -7,11 +7,11 @@ stated statistical bound (seed 5), the history window by hand, every message in 
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
 import pytest
+from exact_message import full
 from scipy.stats import multivariate_normal
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, SolverError
@@ -28,10 +28,6 @@ GAIN = np.array([[0.5, 1.0, -2.0], [-1.0, 0.25, 3.0]])  # dim 2, context_dim 2
 COV = np.array([[2.0, 0.6], [0.6, 0.5]])
 
 
-def _full(message: str) -> str:
-    return "^" + re.escape(message) + "$"
-
-
 # -- context_features and the policy --------------------------------------------------------
 def test_context_features_are_one_then_the_context() -> None:
     s = np.array([[2.0, -3.0], [0.5, 7.0], [0.0, 0.0]])
@@ -43,7 +39,7 @@ def test_context_features_are_one_then_the_context() -> None:
                                                  (np.zeros((3, 1)), (3, 1))])
 def test_context_features_refuse_empty_or_wrong_width(contexts: Any, shape: tuple) -> None:
     message = f"contexts must have shape (any, 2), got shape {shape}"
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         context_features(contexts, 2)
 
 
@@ -85,11 +81,11 @@ def test_policy_log_density_is_scipys_gaussian() -> None:
 
 def test_policy_log_density_messages() -> None:
     pol = LinearGaussianPolicy(GAIN, COV)
-    with pytest.raises(ShapeError, match=_full("params must have shape (1, 2), got shape (1, 3)")):
+    with pytest.raises(ShapeError, match=full("params must have shape (1, 2), got shape (1, 3)")):
         pol.log_density([[0.0, 0.0]], [[0.0, 0.0, 0.0]])
     singular = LinearGaussianPolicy(GAIN, np.diag([1.0, 0.0]))
     message = "log_density needs a positive definite covariance"
-    with pytest.raises(BoundsError, match=_full(message)):
+    with pytest.raises(BoundsError, match=full(message)):
         singular.log_density([[0.0, 0.0]], [[0.0, 0.0]])
 
 
@@ -120,7 +116,7 @@ def test_policy_samples_have_the_policys_moments() -> None:
     (np.zeros((3, 2)), np.eye(2), "covariance must have shape (3, 3), got shape (2, 2)"),
 ])
 def test_policy_shape_messages(gain: Any, cov: Any, message: str) -> None:
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         LinearGaussianPolicy(gain, cov)
 
 
@@ -128,26 +124,26 @@ def test_policy_symmetry_and_definiteness_tolerances() -> None:
     """Asymmetry up to 1e-12 max(1, max|Sigma|), eigenvalues down to -1e-10 of it are accepted."""
     g = np.zeros((2, 2))
     LinearGaussianPolicy(g, np.array([[1.0, 0.0], [0.5e-12, 1.0]]))
-    with pytest.raises(BoundsError, match=_full("covariance must be symmetric")):
+    with pytest.raises(BoundsError, match=full("covariance must be symmetric")):
         LinearGaussianPolicy(g, np.array([[1.0, 0.0], [2e-12, 1.0]]))
     big = np.diag([1e6, 1.0])
     LinearGaussianPolicy(g, big + [[0.0, 0.0], [0.5e-6, 0.0]])  # scale 1e6: 5e-7 < 1e-6
-    with pytest.raises(BoundsError, match=_full("covariance must be symmetric")):
+    with pytest.raises(BoundsError, match=full("covariance must be symmetric")):
         LinearGaussianPolicy(g, big + [[0.0, 0.0], [2e-6, 0.0]])
     small = np.diag([1e-3, 1e-3])  # scale stays 1 below 1
     LinearGaussianPolicy(g, small + [[0.0, 0.0], [0.5e-12, 0.0]])
-    with pytest.raises(BoundsError, match=_full("covariance must be symmetric")):
+    with pytest.raises(BoundsError, match=full("covariance must be symmetric")):
         LinearGaussianPolicy(g, small + [[0.0, 0.0], [1.5e-12, 0.0]])
-    with pytest.raises(BoundsError, match=_full("covariance must be symmetric")):
+    with pytest.raises(BoundsError, match=full("covariance must be symmetric")):
         LinearGaussianPolicy(g, np.array([[2.0, 1.0 + 1e-9], [1.0, 2.0]]))  # no relative slack
     LinearGaussianPolicy(g, np.diag([1.0, -1e-10]))  # exactly at the bound: accepted
     pol = LinearGaussianPolicy(g, np.diag([1.0, -0.5e-10]))
     np.testing.assert_array_equal(pol.sample(np.zeros((4, 1)), np.random.default_rng(0))[:, 1], 0.0)
-    with pytest.raises(BoundsError, match=_full(
+    with pytest.raises(BoundsError, match=full(
             "covariance must be positive semi-definite, smallest eigenvalue -2e-10")):
         LinearGaussianPolicy(g, np.diag([1.0, -2e-10]))
     LinearGaussianPolicy(g, np.diag([1e6, -0.5e-4]))  # -1e-10 * 1e6 = -1e-4
-    with pytest.raises(BoundsError, match=_full(
+    with pytest.raises(BoundsError, match=full(
             "covariance must be positive semi-definite, smallest eigenvalue -0.0002")):
         LinearGaussianPolicy(g, np.diag([1e6, -2e-4]))
 
@@ -162,7 +158,7 @@ def test_policy_symmetry_and_definiteness_tolerances() -> None:
     ((2, 3, None, "box"), "context_space must be a BoxSpace of dimension 2"),
 ])
 def test_check_search_options_messages(args: tuple, message: str) -> None:
-    with pytest.raises(ConfigError, match=_full(message)):
+    with pytest.raises(ConfigError, match=full(message)):
         check_search_options(*args)
 
 
@@ -188,7 +184,7 @@ def test_callable_contextual_evaluator_counts_rows_and_checks_shape() -> None:
     assert ev.episodes == 5
     bad = CallableContextualEvaluator(lambda s, w: np.zeros(4))
     message = "contextual costs must have shape (3,), got shape (4,)"
-    with pytest.raises(ShapeError, match=_full(message)):
+    with pytest.raises(ShapeError, match=full(message)):
         bad.context_costs(np.zeros((3, 1)), np.zeros((3, 2)))
     assert bad.episodes == 0
 
@@ -238,7 +234,7 @@ def test_contextual_search_option_messages(kw: dict, message: str) -> None:
         def __init__(self, **k: Any) -> None:
             ContextualPolicySearch.__init__(self, BOX, k.pop("context_dim", 1), **k)
 
-    with pytest.raises(ConfigError, match=_full(message)):
+    with pytest.raises(ConfigError, match=full(message)):
         Bare(**kw)
 
 
@@ -254,14 +250,14 @@ def test_contextual_mean_is_the_policy_mean_clipped() -> None:
     search = _Fixed(BOX)
     np.testing.assert_allclose(search.mean([[0.25], [2.0]]), [[0.75, 0.25], [1.0, 0.0]], atol=1e-15)
     shape_message = "contexts must have shape (any, 1), got shape {}"
-    with pytest.raises(ShapeError, match=_full(shape_message.format((0, 1)))):
+    with pytest.raises(ShapeError, match=full(shape_message.format((0, 1)))):
         search.mean(np.zeros((0, 1)))
-    with pytest.raises(ShapeError, match=_full(shape_message.format((2, 2)))):
+    with pytest.raises(ShapeError, match=full(shape_message.format((2, 2)))):
         search.ask(np.zeros((2, 2)))
     empty = _Fixed(BOX, lambda s: np.zeros((0, 2)))  # no context: refused before _ask
-    with pytest.raises(ShapeError, match=_full(shape_message.format((0, 1)))):
+    with pytest.raises(ShapeError, match=full(shape_message.format((0, 1)))):
         empty.ask(np.zeros((0, 1)))
-    with pytest.raises(ShapeError, match=_full(shape_message.format((0, 1)))):
+    with pytest.raises(ShapeError, match=full(shape_message.format((0, 1)))):
         empty.tell(np.zeros((0, 1)), np.zeros((0, 2)), np.zeros(0))
     assert empty.iteration == 0 and not empty.told
 
@@ -273,7 +269,7 @@ def test_contextual_mean_is_the_policy_mean_clipped() -> None:
     (lambda s: np.full((len(s), 2), 1.5), "_Fixed produced parameters outside the bounds"),
 ])
 def test_contextual_ask_refuses_what_the_search_produced(out: Any, message: str) -> None:
-    with pytest.raises(SolverError, match=_full(message)):
+    with pytest.raises(SolverError, match=full(message)):
         _Fixed(BOX, out).ask(np.zeros((2, 1)))
 
 
@@ -285,11 +281,11 @@ def test_contextual_ask_returns_float_params_inside_the_box() -> None:
 
 def test_contextual_tell_checks_and_counts() -> None:
     search = _Fixed(BOX)
-    with pytest.raises(ShapeError, match=_full("params must have shape (2, 2), got shape (3, 2)")):
+    with pytest.raises(ShapeError, match=full("params must have shape (2, 2), got shape (3, 2)")):
         search.tell(np.zeros((2, 1)), np.zeros((3, 2)), np.zeros(2))
-    with pytest.raises(ShapeError, match=_full("costs must have shape (2,), got shape (3,)")):
+    with pytest.raises(ShapeError, match=full("costs must have shape (2,), got shape (3,)")):
         search.tell(np.zeros((2, 1)), np.zeros((2, 2)), np.zeros(3))
-    with pytest.raises(BoundsError, match=_full("params[0][0] = 2 lies outside its range [0, 1]")):
+    with pytest.raises(BoundsError, match=full("params[0][0] = 2 lies outside its range [0, 1]")):
         search.tell(np.zeros((2, 1)), [[2.0, 0.0], [0.0, 0.0]], np.zeros(2))
     assert search.iteration == 0 and search.n_candidates == 0 and not search.told
     search.tell([[1.0], [2.0]], [[0.1, 0.2], [0.3, 0.4]], [5, 6])

@@ -9,11 +9,11 @@ and every error message in full.
 
 from __future__ import annotations
 
-import re
 import warnings
 
 import numpy as np
 import pytest
+from exact_message import full
 from sklearn.ensemble import ExtraTreesRegressor
 from sklearn.neural_network import MLPRegressor
 
@@ -42,12 +42,6 @@ from ocskills.learn.regression.lwr import (
     lwr_predict,
 )
 from ocskills.learn.regression.lwr_regression import LwrFunction
-
-
-def full(message: str) -> str:
-    """A regular expression matching exactly ``message``."""
-    return "^" + re.escape(message) + "$"
-
 
 # -- TabularRegressor / TablePredictor ------------------------------------------------------
 

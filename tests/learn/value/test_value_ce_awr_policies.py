@@ -9,10 +9,10 @@ copied before the call (the same draws), and every error message in full.
 from __future__ import annotations
 
 import copy
-import re
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.core.exceptions import ConfigError, ShapeError
 from ocskills.learn.regression import (
@@ -29,12 +29,6 @@ from ocskills.learn.value.ce_fqi import GreedyFqi, ZeroFunction, ce_fqi, ce_lwr,
 from ocskills.learn.value.greedy import CrossEntropyMax, FiniteMax
 from ocskills.learn.value.policies import GaussianPolicy
 from ocskills.learn.value.tabular_value import TabularValue
-
-
-def full(message: str) -> str:
-    """A regular expression matching exactly ``message``."""
-    return "^" + re.escape(message) + "$"
-
 
 # -- GreedyFqi / ce_fqi -------------------------------------------------------------------------
 

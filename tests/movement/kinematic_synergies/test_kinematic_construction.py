@@ -10,13 +10,13 @@ diverging pseudo-inverse), and a right sole that step 1 pushes off and step 2 pu
 
 from __future__ import annotations
 
-import re
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from exact_message import full
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError, SolverError
 from ocskills.movement.synergies.kinematic import (
@@ -37,11 +37,6 @@ from ocskills.movement.synergies.kinematic import synergies as synergies_module
 
 #: A 0.5 m x 0.25 m polygon centred at (0.5, -0.25) (binary fractions: exact arithmetic).
 POLYGON = SupportPolygon(np.array([0.5, -0.25]), np.array([0.25, 0.125]))
-
-
-def full(message: str) -> str:
-    """The regular expression matching exactly ``message``."""
-    return "^" + re.escape(message) + "$"
 
 
 def translation(x: float, z: float = 0.0) -> np.ndarray:

@@ -10,11 +10,10 @@ in full. The HOAP-2 setup only (no table is built except one of 4 intervals).
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from exact_message import full
 
 from ocskills.core.exceptions import BoundsError, ConfigError, ShapeError
 from ocskills.movement.synergies.kinematic import (
@@ -30,11 +29,6 @@ from ocskills.movement.synergies.kinematic import (
 from ocskills.movement.synergies.kinematic.online_jpi import OnlineJpiController
 from ocskills.movement.synergies.kinematic.references import figure_eight, rounded_rectangle
 from ocskills.numeric.pinocchio_model import PinocchioModel
-
-
-def full(message: str) -> str:
-    """The regular expression matching exactly ``message``."""
-    return "^" + re.escape(message) + "$"
 
 
 def perturbed(setup: SynergySetup, seed: int, scale: float, joints: np.ndarray) -> np.ndarray:

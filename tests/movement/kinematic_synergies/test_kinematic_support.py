@@ -9,12 +9,12 @@ pseudo-inverse's, and the cache key's dependence on each input.
 
 from __future__ import annotations
 
-import re
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from exact_message import full
 
 from ocskills.core.exceptions import ConfigError, ShapeError, SolverError, UnknownNameError
 from ocskills.core.io import atomic_write_npz
@@ -44,11 +44,6 @@ from ocskills.robots.hoap2 import SYNERGY_POSTURE
 
 #: The right leg lifted by 2.6 cm (knee 1.2 rad), as in the ch6-single-support budgets.
 LIFT = {"right_hip_pitch": -0.6, "right_knee": 1.2, "right_ankle_pitch": -0.6}
-
-
-def full(message: str) -> str:
-    """The regular expression matching exactly ``message``."""
-    return "^" + re.escape(message) + "$"
 
 
 @pytest.fixture(scope="module")
