@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ocskills.core.exceptions import BoundsError, NonFiniteError, ShapeError
+from ocskills.core.exceptions import BoundsError, ConfigError, NonFiniteError, ShapeError
 from ocskills.core.types import FloatArray
 
 
@@ -127,6 +127,22 @@ def per_step_matrices(name: str, value: ArrayLike, steps: int, n: int) -> FloatA
     if arr.ndim == 2:
         arr = np.broadcast_to(check_array(name, arr, (n, n)), (steps, n, n))
     return check_array(name, arr, (steps, n, n)).copy()
+
+
+def check_weights(name: str, value: ArrayLike, n: int) -> FloatArray:
+    """Per-sample weights ``u`` (n,) of a weighted fit: finite, ``u_i >= 0``, ``sum u > 0``.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        Not shape (n,), or non-finite entries.
+    ConfigError
+        A negative weight, or all weights 0.
+    """
+    u = check_array(name, value, (n,))
+    if np.any(u < 0) or not np.sum(u) > 0:
+        raise ConfigError(f"{name} must be >= 0 with a positive sum")
+    return u
 
 
 def check_bounds(name: str, lower: ArrayLike, upper: ArrayLike) -> tuple[FloatArray, FloatArray]:

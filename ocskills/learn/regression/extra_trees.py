@@ -14,7 +14,7 @@ import numpy as np
 from sklearn.ensemble import ExtraTreesRegressor
 
 from ocskills.core.exceptions import ConfigError
-from ocskills.core.shapes import check_array
+from ocskills.core.shapes import check_array, check_weights
 from ocskills.core.types import FloatArray
 
 
@@ -65,9 +65,7 @@ def check_training_data(
         raise ConfigError("regression needs at least one sample")
     if sample_weight is None:
         return z, y, None
-    u = check_array("sample_weight", sample_weight, (z.shape[0],))
-    if np.any(u < 0) or not np.sum(u) > 0:
-        raise ConfigError("sample_weight must be >= 0 with a positive sum")
+    u = check_weights("sample_weight", sample_weight, z.shape[0])
     return z, y, u
 
 

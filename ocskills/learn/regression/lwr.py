@@ -60,7 +60,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ocskills.core.exceptions import ConfigError, SolverError
-from ocskills.core.shapes import check_array
+from ocskills.core.shapes import check_array, check_weights
 from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.regression.kernels import (
     check_bandwidth,
@@ -264,9 +264,7 @@ def build_index(
     pad_y = np.vstack([y, np.zeros((1, y.shape[1]))])
     if sample_weights is None:
         return LwrIndex(cKDTree(s), pad_s, pad_y, h, global_linear_fit(z, y))
-    u = check_array("sample_weights", sample_weights, (z.shape[0],))
-    if np.any(u < 0) or not np.sum(u) > 0:
-        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    u = check_weights("sample_weights", sample_weights, z.shape[0])
     prior = global_linear_fit(z, y, u)
     return LwrIndex(cKDTree(s), pad_s, pad_y, h, prior, np.append(u, 0.0))
 
@@ -286,9 +284,7 @@ def with_targets(
     if sample_weights is None:
         return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y),
                               sample_weights=None)
-    u = check_array("sample_weights", sample_weights, (index.n_samples,))
-    if np.any(u < 0) or not np.sum(u) > 0:
-        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    u = check_weights("sample_weights", sample_weights, index.n_samples)
     return index._replace(targets=pad_y, prior=global_linear_fit(inputs, y, u),
                           sample_weights=np.append(u, 0.0))
 

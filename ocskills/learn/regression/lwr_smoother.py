@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ocskills.core.exceptions import ConfigError, SolverError
-from ocskills.core.shapes import check_array
+from ocskills.core.shapes import check_array, check_weights
 from ocskills.core.types import FloatArray, IntArray
 from ocskills.learn.regression.linear_model import LinearModel, global_linear_fit
 from ocskills.learn.regression.lwr import LwrIndex, local_design, solve_local_fits
@@ -195,9 +195,7 @@ def refit(
     """
     n = design.inputs.shape[0]
     y = check_array("targets", targets, (n,))
-    u = check_array("sample_weights", sample_weights, (n,))
-    if np.any(u < 0) or not np.sum(u) > 0:
-        raise ConfigError("sample_weights must be >= 0 with a positive sum")
+    u = check_weights("sample_weights", sample_weights, n)
     if not (np.isfinite(ridge) and ridge > 0):
         raise ConfigError(f"ridge must be a positive finite number, got {ridge}")
     if prior is None:
