@@ -42,7 +42,9 @@ def cholesky_lower(M: FloatArray, idx: IntArray, n: int, L: FloatArray) -> bool:
     n : int
         Size of the block.
     L : ndarray, shape (>= n, >= n)
-        Output; its upper triangle is set to zero.
+        Output; its upper triangle is set to zero. It may be ``M`` itself when ``idx[:n]`` is
+        ``0, ..., n - 1`` (in place, as ``dpotrf``: column ``j`` reads only ``M``'s lower
+        triangle in columns ``>= j``, not yet written).
 
     Returns
     -------

@@ -68,6 +68,7 @@ def _weighted_fits(
     n_q, k, d1 = rows.shape
     coef = np.empty((n_q, d1))
     ok = np.ones(n_q, dtype=np.bool_)
+    order = np.arange(d1)
     for q in prange(n_q):  # pylint: disable=not-an-iterable
         G = np.empty((d1, d1))
         r = np.empty(d1)
@@ -87,12 +88,13 @@ def _weighted_fits(
                 wa = w * xa
                 for b in range(a + 1):
                     G[a, b] += wa * rows[q, j, b]
-        L = np.empty((d1, d1))
-        if not cholesky_lower(G, np.arange(d1), d1, L):  # G = L L^T, or not positive definite
+        # G = L L^T in place (column j reads only G's columns >= j, which are not yet written;
+        # the upper triangle it zeroes is never read), or not positive definite
+        if not cholesky_lower(G, order, d1, G):
             ok[q] = False
             coef[q, :] = np.nan
             continue
-        cholesky_solve(L, d1, r)
+        cholesky_solve(G, d1, r)
         for a in range(d1):
             coef[q, a] = r[a]
     return coef, ok
